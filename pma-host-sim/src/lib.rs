@@ -1,0 +1,3 @@
+//! # pma-host-sim
+//!
+//! Joins `pma-core` and `pma-plant` in a fixed-step closed loop.

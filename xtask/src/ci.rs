@@ -1,0 +1,74 @@
+//! `cargo xtask ci` and `cargo xtask setup`.
+
+use crate::util::{cargo, on_path, run};
+use std::process::Command;
+
+/// The embedded target of the core and the firmware.
+pub const TARGET: &str = "thumbv7em-none-eabihf";
+
+/// Installs the thumbv7em target and `qemu-system-arm` when missing.
+pub fn setup() -> Result<(), String> {
+    let installed = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output()
+        .map_err(|e| format!("cannot run rustup: {e}"))?;
+    if !String::from_utf8_lossy(&installed.stdout)
+        .lines()
+        .any(|l| l.trim() == TARGET)
+    {
+        run(
+            "install the thumbv7em target",
+            Command::new("rustup").args(["target", "add", TARGET]),
+        )?;
+    }
+    if !on_path("qemu-system-arm") {
+        run(
+            "apt-get update",
+            Command::new("apt-get").args(["update", "-qq"]),
+        )?;
+        run(
+            "install qemu-system-arm",
+            Command::new("apt-get")
+                .args(["install", "-y", "-qq", "qemu-system-arm"])
+                .env("DEBIAN_FRONTEND", "noninteractive"),
+        )?;
+    }
+    Ok(())
+}
+
+/// Everything CI checks, in order; stops at the first failure.
+pub fn run_ci(_args: &[String]) -> Result<(), String> {
+    setup()?;
+    run("rustfmt", cargo().args(["fmt", "--all", "--check"]))?;
+    run(
+        "clippy",
+        cargo().args([
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ]),
+    )?;
+    run("tests", cargo().args(["test", "--workspace"]))?;
+    run(
+        "pma-core for the Cortex-M4F",
+        cargo().args(["build", "-p", "pma-core", "--release", "--target", TARGET]),
+    )?;
+    run(
+        "pma-core for the Cortex-M4F (serde, defmt)",
+        cargo().args([
+            "build",
+            "-p",
+            "pma-core",
+            "--release",
+            "--target",
+            TARGET,
+            "--features",
+            "serde,defmt",
+        ]),
+    )?;
+    eprintln!("\nxtask ci: all checks passed");
+    Ok(())
+}

@@ -1,0 +1,41 @@
+//! `cargo xtask …`: the tasks a developer or CI repeats. CI only ever calls
+//! `cargo xtask ci`, so a developer's run and CI's are the same run.
+
+mod ci;
+mod util;
+
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+usage: cargo xtask <task>
+
+tasks:
+  ci        everything CI checks: toolchain setup, fmt, clippy, tests,
+            thumbv7em builds, PiL, WCET/size budgets, CLI smoke runs
+  setup     install the thumbv7em-none-eabihf target and qemu-system-arm if missing
+";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(task) = args.first() else {
+        eprint!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let rest = &args[1..];
+    let result = match task.as_str() {
+        "ci" => ci::run_ci(rest),
+        "setup" => ci::setup(),
+        "help" | "-h" | "--help" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => Err(format!("unknown task `{other}`\n{USAGE}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
