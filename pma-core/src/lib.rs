@@ -10,3 +10,5 @@
 #![forbid(unsafe_code)]
 
 pub mod signals;
+#[cfg(feature = "serde")]
+pub mod wire;

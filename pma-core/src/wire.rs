@@ -1,0 +1,703 @@
+//! Wire protocol of the processor-in-the-loop link (DESIGN §8): the one place
+//! where the frames between the host and the firmware are defined, so the two
+//! sides cannot drift apart.
+//!
+//! # Framing
+//! A frame on the byte stream is
+//!
+//! ```text
+//! COBS( postcard(message) ‖ CRC-32(postcard(message)) as 4 bytes little endian ) ‖ 0x00
+//! ```
+//!
+//! * The message is a [`HostMsg`] (host → firmware) or a [`TargetMsg`]
+//!   (firmware → host), serialised with postcard.
+//! * The CRC is CRC-32/ISO-HDLC (the Ethernet/zlib CRC: reflected polynomial
+//!   `0xEDB8_8320`, init and final xor `0xFFFF_FFFF`; check value of
+//!   `"123456789"` is `0xCBF4_3926`), see [`crc32`].
+//! * COBS removes every zero byte, so `0x00` delimits frames and a receiver
+//!   resynchronises at the next zero after any damage. An empty frame (two
+//!   delimiters in a row) is ignored: a sender may lead with a `0x00` to flush
+//!   a partial frame left in the receiver.
+//! * A whole frame, delimiter included, is at most [`MAX_FRAME_LEN`] bytes.
+//!
+//! # Rules of the link
+//! * Every [`HostMsg`] carries a sequence number. The firmware accepts only
+//!   the number it expects (0 after boot, then +1 per accepted message,
+//!   wrapping); any other is answered with [`TargetMsg::Error`] with
+//!   [`LinkError::OutOfSequence`] and the expected number, and is not applied.
+//! * A corrupt (COBS or CRC), truncated, oversized or undecodable frame is
+//!   counted in [`LinkCounters`] and answered with [`TargetMsg::Error`]; it never
+//!   reaches the controller.
+//! * When no valid frame arrives within the firmware's link timeout (stated in
+//!   [`TargetMsg::Hello`]), the firmware puts its outputs in the safe state and
+//!   reports them with [`TargetMsg::Timeout`].
+//!
+//! [`FrameDecoder`] implements the receiving side for both directions;
+//! [`encode`] the sending side. Both are allocation-free and cannot panic.
+
+use crate::signals::{Inputs, Outputs};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// Version of this protocol, reported in [`TargetMsg::Hello`]. Bump it on any
+/// change of the message types.
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Largest frame on the wire, bytes, including the `0x00` delimiter. The
+/// largest message ([`HostMsg::Step`]) encodes to fewer bytes (tested).
+pub const MAX_FRAME_LEN: usize = 512;
+
+/// Length of the CRC trailer inside a frame, bytes.
+pub const CRC_LEN: usize = 4;
+
+/// Largest postcard payload (message without CRC), bytes: what COBS can carry
+/// in [`MAX_FRAME_LEN`] after its worst-case overhead (one byte per 254, plus
+/// one), the CRC and the delimiter.
+pub const MAX_PAYLOAD_LEN: usize = MAX_FRAME_LEN - 1 - CRC_LEN - (MAX_FRAME_LEN / 254 + 1);
+
+/// The frame delimiter.
+pub const DELIMITER: u8 = 0x00;
+
+/// A message from the host to the firmware.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum HostMsg {
+    /// Run one controller step on `inputs`; answered with [`TargetMsg::Outputs`].
+    Step {
+        /// Sequence number.
+        seq: u32,
+        /// The controller's inputs of this step.
+        inputs: Inputs,
+    },
+    /// Run the calibration loop of exactly `2 · iterations` instructions (a
+    /// `subs`/`bne` pair per iteration) between two reads of the step counter;
+    /// answered with [`TargetMsg::Calibration`]. Checks that the step counter
+    /// counts instructions (DESIGN §8).
+    Calibrate {
+        /// Sequence number.
+        seq: u32,
+        /// Loop iterations, `>= 1`.
+        iterations: u32,
+    },
+    /// Ask for the link counters, stack high-water mark and step statistics;
+    /// answered with [`TargetMsg::Stats`].
+    Stats {
+        /// Sequence number.
+        seq: u32,
+    },
+    /// End the session: the firmware answers [`TargetMsg::Bye`] and, under
+    /// QEMU, exits through semihosting.
+    Shutdown {
+        /// Sequence number.
+        seq: u32,
+    },
+}
+
+impl HostMsg {
+    /// The message's sequence number.
+    pub const fn seq(&self) -> u32 {
+        match *self {
+            HostMsg::Step { seq, .. }
+            | HostMsg::Calibrate { seq, .. }
+            | HostMsg::Stats { seq }
+            | HostMsg::Shutdown { seq } => seq,
+        }
+    }
+}
+
+/// What the step counter of a board counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StepCounter {
+    /// Guest instructions under QEMU `-icount shift=0` (virtual time advances
+    /// 1 ns per instruction), read from SysTick at the core clock: one tick is
+    /// `instructions_per_tick` instructions, which is also the resolution.
+    QemuInstructions {
+        /// Instructions per counter tick (40 on mps2-an386: 25 MHz SysTick).
+        instructions_per_tick: u32,
+    },
+    /// Core clock cycles (DWT CYCCNT on a real Cortex-M4F).
+    CpuCycles {
+        /// Core clock, Hz.
+        core_hz: u32,
+    },
+}
+
+/// Why a received frame was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LinkError {
+    /// COBS decoding failed (a code byte points past the end of the frame).
+    Cobs,
+    /// The frame is too short to hold a message and its CRC.
+    Truncated,
+    /// The CRC does not match the message bytes.
+    Crc,
+    /// The CRC matched but the bytes are not a known message (unknown tag,
+    /// missing or trailing bytes).
+    Decode,
+    /// More than [`MAX_FRAME_LEN`] bytes arrived without a delimiter.
+    Oversized,
+    /// A valid message carried a sequence number other than the expected one.
+    OutOfSequence,
+}
+
+impl core::fmt::Display for LinkError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            LinkError::Cobs => "COBS decoding failed",
+            LinkError::Truncated => "frame too short for a message and its CRC",
+            LinkError::Crc => "CRC mismatch",
+            LinkError::Decode => "not a known message",
+            LinkError::Oversized => "frame longer than MAX_FRAME_LEN",
+            LinkError::OutOfSequence => "unexpected sequence number",
+        })
+    }
+}
+
+impl core::error::Error for LinkError {}
+
+/// Counters of the link, as kept by the receiving side.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkCounters {
+    /// Frames accepted (valid and in sequence).
+    pub accepted: u32,
+    /// Frames rejected with [`LinkError::Cobs`].
+    pub cobs: u32,
+    /// Frames rejected with [`LinkError::Truncated`].
+    pub truncated: u32,
+    /// Frames rejected with [`LinkError::Crc`].
+    pub crc: u32,
+    /// Frames rejected with [`LinkError::Decode`].
+    pub decode: u32,
+    /// Frames rejected with [`LinkError::Oversized`].
+    pub oversized: u32,
+    /// Frames rejected with [`LinkError::OutOfSequence`].
+    pub out_of_sequence: u32,
+    /// Link timeouts (no valid frame within the timeout).
+    pub timeouts: u32,
+}
+
+impl LinkCounters {
+    /// Counts one rejected frame.
+    pub fn count(&mut self, error: LinkError) {
+        let c = match error {
+            LinkError::Cobs => &mut self.cobs,
+            LinkError::Truncated => &mut self.truncated,
+            LinkError::Crc => &mut self.crc,
+            LinkError::Decode => &mut self.decode,
+            LinkError::Oversized => &mut self.oversized,
+            LinkError::OutOfSequence => &mut self.out_of_sequence,
+        };
+        *c = c.wrapping_add(1);
+    }
+    /// All rejected frames (timeouts not included).
+    pub const fn rejected(&self) -> u32 {
+        self.cobs
+            .wrapping_add(self.truncated)
+            .wrapping_add(self.crc)
+            .wrapping_add(self.decode)
+            .wrapping_add(self.oversized)
+            .wrapping_add(self.out_of_sequence)
+    }
+}
+
+/// A message from the firmware to the host.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum TargetMsg {
+    /// Sent once after boot, before the first message is read.
+    Hello {
+        /// [`PROTOCOL_VERSION`] of the firmware.
+        version: u16,
+        /// Number of candidate splits `K` the firmware's core was built with.
+        candidates: u16,
+        /// What [`TargetMsg::Outputs::step_count`] counts.
+        counter: StepCounter,
+        /// Link timeout: no valid frame for this long puts the outputs in the
+        /// safe state, ms (virtual time under QEMU).
+        link_timeout_ms: u32,
+    },
+    /// The controller's outputs for [`HostMsg::Step`] `seq`.
+    Outputs {
+        /// Sequence number of the step message.
+        seq: u32,
+        /// The controller's outputs.
+        outputs: Outputs,
+        /// Execution time of `step` alone, in the unit of
+        /// [`TargetMsg::Hello::counter`] (instructions under QEMU).
+        step_count: u32,
+    },
+    /// A frame was rejected; the controller did not see it.
+    Error {
+        /// Why.
+        code: LinkError,
+        /// The sequence number the firmware expects next.
+        expected_seq: u32,
+    },
+    /// No valid frame arrived within the link timeout: these safe-state outputs
+    /// are in force until the next valid step. The controller's state is not
+    /// touched.
+    Timeout {
+        /// The sequence number the firmware expects next.
+        expected_seq: u32,
+        /// Time since the last valid frame when the timeout fired, µs (virtual
+        /// time under QEMU).
+        silent_us: u32,
+        /// The safe-state outputs.
+        outputs: Outputs,
+    },
+    /// Answer to [`HostMsg::Stats`].
+    Stats {
+        /// Sequence number of the request.
+        seq: u32,
+        /// Link counters of the firmware's receiver.
+        counters: LinkCounters,
+        /// Controller steps run since boot.
+        steps: u32,
+        /// Largest `step_count` since boot.
+        step_count_max: u32,
+        /// Deepest stack use since boot (stack painting), bytes.
+        stack_high_water_bytes: u32,
+        /// Size of the painted region: a high-water mark equal to it means
+        /// "at least this much".
+        stack_painted_bytes: u32,
+    },
+    /// Answer to [`HostMsg::Calibrate`].
+    Calibration {
+        /// Sequence number of the request.
+        seq: u32,
+        /// Loop iterations run.
+        iterations: u32,
+        /// Counter difference around the loop, in the unit of the step counter.
+        count: u32,
+    },
+    /// Answer to [`HostMsg::Shutdown`].
+    Bye {
+        /// Sequence number of the request.
+        seq: u32,
+    },
+}
+
+/// Why a message could not be encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EncodeError {
+    /// The message does not fit in [`MAX_PAYLOAD_LEN`] bytes.
+    TooLarge,
+}
+
+impl core::fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("message larger than MAX_PAYLOAD_LEN")
+    }
+}
+
+impl core::error::Error for EncodeError {}
+
+const fn crc32_table() -> [u32; 256] {
+    let mut table = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u32;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+            k += 1;
+        }
+        table[i] = c;
+        i += 1;
+    }
+    table
+}
+
+static CRC32_TABLE: [u32; 256] = crc32_table();
+
+/// CRC-32/ISO-HDLC of `bytes` (reflected polynomial `0xEDB8_8320`, init and
+/// final xor `0xFFFF_FFFF`).
+///
+/// ```
+/// assert_eq!(pma_core::wire::crc32(b"123456789"), 0xCBF4_3926);
+/// ```
+pub fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c = CRC32_TABLE[usize::from((c as u8) ^ b)] ^ (c >> 8);
+    }
+    !c
+}
+
+/// COBS-encodes `src` into `dst` (no delimiter); returns the encoded length,
+/// or `None` when `dst` is too small.
+fn cobs_encode(src: &[u8], dst: &mut [u8]) -> Option<usize> {
+    let mut code_at = 0usize;
+    let mut out = 1usize;
+    let mut code = 1u8;
+    *dst.get_mut(code_at)? = 0;
+    for &b in src {
+        if b == 0 {
+            *dst.get_mut(code_at)? = code;
+            code_at = out;
+            *dst.get_mut(code_at)? = 0;
+            out += 1;
+            code = 1;
+        } else {
+            *dst.get_mut(out)? = b;
+            out += 1;
+            code += 1;
+            if code == 0xFF {
+                *dst.get_mut(code_at)? = code;
+                code_at = out;
+                *dst.get_mut(code_at)? = 0;
+                out += 1;
+                code = 1;
+            }
+        }
+    }
+    *dst.get_mut(code_at)? = code;
+    Some(out)
+}
+
+/// COBS-decodes `buf[..len]` in place; returns the decoded length.
+fn cobs_decode_in_place(buf: &mut [u8], len: usize) -> Result<usize, LinkError> {
+    let len = len.min(buf.len());
+    let mut read = 0usize;
+    let mut write = 0usize;
+    while read < len {
+        let code = usize::from(buf[read]);
+        if code == 0 || read + code > len {
+            return Err(LinkError::Cobs);
+        }
+        read += 1;
+        for _ in 1..code {
+            buf[write] = buf[read];
+            write += 1;
+            read += 1;
+        }
+        if code != 0xFF && read < len {
+            buf[write] = 0;
+            write += 1;
+        }
+    }
+    Ok(write)
+}
+
+/// Encodes `msg` as one frame (COBS, CRC, delimiter) into `out`; returns the
+/// frame length, delimiter included.
+pub fn encode<T: Serialize>(msg: &T, out: &mut [u8; MAX_FRAME_LEN]) -> Result<usize, EncodeError> {
+    let mut payload = [0u8; MAX_PAYLOAD_LEN + CRC_LEN];
+    let n = postcard::to_slice(msg, &mut payload[..MAX_PAYLOAD_LEN])
+        .map_err(|_| EncodeError::TooLarge)?
+        .len();
+    let crc = crc32(&payload[..n]).to_le_bytes();
+    payload[n..n + CRC_LEN].copy_from_slice(&crc);
+    let len = cobs_encode(&payload[..n + CRC_LEN], &mut out[..MAX_FRAME_LEN - 1])
+        .ok_or(EncodeError::TooLarge)?;
+    out[len] = DELIMITER;
+    Ok(len + 1)
+}
+
+/// Checks CRC and decodes one COBS-decoded frame body.
+fn decode_body<T: DeserializeOwned>(body: &[u8]) -> Result<T, LinkError> {
+    if body.len() <= CRC_LEN {
+        return Err(LinkError::Truncated);
+    }
+    let (msg, crc) = body.split_at(body.len() - CRC_LEN);
+    let mut crc_bytes = [0u8; CRC_LEN];
+    crc_bytes.copy_from_slice(crc);
+    if crc32(msg) != u32::from_le_bytes(crc_bytes) {
+        return Err(LinkError::Crc);
+    }
+    match postcard::take_from_bytes::<T>(msg) {
+        Ok((value, [])) => Ok(value),
+        _ => Err(LinkError::Decode),
+    }
+}
+
+/// Receiving side of the link: feed it bytes, get messages or rejections.
+///
+/// Bounded memory ([`MAX_FRAME_LEN`] bytes), constant work per byte except at
+/// a delimiter (linear in the frame length), no panics.
+///
+/// ```
+/// use pma_core::wire::{encode, FrameDecoder, HostMsg, MAX_FRAME_LEN};
+/// let mut frame = [0u8; MAX_FRAME_LEN];
+/// let n = encode(&HostMsg::Stats { seq: 7 }, &mut frame).unwrap();
+/// let mut rx = FrameDecoder::new();
+/// let mut got = None;
+/// for &b in &frame[..n] {
+///     if let Some(r) = rx.push::<HostMsg>(b) {
+///         got = Some(r);
+///     }
+/// }
+/// assert_eq!(got, Some(Ok(HostMsg::Stats { seq: 7 })));
+/// ```
+#[derive(Clone, Debug)]
+pub struct FrameDecoder {
+    buf: [u8; MAX_FRAME_LEN],
+    len: usize,
+    overflow: bool,
+}
+
+impl Default for FrameDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FrameDecoder {
+    /// An empty decoder.
+    pub const fn new() -> Self {
+        Self {
+            buf: [0; MAX_FRAME_LEN],
+            len: 0,
+            overflow: false,
+        }
+    }
+
+    /// True when part of a frame has been received.
+    pub const fn in_frame(&self) -> bool {
+        self.len > 0 || self.overflow
+    }
+
+    /// Feeds one byte. At a delimiter, returns the decoded message or why the
+    /// frame was rejected; `None` otherwise (and for an empty frame).
+    pub fn push<T: DeserializeOwned>(&mut self, byte: u8) -> Option<Result<T, LinkError>> {
+        if byte != DELIMITER {
+            if self.len < self.buf.len() - 1 {
+                self.buf[self.len] = byte;
+                self.len += 1;
+            } else {
+                self.overflow = true;
+            }
+            return None;
+        }
+        let len = self.len;
+        let overflow = self.overflow;
+        self.len = 0;
+        self.overflow = false;
+        if overflow {
+            return Some(Err(LinkError::Oversized));
+        }
+        if len == 0 {
+            return None;
+        }
+        Some(cobs_decode_in_place(&mut self.buf, len).and_then(|n| decode_body(&self.buf[..n])))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signals::{Mode, MAX_UNITS};
+
+    fn feed<T: DeserializeOwned>(
+        rx: &mut FrameDecoder,
+        bytes: &[u8],
+    ) -> [Option<Result<T, LinkError>>; 4] {
+        let mut got: [Option<Result<T, LinkError>>; 4] = [None, None, None, None];
+        let mut i = 0;
+        for &b in bytes {
+            if let Some(r) = rx.push::<T>(b) {
+                if i < got.len() {
+                    got[i] = Some(r);
+                }
+                i += 1;
+            }
+        }
+        got
+    }
+
+    fn worst_inputs() -> Inputs {
+        let mut inputs = Inputs {
+            traction_power_request_w: f32::MIN,
+            vehicle_speed_mps: f32::NAN,
+            ..Inputs::default()
+        };
+        for u in inputs.units.iter_mut() {
+            u.engine_speed_radps = f32::MAX;
+            u.gear = u8::MAX;
+            u.engine_running = true;
+        }
+        for b in inputs.batteries.iter_mut() {
+            b.soc = f32::INFINITY;
+            b.fault = true;
+        }
+        inputs
+    }
+
+    #[test]
+    fn crc_check_value() {
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32(b""), 0);
+    }
+
+    #[test]
+    fn cobs_known_vectors() {
+        // Vectors of the COBS paper / Wikipedia table.
+        let cases: [(&[u8], &[u8]); 4] = [
+            (&[0x00], &[0x01, 0x01]),
+            (&[0x00, 0x00], &[0x01, 0x01, 0x01]),
+            (&[0x11, 0x22, 0x00, 0x33], &[0x03, 0x11, 0x22, 0x02, 0x33]),
+            (&[0x11, 0x00, 0x00, 0x00], &[0x02, 0x11, 0x01, 0x01, 0x01]),
+        ];
+        for (raw, enc) in cases {
+            let mut out = [0u8; 16];
+            let n = cobs_encode(raw, &mut out).unwrap();
+            assert_eq!(&out[..n], enc);
+            let mut buf = [0u8; 16];
+            buf[..n].copy_from_slice(enc);
+            let m = cobs_decode_in_place(&mut buf, n).unwrap();
+            assert_eq!(&buf[..m], raw);
+        }
+        // 254 non-zero bytes: one 0xFF block, then a final code 0x01.
+        let raw = [0xAAu8; 254];
+        let mut out = [0u8; 300];
+        let n = cobs_encode(&raw, &mut out).unwrap();
+        assert_eq!(n, 256);
+        assert_eq!(out[0], 0xFF);
+        assert_eq!(out[255], 0x01);
+        let m = cobs_decode_in_place(&mut out, n).unwrap();
+        assert_eq!(&out[..m], &raw[..]);
+    }
+
+    #[test]
+    fn largest_message_fits() {
+        let msg = HostMsg::Step {
+            seq: u32::MAX,
+            inputs: worst_inputs(),
+        };
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = encode(&msg, &mut frame).unwrap();
+        assert!(n <= MAX_FRAME_LEN);
+        assert_eq!(frame[n - 1], DELIMITER);
+        assert!(frame[..n - 1].iter().all(|&b| b != 0));
+        let mut out = Outputs::default();
+        out.mode = Mode::Safe;
+        for u in out.units.iter_mut().take(MAX_UNITS) {
+            u.engine_power_w = f32::MAX;
+        }
+        let reply = TargetMsg::Outputs {
+            seq: u32::MAX,
+            outputs: out,
+            step_count: u32::MAX,
+        };
+        assert!(encode(&reply, &mut frame).unwrap() <= MAX_FRAME_LEN);
+    }
+
+    #[test]
+    fn round_trip_and_nan_bits() {
+        let msg = HostMsg::Step {
+            seq: 3,
+            inputs: worst_inputs(),
+        };
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = encode(&msg, &mut frame).unwrap();
+        let mut rx = FrameDecoder::new();
+        let got = feed::<HostMsg>(&mut rx, &frame[..n]);
+        let Some(Ok(HostMsg::Step { seq, inputs })) = got[0] else {
+            panic!("no step decoded: {got:?}");
+        };
+        assert_eq!(seq, 3);
+        assert!(inputs.vehicle_speed_mps.is_nan());
+        assert_eq!(inputs.traction_power_request_w, f32::MIN);
+        assert_eq!(inputs.batteries[3].soc, f32::INFINITY);
+        assert!(!rx.in_frame());
+    }
+
+    #[test]
+    fn every_single_bit_flip_is_rejected() {
+        let msg = HostMsg::Calibrate {
+            seq: 0x0102_0304,
+            iterations: 1000,
+        };
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = encode(&msg, &mut frame).unwrap();
+        for i in 0..n - 1 {
+            for bit in 0..8 {
+                let mut bad = frame;
+                bad[i] ^= 1 << bit;
+                let mut rx = FrameDecoder::new();
+                // A flip may create a zero (splitting the frame) or remove none;
+                // whatever comes out must be an error, never a message.
+                let mut bytes = [0u8; MAX_FRAME_LEN + 1];
+                bytes[..n].copy_from_slice(&bad[..n]);
+                for r in feed::<HostMsg>(&mut rx, &bytes[..n]).into_iter().flatten() {
+                    assert!(r.is_err(), "flip {i}/{bit} accepted: {r:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn truncated_oversized_and_garbage() {
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        encode(&HostMsg::Stats { seq: 1 }, &mut frame).unwrap();
+        let mut rx = FrameDecoder::new();
+        // Truncated: the first two bytes, then a delimiter.
+        let got = feed::<HostMsg>(&mut rx, &[frame[0], frame[1], 0]);
+        assert!(matches!(
+            got[0],
+            Some(Err(LinkError::Truncated | LinkError::Cobs))
+        ));
+        // Cut in the middle of a longer frame: CRC or COBS fails.
+        let n2 = encode(
+            &HostMsg::Step {
+                seq: 1,
+                inputs: worst_inputs(),
+            },
+            &mut frame,
+        )
+        .unwrap();
+        let mut cut = [0u8; MAX_FRAME_LEN];
+        cut[..n2 / 2].copy_from_slice(&frame[..n2 / 2]);
+        cut[n2 / 2] = 0;
+        let got = feed::<HostMsg>(&mut rx, &cut[..=n2 / 2]);
+        assert!(matches!(
+            got[0],
+            Some(Err(LinkError::Crc | LinkError::Cobs))
+        ));
+        // Oversized: MAX_FRAME_LEN non-zero bytes, then a delimiter.
+        let big = [0x55u8; MAX_FRAME_LEN + 1];
+        let got = feed::<HostMsg>(&mut rx, &big);
+        assert!(got[0].is_none());
+        let got = feed::<HostMsg>(&mut rx, &[0]);
+        assert_eq!(got[0], Some(Err(LinkError::Oversized)));
+        // Valid CRC over bytes that are no message: unknown enum tag 9.
+        let body = [9u8, 0, 0, 0, 0];
+        let crc = crc32(&body).to_le_bytes();
+        let mut raw = [0u8; 9];
+        raw[..5].copy_from_slice(&body);
+        raw[5..].copy_from_slice(&crc);
+        let mut enc = [0u8; 16];
+        let m = cobs_encode(&raw, &mut enc).unwrap();
+        enc[m] = 0;
+        let got = feed::<HostMsg>(&mut rx, &enc[..=m]);
+        assert_eq!(got[0], Some(Err(LinkError::Decode)));
+        // Empty frames are ignored; the decoder still works afterwards.
+        let n = encode(&HostMsg::Stats { seq: 2 }, &mut frame).unwrap();
+        let mut bytes = [0u8; 64];
+        bytes[2..2 + n].copy_from_slice(&frame[..n]);
+        let got = feed::<HostMsg>(&mut rx, &bytes[..2 + n]);
+        assert_eq!(got[0], Some(Ok(HostMsg::Stats { seq: 2 })));
+        assert!(got[1].is_none());
+    }
+
+    #[test]
+    fn counters_count_each_kind() {
+        let mut c = LinkCounters::default();
+        for e in [
+            LinkError::Cobs,
+            LinkError::Truncated,
+            LinkError::Crc,
+            LinkError::Decode,
+            LinkError::Oversized,
+            LinkError::OutOfSequence,
+            LinkError::Crc,
+        ] {
+            c.count(e);
+        }
+        assert_eq!(c.rejected(), 7);
+        assert_eq!(c.crc, 2);
+        assert_eq!(c.accepted, 0);
+    }
+}
