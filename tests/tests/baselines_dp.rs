@@ -1,0 +1,205 @@
+//! The generic DP of `pma_host_sim::baselines::dp` against brute-force
+//! enumeration of every control sequence on tiny problems.
+
+use pma_host_sim::baselines::dp::{solve, DpOptions, DpProblem, SocGrid};
+use proptest::prelude::*;
+
+/// A tiny problem whose transitions land exactly on grid points (SOC steps
+/// are multiples of 1/8, exact in binary), so that the interpolated
+/// cost-to-go is exact and DP must equal brute force to rounding.
+#[derive(Debug, Clone)]
+struct Tiny {
+    /// cost[stage][control][grid index], kg; `None` = infeasible.
+    cost: Vec<Vec<Vec<Option<f64>>>>,
+    /// SOC change of each control in grid steps (may leave the grid).
+    delta: Vec<Vec<i32>>,
+    /// Terminal cost per grid index (`inf` = forbidden).
+    terminal: Vec<f64>,
+    grid: SocGrid,
+}
+
+impl Tiny {
+    fn index(&self, soc: f64) -> usize {
+        ((soc - self.grid.min()) / self.grid.step()).round() as usize
+    }
+}
+
+impl DpProblem for Tiny {
+    type Stage = usize;
+    fn stages(&self) -> usize {
+        self.cost.len()
+    }
+    fn stage(&self, k: usize) -> usize {
+        k
+    }
+    fn controls(&self, k: &usize) -> usize {
+        self.cost[*k].len()
+    }
+    fn transition(&self, k: &usize, u: usize, soc: f64) -> Option<(f64, f64)> {
+        let i = self.index(soc);
+        let c = self.cost[*k][u][i]?;
+        Some((c, soc + f64::from(self.delta[*k][u]) * self.grid.step()))
+    }
+    fn terminal_cost(&self, soc: f64) -> f64 {
+        self.terminal[self.index(soc)]
+    }
+}
+
+/// Minimum over all `controls^stages` sequences from grid index `i0`,
+/// leaving the grid = infeasible.
+fn brute_force(p: &Tiny, i0: usize) -> f64 {
+    let n = p.cost.len();
+    let nu: Vec<usize> = p.cost.iter().map(|s| s.len()).collect();
+    let total: usize = nu.iter().product();
+    let mut best = f64::INFINITY;
+    for mut code in 0..total {
+        let mut i = i0 as i64;
+        let mut cost = 0.0;
+        let mut ok = true;
+        for k in 0..n {
+            let u = code % nu[k];
+            code /= nu[k];
+            match p.cost[k][u][i as usize] {
+                Some(c) => cost += c,
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+            i += i64::from(p.delta[k][u]);
+            if i < 0 || i >= p.grid.points() as i64 {
+                ok = false;
+                break;
+            }
+        }
+        if ok {
+            let t = p.terminal[i as usize];
+            if cost + t < best {
+                best = cost + t;
+            }
+        }
+    }
+    best
+}
+
+fn tiny_strategy() -> impl Strategy<Value = Tiny> {
+    // 4..=6 stages, 3..=4 controls, 9-point grid [0, 1] (step 1/8).
+    (4usize..=6, 3usize..=4).prop_flat_map(|(n, nu)| {
+        let pts = 9;
+        (
+            proptest::collection::vec(
+                proptest::collection::vec(
+                    proptest::collection::vec(
+                        prop_oneof![9 => (0.0f64..5.0).prop_map(Some), 1 => Just(None)],
+                        pts,
+                    ),
+                    nu,
+                ),
+                n,
+            ),
+            proptest::collection::vec(proptest::collection::vec(-2i32..=2, nu), n),
+            proptest::collection::vec(prop_oneof![3 => 0.0f64..3.0, 1 => Just(f64::INFINITY)], pts),
+        )
+            .prop_map(move |(cost, delta, terminal)| Tiny {
+                cost,
+                delta,
+                terminal,
+                grid: SocGrid::new(0.0, 1.0, pts).unwrap(),
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// DP's cost-to-go at every start point equals the brute-force optimum,
+    /// and the forward pass realises it.
+    #[test]
+    fn dp_equals_brute_force(p in tiny_strategy(), threads in 1usize..=3) {
+        let sol = solve(&p, p.grid, DpOptions { threads, progress: false }).unwrap();
+        for i0 in 0..p.grid.points() {
+            let bf = brute_force(&p, i0);
+            let s0 = p.grid.value(i0);
+            let j0 = sol.cost_to_go(0, s0);
+            if bf.is_finite() {
+                prop_assert!((j0 - bf).abs() <= 1e-9 * (1.0 + bf), "start {i0}: dp {j0} bf {bf}");
+                let tr = sol.forward(&p, s0).unwrap();
+                prop_assert!((tr.total_cost - bf).abs() <= 1e-9 * (1.0 + bf));
+                prop_assert_eq!(tr.controls.len(), p.cost.len());
+            } else {
+                prop_assert!(j0.is_infinite(), "start {i0}: dp {j0} but no feasible sequence");
+                prop_assert!(sol.forward(&p, s0).is_err());
+            }
+        }
+    }
+}
+
+/// A hand-made case: 4 stages, 3 controls (discharge 1 step for cost 1,
+/// hold for cost 2, charge 1 step for cost 4); terminal constraint end = start.
+/// Any feasible sequence has as many charges as discharges: the optimum is
+/// two discharge + two charge = 10, or four holds = 8 → 8.
+#[test]
+fn hand_case_end_soc_constraint() {
+    let grid = SocGrid::new(0.0, 1.0, 9).unwrap();
+    let n = 4;
+    let p = Tiny {
+        cost: vec![vec![vec![Some(1.0); 9], vec![Some(2.0); 9], vec![Some(4.0); 9]]; n],
+        delta: vec![vec![-1, 0, 1]; n],
+        terminal: (0..9)
+            .map(|i| if i == 4 { 0.0 } else { f64::INFINITY })
+            .collect(),
+        grid,
+    };
+    let sol = solve(
+        &p,
+        grid,
+        DpOptions {
+            threads: 2,
+            progress: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(sol.cost_to_go(0, 0.5), 8.0);
+    let tr = sol.forward(&p, 0.5).unwrap();
+    assert_eq!(tr.controls, vec![1, 1, 1, 1]);
+    assert_eq!(tr.soc, vec![0.5; 5]);
+    // With cheaper charging (cost 2.5 for charge): 1 + 1 + 2.5 + 2.5 = 7 < 8.
+    let mut q = p.clone();
+    for s in &mut q.cost {
+        s[2] = vec![Some(2.5); 9];
+    }
+    let sol = solve(
+        &q,
+        grid,
+        DpOptions {
+            threads: 1,
+            progress: false,
+        },
+    )
+    .unwrap();
+    assert_eq!(sol.cost_to_go(0, 0.5), 7.0);
+    let tr = sol.forward(&q, 0.5).unwrap();
+    assert_eq!(tr.soc.last().copied(), Some(0.5));
+    assert_eq!(tr.total_cost, 7.0);
+    // From the bottom of the grid, discharging leaves the grid: infeasible.
+    assert!(sol.cost_to_go(0, 0.0).is_finite());
+    assert!(sol.cost_to_go(1, 0.0) >= 2.0);
+}
+
+/// Interpolation: exact at grid points, linear between, +inf outside and next
+/// to an infeasible point.
+#[test]
+fn grid_interpolation() {
+    let g = SocGrid::new(0.25, 0.75, 3).unwrap();
+    assert_eq!(g.step(), 0.25);
+    let v = [1.0, 3.0, f64::INFINITY];
+    assert_eq!(g.interpolate(&v, 0.25), 1.0);
+    assert_eq!(g.interpolate(&v, 0.5), 3.0);
+    assert_eq!(g.interpolate(&v, 0.375), 2.0);
+    assert!(g.interpolate(&v, 0.6).is_infinite());
+    assert!(g.interpolate(&v, 0.2).is_infinite());
+    assert!(g.interpolate(&v, 0.8).is_infinite());
+    assert!(g.interpolate(&v, f64::NAN).is_infinite());
+    assert!(SocGrid::new(0.5, 0.4, 3).is_err());
+    assert!(SocGrid::new(0.0, 1.0, 1).is_err());
+    assert!(SocGrid::new(-0.1, 1.0, 5).is_err());
+}
