@@ -9,6 +9,13 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod interp;
+pub mod params;
+mod pma;
 pub mod signals;
+pub mod soc_control;
+pub mod tables;
+
+pub use pma::Pma;
 #[cfg(feature = "serde")]
 pub mod wire;
