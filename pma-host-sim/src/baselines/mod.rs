@@ -8,3 +8,4 @@
 //!   cost-to-go, forward pass), independent of the vehicle.
 
 pub mod dp;
+pub mod equivalence;
