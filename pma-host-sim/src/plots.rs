@@ -1,0 +1,289 @@
+//! SVG plots like the publication's Figs. 9, 10 and 11 (plotters, SVG backend).
+
+use crate::series::Sample;
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+const WIDTH: u32 = 1100;
+const HEIGHT: u32 = 760;
+const FONT: &str = "sans-serif";
+
+/// plotters' errors borrow the backend's type; turn them into one-line messages
+/// naming the file.
+fn err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
+    move |e| anyhow!("cannot draw {}: {e}", path.display())
+}
+
+fn range(values: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * pad_frac).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+fn t_max(series: &[&[Sample]]) -> f64 {
+    series
+        .iter()
+        .flat_map(|s| s.last())
+        .map(|s| s.time_s)
+        .fold(1.0, f64::max)
+}
+
+/// Fig. 9: speed over time for the conventional and the hybrid run (top) and
+/// the altitude profile over time (bottom).
+pub fn fig9(path: &Path, conventional: &[Sample], hybrid: &[Sample]) -> Result<()> {
+    let e = err(path);
+    let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (top, bottom) = root.split_vertically(HEIGHT * 55 / 100);
+    let tmax = t_max(&[conventional, hybrid]);
+    let vmax = conventional
+        .iter()
+        .chain(hybrid)
+        .map(|s| s.speed_limit_mps.max(s.speed_mps) * 3.6)
+        .fold(10.0, f64::max)
+        * 1.08;
+
+    let mut c = ChartBuilder::on(&top)
+        .caption("Fig. 9: velocity, conventional vs hybrid", (FONT, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..tmax, 0.0..vmax)
+        .map_err(&e)?;
+    c.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("speed [km/h]")
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(&e)?;
+    c.draw_series(LineSeries::new(
+        hybrid.iter().map(|s| (s.time_s, s.speed_limit_mps * 3.6)),
+        BLACK.mix(0.35).stroke_width(1),
+    ))
+    .map_err(&e)?
+    .label("speed limit")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.35)));
+    c.draw_series(LineSeries::new(
+        conventional.iter().map(|s| (s.time_s, s.speed_mps * 3.6)),
+        BLUE.stroke_width(2),
+    ))
+    .map_err(&e)?
+    .label("conventional")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    c.draw_series(LineSeries::new(
+        hybrid.iter().map(|s| (s.time_s, s.speed_mps * 3.6)),
+        RED.stroke_width(2),
+    ))
+    .map_err(&e)?
+    .label("hybrid")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    c.configure_series_labels()
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(&e)?;
+
+    let (amin, amax) = range(hybrid.iter().map(|s| s.altitude_m), 0.08);
+    let mut c = ChartBuilder::on(&bottom)
+        .caption("altitude (hybrid run's position over time)", (FONT, 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..tmax, amin..amax)
+        .map_err(&e)?;
+    c.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("altitude [m]")
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(&e)?;
+    c.draw_series(LineSeries::new(
+        hybrid.iter().map(|s| (s.time_s, s.altitude_m)),
+        GREEN.stroke_width(2),
+    ))
+    .map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// Fig. 10: (a) SOC and its target over time; (b) the charge factor ϱ over time.
+pub fn fig10(path: &Path, hybrid: &[Sample]) -> Result<()> {
+    let e = err(path);
+    let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (top, bottom) = root.split_vertically(HEIGHT / 2);
+    let tmax = t_max(&[hybrid]);
+    let (smin, smax) = range(
+        hybrid
+            .iter()
+            .flat_map(|s| [s.soc * 100.0, s.soc_target * 100.0]),
+        0.1,
+    );
+    let mut c = ChartBuilder::on(&top)
+        .caption("Fig. 10a: SOC and its target", (FONT, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..tmax, smin..smax)
+        .map_err(&e)?;
+    c.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("SOC [%]")
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(&e)?;
+    c.draw_series(LineSeries::new(
+        hybrid.iter().map(|s| (s.time_s, s.soc_target * 100.0)),
+        BLACK.stroke_width(1),
+    ))
+    .map_err(&e)?
+    .label("SOC target")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    c.draw_series(LineSeries::new(
+        hybrid.iter().map(|s| (s.time_s, s.soc * 100.0)),
+        RED.stroke_width(2),
+    ))
+    .map_err(&e)?
+    .label("SOC")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    c.configure_series_labels()
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(&e)?;
+
+    let (rmin, rmax) = range(hybrid.iter().filter_map(|s| s.charge_factor), 0.1);
+    let mut c = ChartBuilder::on(&bottom)
+        .caption(
+            "Fig. 10b: energy-cost-equivalent charge factor ϱ",
+            (FONT, 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..tmax, rmin..rmax)
+        .map_err(&e)?;
+    c.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("ϱ [-]")
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(&e)?;
+    c.draw_series(LineSeries::new(
+        hybrid
+            .iter()
+            .filter_map(|s| s.charge_factor.map(|r| (s.time_s, r))),
+        BLUE.stroke_width(2),
+    ))
+    .map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// One bar of a bar chart.
+#[derive(Clone, Debug)]
+pub struct Bar {
+    /// Label under the bar.
+    pub label: String,
+    /// Height, in the chart's unit.
+    pub value: f64,
+    /// Drawn in the second colour (e.g. the publication's figure).
+    pub alternate: bool,
+}
+
+fn bar_chart(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    path: &Path,
+    caption: &str,
+    y_desc: &str,
+    bars: &[Bar],
+) -> Result<()> {
+    let e = err(path);
+    let n = bars.len().max(1);
+    let (lo, hi) = range(
+        bars.iter().map(|b| b.value).chain(std::iter::once(0.0)),
+        0.12,
+    );
+    let lo = lo.min(0.0);
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d((0..n).into_segmented(), lo..hi)
+        .map_err(&e)?;
+    let labels: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
+    let fmt = move |v: &SegmentValue<usize>| match v {
+        SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+            labels.get(*i).cloned().unwrap_or_default()
+        }
+        SegmentValue::Last => String::new(),
+    };
+    c.configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&fmt)
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(&e)?;
+    for (i, b) in bars.iter().enumerate() {
+        let colour = if b.alternate {
+            BLACK.mix(0.45)
+        } else {
+            BLUE.mix(0.8)
+        };
+        c.draw_series(std::iter::once(Rectangle::new(
+            [
+                (SegmentValue::Exact(i), 0.0),
+                (SegmentValue::Exact(i + 1), b.value),
+            ],
+            colour.filled(),
+        )))
+        .map_err(&e)?;
+        let y = if b.value >= 0.0 { b.value } else { 0.0 };
+        c.draw_series(std::iter::once(Text::new(
+            format!("{:.1}", b.value),
+            (SegmentValue::CenterOf(i), y + (hi - lo) * 0.04),
+            (FONT, 15).into_font(),
+        )))
+        .map_err(&e)?;
+    }
+    Ok(())
+}
+
+/// Fig. 11: (a) mode shares during acceleration and cruising, percent;
+/// (b) FC_Cor reductions, ours beside the publication's, percent.
+pub fn fig11(path: &Path, mode_share_pct: &[Bar], reductions_pct: &[Bar]) -> Result<()> {
+    let e = err(path);
+    let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (top, bottom) = root.split_vertically(HEIGHT / 2);
+    bar_chart(
+        &top,
+        path,
+        "Fig. 11a: operation modes during acceleration and cruising (hybrid)",
+        "share [%]",
+        mode_share_pct,
+    )?;
+    bar_chart(
+        &bottom,
+        path,
+        "Fig. 11b: FC_Cor reductions (blue: this simulation, grey: publication)",
+        "reduction [%]",
+        reductions_pct,
+    )?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
