@@ -1,7 +1,9 @@
 //! `cargo xtask …`: the tasks a developer or CI repeats. CI only ever calls
 //! `cargo xtask ci`, so a developer's run and CI's are the same run.
 
+mod bench;
 mod ci;
+mod smoke;
 mod util;
 
 use std::process::ExitCode;
@@ -12,6 +14,9 @@ usage: cargo xtask <task>
 tasks:
   ci        everything CI checks: toolchain setup, fmt, clippy, tests,
             thumbv7em builds, PiL, WCET/size budgets, CLI smoke runs
+  bench     criterion benches of pma-host-sim against their real-time budgets
+            (--no-run: only read the last estimates)
+  smoke     build pma-host-sim and smoke-run every CLI subcommand
   setup     install the thumbv7em-none-eabihf target and qemu-system-arm if missing
 ";
 
@@ -25,6 +30,8 @@ fn main() -> ExitCode {
     let result = match task.as_str() {
         "ci" => ci::run_ci(rest),
         "setup" => ci::setup(),
+        "bench" => bench::run_bench(rest),
+        "smoke" => smoke::run_smoke(rest),
         "help" | "-h" | "--help" => {
             print!("{USAGE}");
             Ok(())

@@ -1,0 +1,167 @@
+//! `cargo xtask smoke`: builds the `pma-host-sim` binary (release) and runs every
+//! subcommand once on the short one-way track, checking exit codes, that the
+//! JSON/CSV/SVG files appear, and that bad input gives a one-line error with a
+//! non-zero exit and no panic message. `pil` is only checked for its `--help`
+//! here (the PiL run itself is its own CI step: it needs QEMU and the firmware).
+
+use crate::util::{cargo, root, run};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const TRACK: &str = "staudenbahn-oneway";
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target"))
+}
+
+/// Runs the binary with `args`; returns stdout. Fails on a non-zero exit.
+fn ok(bin: &Path, args: &[&str]) -> Result<String, String> {
+    eprintln!("    $ pma-host-sim {}", args.join(" "));
+    let out = Command::new(bin)
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "`pma-host-sim {}` failed ({}): {}",
+            args.join(" "),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Runs the binary with bad `args`: it must fail with exactly one line on
+/// stderr starting `error:` and no panic message.
+fn bad(bin: &Path, args: &[&str]) -> Result<(), String> {
+    eprintln!("    $ pma-host-sim {}   (must fail)", args.join(" "));
+    let out = Command::new(bin)
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    if out.status.success() {
+        return Err(format!("`{}` succeeded on bad input", args.join(" ")));
+    }
+    if stderr.contains("panicked") || lines.len() != 1 || !lines[0].starts_with("error:") {
+        return Err(format!(
+            "`{}`: expected a one-line `error: …`, got:\n{stderr}",
+            args.join(" ")
+        ));
+    }
+    eprintln!("      {}", lines[0]);
+    Ok(())
+}
+
+fn exists(path: &Path) -> Result<(), String> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.len() > 0 => Ok(()),
+        _ => Err(format!("expected output {} is missing or empty", path.display())),
+    }
+}
+
+fn contains(path: &Path, needle: &str) -> Result<(), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if text.contains(needle) {
+        Ok(())
+    } else {
+        Err(format!("{} does not contain `{needle}`", path.display()))
+    }
+}
+
+/// Builds the binary and smoke-runs every subcommand.
+pub fn run_smoke(_args: &[String]) -> Result<(), String> {
+    run(
+        "build pma-host-sim (release)",
+        cargo().args(["build", "--release", "-p", "pma-host-sim", "--bin", "pma-host-sim"]),
+    )?;
+    let bin = target_dir().join("release").join("pma-host-sim");
+    let tmp = target_dir().join("smoke");
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let s = |p: &str| tmp.join(p);
+    let sp = |p: &Path| p.to_string_lossy().into_owned();
+    eprintln!("\n==> CLI smoke runs in {}", tmp.display());
+
+    let list = ok(&bin, &["tracks"])?;
+    if !list.contains(TRACK) {
+        return Err(format!("`tracks` does not list {TRACK}:\n{list}"));
+    }
+    let toml = ok(&bin, &["tracks", "--export", TRACK])?;
+    let track_file = s("track.toml");
+    std::fs::write(&track_file, toml).map_err(|e| format!("cannot write track: {e}"))?;
+    ok(&bin, &["vehicles"])?;
+    let vehicle = ok(&bin, &["vehicles", "--export", "vt642-hybrid"])?;
+    let vehicle_file = s("vehicle.toml");
+    std::fs::write(&vehicle_file, vehicle).map_err(|e| format!("cannot write vehicle: {e}"))?;
+    let params = ok(&bin, &["params"])?;
+    let params_file = s("params.toml");
+    std::fs::write(&params_file, params).map_err(|e| format!("cannot write params: {e}"))?;
+
+    // Runs from the exported files, so export and load agree.
+    let run_json = s("run.json");
+    ok(
+        &bin,
+        &[
+            "run",
+            "--strategy",
+            "pma",
+            "--start-stop",
+            "halt",
+            "--track",
+            &sp(&track_file),
+            "--vehicle",
+            &sp(&vehicle_file),
+            "--config",
+            &sp(&params_file),
+            "--json",
+            &sp(&run_json),
+            "--out",
+            &sp(&s("run")),
+        ],
+    )?;
+    contains(&run_json, "\"fc_cor_l\"")?;
+    exists(&s("run").join("pma-halt.csv"))?;
+    for strategy in ["conventional", "rule"] {
+        ok(&bin, &["run", "--strategy", strategy, "--track", TRACK])?;
+    }
+    let cs_json = s("case-study.json");
+    ok(
+        &bin,
+        &[
+            "case-study",
+            "--track",
+            TRACK,
+            "--json",
+            &sp(&cs_json),
+            "--out",
+            &sp(&s("case-study")),
+        ],
+    )?;
+    contains(&cs_json, "\"reduction_hybrid_pct\"")?;
+    for f in ["fig9.svg", "fig10.svg", "fig11.svg", "conventional.csv", "pma-off.csv"] {
+        exists(&s("case-study").join(f))?;
+    }
+    ok(
+        &bin,
+        &["compare", "--track", TRACK, "--json", &sp(&s("compare.json"))],
+    )?;
+    exists(&s("compare.json"))?;
+    ok(&bin, &["pil", "--help"])?;
+
+    bad(&bin, &["run", "--strategy", "fuzzy"])?;
+    bad(&bin, &["run", "--strategy", "pma", "--track", "/nonexistent/track.toml"])?;
+    bad(&bin, &["vehicles", "--export", "no-such-train"])?;
+    let broken = s("broken-params.toml");
+    std::fs::write(&broken, "soc_target = 1.5\n").map_err(|e| format!("cannot write: {e}"))?;
+    bad(
+        &bin,
+        &["run", "--strategy", "pma", "--track", TRACK, "--config", &sp(&broken)],
+    )?;
+    eprintln!("<== CLI smoke runs passed");
+    Ok(())
+}
