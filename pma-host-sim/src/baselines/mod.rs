@@ -7,5 +7,6 @@
 //! * [`dp`]: the generic DP algorithm (backward recursion with interpolated
 //!   cost-to-go, forward pass), independent of the vehicle.
 
+pub mod compare;
 pub mod dp;
 pub mod equivalence;

@@ -1,0 +1,233 @@
+//! The `compare` subcommand: every strategy on one track and train, with the
+//! DP optimum as the yardstick (DESIGN §7).
+//!
+//! Table columns: `fuel_l` (fuel burnt), `fc_cor_l` (corrected fuel, eqs.
+//! 17–19, so that runs ending at different SOC compare fairly), `soc_end`,
+//! and the gap to dp, `100 · (fc_cor_l − fc_cor_l(dp)) / fc_cor_l(dp)` in
+//! percent. `--json` writes [`Comparison`]; `--out DIR` writes
+//! `soc_over_distance.svg`.
+
+use crate::series::Sample;
+use crate::summary::Summary;
+use anyhow::{anyhow, Result};
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One row of the comparison table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompareRow {
+    /// Strategy name.
+    pub strategy: String,
+    /// Fuel burnt, L.
+    pub fuel_l: f64,
+    /// Corrected fuel FC_Cor (eqs. 17–19), L.
+    pub fc_cor_l: f64,
+    /// End SOC, fraction.
+    pub soc_end: f64,
+    /// `fc_cor_l` above dp's, percent (`None` without a dp run).
+    pub gap_to_dp_pct: Option<f64>,
+}
+
+/// What the DP computed, for the report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DpReport {
+    /// DP stages (one per `stage_s`).
+    pub stages: usize,
+    /// Stage length, s.
+    pub stage_s: f64,
+    /// SOC grid points.
+    pub soc_points: usize,
+    /// SOC grid range, fractions.
+    pub soc_range: [f64; 2],
+    /// Control candidates per traction stage.
+    pub candidates: usize,
+    /// Fuel of the DP's own (quasi-static) forward pass, kg.
+    pub predicted_fuel_kg: f64,
+    /// End SOC of the DP's forward pass, fraction.
+    pub predicted_soc_end: f64,
+    /// Wall time of the backward recursion, s.
+    pub backward_s: f64,
+    /// Bytes of the cost-to-go table.
+    pub cost_to_go_bytes: usize,
+}
+
+/// The `compare --json` document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Every run's summary, in the table's order.
+    pub runs: Vec<Summary>,
+    /// The table.
+    pub rows: Vec<CompareRow>,
+    /// Constant ECMS equivalence factor found by the (non-causal) bisection.
+    pub ecms_factor: Option<f64>,
+    /// Every factor the ECMS tuning tried, with its end-SOC error.
+    pub ecms_tuning: Vec<(f64, f64)>,
+    /// The DP's figures.
+    pub dp: Option<DpReport>,
+}
+
+/// Gap of `fc_cor_l` to `dp_fc_cor_l`, percent.
+pub fn gap_pct(fc_cor_l: f64, dp_fc_cor_l: f64) -> f64 {
+    100.0 * (fc_cor_l - dp_fc_cor_l) / dp_fc_cor_l
+}
+
+impl Comparison {
+    /// Builds the table from the runs; the gap refers to the run named `dp`.
+    pub fn new(
+        runs: Vec<Summary>,
+        ecms_factor: Option<f64>,
+        ecms_tuning: Vec<(f64, f64)>,
+        dp: Option<DpReport>,
+    ) -> Self {
+        let dp_fc = runs.iter().find(|r| r.strategy == "dp").map(|r| r.fc_cor_l);
+        let rows = runs
+            .iter()
+            .map(|r| CompareRow {
+                strategy: r.strategy.clone(),
+                fuel_l: r.fuel_l,
+                fc_cor_l: r.fc_cor_l,
+                soc_end: r.soc_end,
+                gap_to_dp_pct: dp_fc.map(|d| gap_pct(r.fc_cor_l, d)),
+            })
+            .collect();
+        Comparison {
+            runs,
+            rows,
+            ecms_factor,
+            ecms_tuning,
+            dp,
+        }
+    }
+
+    /// The row of `strategy`.
+    pub fn row(&self, strategy: &str) -> Option<&CompareRow> {
+        self.rows.iter().find(|r| r.strategy == strategy)
+    }
+
+    /// A copy with every `wall_s` and DP timing zeroed (bit-identical on reruns).
+    pub fn deterministic(&self) -> Comparison {
+        let mut c = self.clone();
+        c.runs = c.runs.iter().map(Summary::deterministic).collect();
+        if let Some(d) = c.dp.as_mut() {
+            d.backward_s = 0.0;
+        }
+        c
+    }
+
+    /// The printed table.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<14} {:>9} {:>9} {:>8} {:>11}",
+            "strategy", "fuel_l", "fc_cor_l", "soc_end", "gap_to_dp_%"
+        );
+        for r in &self.rows {
+            let gap = r
+                .gap_to_dp_pct
+                .map_or_else(|| "-".to_string(), |g| format!("{g:+.2}"));
+            let _ = writeln!(
+                s,
+                "{:<14} {:>9.3} {:>9.3} {:>8.4} {:>11}",
+                r.strategy, r.fuel_l, r.fc_cor_l, r.soc_end, gap
+            );
+        }
+        if let Some(sf) = self.ecms_factor {
+            let _ = writeln!(
+                s,
+                "ecms: constant equivalence factor s = {sf:.4} found by bisection over {} whole journeys \
+                 so that the journey ends at its start SOC (non-causal tuning)",
+                self.ecms_tuning.len()
+            );
+        }
+        if let Some(d) = &self.dp {
+            let _ = writeln!(
+                s,
+                "dp: {} stages of {} s, {} SOC points over [{:.2}, {:.2}], {} candidates; backward pass {:.1} s, \
+                 cost-to-go {:.1} MB; quasi-static forward pass {:.3} kg fuel, end SOC {:.4} (non-causal)",
+                d.stages,
+                d.stage_s,
+                d.soc_points,
+                d.soc_range[0],
+                d.soc_range[1],
+                d.candidates,
+                d.backward_s,
+                d.cost_to_go_bytes as f64 / 1e6,
+                d.predicted_fuel_kg,
+                d.predicted_soc_end
+            );
+        }
+        s
+    }
+}
+
+/// Plots SOC over distance for every `(strategy, samples)` pair (SVG, same
+/// style as the host-sim figures).
+pub fn plot_soc_over_distance(path: &Path, runs: &[(String, Vec<Sample>)]) -> Result<()> {
+    const WIDTH: u32 = 1100;
+    const HEIGHT: u32 = 560;
+    const FONT: &str = "sans-serif";
+    let e = |err: &dyn std::fmt::Display| anyhow!("cannot draw {}: {err}", path.display());
+    let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let xmax = runs
+        .iter()
+        .flat_map(|(_, s)| s.last())
+        .map(|s| s.position_m / 1000.0)
+        .fold(1.0, f64::max);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in runs.iter().flat_map(|(_, s)| s.iter()) {
+        lo = lo.min(s.soc * 100.0);
+        hi = hi.max(s.soc * 100.0);
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 100.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(0.5);
+    let mut c = ChartBuilder::on(&root)
+        .caption("SOC over distance, all strategies", (FONT, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..xmax, (lo - pad)..(hi + pad))
+        .map_err(|x| e(&x))?;
+    c.configure_mesh()
+        .x_desc("distance [km]")
+        .y_desc("SOC [%]")
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(|x| e(&x))?;
+    let palette = [
+        BLUE,
+        RED,
+        GREEN,
+        MAGENTA,
+        CYAN,
+        BLACK,
+        RGBColor(230, 140, 0),
+    ];
+    for (i, (name, samples)) in runs.iter().enumerate() {
+        let color = palette[i % palette.len()];
+        let width = if name == "dp" { 3 } else { 2 };
+        c.draw_series(LineSeries::new(
+            samples
+                .iter()
+                .map(|s| (s.position_m / 1000.0, s.soc * 100.0)),
+            color.stroke_width(width),
+        ))
+        .map_err(|x| e(&x))?
+        .label(name.as_str())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    c.configure_series_labels()
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
