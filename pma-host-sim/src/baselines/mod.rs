@@ -10,3 +10,4 @@
 pub mod compare;
 pub mod dp;
 pub mod equivalence;
+pub mod quasi_static;

@@ -1,0 +1,297 @@
+//! The quasi-static power-unit model of the DP: per stage a bounded list of
+//! candidate splits, each with its fuel mass flow and the battery terminal
+//! power it causes, and a SOC transition through the battery's equivalent
+//! circuit (eqs. 12–16).
+//!
+//! The candidate lists are built from the journey's hybrid speed and demand
+//! profile (see [`super::dp_strategy`]), with the plant's own maps; this
+//! module only knows candidates, the battery and the end-SOC rule, so it is
+//! tested against hand calculations here.
+//!
+//! # SOC transition
+//! For a candidate with battery terminal power `P` (W per battery, positive
+//! discharging) at SOC `s`: `U_OC = U_OC(s)`, `R = R_dis(s)` when `P > 0`
+//! else `R_ch(s)`; `P = (U_OC − R·I)·I` gives
+//! `I = (U_OC − √(U_OC² − 4·R·P)) / (2·R)` (the physical root; no real root =
+//! the battery cannot deliver `P`: infeasible). The current must respect the
+//! stage's limits `−I_ch^max ≤ I ≤ I_dis^max`, and
+//! `s' = s − I·Δt / C` (eq. 16, explicit Euler over the stage; SOC leaving
+//! `[SOC_min, SOC_max]` is infeasible through the grid).
+//!
+//! # End SOC
+//! `J_N(s) = λ·(s_0 − s) + w·|s − s_0|`: the first term is the FC_Cor
+//! correction of eq. (18) (so the DP minimises exactly the reported
+//! `fc_cor`), the second a steep penalty, `w = 2·λ`, that makes ending away
+//! from the start SOC cost at least `λ` per unit SOC more than any correction
+//! could give back: the optimum ends at the start SOC up to the grid
+//! resolution (the forward pass reports the end SOC it reached).
+
+use super::dp::DpProblem;
+use pma_core::signals::Mode;
+
+/// The battery's equivalent circuit as the DP sees it (one battery; with
+/// several identical batteries each carries an equal share).
+pub trait BatteryModel: Sync {
+    /// Open-circuit voltage U_OC at `soc`, V.
+    fn ocv_v(&self, soc: f64) -> f64;
+    /// Internal resistance R_i at `soc`, Ω (`charging`: the charge table).
+    fn resistance_ohm(&self, soc: f64, charging: bool) -> f64;
+    /// Charge capacity C, A·s.
+    fn capacity_as(&self) -> f64;
+}
+
+/// Battery current (A, positive discharging) that delivers terminal power
+/// `p_w` (W, positive discharging) at `soc`; `None` if no real solution.
+pub fn battery_current_a<B: BatteryModel + ?Sized>(b: &B, soc: f64, p_w: f64) -> Option<f64> {
+    let u = b.ocv_v(soc);
+    let r = b.resistance_ohm(soc, p_w < 0.0);
+    if r <= 0.0 {
+        return Some(p_w / u);
+    }
+    let disc = u * u - 4.0 * r * p_w;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    // Numerically stable form of (u - sqrt(disc)) / (2r) = 2p / (u + sqrt(disc)).
+    Some(2.0 * p_w / (u + disc.sqrt()))
+}
+
+/// What a candidate commands (sums over the power units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Split {
+    /// Engine gross brake power, W, summed over the engines (incl. PTO).
+    pub engine_power_w: f64,
+    /// MG mechanical power, W, summed (+ motor, − generator).
+    pub mg_power_w: f64,
+    /// Engines running.
+    pub engine_on: bool,
+    /// Clutches closed.
+    pub clutch_closed: bool,
+    /// Friction-brake power, W, `>= 0`.
+    pub friction_brake_w: f64,
+    /// Operation mode this split is (Table 3).
+    pub mode: Mode,
+}
+
+/// One candidate of a stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// Fuel mass flow of all engines, kg/s.
+    pub fuel_kgps: f64,
+    /// Battery terminal power per battery, W (+ discharging), MG electric
+    /// power plus electric auxiliaries.
+    pub battery_power_w: f64,
+    /// What it commands.
+    pub split: Split,
+}
+
+/// One DP stage: its length, its candidates and the battery current limits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stage {
+    /// Stage length, s.
+    pub dt_s: f64,
+    /// Candidate splits (bounded; empty = no feasible control).
+    pub candidates: Vec<Candidate>,
+    /// Maximum discharge current per battery, A, `>= 0`.
+    pub max_discharge_a: f64,
+    /// Maximum charge current magnitude per battery, A, `>= 0`.
+    pub max_charge_a: f64,
+}
+
+/// The DP problem over a list of quasi-static stages.
+pub struct QsProblem<'a, B: BatteryModel> {
+    /// Stages of the journey.
+    pub stages: &'a [Stage],
+    /// The battery model (one battery).
+    pub battery: &'a B,
+    /// Start SOC = required end SOC, fraction.
+    pub soc_start: f64,
+    /// λ of eq. (19) over all batteries, kg of fuel per unit SOC.
+    pub lambda_kg_per_soc: f64,
+}
+
+impl<B: BatteryModel> QsProblem<'_, B> {
+    /// Stage cost (kg) and next SOC of candidate `c` of `stage` from `soc`.
+    pub fn step(&self, stage: &Stage, c: &Candidate, soc: f64) -> Option<(f64, f64)> {
+        let i = battery_current_a(self.battery, soc, c.battery_power_w)?;
+        if i > stage.max_discharge_a || -i > stage.max_charge_a {
+            return None;
+        }
+        let soc1 = soc - i * stage.dt_s / self.battery.capacity_as();
+        Some((c.fuel_kgps * stage.dt_s, soc1))
+    }
+}
+
+impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
+    type Stage = usize;
+    fn stages(&self) -> usize {
+        self.stages.len()
+    }
+    fn stage(&self, k: usize) -> usize {
+        k
+    }
+    fn controls(&self, k: &usize) -> usize {
+        self.stages[*k].candidates.len()
+    }
+    fn transition(&self, k: &usize, u: usize, soc: f64) -> Option<(f64, f64)> {
+        let st = &self.stages[*k];
+        self.step(st, &st.candidates[u], soc)
+    }
+    fn terminal_cost(&self, soc: f64) -> f64 {
+        let d = soc - self.soc_start;
+        -self.lambda_kg_per_soc * d + 2.0 * self.lambda_kg_per_soc * d.abs()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baselines::dp::{solve, DpOptions, SocGrid};
+
+    /// Constant 600 V, 0.1 Ω discharge / 0.05 Ω charge, 90 A·h.
+    struct Fixed;
+    impl BatteryModel for Fixed {
+        fn ocv_v(&self, _soc: f64) -> f64 {
+            600.0
+        }
+        fn resistance_ohm(&self, _soc: f64, charging: bool) -> f64 {
+            if charging {
+                0.05
+            } else {
+                0.1
+            }
+        }
+        fn capacity_as(&self) -> f64 {
+            90.0 * 3600.0
+        }
+    }
+
+    fn split() -> Split {
+        Split {
+            engine_power_w: 0.0,
+            mg_power_w: 0.0,
+            engine_on: true,
+            clutch_closed: true,
+            friction_brake_w: 0.0,
+            mode: Mode::PureIce,
+        }
+    }
+
+    #[test]
+    fn current_from_power_by_hand() {
+        // 60 kW discharge: 0.1 I² − 600 I + 60000 = 0 → I = (600 − √(360000 − 24000))/0.2
+        // = (600 − 579.655)/0.2 = 101.72 A; check U·I = (600 − 10.172)·101.72 = 60.0 kW.
+        let i = battery_current_a(&Fixed, 0.5, 60e3).unwrap();
+        assert!((i - 101.724_4).abs() < 1e-3, "{i}");
+        assert!(((600.0 - 0.1 * i) * i - 60e3).abs() < 1e-6);
+        // Charging 60 kW with 0.05 Ω: I < 0, |I| < 100 A (terminal voltage above OCV).
+        let i = battery_current_a(&Fixed, 0.5, -60e3).unwrap();
+        assert!(((600.0 - 0.05 * i) * i + 60e3).abs() < 1e-6);
+        assert!(i < -99.0 && i > -100.0, "{i}");
+        // More than U²/4R = 900 kW cannot be delivered.
+        assert!(battery_current_a(&Fixed, 0.5, 901e3).is_none());
+        assert_eq!(battery_current_a(&Fixed, 0.5, 0.0), Some(0.0));
+    }
+
+    #[test]
+    fn transition_limits_and_terminal_cost() {
+        let stages = vec![Stage {
+            dt_s: 10.0,
+            candidates: vec![
+                Candidate {
+                    fuel_kgps: 0.01,
+                    battery_power_w: 60e3,
+                    split: split(),
+                },
+                Candidate {
+                    fuel_kgps: 0.02,
+                    battery_power_w: -60e3,
+                    split: split(),
+                },
+                Candidate {
+                    fuel_kgps: 0.0,
+                    battery_power_w: 200e3,
+                    split: split(),
+                },
+            ],
+            max_discharge_a: 300.0,
+            max_charge_a: 300.0,
+        }];
+        let p = QsProblem {
+            stages: &stages,
+            battery: &Fixed,
+            soc_start: 0.5,
+            lambda_kg_per_soc: 30.0,
+        };
+        let (c, s1) = p.transition(&0, 0, 0.5).unwrap();
+        assert!((c - 0.1).abs() < 1e-12);
+        let i = battery_current_a(&Fixed, 0.5, 60e3).unwrap();
+        assert!((s1 - (0.5 - i * 10.0 / 324_000.0)).abs() < 1e-12);
+        // 200 kW needs ≈ 372 A > 300 A: infeasible.
+        assert!(p.transition(&0, 2, 0.5).is_none());
+        // Terminal cost: 0 at the start SOC, λ per unit above, 3λ per unit below.
+        assert_eq!(p.terminal_cost(0.5), 0.0);
+        assert!((p.terminal_cost(0.51) - 0.3).abs() < 1e-9);
+        assert!((p.terminal_cost(0.49) - 0.9).abs() < 1e-9);
+    }
+
+    /// Charge-sustaining choice on a two-stage problem: discharging in stage 0
+    /// (cheap fuel saving) must be paid back in stage 1 or by the terminal
+    /// penalty; DP finds the cheaper way, equal to the hand calculation.
+    #[test]
+    fn dp_over_quasi_static_stages() {
+        let mk = |fuel_dis, fuel_hold, fuel_chg| Stage {
+            dt_s: 10.0,
+            candidates: vec![
+                Candidate {
+                    fuel_kgps: fuel_dis,
+                    battery_power_w: 60e3,
+                    split: split(),
+                },
+                Candidate {
+                    fuel_kgps: fuel_hold,
+                    battery_power_w: 0.0,
+                    split: split(),
+                },
+                Candidate {
+                    fuel_kgps: fuel_chg,
+                    battery_power_w: -60e3,
+                    split: split(),
+                },
+            ],
+            max_discharge_a: 300.0,
+            max_charge_a: 300.0,
+        };
+        // Stage 0: discharging saves 0.01 kg/s; stage 1: charging costs 0.005 kg/s more.
+        let stages = vec![mk(0.01, 0.02, 0.03), mk(0.01, 0.02, 0.025)];
+        let p = QsProblem {
+            stages: &stages,
+            battery: &Fixed,
+            soc_start: 0.5,
+            lambda_kg_per_soc: 30.0,
+        };
+        let grid = SocGrid::new(0.4, 0.6, 2001).unwrap();
+        let sol = solve(
+            &p,
+            grid,
+            DpOptions {
+                threads: 2,
+                progress: false,
+            },
+        )
+        .unwrap();
+        let tr = sol.forward(&p, 0.5).unwrap();
+        // discharge then charge: 0.1 + 0.25 = 0.35 kg, end SOC = 0.5 − (101.72 − 99.83)·10/C ≈ 0.49994
+        // (charging 60 kW stores less charge than discharging 60 kW takes): terminal 3λ·6e-5 ≈ 0.005 kg.
+        // hold twice: 0.4 kg. So discharge-then-charge wins.
+        assert_eq!(tr.controls, vec![0, 2]);
+        let expect = 0.35 + p.terminal_cost(tr.soc[2]);
+        assert!(
+            (tr.total_cost - expect).abs() < 1e-9,
+            "{} {}",
+            tr.total_cost,
+            expect
+        );
+        assert!(tr.total_cost < 0.4);
+    }
+}
