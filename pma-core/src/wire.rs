@@ -35,7 +35,7 @@
 //! [`FrameDecoder`] implements the receiving side for both directions;
 //! [`encode`] the sending side. Both are allocation-free and cannot panic.
 
-use crate::signals::{Inputs, Outputs};
+use crate::signals::{FaultFlags, Inputs, Mode, Outputs, UnitOutputs};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -268,11 +268,41 @@ pub enum TargetMsg {
         /// Counter difference around the loop, in the unit of the step counter.
         count: u32,
     },
+    /// Debug builds only: the firmware panicked. These safe-state outputs are
+    /// in force; the firmware halts. (Release builds have no panic path.)
+    Panicked {
+        /// The safe-state outputs.
+        outputs: Outputs,
+    },
     /// Answer to [`HostMsg::Shutdown`].
     Bye {
         /// Sequence number of the request.
         seq: u32,
     },
+}
+
+/// The safe state the firmware commands when the link times out or it
+/// panics (debug builds): no traction and no MG torque, engines kept running at
+/// idle with the clutch open (no start/stop surprise), the last gear held, mode
+/// [`Mode::Safe`], flags [`FaultFlags::LINK_TIMEOUT`] and
+/// [`FaultFlags::SAFE_MODE`]. `last` is the last commanded output.
+pub fn link_safe_outputs(last: &Outputs) -> Outputs {
+    let mut out = Outputs {
+        mode: Mode::Safe,
+        drive_event: last.drive_event,
+        faults: FaultFlags(last.faults.0 | FaultFlags::LINK_TIMEOUT | FaultFlags::SAFE_MODE),
+        ..Outputs::default()
+    };
+    for (o, l) in out.units.iter_mut().zip(last.units.iter()) {
+        *o = UnitOutputs {
+            engine_power_w: 0.0,
+            mg_power_w: 0.0,
+            engine_on: true,
+            clutch_closed: false,
+            gear_request: l.gear_request,
+        };
+    }
+    out
 }
 
 /// Why a message could not be encoded.
@@ -363,18 +393,19 @@ fn cobs_decode_in_place(buf: &mut [u8], len: usize) -> Result<usize, LinkError> 
     let mut read = 0usize;
     let mut write = 0usize;
     while read < len {
-        let code = usize::from(buf[read]);
+        let code = usize::from(*buf.get(read).ok_or(LinkError::Cobs)?);
         if code == 0 || read + code > len {
             return Err(LinkError::Cobs);
         }
         read += 1;
         for _ in 1..code {
-            buf[write] = buf[read];
+            let b = *buf.get(read).ok_or(LinkError::Cobs)?;
+            *buf.get_mut(write).ok_or(LinkError::Cobs)? = b;
             write += 1;
             read += 1;
         }
         if code != 0xFF && read < len {
-            buf[write] = 0;
+            *buf.get_mut(write).ok_or(LinkError::Cobs)? = 0;
             write += 1;
         }
     }
@@ -383,16 +414,24 @@ fn cobs_decode_in_place(buf: &mut [u8], len: usize) -> Result<usize, LinkError> 
 
 /// Encodes `msg` as one frame (COBS, CRC, delimiter) into `out`; returns the
 /// frame length, delimiter included.
+///
+/// Written without indexing that could panic (the firmware's release build
+/// proves it has no panic path).
 pub fn encode<T: Serialize>(msg: &T, out: &mut [u8; MAX_FRAME_LEN]) -> Result<usize, EncodeError> {
     let mut payload = [0u8; MAX_PAYLOAD_LEN + CRC_LEN];
     let n = postcard::to_slice(msg, &mut payload[..MAX_PAYLOAD_LEN])
         .map_err(|_| EncodeError::TooLarge)?
         .len();
-    let crc = crc32(&payload[..n]).to_le_bytes();
-    payload[n..n + CRC_LEN].copy_from_slice(&crc);
-    let len = cobs_encode(&payload[..n + CRC_LEN], &mut out[..MAX_FRAME_LEN - 1])
+    let crc = crc32(payload.get(..n).ok_or(EncodeError::TooLarge)?).to_le_bytes();
+    let slot = payload
+        .get_mut(n..n + CRC_LEN)
         .ok_or(EncodeError::TooLarge)?;
-    out[len] = DELIMITER;
+    for (d, s) in slot.iter_mut().zip(crc) {
+        *d = s;
+    }
+    let body = payload.get(..n + CRC_LEN).ok_or(EncodeError::TooLarge)?;
+    let len = cobs_encode(body, &mut out[..MAX_FRAME_LEN - 1]).ok_or(EncodeError::TooLarge)?;
+    *out.get_mut(len).ok_or(EncodeError::TooLarge)? = DELIMITER;
     Ok(len + 1)
 }
 
@@ -401,9 +440,13 @@ fn decode_body<T: DeserializeOwned>(body: &[u8]) -> Result<T, LinkError> {
     if body.len() <= CRC_LEN {
         return Err(LinkError::Truncated);
     }
-    let (msg, crc) = body.split_at(body.len() - CRC_LEN);
+    let (msg, crc) = body
+        .split_at_checked(body.len() - CRC_LEN)
+        .ok_or(LinkError::Truncated)?;
     let mut crc_bytes = [0u8; CRC_LEN];
-    crc_bytes.copy_from_slice(crc);
+    for (d, s) in crc_bytes.iter_mut().zip(crc) {
+        *d = *s;
+    }
     if crc32(msg) != u32::from_le_bytes(crc_bytes) {
         return Err(LinkError::Crc);
     }
@@ -463,11 +506,12 @@ impl FrameDecoder {
     /// frame was rejected; `None` otherwise (and for an empty frame).
     pub fn push<T: DeserializeOwned>(&mut self, byte: u8) -> Option<Result<T, LinkError>> {
         if byte != DELIMITER {
-            if self.len < self.buf.len() - 1 {
-                self.buf[self.len] = byte;
-                self.len += 1;
-            } else {
-                self.overflow = true;
+            match self.buf.get_mut(self.len) {
+                Some(slot) if self.len < MAX_FRAME_LEN - 1 => {
+                    *slot = byte;
+                    self.len += 1;
+                }
+                _ => self.overflow = true,
             }
             return None;
         }
@@ -481,14 +525,18 @@ impl FrameDecoder {
         if len == 0 {
             return None;
         }
-        Some(cobs_decode_in_place(&mut self.buf, len).and_then(|n| decode_body(&self.buf[..n])))
+        Some(
+            cobs_decode_in_place(&mut self.buf, len)
+                .and_then(|n| self.buf.get(..n).ok_or(LinkError::Cobs))
+                .and_then(decode_body),
+        )
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::signals::{Mode, MAX_UNITS};
+    use crate::signals::MAX_UNITS;
 
     fn feed<T: DeserializeOwned>(
         rx: &mut FrameDecoder,
@@ -571,8 +619,10 @@ mod tests {
         assert!(n <= MAX_FRAME_LEN);
         assert_eq!(frame[n - 1], DELIMITER);
         assert!(frame[..n - 1].iter().all(|&b| b != 0));
-        let mut out = Outputs::default();
-        out.mode = Mode::Safe;
+        let mut out = Outputs {
+            mode: Mode::Safe,
+            ..Outputs::default()
+        };
         for u in out.units.iter_mut().take(MAX_UNITS) {
             u.engine_power_w = f32::MAX;
         }
@@ -680,6 +730,29 @@ mod tests {
         let got = feed::<HostMsg>(&mut rx, &bytes[..2 + n]);
         assert_eq!(got[0], Some(Ok(HostMsg::Stats { seq: 2 })));
         assert!(got[1].is_none());
+    }
+
+    #[test]
+    fn safe_outputs_command_no_power() {
+        let mut last = Outputs::default();
+        for (i, u) in last.units.iter_mut().enumerate() {
+            u.engine_power_w = 1.0e5;
+            u.mg_power_w = -5.0e4;
+            u.clutch_closed = true;
+            u.gear_request = i as u8 + 1;
+        }
+        last.friction_brake_power_w = 1.0;
+        let safe = link_safe_outputs(&last);
+        assert_eq!(safe.mode, Mode::Safe);
+        assert!(safe.faults.contains(FaultFlags::LINK_TIMEOUT));
+        assert!(safe.faults.contains(FaultFlags::SAFE_MODE));
+        for (i, u) in safe.units.iter().enumerate() {
+            assert_eq!(u.engine_power_w, 0.0);
+            assert_eq!(u.mg_power_w, 0.0);
+            assert!(u.engine_on && !u.clutch_closed);
+            assert_eq!(usize::from(u.gear_request), i + 1);
+        }
+        assert_eq!(safe.propelling_demand_w, 0.0);
     }
 
     #[test]

@@ -1,0 +1,55 @@
+//! Board glue: what the link and the controller need from a board, behind
+//! embedded-io traits, so another board is a new module, not a new firmware.
+//!
+//! * [`mps2`]: QEMU `mps2-an386` (CMSDK UART0, SysTick counting instructions
+//!   under `-icount shift=0`, defmt over semihosting).
+//! * [`stm32f4`]: NUCLEO-F446RE (USART2 on the ST-LINK virtual COM port,
+//!   DWT CYCCNT, defmt over RTT).
+
+use embedded_io::{Read, ReadReady, Write};
+use pma_core::wire::StepCounter;
+
+#[cfg(feature = "board-mps2")]
+pub mod mps2;
+#[cfg(feature = "board-mps2")]
+pub use mps2::Mps2 as Selected;
+
+#[cfg(feature = "board-stm32f4")]
+pub mod stm32f4;
+#[cfg(feature = "board-stm32f4")]
+pub use stm32f4::Nucleo as Selected;
+
+/// What the firmware needs from a board.
+pub trait Board {
+    /// The serial port of the host link.
+    type Serial: Read + ReadReady + Write;
+
+    /// What [`Board::now`] counts, reported to the host in the hello frame.
+    const COUNTER: StepCounter;
+    /// Counter ticks per second (virtual time under QEMU).
+    const TICK_HZ: u32;
+    /// Mask of the counter's valid bits: [`Board::now`] wraps at `MASK + 1`.
+    const COUNTER_MASK: u32;
+
+    /// The serial port of the host link.
+    fn serial(&mut self) -> &mut Self::Serial;
+
+    /// A free-running up-counter, wrapping at [`Board::COUNTER_MASK`]` + 1`.
+    fn now(&mut self) -> u32;
+
+    /// Ends the program (QEMU: semihosting exit with this status; hardware:
+    /// parks the core).
+    fn exit(&mut self, success: bool) -> !;
+
+    /// A second handle on the serial port, for the panic handler only (debug
+    /// builds). It bypasses the ownership of [`Board::serial`].
+    ///
+    /// # Safety
+    /// Only call it when the owner of the first handle will never run again.
+    unsafe fn steal_serial() -> Self::Serial;
+
+    /// Ticks elapsed from `start` to `end`, taking one wrap into account.
+    fn elapsed(start: u32, end: u32) -> u32 {
+        end.wrapping_sub(start) & Self::COUNTER_MASK
+    }
+}

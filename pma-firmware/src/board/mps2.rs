@@ -1,0 +1,237 @@
+//! QEMU `mps2-an386`: Arm MPS2 FPGA image AN386, a Cortex-M4 with FPU (DESIGN §8).
+//!
+//! * UART0: CMSDK APB UART at `0x4000_4000` (DATA `+0x00`, STATE `+0x04` bit 0
+//!   TX full / bit 1 RX full, CTRL `+0x08` bit 0 TX enable / bit 1 RX enable,
+//!   BAUDDIV `+0x10`, at least 16).
+//! * Step counter: SysTick on the 25 MHz core clock, reload `0xFF_FFFF`, read as
+//!   an up-counter. Under `-icount shift=0` virtual time advances 1 ns per
+//!   instruction, so one tick is 40 instructions (checked by the calibration
+//!   frame, see `tests/tests/pil_link.rs`).
+//! * defmt: a panic-free global logger over semihosting `SYS_WRITE` to the
+//!   host's stdout (QEMU `-semihosting-config enable=on,target=native`).
+
+use super::Board;
+use core::convert::Infallible;
+use core::ptr::{read_volatile, write_volatile};
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::SYST;
+use pma_core::wire::StepCounter;
+
+/// Core (and SysTick, UART) clock of the AN386 image, Hz.
+pub const CORE_HZ: u32 = 25_000_000;
+/// Virtual nanoseconds per instruction with `-icount shift=0`.
+pub const NS_PER_INSTRUCTION: u32 = 1;
+/// Instructions per SysTick tick under `-icount shift=0`.
+pub const INSTRUCTIONS_PER_TICK: u32 = 1_000_000_000 / CORE_HZ / NS_PER_INSTRUCTION;
+
+const UART0_BASE: usize = 0x4000_4000;
+const DATA: usize = 0x00;
+const STATE: usize = 0x04;
+const CTRL: usize = 0x08;
+const BAUDDIV: usize = 0x10;
+const STATE_TX_FULL: u32 = 1 << 0;
+const STATE_RX_FULL: u32 = 1 << 1;
+const CTRL_TX_EN: u32 = 1 << 0;
+const CTRL_RX_EN: u32 = 1 << 1;
+/// 115 200 Bd at 25 MHz (QEMU does not pace the UART; real FPGA boards would).
+const BAUD_DIVISOR: u32 = CORE_HZ / 115_200;
+
+/// The CMSDK APB UART, polled.
+pub struct CmsdkUart {
+    base: usize,
+}
+
+impl CmsdkUart {
+    /// # Safety
+    /// `base` must be the base address of a CMSDK APB UART, and only one handle
+    /// may use it at a time.
+    const unsafe fn at(base: usize) -> Self {
+        Self { base }
+    }
+    fn reg(&self, offset: usize) -> *mut u32 {
+        (self.base + offset) as *mut u32
+    }
+    fn read_reg(&self, offset: usize) -> u32 {
+        // SAFETY: a device register of the UART this handle owns.
+        unsafe { read_volatile(self.reg(offset)) }
+    }
+    fn write_reg(&mut self, offset: usize, value: u32) {
+        // SAFETY: a device register of the UART this handle owns.
+        unsafe { write_volatile(self.reg(offset), value) }
+    }
+    fn init(&mut self) {
+        self.write_reg(BAUDDIV, BAUD_DIVISOR);
+        self.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN);
+    }
+    fn rx_full(&self) -> bool {
+        self.read_reg(STATE) & STATE_RX_FULL != 0
+    }
+}
+
+impl embedded_io::ErrorType for CmsdkUart {
+    type Error = Infallible;
+}
+
+impl embedded_io::ReadReady for CmsdkUart {
+    fn read_ready(&mut self) -> Result<bool, Infallible> {
+        Ok(self.rx_full())
+    }
+}
+
+impl embedded_io::Read for CmsdkUart {
+    /// Blocks until one byte is there, then returns all bytes available now.
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
+        if buf.is_empty() {
+            return Ok(0);
+        }
+        while !self.rx_full() {}
+        let mut n = 0;
+        while n < buf.len() && self.rx_full() {
+            buf[n] = self.read_reg(DATA) as u8;
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+impl embedded_io::Write for CmsdkUart {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        for &b in buf {
+            while self.read_reg(STATE) & STATE_TX_FULL != 0 {}
+            self.write_reg(DATA, u32::from(b));
+        }
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> Result<(), Infallible> {
+        while self.read_reg(STATE) & STATE_TX_FULL != 0 {}
+        Ok(())
+    }
+}
+
+/// The mps2-an386 board.
+pub struct Mps2 {
+    uart: CmsdkUart,
+    syst: SYST,
+}
+
+impl Mps2 {
+    /// Takes the peripherals, starts SysTick and UART0.
+    pub fn init(p: cortex_m::Peripherals) -> Self {
+        let mut syst = p.SYST;
+        syst.disable_interrupt();
+        syst.set_clock_source(SystClkSource::Core);
+        syst.set_reload(0x00FF_FFFF);
+        syst.clear_current();
+        syst.enable_counter();
+        // SAFETY: UART0 of the AN386 image; this is its only handle.
+        let mut uart = unsafe { CmsdkUart::at(UART0_BASE) };
+        uart.init();
+        Self { uart, syst }
+    }
+}
+
+impl Board for Mps2 {
+    type Serial = CmsdkUart;
+    const COUNTER: StepCounter = StepCounter::QemuInstructions {
+        instructions_per_tick: INSTRUCTIONS_PER_TICK,
+    };
+    const TICK_HZ: u32 = CORE_HZ;
+    const COUNTER_MASK: u32 = 0x00FF_FFFF;
+
+    fn serial(&mut self) -> &mut CmsdkUart {
+        &mut self.uart
+    }
+
+    #[inline(always)]
+    fn now(&mut self) -> u32 {
+        let _ = &self.syst;
+        // SysTick counts down from the reload value.
+        Self::COUNTER_MASK - SYST::get_current()
+    }
+
+    fn exit(&mut self, success: bool) -> ! {
+        loop {
+            cortex_m_semihosting::debug::exit(if success {
+                cortex_m_semihosting::debug::EXIT_SUCCESS
+            } else {
+                cortex_m_semihosting::debug::EXIT_FAILURE
+            });
+        }
+    }
+
+    unsafe fn steal_serial() -> CmsdkUart {
+        // SAFETY: the caller guarantees the first handle never runs again.
+        unsafe { CmsdkUart::at(UART0_BASE) }
+    }
+}
+
+/// defmt over semihosting, without the panic paths of `defmt-semihosting`
+/// (a re-entrant log is dropped instead), so the no-panic proof holds.
+mod logger {
+    use core::sync::atomic::{AtomicBool, Ordering};
+
+    #[defmt::global_logger]
+    struct SemihostingLogger;
+
+    static TAKEN: AtomicBool = AtomicBool::new(false);
+    static mut RESTORE: critical_section::RestoreState = critical_section::RestoreState::invalid();
+    static mut ENCODER: defmt::Encoder = defmt::Encoder::new();
+    static mut DROPPED: bool = false;
+
+    /// Semihosting `SYS_WRITE` to the host's stdout (handle 1 under QEMU).
+    fn write(bytes: &[u8]) {
+        if bytes.is_empty() {
+            return;
+        }
+        let args = [1usize, bytes.as_ptr() as usize, bytes.len()];
+        // SAFETY: SYS_WRITE reads `bytes` only; QEMU serves the call.
+        unsafe {
+            cortex_m_semihosting::syscall(cortex_m_semihosting::nr::WRITE, &args);
+        }
+    }
+
+    // SAFETY: acquire/release are paired by defmt; the critical section makes
+    // the statics single-owner between them.
+    unsafe impl defmt::Logger for SemihostingLogger {
+        fn acquire() {
+            // SAFETY: paired with `release` below.
+            let restore = unsafe { critical_section::acquire() };
+            if TAKEN.load(Ordering::Relaxed) {
+                // Re-entrant log (from an exception handler): drop it.
+                // SAFETY: inside the critical section.
+                unsafe { DROPPED = true };
+                // SAFETY: releases what we just acquired.
+                unsafe { critical_section::release(restore) };
+                return;
+            }
+            TAKEN.store(true, Ordering::Relaxed);
+            // SAFETY: inside the critical section, we own the statics.
+            unsafe {
+                RESTORE = restore;
+                (*core::ptr::addr_of_mut!(ENCODER)).start_frame(write);
+            }
+        }
+        unsafe fn flush() {}
+        unsafe fn release() {
+            // SAFETY: `acquire` took the critical section and the statics.
+            unsafe {
+                if DROPPED {
+                    DROPPED = false;
+                    return;
+                }
+                (*core::ptr::addr_of_mut!(ENCODER)).end_frame(write);
+                TAKEN.store(false, Ordering::Relaxed);
+                critical_section::release(RESTORE);
+            }
+        }
+        unsafe fn write(bytes: &[u8]) {
+            // SAFETY: between acquire and release.
+            unsafe {
+                if DROPPED {
+                    return;
+                }
+                (*core::ptr::addr_of_mut!(ENCODER)).write(bytes, write);
+            }
+        }
+    }
+}

@@ -1,0 +1,241 @@
+//! The firmware's side of the host link (DESIGN §8): receive frames, check
+//! them, run the controller on valid in-sequence steps, answer every frame,
+//! and put the outputs in the safe state when the link goes silent.
+//!
+//! Deadline: one [`HostMsg::Step`] is answered within the controller period
+//! `Ts` (10 ms); the step itself is measured by the board's counter
+//! ([`Board::now`]) and reported in the answer.
+
+use crate::board::Board;
+use crate::stack;
+use embedded_io::{Read, ReadReady, Write};
+use pma_core::signals::Outputs;
+use pma_core::wire::{
+    encode, link_safe_outputs, FrameDecoder, HostMsg, LinkCounters, LinkError, TargetMsg,
+    MAX_FRAME_LEN, PROTOCOL_VERSION,
+};
+use pma_core::Pma;
+
+/// Link timeout: no valid frame for this long puts the outputs in the safe
+/// state, ms (virtual time under QEMU: 10 controller periods of 10 ms).
+pub const LINK_TIMEOUT_MS: u32 = 100;
+
+/// Number of candidate splits of the firmware's controller (DESIGN §9 budget
+/// is stated for K = 64).
+pub const K: usize = 64;
+
+/// The link state and the controller it feeds.
+pub struct Link<B: Board> {
+    board: B,
+    pma: Pma<K>,
+    rx: FrameDecoder,
+    counters: LinkCounters,
+    expected_seq: u32,
+    steps: u32,
+    step_count_max: u32,
+    last_outputs: Outputs,
+    /// Ticks since the last valid frame (saturating).
+    silent_ticks: u64,
+    last_now: u32,
+    timed_out: bool,
+}
+
+impl<B: Board> Link<B> {
+    /// Timeout in board ticks.
+    const TIMEOUT_TICKS: u64 = B::TICK_HZ as u64 * LINK_TIMEOUT_MS as u64 / 1000;
+
+    /// A link around `board` and `pma`.
+    pub fn new(mut board: B, pma: Pma<K>) -> Self {
+        let last_now = board.now();
+        Self {
+            board,
+            pma,
+            rx: FrameDecoder::new(),
+            counters: LinkCounters::default(),
+            expected_seq: 0,
+            steps: 0,
+            step_count_max: 0,
+            last_outputs: Outputs::default(),
+            silent_ticks: 0,
+            last_now,
+            timed_out: false,
+        }
+    }
+
+    fn send(&mut self, msg: &TargetMsg) {
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        // Every TargetMsg fits (tested in pma-core's wire tests); an encoding
+        // failure would send nothing, and the host would time out on it.
+        if let Ok(n) = encode(msg, &mut frame) {
+            let serial = self.board.serial();
+            let _ = serial.write_all(frame.get(..n).unwrap_or(&[]));
+            let _ = serial.flush();
+        }
+    }
+
+    fn reject(&mut self, code: LinkError) {
+        self.counters.count(code);
+        defmt::debug!("frame rejected: {}", defmt::Debug2Format(&code));
+        let expected_seq = self.expected_seq;
+        self.send(&TargetMsg::Error { code, expected_seq });
+    }
+
+    /// Advances the silence clock; fires the timeout once per silence.
+    fn tick(&mut self) {
+        let now = self.board.now();
+        let dt = B::elapsed(self.last_now, now);
+        self.last_now = now;
+        self.silent_ticks = self.silent_ticks.saturating_add(u64::from(dt));
+        if !self.timed_out && self.silent_ticks >= Self::TIMEOUT_TICKS {
+            self.timed_out = true;
+            self.counters.timeouts = self.counters.timeouts.wrapping_add(1);
+            let outputs = link_safe_outputs(&self.last_outputs);
+            let silent_us = (self.silent_ticks.saturating_mul(1_000_000) / u64::from(B::TICK_HZ))
+                .min(u64::from(u32::MAX)) as u32;
+            defmt::warn!("link timeout after {} us: safe state", silent_us);
+            let expected_seq = self.expected_seq;
+            self.send(&TargetMsg::Timeout {
+                expected_seq,
+                silent_us,
+                outputs,
+            });
+        }
+    }
+
+    fn valid_frame(&mut self) {
+        self.silent_ticks = 0;
+        self.timed_out = false;
+        self.expected_seq = self.expected_seq.wrapping_add(1);
+        self.counters.accepted = self.counters.accepted.wrapping_add(1);
+    }
+
+    #[inline(never)]
+    fn run_step(&mut self, inputs: &pma_core::signals::Inputs) -> (Outputs, u32) {
+        #[cfg(feature = "deliberate-panic")]
+        {
+            // A panic the optimiser cannot remove: the release build must fail
+            // to link (the no-panic proof), see `cargo xtask firmware`.
+            let table = [1u32, 2, 3];
+            let i = core::hint::black_box(inputs.units[0].gear as usize);
+            core::hint::black_box(table[i]);
+        }
+        let t0 = self.board.now();
+        let outputs = self.pma.step(inputs);
+        let t1 = self.board.now();
+        (outputs, B::elapsed(t0, t1))
+    }
+
+    fn handle(&mut self, msg: HostMsg) {
+        if msg.seq() != self.expected_seq {
+            self.reject(LinkError::OutOfSequence);
+            return;
+        }
+        self.valid_frame();
+        match msg {
+            HostMsg::Step { seq, inputs } => {
+                let (outputs, ticks) = self.run_step(&inputs);
+                let step_count = match B::COUNTER {
+                    pma_core::wire::StepCounter::QemuInstructions {
+                        instructions_per_tick,
+                    } => ticks.saturating_mul(instructions_per_tick),
+                    pma_core::wire::StepCounter::CpuCycles { .. } => ticks,
+                };
+                self.steps = self.steps.wrapping_add(1);
+                self.step_count_max = self.step_count_max.max(step_count);
+                self.last_outputs = outputs;
+                self.send(&TargetMsg::Outputs {
+                    seq,
+                    outputs,
+                    step_count,
+                });
+            }
+            HostMsg::Calibrate { seq, iterations } => {
+                let count = self.calibrate(iterations);
+                self.send(&TargetMsg::Calibration {
+                    seq,
+                    iterations,
+                    count,
+                });
+            }
+            HostMsg::Stats { seq } => {
+                let (stack_high_water_bytes, stack_painted_bytes) = stack::high_water();
+                let counters = self.counters;
+                let (steps, step_count_max) = (self.steps, self.step_count_max);
+                self.send(&TargetMsg::Stats {
+                    seq,
+                    counters,
+                    steps,
+                    step_count_max,
+                    stack_high_water_bytes,
+                    stack_painted_bytes,
+                });
+            }
+            HostMsg::Shutdown { seq } => {
+                defmt::info!("shutdown after {} steps", self.steps);
+                self.send(&TargetMsg::Bye { seq });
+                self.board.exit(true);
+            }
+        }
+    }
+
+    /// Runs `iterations` turns of a two-instruction loop (`subs`, `bne`)
+    /// between two counter reads; returns the counter difference in the unit
+    /// of the step counter.
+    #[inline(never)]
+    fn calibrate(&mut self, iterations: u32) -> u32 {
+        let n = iterations.max(1);
+        let t0 = self.board.now();
+        // SAFETY: register-only loop, no memory or stack access.
+        unsafe {
+            core::arch::asm!(
+                "2:",
+                "subs {0}, {0}, #1",
+                "bne 2b",
+                inout(reg) n => _,
+                options(nomem, nostack),
+            );
+        }
+        let t1 = self.board.now();
+        let ticks = B::elapsed(t0, t1);
+        match B::COUNTER {
+            pma_core::wire::StepCounter::QemuInstructions {
+                instructions_per_tick,
+            } => ticks.saturating_mul(instructions_per_tick),
+            pma_core::wire::StepCounter::CpuCycles { .. } => ticks,
+        }
+    }
+
+    /// Sends the hello frame, then serves the link forever.
+    pub fn run(mut self) -> ! {
+        self.send(&TargetMsg::Hello {
+            version: PROTOCOL_VERSION,
+            candidates: K as u16,
+            counter: B::COUNTER,
+            link_timeout_ms: LINK_TIMEOUT_MS,
+        });
+        defmt::info!(
+            "pma-firmware up: K = {}, link timeout {} ms",
+            K,
+            LINK_TIMEOUT_MS
+        );
+        let mut buf = [0u8; 64];
+        loop {
+            self.tick();
+            if !matches!(self.board.serial().read_ready(), Ok(true)) {
+                continue;
+            }
+            let n = match self.board.serial().read(&mut buf) {
+                Ok(n) => n.min(buf.len()),
+                Err(_) => 0,
+            };
+            for &byte in buf.iter().take(n) {
+                if let Some(r) = self.rx.push::<HostMsg>(byte) {
+                    match r {
+                        Ok(msg) => self.handle(msg),
+                        Err(e) => self.reject(e),
+                    }
+                }
+            }
+        }
+    }
+}
