@@ -9,8 +9,12 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod drive_event;
+pub mod efficiency;
 pub mod interp;
+pub mod modes;
 pub mod params;
+pub mod power_vector;
 mod pma;
 pub mod signals;
 pub mod soc_control;

@@ -35,6 +35,7 @@
 //! [`FrameDecoder`] implements the receiving side for both directions;
 //! [`encode`] the sending side. Both are allocation-free and cannot panic.
 
+use crate::params::Params;
 use crate::signals::{FaultFlags, Inputs, Mode, Outputs, UnitOutputs};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -44,8 +45,8 @@ use serde::{Deserialize, Serialize};
 pub const PROTOCOL_VERSION: u16 = 1;
 
 /// Largest frame on the wire, bytes, including the `0x00` delimiter. The
-/// largest message ([`HostMsg::Step`]) encodes to fewer bytes (tested).
-pub const MAX_FRAME_LEN: usize = 512;
+/// largest messages ([`HostMsg::Configure`], [`HostMsg::Step`]) encode to fewer bytes (tested).
+pub const MAX_FRAME_LEN: usize = 1024;
 
 /// Length of the CRC trailer inside a frame, bytes.
 pub const CRC_LEN: usize = 4;
@@ -67,6 +68,15 @@ pub enum HostMsg {
         seq: u32,
         /// The controller's inputs of this step.
         inputs: Inputs,
+    },
+    /// Replace the controller's parameters: the firmware validates them and,
+    /// when valid, restarts its controller with them (initial state); answered
+    /// with [`TargetMsg::Configured`]. Until then it runs [`Params::vt642`].
+    Configure {
+        /// Sequence number.
+        seq: u32,
+        /// The parameters (validated on the target, as on the host).
+        params: Params,
     },
     /// Run the calibration loop of exactly `2 · iterations` instructions (a
     /// `subs`/`bne` pair per iteration) between two reads of the step counter;
@@ -97,6 +107,7 @@ impl HostMsg {
     pub const fn seq(&self) -> u32 {
         match *self {
             HostMsg::Step { seq, .. }
+            | HostMsg::Configure { seq, .. }
             | HostMsg::Calibrate { seq, .. }
             | HostMsg::Stats { seq }
             | HostMsg::Shutdown { seq } => seq,
@@ -258,6 +269,14 @@ pub enum TargetMsg {
         /// Size of the painted region: a high-water mark equal to it means
         /// "at least this much".
         stack_painted_bytes: u32,
+    },
+    /// Answer to [`HostMsg::Configure`].
+    Configured {
+        /// Sequence number of the request.
+        seq: u32,
+        /// The parameters validated and the controller restarted with them;
+        /// `false`: rejected, the previous controller runs on unchanged.
+        accepted: bool,
     },
     /// Answer to [`HostMsg::Calibrate`].
     Calibration {
@@ -619,6 +638,11 @@ mod tests {
         assert!(n <= MAX_FRAME_LEN);
         assert_eq!(frame[n - 1], DELIMITER);
         assert!(frame[..n - 1].iter().all(|&b| b != 0));
+        let cfg = HostMsg::Configure {
+            seq: u32::MAX,
+            params: Params::vt642(),
+        };
+        assert!(encode(&cfg, &mut frame).unwrap() <= MAX_FRAME_LEN);
         let mut out = Outputs {
             mode: Mode::Safe,
             ..Outputs::default()

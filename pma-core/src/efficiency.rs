@@ -1,0 +1,393 @@
+//! Conversion efficiencies of the power paths: η_ICE from the bsfc (Willans)
+//! map, η_MG in both quadrants from the MG + inverter loss map, η_BAT from
+//! the equivalent circuit (eqs. 12–15) with R_i and U_OC.
+//!
+//! Each component has an "at this operating state" value type
+//! ([`EngineAtSpeed`], [`MgAtSpeed`], [`BatteryAtSoc`]): built once per step
+//! from the quantities that are the same for every candidate (shaft speeds,
+//! SOC), then evaluated per candidate with a handful of multiplications
+//! (DESIGN §9 budget). Free functions give the same numbers in one call.
+//!
+//! Signs (see [`crate::signals`]): mechanical power positive when driving;
+//! battery terminal and internal power positive when discharging.
+//!
+//! # Battery efficiency
+//! Terminal power `P_t = U_OC·I − R_i·I²` (eq. 12 times I). The power drawn
+//! from (positive) or stored into (negative) the cell chemistry is
+//! `P_int = U_OC·I = P_t + R_i·I²` for either sign. Exactly,
+//! `I = 2·P_t / (U_OC + sqrt(U_OC² − 4·R_i·P_t))` ([`BatteryAtSoc::internal_power_exact_w`]).
+//! In the hot loop we use the third-order expansion in `q = R_i·P_t/U_OC²`:
+//! `P_int ≈ P_t·(1 + q + 2q² + 5q³)` (the Catalan series of the square root),
+//! whose relative error is `≈ 14q⁴` (below 1e-5 at the ±300 A limit of the
+//! case study, where |q| ≈ 0.027; tested against the exact solution).
+//! η_BAT = P_t/P_int when discharging, P_int/P_t when charging.
+
+use crate::interp::Uniform1;
+use crate::tables::{
+    CELL_OCV_V, CELL_R_CHARGE_OHM, CELL_R_DISCHARGE_OHM, ENGINE_WILLANS_OFFSET_W,
+    ENGINE_WILLANS_SLOPE, MG_LOSS_W,
+};
+
+/// Lowest shaft speed used to convert MG power into torque, rad/s (avoids
+/// dividing by zero at standstill; the torque then clamps at the map edge).
+pub const MG_MIN_SPEED_RADPS: f32 = 1.0;
+
+/// Fixed-point iterations used to invert the MG loss map.
+pub const MG_INVERSE_ITERATIONS: usize = 6;
+
+/// The engine's Willans line at one speed: `P_fuel = slope·P_b + offset`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EngineAtSpeed {
+    /// Inverse marginal efficiency a, -.
+    pub slope: f32,
+    /// Fuel power at zero brake power b, W.
+    pub offset_w: f32,
+}
+
+impl EngineAtSpeed {
+    /// The Willans line at `speed_radps` (clamped to the map).
+    pub fn new(speed_radps: f32) -> Self {
+        EngineAtSpeed {
+            slope: ENGINE_WILLANS_SLOPE.eval(speed_radps),
+            offset_w: ENGINE_WILLANS_OFFSET_W.eval(speed_radps),
+        }
+    }
+
+    /// Fuel power of one running engine at gross brake power `p_w` (clamped
+    /// at 0 below), W (eq. 24: `P_fuel = P_ICE/η_ICE`).
+    #[inline]
+    pub fn fuel_power_w(&self, p_w: f32) -> f32 {
+        let p = if p_w > 0.0 { p_w } else { 0.0 };
+        self.slope * p + self.offset_w
+    }
+
+    /// η_ICE = P_b / P_fuel at `p_w`, -.
+    pub fn efficiency(&self, p_w: f32) -> f32 {
+        let f = self.fuel_power_w(p_w);
+        if f > 0.0 && p_w > 0.0 {
+            p_w / f
+        } else {
+            0.0
+        }
+    }
+}
+
+/// η_ICE at gross brake power `p_w` (W) and speed (rad/s), -.
+pub fn eta_ice(p_w: f32, speed_radps: f32) -> f32 {
+    EngineAtSpeed::new(speed_radps).efficiency(p_w)
+}
+
+/// Fuel power of one engine at `p_w` (W) and speed (rad/s), W.
+pub fn fuel_power_w(p_w: f32, speed_radps: f32) -> f32 {
+    EngineAtSpeed::new(speed_radps).fuel_power_w(p_w)
+}
+
+/// Brake specific fuel consumption, g/kWh, for a lower heating value in J/kg:
+/// `bsfc = 3.6e9 / (H_u·η)`. Infinite at zero load is reported as `f32::MAX`.
+pub fn bsfc_g_per_kwh(p_w: f32, speed_radps: f32, lhv_jpkg: f32) -> f32 {
+    let eta = eta_ice(p_w, speed_radps);
+    if eta > 0.0 && lhv_jpkg > 0.0 {
+        3.6e9 / (lhv_jpkg * eta)
+    } else {
+        f32::MAX
+    }
+}
+
+/// The MG + inverter loss map at one speed (the row over torque).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MgAtSpeed {
+    row: Uniform1<9>,
+    inv_speed: f32,
+    inv_dt: f32,
+}
+
+impl MgAtSpeed {
+    /// The loss row at `speed_radps` (magnitude used; clamped to the map).
+    pub fn new(speed_radps: f32) -> Self {
+        let w = if speed_radps.is_finite() { libm::fabsf(speed_radps) } else { 0.0 };
+        let w = if w > MG_MIN_SPEED_RADPS { w } else { MG_MIN_SPEED_RADPS };
+        let row = MG_LOSS_W.row_at(w);
+        MgAtSpeed {
+            row,
+            inv_speed: 1.0 / w,
+            inv_dt: 1.0 / row.dx,
+        }
+    }
+
+    /// Electric loss power at mechanical power `p_w` (either sign), W, `> 0`.
+    #[inline]
+    pub fn loss_w(&self, p_w: f32) -> f32 {
+        let t = libm::fabsf(p_w) * self.inv_speed;
+        crate::interp::lerp_uniform(&self.row.y, self.row.x0, self.inv_dt, t)
+    }
+
+    /// Electric power drawn from the DC link at mechanical power `p_w`, W:
+    /// `P + P_loss`. Motor mode (`P > 0`) it equals `P/η_MG`; generator mode
+    /// (`P < 0`) `P·η_MG` (the form of eq. 25 with η on the correct side).
+    #[inline]
+    pub fn electric_power_w(&self, p_w: f32) -> f32 {
+        p_w + self.loss_w(p_w)
+    }
+
+    /// Mechanical power whose electric power is `pe_w`, W (inverse of
+    /// [`MgAtSpeed::electric_power_w`], bounded fixed-point iteration; the
+    /// loss slope is well below 1 so it contracts).
+    pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
+        let mut p = pe_w;
+        let mut i = 0;
+        while i < MG_INVERSE_ITERATIONS {
+            p = pe_w - self.loss_w(p);
+            i += 1;
+        }
+        p
+    }
+
+    /// η_MG at mechanical power `p_w`: motor `P/(P + P_loss)`, generator
+    /// `(|P| − P_loss)/|P|` (0 when the losses exceed the power), -.
+    pub fn efficiency(&self, p_w: f32) -> f32 {
+        let l = self.loss_w(p_w);
+        if p_w > 0.0 {
+            p_w / (p_w + l)
+        } else if p_w < 0.0 {
+            let e = (-p_w - l) / -p_w;
+            if e > 0.0 {
+                e
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        }
+    }
+}
+
+/// η_MG (MG + inverter) at mechanical power `p_w` (W, + motor, − generator)
+/// and speed (rad/s), -.
+pub fn eta_mg(p_w: f32, speed_radps: f32) -> f32 {
+    MgAtSpeed::new(speed_radps).efficiency(p_w)
+}
+
+/// `n` identical MGs sharing a mechanical power equally.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MgGroup {
+    /// The loss map of one MG at the present speed.
+    pub at: MgAtSpeed,
+    /// Number of MGs sharing the power (0: no MG available, electric power 0).
+    pub count: f32,
+    inv_count: f32,
+}
+
+impl MgGroup {
+    /// `count` MGs at `speed_radps`.
+    pub fn new(speed_radps: f32, count: usize) -> Self {
+        let n = count as f32;
+        MgGroup {
+            at: MgAtSpeed::new(speed_radps),
+            count: n,
+            inv_count: if count > 0 { 1.0 / n } else { 0.0 },
+        }
+    }
+
+    /// Total electric power for total mechanical power `p_w`, W (0 with no MG:
+    /// its inverter is off).
+    #[inline]
+    pub fn electric_power_w(&self, p_w: f32) -> f32 {
+        if self.count > 0.0 {
+            p_w + self.count * self.at.loss_w(p_w * self.inv_count)
+        } else {
+            0.0
+        }
+    }
+
+    /// Total mechanical power whose total electric power is `pe_w`, W.
+    pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
+        if self.count > 0.0 {
+            self.count * self.at.mechanical_power_w(pe_w * self.inv_count)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The battery's equivalent circuit at one SOC (eqs. 12–14).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BatteryAtSoc {
+    /// Open-circuit voltage U_OC, V.
+    pub ocv_v: f32,
+    /// Internal resistance when discharging, Ω.
+    pub r_discharge_ohm: f32,
+    /// Internal resistance when charging, Ω.
+    pub r_charge_ohm: f32,
+    inv_ocv2: f32,
+}
+
+impl BatteryAtSoc {
+    /// A pack of `cells_series` cells at `soc` whose tabulated cell resistance
+    /// is multiplied by `resistance_scale` (n_ser·6 A·h/C, see
+    /// [`crate::params::ValidParams::battery_resistance_scale`]), `parallel`
+    /// identical packs in parallel (equal share).
+    pub fn new(soc: f32, cells_series: f32, resistance_scale: f32, parallel: f32) -> Self {
+        let n = if parallel >= 1.0 { parallel } else { 1.0 };
+        let u = cells_series * CELL_OCV_V.eval(soc);
+        Self::from_circuit(
+            u,
+            resistance_scale * CELL_R_DISCHARGE_OHM.eval(soc) / n,
+            resistance_scale * CELL_R_CHARGE_OHM.eval(soc) / n,
+        )
+    }
+
+    /// From explicit circuit values (U_OC > 0 V, R ≥ 0 Ω).
+    pub fn from_circuit(ocv_v: f32, r_discharge_ohm: f32, r_charge_ohm: f32) -> Self {
+        let u = if ocv_v > 1.0 { ocv_v } else { 1.0 };
+        BatteryAtSoc {
+            ocv_v: u,
+            r_discharge_ohm,
+            r_charge_ohm,
+            inv_ocv2: 1.0 / (u * u),
+        }
+    }
+
+    #[inline]
+    fn r(&self, p_t: f32) -> f32 {
+        if p_t >= 0.0 {
+            self.r_discharge_ohm
+        } else {
+            self.r_charge_ohm
+        }
+    }
+
+    /// Internal (chemical) power `U_OC·I` for terminal power `p_t_w`, W, by
+    /// the third-order expansion (module docs).
+    #[inline]
+    pub fn internal_power_w(&self, p_t_w: f32) -> f32 {
+        let q = self.r(p_t_w) * p_t_w * self.inv_ocv2;
+        p_t_w * (1.0 + q * (1.0 + q * (2.0 + 5.0 * q)))
+    }
+
+    /// Internal power by the exact solution of eq. 12, W. Beyond the maximum
+    /// power point the current of the maximum power point is used.
+    pub fn internal_power_exact_w(&self, p_t_w: f32) -> f32 {
+        self.ocv_v * self.current_exact_a(p_t_w)
+    }
+
+    /// Battery current, A (+ discharge), exact solution of `P_t = U_OC·I − R·I²`.
+    pub fn current_exact_a(&self, p_t_w: f32) -> f32 {
+        let r = self.r(p_t_w);
+        let u = self.ocv_v;
+        let d = u * u - 4.0 * r * p_t_w;
+        if d <= 0.0 {
+            return if r > 0.0 { u / (2.0 * r) } else { 0.0 };
+        }
+        2.0 * p_t_w / (u + libm::sqrtf(d))
+    }
+
+    /// Battery current from the expansion, A (+ discharge).
+    #[inline]
+    pub fn current_a(&self, p_t_w: f32) -> f32 {
+        self.internal_power_w(p_t_w) / self.ocv_v
+    }
+
+    /// Terminal power at current `i_a` (+ discharge), W: `U_OC·I − R·I²`.
+    pub fn terminal_power_at_current_w(&self, i_a: f32) -> f32 {
+        let r = if i_a >= 0.0 {
+            self.r_discharge_ohm
+        } else {
+            self.r_charge_ohm
+        };
+        self.ocv_v * i_a - r * i_a * i_a
+    }
+
+    /// Terminal voltage at current `i_a`, V (eq. 12).
+    pub fn terminal_voltage_v(&self, i_a: f32) -> f32 {
+        let r = if i_a >= 0.0 {
+            self.r_discharge_ohm
+        } else {
+            self.r_charge_ohm
+        };
+        self.ocv_v - r * i_a
+    }
+
+    /// η_BAT at terminal power `p_t_w`: `P_t/P_int` discharging,
+    /// `P_int/P_t` charging, 1 at zero power, -.
+    pub fn efficiency(&self, p_t_w: f32) -> f32 {
+        let pi = self.internal_power_w(p_t_w);
+        if p_t_w > 0.0 && pi > 0.0 {
+            p_t_w / pi
+        } else if p_t_w < 0.0 {
+            pi / p_t_w
+        } else {
+            1.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    const RPM: f32 = core::f32::consts::PI / 30.0;
+
+    #[test]
+    fn engine_best_point_matches_fc_ci330() {
+        let e = EngineAtSpeed::new(1800.0 * RPM);
+        // 390/(2.12·390 + 52.95) = 0.44343
+        assert!((e.efficiency(390e3) - 0.44343).abs() < 2e-4);
+        let b = bsfc_g_per_kwh(390e3, 1800.0 * RPM, 42.8e6);
+        assert!((b - 189.7).abs() < 0.3, "{b}");
+        // zero load: fuel = offset, efficiency 0
+        assert!((e.fuel_power_w(0.0) - 52_950.0).abs() < 1.0);
+        assert_eq!(e.efficiency(0.0), 0.0);
+        assert_eq!(bsfc_g_per_kwh(0.0, 1800.0 * RPM, 42.8e6), f32::MAX);
+    }
+
+    #[test]
+    fn mg_quadrants_hand_values() {
+        // 1600 rpm, 100 kW: T = 100e3/167.55 = 596.8 N·m; loss by formula
+        // 800 + 14.264·167.55 + 8.955e-3·596.8² = 3190 + 3190 = 6380 W
+        // (between grid points the map is piecewise linear in T: a little higher).
+        let m = MgAtSpeed::new(1600.0 * RPM);
+        let l = m.loss_w(100e3);
+        assert!(l > 6380.0 && l < 6700.0, "{l}");
+        let eta_m = m.efficiency(100e3);
+        let eta_g = m.efficiency(-100e3);
+        assert!((eta_m - 100e3 / (100e3 + l)).abs() < 1e-6);
+        assert!((eta_g - (100e3 - l) / 100e3).abs() < 1e-6);
+        assert!(eta_g < eta_m && eta_m < 0.945 && eta_m > 0.935);
+        // motor: Pe = P/η; generator: Pe = P·η
+        assert!((m.electric_power_w(100e3) - 100e3 / eta_m).abs() < 0.5);
+        assert!((m.electric_power_w(-100e3) - (-100e3 * eta_g)).abs() < 0.5);
+        // inverse
+        let p = m.mechanical_power_w(-30e3);
+        assert!((m.electric_power_w(p) + 30e3).abs() < 1.0, "{p}");
+        let p = m.mechanical_power_w(250e3);
+        assert!((m.electric_power_w(p) - 250e3).abs() < 1.0, "{p}");
+        assert_eq!(m.efficiency(0.0), 0.0);
+        assert!(eta_mg(50e3, f32::NAN).is_finite());
+    }
+
+    #[test]
+    fn battery_expansion_matches_exact_quadratic() {
+        // 181 cells, 90 A·h, 50 %: U = 669.16 V, R_dis = 181·5.0 mΩ·6/90 = 60.33 mΩ
+        let b = BatteryAtSoc::new(0.5, 181.0, 181.0 * 6.0 / 90.0, 1.0);
+        assert!((b.ocv_v - 669.157).abs() < 0.01);
+        assert!((b.r_discharge_ohm - 0.060_333).abs() < 1e-5);
+        let mut p = -250e3f32;
+        while p <= 250e3 {
+            let a = b.internal_power_w(p);
+            let e = b.internal_power_exact_w(p);
+            assert!((a - e).abs() <= 5e-5 * e.abs() + 1e-3, "{p}: {a} vs {e}");
+            p += 5e3;
+        }
+        // ±300 A: terminal power and back
+        let pt = b.terminal_power_at_current_w(300.0);
+        assert!((b.current_exact_a(pt) - 300.0).abs() < 0.05);
+        assert!((b.current_a(pt) - 300.0).abs() < 0.1);
+        let pt = b.terminal_power_at_current_w(-300.0);
+        assert!((b.current_exact_a(pt) + 300.0).abs() < 0.05);
+        // efficiencies below one both ways, one at zero
+        assert!(b.efficiency(100e3) < 1.0 && b.efficiency(-100e3) < 1.0);
+        assert_eq!(b.efficiency(0.0), 1.0);
+        // discharge loses R·I²: P_int − P_t = R·I²
+        let i = b.current_exact_a(100e3);
+        assert!((b.internal_power_exact_w(100e3) - 100e3 - b.r_discharge_ohm * i * i).abs() < 0.5);
+    }
+}

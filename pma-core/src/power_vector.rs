@@ -1,0 +1,505 @@
+//! Power vector definition (§4.3.1, eqs. 20–22): the propelling demand P_D,
+//! the feasible split range [ψ_min, ψ_max] and the candidate splits.
+//!
+//! # P_D and the PTO
+//! `P_D = P_ICE + P_MG` always (eq. 21), with `P_ICE` the engines' gross
+//! brake power *including* the PTO they carry. With the clutch closed,
+//! `P_D = P_Trac + P_PTO` (the traction at the gearbox input plus the PTO).
+//! With the clutch open (pure electric, recuperation) each engine idles on
+//! its governor carrying only its PTO: `P_ICE = P_PTO` and `P_MG` is the
+//! traction at the gearbox input, so again `P_D = P_Trac + P_PTO`; Table 3's
+//! "0" for P_ICE means "constant". With the engine off (start/stop),
+//! `P_ICE = P_PTO = 0` and `P_D = P_Trac`. The gearbox constraint of eq. (22),
+//! written `P_GR^min ≤ P_D + P_PTO ≤ P_GR^max` in the publication with its
+//! `P_PTO < 0`, is therefore `P_GR^min ≤ P_Trac ≤ P_GR^max` here.
+//!
+//! # ψ_min, ψ_max from the modes
+//! Candidates are parametrised by `P_MG` on `[P_MG^lo, P_MG^hi]` (clutch
+//! closed), `ψ = P_ICE/P_D = 1 − P_MG/P_D`. The hard limits of eq. (22):
+//! `P_PTO ≤ P_ICE ≤ P_ICE^max` (an engine coupled to the drive carries at
+//! least its PTO), `−P_Gen^max ≤ P_MG ≤ P_Mot^max`, and the battery current
+//! limits mapped through the MG loss map to `P_MG` (`Pe_MG + Pe_AUX` within
+//! the terminal power at `I_BAT^max`/`I_BAT^min`). The modes then cut the
+//! interval at the pure-ICE point `P_MG^0` (where `Pe_MG = −Pe_AUX`, battery
+//! power zero): no discharging mode (Combined, Pure Electric) →
+//! `P_MG^hi ≤ P_MG^0` (ψ_min ≥ ψ(Pure ICE)); no Charge mode (SOC ≥ SOC_max,
+//! or acceleration, Table 3) → `P_MG^lo ≥ P_MG^0` (ψ_max ≤ ψ(Pure ICE));
+//! forced charging (SOC-control trigger) → battery terminal power
+//! `≤ −P_chg^min`. So ψ_max follows from the Charge mode (or Pure ICE) and
+//! ψ_min from Combined mode, or from Pure Electric when it is feasible
+//! (clutch open: ψ = P_PTO/P_D, or 0 with the engine off).
+//!
+//! The grid has `K` points with the exact end points; the pure-ICE and pure
+//! electric splits are added as extra candidates when feasible, so at most
+//! `K + 2` candidates are evaluated.
+
+use crate::efficiency::MgGroup;
+
+/// One candidate operating point (totals over all units).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Candidate {
+    /// Engines' gross brake power P_ICE (PTO included), W, `>= 0`.
+    pub p_ice_w: f32,
+    /// MGs' mechanical power P_MG, W (+ motor).
+    pub p_mg_w: f32,
+    /// PTO power the engines carry in this candidate, W.
+    pub pto_w: f32,
+    /// Clutch closed (engine coupled to the drive).
+    pub clutch_closed: bool,
+    /// Engines running.
+    pub engine_on: bool,
+}
+
+impl Candidate {
+    /// Propelling demand P_D = P_ICE + P_MG, W (eq. 21).
+    #[inline]
+    pub fn p_d_w(&self) -> f32 {
+        self.p_ice_w + self.p_mg_w
+    }
+
+    /// Traction at the gearbox input, W: `P_D − P_PTO`.
+    #[inline]
+    pub fn traction_w(&self) -> f32 {
+        self.p_d_w() - self.pto_w
+    }
+
+    /// Split ratio ψ = P_ICE/P_D (eq. 21), 0 when P_D ≤ 1 W.
+    pub fn psi(&self) -> f32 {
+        let d = self.p_d_w();
+        if d > 1.0 {
+            self.p_ice_w / d
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The present limits, summed over the units that take part (eq. 22).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Limits {
+    /// Engines' available gross power P_ICE^max, W, `>= 0`.
+    pub ice_max_w: f32,
+    /// PTO power of the engines when running, W, `>= 0`.
+    pub pto_w: f32,
+    /// Electric auxiliary power on the DC links, W, `>= 0`.
+    pub aux_w: f32,
+    /// MGs' motor limit P_MG^max, W, `>= 0`.
+    pub mg_motor_max_w: f32,
+    /// MGs' generator limit magnitude −P_MG^min, W, `>= 0`.
+    pub mg_generator_max_w: f32,
+    /// Largest total MG electric power the batteries allow (I_BAT^max, after
+    /// the auxiliaries), W.
+    pub mg_electric_max_w: f32,
+    /// Smallest (most negative) total MG electric power the batteries allow
+    /// (I_BAT^min, after the auxiliaries), W.
+    pub mg_electric_min_w: f32,
+    /// Gearbox input limit when driving P_GR^max, W, `>= 0`.
+    pub gearbox_max_w: f32,
+    /// Gearbox input limit when braking P_GR^min, W, `<= 0`.
+    pub gearbox_min_w: f32,
+}
+
+/// What the feasible modes permit.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Permissions {
+    /// A healthy engine is available (Pure ICE feasible).
+    pub engine: bool,
+    /// Discharging splits allowed (Combined).
+    pub discharge: bool,
+    /// Charging splits allowed (Charge).
+    pub charge: bool,
+    /// Pure electric allowed.
+    pub pure_electric: bool,
+    /// Pure electric with the engine off (start/stop "always").
+    pub engine_off_in_pure_electric: bool,
+    /// Forced charging: battery terminal power must be `<= −this`, W (0: none).
+    pub forced_charge_w: f32,
+}
+
+/// The result of the power vector definition.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PowerVector {
+    /// Traction request after the gearbox and feasibility saturation, W.
+    pub traction_w: f32,
+    /// Propelling demand with the clutch closed, P_D = P_Trac + P_PTO, W.
+    pub p_d_w: f32,
+    /// PTO carried by the engines, W.
+    pub pto_w: f32,
+    /// Lower end of the P_MG grid, W (ψ_max end).
+    pub mg_lo_w: f32,
+    /// Upper end of the P_MG grid, W (ψ_min end of the clutch-closed splits).
+    pub mg_hi_w: f32,
+    /// Number of grid points (0: no clutch-closed split is feasible).
+    pub grid_points: usize,
+    /// The pure-ICE split (battery power zero), when feasible.
+    pub pure_ice: Option<Candidate>,
+    /// The pure electric split, when feasible.
+    pub pure_electric: Option<Candidate>,
+    /// The request had to be reduced to fit the limits.
+    pub limited: bool,
+}
+
+impl PowerVector {
+    /// Grid candidate `j` of `grid_points` (exact end points).
+    pub fn grid(&self, j: usize) -> Candidate {
+        let n = self.grid_points;
+        let p_mg = if n <= 1 || j == 0 {
+            self.mg_lo_w
+        } else if j + 1 >= n {
+            self.mg_hi_w
+        } else {
+            self.mg_lo_w + (self.mg_hi_w - self.mg_lo_w) * (j as f32 / (n - 1) as f32)
+        };
+        Candidate {
+            p_ice_w: self.p_d_w - p_mg,
+            p_mg_w: p_mg,
+            pto_w: self.pto_w,
+            clutch_closed: true,
+            engine_on: true,
+        }
+    }
+
+    /// Number of candidates: grid plus the feasible special splits.
+    pub fn len(&self) -> usize {
+        self.grid_points + self.pure_ice.is_some() as usize + self.pure_electric.is_some() as usize
+    }
+
+    /// True when no candidate is feasible.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Candidate `i` in evaluation order: pure electric, pure ICE, then the
+    /// grid from ψ_max to ψ_min. `None` beyond [`PowerVector::len`].
+    pub fn candidate(&self, i: usize) -> Option<Candidate> {
+        let mut i = i;
+        if let Some(c) = self.pure_electric {
+            if i == 0 {
+                return Some(c);
+            }
+            i -= 1;
+        }
+        if let Some(c) = self.pure_ice {
+            if i == 0 {
+                return Some(c);
+            }
+            i -= 1;
+        }
+        if i < self.grid_points {
+            Some(self.grid(i))
+        } else {
+            None
+        }
+    }
+
+    /// ψ_min and ψ_max over the feasible candidates (0, 0 when none). ψ is
+    /// monotone on the grid, so the ends and the special splits suffice.
+    pub fn psi_range(&self) -> (f32, f32) {
+        let mut lo = f32::INFINITY;
+        let mut hi = f32::NEG_INFINITY;
+        let mut take = |c: Candidate| {
+            let p = c.psi();
+            lo = if p < lo { p } else { lo };
+            hi = if p > hi { p } else { hi };
+        };
+        if self.grid_points > 0 {
+            take(self.grid(0));
+            take(self.grid(self.grid_points - 1));
+        }
+        if let Some(c) = self.pure_ice {
+            take(c);
+        }
+        if let Some(c) = self.pure_electric {
+            take(c);
+        }
+        if lo <= hi {
+            (lo, hi)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+#[inline]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+#[inline]
+fn min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Defines the power vector for a driving request (acceleration or cruising)
+/// with `k` grid points. Inputs must be finite (the controller sanitises
+/// them); the result respects every limit in `lim`.
+pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &MgGroup, k: usize) -> PowerVector {
+    let mut limited = false;
+    let mut p_trac = max(traction_request_w, 0.0);
+    if p_trac > lim.gearbox_max_w {
+        p_trac = max(lim.gearbox_max_w, 0.0);
+        limited = true;
+    }
+    let mg_hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
+    let mg_lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
+    let mg_hi_phys = max(mg_hi_phys, min(0.0, mg_lo_phys));
+    // Pure-ICE point: the MGs generate exactly the auxiliaries (battery 0).
+    let p_mg_ice = if mg.count > 0.0 { mg.mechanical_power_w(-lim.aux_w) } else { 0.0 };
+
+    let mut pv = PowerVector {
+        pto_w: lim.pto_w,
+        ..PowerVector::default()
+    };
+
+    if !perm.engine {
+        // Electric only (no engine): pure electric up to the MG/battery limit.
+        let hi = if perm.pure_electric { max(mg_hi_phys, 0.0) } else { 0.0 };
+        if p_trac > hi {
+            p_trac = hi;
+            limited = true;
+        }
+        pv.traction_w = p_trac;
+        pv.pto_w = 0.0;
+        pv.p_d_w = p_trac;
+        pv.pure_electric = Some(Candidate {
+            p_ice_w: 0.0,
+            p_mg_w: p_trac,
+            pto_w: 0.0,
+            clutch_closed: false,
+            engine_on: false,
+        });
+        pv.limited = limited;
+        return pv;
+    }
+
+    // Soft (mode) limits on P_MG.
+    let mut lo = mg_lo_phys;
+    let mut hi = mg_hi_phys;
+    if !perm.charge {
+        lo = max(lo, p_mg_ice);
+    }
+    if !perm.discharge {
+        hi = min(hi, p_mg_ice);
+    }
+    if perm.charge && perm.forced_charge_w > 0.0 {
+        hi = min(hi, mg.mechanical_power_w(-lim.aux_w - perm.forced_charge_w));
+        if hi < lo {
+            // Cannot charge that much: charge as much as the limits allow.
+            hi = lo;
+        }
+    }
+    if lo > hi {
+        let p = min(max(p_mg_ice, mg_lo_phys), mg_hi_phys);
+        lo = p;
+        hi = p;
+    }
+    // Engine limits: P_PTO ≤ P_D − P_MG ≤ P_ICE^max.
+    let ice_max = max(lim.ice_max_w, 0.0);
+    if p_trac + lim.pto_w - ice_max > hi {
+        p_trac = max(ice_max - lim.pto_w + hi, 0.0);
+        limited = true;
+    }
+    let p_d = p_trac + lim.pto_w;
+    lo = max(lo, p_d - ice_max);
+    hi = min(hi, p_trac);
+    if lo > hi {
+        lo = hi;
+    }
+    pv.traction_w = p_trac;
+    pv.p_d_w = p_d;
+    pv.mg_lo_w = lo;
+    pv.mg_hi_w = hi;
+    pv.grid_points = if k >= 2 { k } else { 1 };
+    if p_mg_ice >= lo && p_mg_ice <= hi {
+        pv.pure_ice = Some(Candidate {
+            p_ice_w: p_d - p_mg_ice,
+            p_mg_w: p_mg_ice,
+            pto_w: lim.pto_w,
+            clutch_closed: true,
+            engine_on: true,
+        });
+    }
+    if perm.pure_electric && perm.discharge && p_trac <= mg_hi_phys && perm.forced_charge_w <= 0.0 {
+        let off = perm.engine_off_in_pure_electric;
+        let pto = if off { 0.0 } else { lim.pto_w };
+        // With the clutch open the engine carries only its PTO.
+        if pto <= ice_max || off {
+            pv.pure_electric = Some(Candidate {
+                p_ice_w: pto,
+                p_mg_w: p_trac,
+                pto_w: pto,
+                clutch_closed: false,
+                engine_on: !off,
+            });
+        }
+    }
+    pv.limited = limited;
+    pv
+}
+
+/// Rule-based recuperation (deceleration, Table 3): clutch open, engines
+/// idle carrying their PTO (or stay off), the MGs brake as much as their
+/// generator limit and the battery charge limit allow (only the auxiliaries'
+/// share when charging is forbidden). Returns the candidate and the friction
+/// brake power (W, `>= 0`) that takes the rest of the request.
+pub fn recuperation(
+    traction_request_w: f32,
+    lim: &Limits,
+    charge_ok: bool,
+    electric: bool,
+    engine_on: bool,
+    mg: &MgGroup,
+) -> (Candidate, f32) {
+    let req = max(min(traction_request_w, 0.0), min(lim.gearbox_min_w, 0.0));
+    let friction_extra = min(traction_request_w, 0.0) - req; // beyond the gearbox: friction
+    let mut p = 0.0;
+    if electric && mg.count > 0.0 {
+        let lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
+        let hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
+        let mut lo = lo_phys;
+        if !charge_ok {
+            lo = max(lo, mg.mechanical_power_w(-lim.aux_w));
+        }
+        p = max(req, lo);
+        p = min(p, min(hi_phys, 0.0));
+        // Never brake harder than requested, never drive while braking.
+        p = min(max(p, req), 0.0);
+    }
+    let pto = if engine_on { lim.pto_w } else { 0.0 };
+    let c = Candidate {
+        p_ice_w: min(pto, max(lim.ice_max_w, pto)),
+        p_mg_w: p,
+        pto_w: pto,
+        clutch_closed: false,
+        engine_on,
+    };
+    (c, max(p - req, 0.0) - friction_extra)
+}
+
+/// Rule-based halt candidates (Table 3). `charge_w` is the battery charging
+/// power wanted at the terminal (0 for normal halt). Clutch closed, gear in
+/// neutral: the engine drives the MGs, which supply the auxiliaries (and
+/// charge). Engine limited to `P_ICE^max`, MGs and battery to their limits.
+pub fn halt(lim: &Limits, charge_w: f32, electric: bool, mg: &MgGroup) -> Candidate {
+    let mut p = 0.0;
+    if electric && mg.count > 0.0 {
+        let lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
+        let hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
+        p = mg.mechanical_power_w(-lim.aux_w - max(charge_w, 0.0));
+        // engine limit: P_ICE = P_PTO − P_MG ≤ P_ICE^max
+        p = max(p, lim.pto_w - max(lim.ice_max_w, lim.pto_w));
+        p = max(p, lo_phys);
+        p = min(p, min(hi_phys, 0.0));
+    }
+    Candidate {
+        p_ice_w: lim.pto_w - p,
+        p_mg_w: p,
+        pto_w: lim.pto_w,
+        clutch_closed: true,
+        engine_on: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lim() -> Limits {
+        Limits {
+            ice_max_w: 780e3,
+            pto_w: 20e3,
+            aux_w: 30e3,
+            mg_motor_max_w: 600e3,
+            mg_generator_max_w: 600e3,
+            mg_electric_max_w: 370e3,
+            mg_electric_min_w: -430e3,
+            gearbox_max_w: 1.2e6,
+            gearbox_min_w: -1.2e6,
+        }
+    }
+    fn perm() -> Permissions {
+        Permissions {
+            engine: true,
+            discharge: true,
+            charge: true,
+            pure_electric: true,
+            engine_off_in_pure_electric: false,
+            forced_charge_w: 0.0,
+        }
+    }
+    const W: f32 = 1600.0 * core::f32::consts::PI / 30.0;
+
+    #[test]
+    fn bounds_follow_eq22_and_modes() {
+        let mg = MgGroup::new(W, 2);
+        let l = lim();
+        let pv = define(200e3, &l, &perm(), &mg, 8);
+        assert_eq!(pv.p_d_w, 220e3);
+        // P_MG ≤ P_Trac (P_ICE ≥ P_PTO); P_MG ≥ battery charge limit in mechanical terms
+        assert_eq!(pv.mg_hi_w, 200e3);
+        assert!((mg.electric_power_w(pv.mg_lo_w) - l.mg_electric_min_w).abs() < 5.0);
+        let pe = pv.pure_electric.unwrap();
+        assert_eq!((pe.p_ice_w, pe.p_mg_w, pe.clutch_closed), (20e3, 200e3, false));
+        let pi = pv.pure_ice.unwrap();
+        assert!((mg.electric_power_w(pi.p_mg_w) + 30e3).abs() < 1.0);
+        for i in 0..pv.len() {
+            let c = pv.candidate(i).unwrap();
+            assert!((c.p_d_w() - 220e3).abs() < 0.5);
+            assert!(c.p_ice_w >= 20e3 - 0.5 && c.p_ice_w <= 780e3 + 0.5);
+        }
+        assert_eq!(pv.len(), 10);
+        // exact grid ends
+        assert_eq!(pv.grid(0).p_mg_w, pv.mg_lo_w);
+        assert_eq!(pv.grid(7).p_mg_w, pv.mg_hi_w);
+        // no charge → ψ_max at pure ICE; no discharge → ψ_min at pure ICE
+        let pv = define(200e3, &l, &Permissions { charge: false, ..perm() }, &mg, 8);
+        assert_eq!(pv.mg_lo_w, pi.p_mg_w);
+        let pv = define(200e3, &l, &Permissions { discharge: false, ..perm() }, &mg, 8);
+        assert_eq!(pv.mg_hi_w, pi.p_mg_w);
+        assert!(pv.pure_electric.is_none());
+        let (psi_min, psi_max) = pv.psi_range();
+        assert!((psi_min - pi.psi()).abs() < 1e-6 && psi_max > 1.0);
+    }
+
+    #[test]
+    fn demand_beyond_limits_is_saturated() {
+        let mg = MgGroup::new(W, 2);
+        let l = lim();
+        let pv = define(5e6, &l, &perm(), &mg, 8);
+        assert!(pv.limited);
+        // gearbox 1.2 MW → engine 780 kW + MG up to its battery-limited power
+        let hi = mg.mechanical_power_w(l.mg_electric_max_w);
+        assert!((pv.traction_w - (780e3 - 20e3 + hi)).abs() < 1.0);
+        assert!(pv.pure_electric.is_none(), "battery cannot deliver it");
+        assert_eq!(pv.grid_points, 8);
+        assert!((pv.mg_lo_w - pv.mg_hi_w).abs() < 1.0);
+    }
+
+    #[test]
+    fn recuperation_and_halt_rules() {
+        let mg = MgGroup::new(W, 2);
+        let l = lim();
+        let (c, fr) = recuperation(-800e3, &l, true, true, true, &mg);
+        let lo = mg.mechanical_power_w(l.mg_electric_min_w);
+        assert!((c.p_mg_w - lo).abs() < 1.0);
+        assert!((fr - (c.p_mg_w + 800e3)).abs() < 1.0);
+        assert_eq!(c.p_ice_w, 20e3);
+        let (c, fr) = recuperation(-800e3, &l, false, true, true, &mg);
+        assert!((mg.electric_power_w(c.p_mg_w) + 30e3).abs() < 1.0, "only the auxiliaries");
+        assert!(fr > 0.0);
+        let (c, fr) = recuperation(-800e3, &l, true, false, true, &mg);
+        assert_eq!((c.p_mg_w, fr), (0.0, 800e3));
+        let h = halt(&l, 0.0, true, &mg);
+        assert!((mg.electric_power_w(h.p_mg_w) + 30e3).abs() < 1.0);
+        assert!((h.p_d_w() - 20e3).abs() < 0.01);
+        let h = halt(&l, 100e3, true, &mg);
+        assert!((mg.electric_power_w(h.p_mg_w) + 130e3).abs() < 1.0);
+    }
+}
