@@ -9,6 +9,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod charge_factor;
 pub mod drive_event;
 pub mod efficiency;
 pub mod interp;
@@ -18,6 +19,7 @@ pub mod power_vector;
 mod pma;
 pub mod signals;
 pub mod soc_control;
+pub mod split;
 pub mod tables;
 
 pub use pma::Pma;

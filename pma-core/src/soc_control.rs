@@ -1,5 +1,28 @@
-//! SOC control (eqs. 32–34): recuperation prediction, F_Rec adaptation and
-//! the charge-trigger state machine.
+//! SOC control (§4.3.4, eqs. 32–34): recuperation prediction, F_Rec
+//! adaptation and the charge-trigger state machine.
+//!
+//! * **Brake trajectory**: the hybrid drive strategy brakes at a constant
+//!   power P_b at the wheel (§2.2). With the driving resistance of eq. (1) on
+//!   a flat track, `k_rot·m·v·dv/dt = −(P_b + F_res(v)·v)`, so the time to stop
+//!   from `v` is `t_Rec(v) = ∫_0^v k_rot·m·u / (P_b + F_res(u)·u) du`. It is
+//!   tabulated once at start ([`BrakePrediction`], 16 points over
+//!   `0..=v_max`, 16 midpoint sub-steps per interval) and interpolated per step.
+//! * **Prediction** (32): `SOC_Rec^calc = F_Rec · t_Rec(v) · Pe_Rec^mean / E_BAT^100`.
+//! * **Adaptation** (33, 34): when a deceleration that began while moving
+//!   ends at a halt, `dF = SOC_Rec / SOC_Rec^base − F_Rec`, clamped to
+//!   ±0.15, `F_Rec += dF`. `SOC_Rec^base` is the prediction made at the start
+//!   of the braking *without* the correction factor: with the corrected
+//!   value in the denominator the unclamped update would not converge to the
+//!   factor that makes the prediction exact (our reading of eq. 33).
+//!   F_Rec is kept in `[F_REC_MIN, F_REC_MAX]`. A braking interrupted by an
+//!   acceleration is discarded.
+//! * **Trigger** (finite-state machine): `Idle → Charging` when
+//!   `SOC < SOC_Trg − SOC_Rec^calc − band`, `Charging → Idle` when
+//!   `SOC ≥ SOC_Trg − SOC_Rec^calc` (the publication's "until" condition).
+
+use crate::interp::Uniform1;
+use crate::params::Params;
+use crate::signals::DriveEvent;
 
 /// Bound of the adaptation step dF_Rec (eq. 34).
 pub const DF_REC_MAX: f32 = 0.15;
@@ -7,3 +30,267 @@ pub const DF_REC_MAX: f32 = 0.15;
 pub const F_REC_MIN: f32 = 0.1;
 /// Highest F_Rec the adaptation may reach (our sanity bound).
 pub const F_REC_MAX: f32 = 3.0;
+/// Points of the t_Rec(v) table.
+pub const BRAKE_TABLE_POINTS: usize = 16;
+/// Midpoint sub-steps per table interval when building it.
+pub const BRAKE_SUBSTEPS: usize = 16;
+/// Smallest base prediction that is used to adapt F_Rec, fraction.
+pub const MIN_PREDICTION_FOR_ADAPTATION: f32 = 1e-4;
+
+/// t_Rec(v): time to brake to a halt at the strategy's constant brake power.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrakePrediction {
+    /// Table of t_Rec, s, over speed, m/s.
+    pub table: Uniform1<BRAKE_TABLE_POINTS>,
+}
+
+impl BrakePrediction {
+    /// Integrates the brake trajectory for the parameters (bounded loops).
+    pub fn new(p: &Params) -> Self {
+        let model = crate::drive_event::VehicleModel::new(p);
+        let dv = p.max_speed_mps / (BRAKE_TABLE_POINTS - 1) as f32;
+        let h = dv / BRAKE_SUBSTEPS as f32;
+        let mut y = [0.0f32; BRAKE_TABLE_POINTS];
+        let mut t = 0.0f32;
+        let mut i = 1;
+        while i < BRAKE_TABLE_POINTS {
+            let mut j = 0;
+            while j < BRAKE_SUBSTEPS {
+                let u = ((i - 1) * BRAKE_SUBSTEPS + j) as f32 * h + 0.5 * h;
+                t += model.effective_mass_kg * u / (p.recuperation_brake_power_w + model.resistance_n(u) * u) * h;
+                j += 1;
+            }
+            y[i] = t;
+            i += 1;
+        }
+        BrakePrediction {
+            table: Uniform1 { x0: 0.0, dx: dv, y },
+        }
+    }
+
+    /// t_Rec at `v_mps`, s.
+    pub fn time_s(&self, v_mps: f32) -> f32 {
+        self.table.eval(v_mps)
+    }
+}
+
+/// State of the charge trigger.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TriggerState {
+    /// No charging requested.
+    #[default]
+    Idle,
+    /// Charge Mode requested.
+    Charging,
+}
+
+/// Outputs of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SocControlOut {
+    /// SOC_Rec^calc (with F_Rec), fraction.
+    pub soc_rec_calc: f32,
+    /// F_Rec.
+    pub f_rec: f32,
+    /// Charge trigger set.
+    pub trigger: bool,
+}
+
+/// The SOC control function block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SocControl {
+    /// Enabled.
+    pub enabled: bool,
+    /// SOC_Trg.
+    pub soc_target: f32,
+    /// Trigger band.
+    pub band: f32,
+    /// Pe_Rec^mean / E_BAT^100 (total), 1/s.
+    pub rate_per_s: f32,
+    /// Brake trajectory.
+    pub brake: BrakePrediction,
+    /// F_Rec.
+    pub f_rec: f32,
+    /// Trigger state.
+    pub state: TriggerState,
+    /// A braking to a halt is being observed.
+    pub observing: bool,
+    /// SOC at its start.
+    pub soc_at_brake_start: f32,
+    /// Uncorrected prediction at its start.
+    pub base_at_brake_start: f32,
+    prev_event: DriveEvent,
+}
+
+impl SocControl {
+    /// `energy_100_total_j`: E_BAT^100 of all batteries together, J.
+    pub fn new(p: &Params, energy_100_total_j: f32) -> Self {
+        SocControl {
+            enabled: p.soc_control,
+            soc_target: p.soc_target,
+            band: p.soc_trigger_band,
+            rate_per_s: if energy_100_total_j > 0.0 {
+                p.recuperation_power_mean_w / energy_100_total_j
+            } else {
+                0.0
+            },
+            brake: BrakePrediction::new(p),
+            f_rec: p.f_rec_initial,
+            state: TriggerState::Idle,
+            observing: false,
+            soc_at_brake_start: 0.0,
+            base_at_brake_start: 0.0,
+            prev_event: DriveEvent::Halt,
+        }
+    }
+
+    /// Uncorrected prediction t_Rec(v)·Pe_Rec^mean/E_BAT^100, fraction.
+    pub fn base_prediction(&self, v_mps: f32) -> f32 {
+        self.brake.time_s(v_mps) * self.rate_per_s
+    }
+
+    /// eq. (33)/(34): adapts F_Rec with the observed `soc_rec` against the
+    /// uncorrected prediction `base`. Returns the clamped dF.
+    pub fn adapt(&mut self, soc_rec: f32, base: f32) -> f32 {
+        if !(base > MIN_PREDICTION_FOR_ADAPTATION) || !soc_rec.is_finite() {
+            return 0.0;
+        }
+        let mut d = soc_rec / base - self.f_rec;
+        d = d.clamp(-DF_REC_MAX, DF_REC_MAX);
+        let f = (self.f_rec + d).clamp(F_REC_MIN, F_REC_MAX);
+        let d = f - self.f_rec;
+        self.f_rec = f;
+        d
+    }
+
+    /// One step with the drive event, speed and SOC (finite).
+    pub fn update(&mut self, event: DriveEvent, v_mps: f32, soc: f32) -> SocControlOut {
+        let base = self.base_prediction(v_mps);
+        // F_Rec adaptation at the end of each braking to a halt.
+        match event {
+            DriveEvent::Deceleration => {
+                if !self.observing && self.prev_event != DriveEvent::Halt {
+                    self.observing = true;
+                    self.soc_at_brake_start = soc;
+                    self.base_at_brake_start = base;
+                }
+            }
+            DriveEvent::Acceleration => self.observing = false,
+            DriveEvent::Halt => {
+                if self.observing {
+                    let rec = soc - self.soc_at_brake_start;
+                    let b = self.base_at_brake_start;
+                    self.adapt(rec, b);
+                    self.observing = false;
+                }
+            }
+            DriveEvent::Cruising => {}
+        }
+        self.prev_event = event;
+        let calc = self.f_rec * base;
+        let threshold = self.soc_target - calc;
+        if !self.enabled {
+            self.state = TriggerState::Idle;
+        } else {
+            self.state = match self.state {
+                TriggerState::Idle if soc < threshold - self.band => TriggerState::Charging,
+                TriggerState::Charging if soc >= threshold => TriggerState::Idle,
+                s => s,
+            };
+        }
+        SocControlOut {
+            soc_rec_calc: calc,
+            f_rec: self.f_rec,
+            trigger: self.state == TriggerState::Charging,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brake_time_hand_value() {
+        // Without resistance t = k·m·v²/(2·P_b): at 20 m/s 89 640·400/800 000 = 44.82 s.
+        // With it, ∫_0^20 k·m·u/(P_b + 813.95·u + 5.184·u³) du = 42.0019 s
+        // (quadrature with 10^5 midpoints, done offline); 20 m/s is a grid point.
+        let p = Params::vt642();
+        let b = BrakePrediction::new(&p);
+        let t = b.time_s(20.0);
+        assert!((t - 42.0019).abs() < 0.01, "{t}");
+        let mut q = p;
+        q.drag_coeff = 0.0;
+        q.rolling_resistance_coeff = 0.0;
+        let t0 = BrakePrediction::new(&q).time_s(20.0);
+        assert!((t0 - 44.82).abs() < 0.01, "{t0}");
+        assert_eq!(b.time_s(0.0), 0.0);
+        assert!(b.time_s(100.0) == b.time_s(p.max_speed_mps));
+    }
+
+    #[test]
+    fn prediction_eq32_by_hand() {
+        let p = Params::vt642();
+        // E_100 total 400 MJ, Pe_mean 300 kW: rate 7.5e-4 /s
+        let c = SocControl::new(&p, 400e6);
+        let t = c.brake.time_s(20.0);
+        assert!((c.base_prediction(20.0) - t * 7.5e-4).abs() < 1e-7);
+    }
+
+    #[test]
+    fn adaptation_is_clamped_to_015() {
+        let p = Params::vt642();
+        let mut c = SocControl::new(&p, 400e6);
+        // observed twice the prediction: dF = 2 − 1 = 1 → 0.15
+        assert!((c.adapt(0.02, 0.01) - 0.15).abs() < 1e-6);
+        assert!((c.f_rec - 1.15).abs() < 1e-6);
+        // observed 1.2 × base: dF = 1.2 − 1.15 = 0.05 (inside the clamp)
+        assert!((c.adapt(0.012, 0.01) - 0.05).abs() < 1e-5);
+        assert!((c.f_rec - 1.2).abs() < 1e-5);
+        // observed nothing: dF = −1.2 → −0.15
+        assert!((c.adapt(0.0, 0.01) + 0.15).abs() < 1e-6);
+        assert!((c.f_rec - 1.05).abs() < 1e-5);
+        // a negligible prediction does not adapt
+        assert_eq!(c.adapt(0.01, 0.0), 0.0);
+    }
+
+    #[test]
+    fn trigger_state_machine_transitions() {
+        let p = Params::vt642();
+        let mut c = SocControl::new(&p, 400e6);
+        let base = c.base_prediction(20.0);
+        let thr = 0.55 - base; // F_Rec = 1
+        // Idle stays idle inside the band
+        assert!(!c.update(DriveEvent::Cruising, 20.0, thr - 0.004).trigger);
+        // Idle → Charging below threshold − band
+        assert!(c.update(DriveEvent::Cruising, 20.0, thr - 0.006).trigger);
+        // Charging holds below the threshold
+        assert!(c.update(DriveEvent::Cruising, 20.0, thr - 0.001).trigger);
+        // Charging → Idle at the threshold
+        assert!(!c.update(DriveEvent::Cruising, 20.0, thr + 1e-4).trigger);
+        // at halt the threshold is SOC_Trg itself
+        assert!(c.update(DriveEvent::Halt, 0.0, 0.54).trigger);
+        assert!(!c.update(DriveEvent::Halt, 0.0, 0.55).trigger);
+        // disabled: never triggers
+        c.enabled = false;
+        assert!(!c.update(DriveEvent::Halt, 0.0, 0.1).trigger);
+    }
+
+    #[test]
+    fn braking_to_halt_adapts_f_rec() {
+        let p = Params::vt642();
+        let mut c = SocControl::new(&p, 400e6);
+        c.update(DriveEvent::Cruising, 20.0, 0.50);
+        c.update(DriveEvent::Deceleration, 20.0, 0.50);
+        let base = c.base_at_brake_start;
+        c.update(DriveEvent::Deceleration, 10.0, 0.50 + 0.5 * base);
+        // observed half the prediction: dF = 0.5 − 1 → −0.15
+        let o = c.update(DriveEvent::Halt, 0.0, 0.50 + 0.9 * base);
+        assert!((o.f_rec - 0.9).abs() < 1e-5, "{}", o.f_rec);
+        // interrupted braking is discarded
+        c.update(DriveEvent::Cruising, 20.0, 0.5);
+        c.update(DriveEvent::Deceleration, 20.0, 0.5);
+        c.update(DriveEvent::Acceleration, 15.0, 0.51);
+        c.update(DriveEvent::Halt, 0.0, 0.9);
+        assert!((c.f_rec - 0.9).abs() < 1e-5);
+    }
+}
