@@ -10,4 +10,5 @@
 pub mod compare;
 pub mod dp;
 pub mod equivalence;
+pub mod harness;
 pub mod quasi_static;

@@ -1,0 +1,345 @@
+//! The harness the baselines share with the PMA: the same candidate splits
+//! and limits (pma-core's power vector, eq. 22), the same efficiency models
+//! (pma-core's `SystemModel`: Willans engine map, MG loss map in both
+//! quadrants, battery circuit), the same drive events, gears, recuperation and
+//! fault fallback (the wrapped [`pma_core::Pma`]); only the *choice* among the
+//! candidates differs ([`Chooser`]).
+//!
+//! Every period the wrapped PMA runs first (it classifies the drive event,
+//! selects the gear, recuperates when braking and falls back to its safe mode
+//! on faults). During acceleration, cruising and halt the harness then
+//! rebuilds the candidate set from the same inputs:
+//! * acceleration / cruising: [`power_vector::define`] with `K` grid points
+//!   plus the pure-ICE and pure-electric splits, the permissions of Table 3
+//!   from [`modes::feasible`] (no charge mode while accelerating, pure
+//!   electric only while cruising, start/stop as configured) and the SOC
+//!   window with hysteresis; no SOC-control trigger (the baselines manage SOC
+//!   through their cost);
+//! * halt: normal halt, halt charging at the calibrated halt charging power,
+//!   and start/stop (engine off) when configured ([`power_vector::halt`]);
+//!
+//! evaluates each with [`SystemModel::evaluate`] and lets the chooser pick.
+//! Deceleration and safe mode are the PMA's (rule-based in the publication
+//! too). Units share the demand equally (synchronous units or a shared
+//! battery); other topologies are refused by [`check_topology`].
+
+use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
+use pma_core::modes::{self, ModeState, SocWindow};
+use pma_core::params::{StartStop, Topology, ValidParams};
+use pma_core::power_vector::{self, Candidate, Limits, Permissions};
+use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use pma_core::split::{Evaluation, SystemModel};
+
+/// Grid points of the baselines' power vector: the PMA's default `K`.
+pub const K: usize = 64;
+
+/// One evaluated candidate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluated {
+    /// The split.
+    pub candidate: Candidate,
+    /// Its energy flows (fuel power, MG electric, battery terminal/internal power).
+    pub evaluation: Evaluation,
+    /// The operation mode it realises.
+    pub mode: Mode,
+    /// Friction-brake power that goes with it, W.
+    pub friction_brake_w: f32,
+}
+
+/// The candidate set of one period.
+#[derive(Clone, Debug, Default)]
+pub struct CandidateSet {
+    /// Evaluated candidates (at most `K + 3`).
+    pub list: Vec<Evaluated>,
+    /// The evaluation model of this period.
+    pub model: Option<SystemModel>,
+}
+
+/// Refuses topologies the baselines do not distribute for.
+///
+/// # Errors
+/// One engine removed or individually operated units.
+pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
+    match p.topology {
+        Topology::Synchronous | Topology::SharedBattery => Ok(()),
+        t => anyhow::bail!(
+            "the baselines (ecms, aecms, dp) split the demand equally over identical units; topology {t:?} is not supported"
+        ),
+    }
+}
+
+/// Sums of the present limits over the units (eq. 22), the battery-current
+/// limits mapped to terminal power through each battery's circuit.
+pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
+    let n = p.units.min(inputs.units.len());
+    let mut l = Limits::default();
+    for u in &inputs.units[..n] {
+        if !u.engine_fault {
+            l.ice_max_w += u.engine_max_power_w.max(0.0);
+            l.pto_w += u.pto_power_w.max(0.0);
+        }
+        if !u.mg_fault {
+            l.mg_motor_max_w += u.mg_max_motor_power_w.max(0.0);
+            l.mg_generator_max_w += u.mg_max_generator_power_w.max(0.0);
+        }
+        l.gearbox_max_w += u.gearbox_max_power_w.max(0.0);
+        l.gearbox_min_w += u.gearbox_min_power_w.min(0.0);
+    }
+    let nb = p.batteries.min(inputs.batteries.len());
+    for b in &inputs.batteries[..nb] {
+        let bat = battery_at(p, b.soc, 1.0);
+        l.aux_w += b.aux_power_w.max(0.0);
+        if b.connected && !b.fault {
+            l.mg_electric_max_w +=
+                bat.terminal_power_at_current_w(b.max_discharge_current_a.max(0.0)) - b.aux_power_w;
+            l.mg_electric_min_w +=
+                bat.terminal_power_at_current_w(-b.max_charge_current_a.max(0.0)) - b.aux_power_w;
+        }
+    }
+    l
+}
+
+/// The equivalent circuit of one battery (`parallel = 1`) or of all of them
+/// as one pack, at `soc`.
+pub fn battery_at(p: &ValidParams, soc: f32, parallel: f32) -> BatteryAtSoc {
+    BatteryAtSoc::new(
+        soc,
+        f32::from(p.battery_cells_series),
+        p.battery_resistance_scale,
+        parallel,
+    )
+}
+
+/// Mean SOC over the batteries, fraction.
+pub fn mean_soc(p: &ValidParams, inputs: &Inputs) -> f32 {
+    let nb = p.batteries.clamp(1, inputs.batteries.len());
+    inputs.batteries[..nb].iter().map(|b| b.soc).sum::<f32>() / nb as f32
+}
+
+/// The evaluation model of this period (pma-core's `SystemModel`).
+pub fn system_model(p: &ValidParams, inputs: &Inputs, soc: f32) -> SystemModel {
+    let n = p.units.min(inputs.units.len());
+    let units = &inputs.units[..n];
+    let engines = units.iter().filter(|u| !u.engine_fault).count();
+    let mgs = units.iter().filter(|u| !u.mg_fault).count();
+    let mg_speed = units.first().map_or(0.0, |u| u.mg_speed_radps);
+    SystemModel {
+        engine: EngineAtSpeed::new(mg_speed.max(p.engine_idle_speed_radps)),
+        engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
+        engines,
+        mg: MgGroup::new(mg_speed, mgs),
+        battery: battery_at(p, soc, p.batteries as f32),
+        aux_w: inputs.batteries[..p.batteries.min(inputs.batteries.len())]
+            .iter()
+            .map(|b| b.aux_power_w.max(0.0))
+            .sum(),
+        individual: false,
+        engine_single_max_w: 0.0,
+    }
+}
+
+/// Builds and evaluates the candidate set of `event` (acceleration, cruising
+/// or halt; empty for the other events).
+pub fn options(
+    p: &ValidParams,
+    inputs: &Inputs,
+    event: DriveEvent,
+    window: &SocWindow,
+    k: usize,
+) -> CandidateSet {
+    let soc = mean_soc(p, inputs);
+    let lim = limits(p, inputs);
+    let model = system_model(p, inputs, soc);
+    let n = p.units.min(inputs.units.len());
+    let units = &inputs.units[..n];
+    let nb = p.batteries.min(inputs.batteries.len());
+    let state = ModeState {
+        discharge_ok: window.discharge_ok(),
+        charge_ok: window.charge_ok(),
+        engine_available: units.iter().any(|u| !u.engine_fault),
+        electric_available: units.iter().any(|u| !u.mg_fault)
+            && inputs.batteries[..nb]
+                .iter()
+                .all(|b| b.connected && !b.fault),
+        mg_derated: units.iter().any(|u| u.mg_derated),
+        start_stop: p.start_stop,
+        start_stop_soc_ok: inputs.batteries[..nb]
+            .iter()
+            .all(|b| b.soc >= p.start_stop_soc_min),
+        safe: false,
+    };
+    let set = modes::feasible(event, &state);
+    let mut out = CandidateSet {
+        list: Vec::with_capacity(k + 3),
+        model: Some(model),
+    };
+    let mut push = |c: Candidate, mode: Option<Mode>| {
+        let e = model.evaluate(&c);
+        let mode =
+            mode.unwrap_or_else(|| modes::classify_split(c.clutch_closed, e.battery_terminal_w));
+        out.list.push(Evaluated {
+            candidate: c,
+            evaluation: e,
+            mode,
+            friction_brake_w: 0.0,
+        });
+    };
+    match event {
+        DriveEvent::Acceleration | DriveEvent::Cruising => {
+            let perm = Permissions {
+                engine: set.contains(Mode::PureIce),
+                discharge: set.contains(Mode::Combined),
+                charge: set.contains(Mode::Charge),
+                pure_electric: set.contains(Mode::PureElectric),
+                engine_off_in_pure_electric: p.start_stop == StartStop::Always
+                    && state.start_stop_soc_ok,
+                forced_charge_w: 0.0,
+            };
+            let pv =
+                power_vector::define(inputs.traction_power_request_w, &lim, &perm, &model.mg, k);
+            for i in 0..pv.len() {
+                if let Some(c) = pv.candidate(i) {
+                    push(c, None);
+                }
+            }
+        }
+        DriveEvent::Halt => {
+            let electric = state.electric_available;
+            if set.contains(Mode::NormalHalt) {
+                push(
+                    power_vector::halt(&lim, 0.0, electric, &model.mg),
+                    Some(Mode::NormalHalt),
+                );
+            }
+            if set.contains(Mode::HaltCharge) {
+                push(
+                    power_vector::halt(&lim, p.halt_charge_power_w, electric, &model.mg),
+                    Some(Mode::HaltCharge),
+                );
+            }
+            if set.contains(Mode::StartStop) {
+                push(
+                    Candidate {
+                        p_ice_w: 0.0,
+                        p_mg_w: 0.0,
+                        pto_w: 0.0,
+                        clutch_closed: false,
+                        engine_on: false,
+                    },
+                    Some(Mode::StartStop),
+                );
+            }
+        }
+        DriveEvent::Deceleration => {}
+    }
+    out
+}
+
+/// Writes the chosen option into the PMA's outputs (equal share per unit;
+/// gear, drive event and fault flags stay the PMA's).
+pub fn apply(out: &mut Outputs, o: &Evaluated, units: usize) {
+    let n = units.clamp(1, out.units.len());
+    let inv = 1.0 / n as f32;
+    for u in &mut out.units[..n] {
+        u.engine_power_w = o.candidate.p_ice_w * inv;
+        u.mg_power_w = o.candidate.p_mg_w * inv;
+        u.engine_on = o.candidate.engine_on;
+        u.clutch_closed = o.candidate.clutch_closed;
+    }
+    out.friction_brake_power_w = o.friction_brake_w;
+    out.propelling_demand_w = o.candidate.p_d_w();
+    out.mode = o.mode;
+    out.diagnostics.psi = o.candidate.psi();
+    out.diagnostics.candidates = 0;
+}
+
+/// What tells the baselines apart: how one candidate is chosen.
+pub trait Chooser {
+    /// Index into `set.list` of the chosen candidate (`set.list` is not
+    /// empty). `t_s` is the time since the start of the journey, `soc` the
+    /// mean SOC, `dt_s` the period.
+    fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, dt_s: f64) -> usize;
+    /// Called every period, also when no choice is made (e.g. to adapt a
+    /// factor on the SOC).
+    fn observe(&mut self, _t_s: f64, _soc: f64, _dt_s: f64) {}
+    /// The equivalence factor in use, if the chooser has one (reports).
+    fn factor(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// The index of the smallest `cost` (the first on a tie); `cost` may be
+/// `+inf` for forbidden candidates, and then the first finite one wins.
+pub fn argmin(n: usize, mut cost: impl FnMut(usize) -> f64) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for i in 0..n {
+        let c = cost(i);
+        if c.is_finite() && best.is_none_or(|b| c < b.1) {
+            best = Some((i, c));
+        }
+    }
+    best.map(|b| b.0)
+}
+
+/// A baseline as a controller with the PMA's signal contract: the wrapped PMA
+/// plus the candidate choice of `C`.
+#[derive(Debug, Clone)]
+pub struct BaselineController<C> {
+    pma: pma_core::Pma<K>,
+    params: ValidParams,
+    window: SocWindow,
+    chooser: C,
+    t_s: f64,
+}
+
+impl<C: Chooser> BaselineController<C> {
+    /// A controller with `params` and `chooser`.
+    pub fn new(params: ValidParams, chooser: C) -> Self {
+        BaselineController {
+            pma: pma_core::Pma::new(params),
+            params,
+            window: SocWindow::new(params.soc_min, params.soc_max, params.soc_hysteresis),
+            chooser,
+            t_s: 0.0,
+        }
+    }
+    /// The chooser.
+    pub fn chooser(&self) -> &C {
+        &self.chooser
+    }
+}
+
+impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let p = self.params;
+        let dt = f64::from(p.ts_s);
+        let mut out = self.pma.step(inputs);
+        let nb = p.batteries.clamp(1, inputs.batteries.len());
+        let (lo, hi) = inputs.batteries[..nb]
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), b| {
+                (lo.min(b.soc), hi.max(b.soc))
+            });
+        self.window.update(lo, hi);
+        let soc = f64::from(mean_soc(&p, inputs));
+        self.chooser.observe(self.t_s, soc, dt);
+        let safe = out.mode == Mode::Safe || out.faults.0 != 0;
+        if !safe
+            && matches!(
+                out.drive_event,
+                DriveEvent::Acceleration | DriveEvent::Cruising | DriveEvent::Halt
+            )
+        {
+            let set = options(&p, inputs, out.drive_event, &self.window, K);
+            if !set.list.is_empty() {
+                let i = self
+                    .chooser
+                    .choose(&set, self.t_s, soc, dt)
+                    .min(set.list.len() - 1);
+                apply(&mut out, &set.list[i], p.units);
+            }
+        }
+        self.t_s += dt;
+        out
+    }
+}
