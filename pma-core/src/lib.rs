@@ -10,8 +10,12 @@
 #![forbid(unsafe_code)]
 
 pub mod charge_factor;
+pub mod corrected_fuel;
+pub mod distribution;
 pub mod drive_event;
 pub mod efficiency;
+pub mod faults;
+pub mod gear;
 pub mod interp;
 pub mod modes;
 pub mod params;

@@ -1,32 +1,660 @@
-//! The controller: configuration, state, and the fixed-step entry point.
+//! The controller: configuration, state, and the fixed-step entry point
+//! (Fig. 8 signal flow).
+//!
+//! One [`Pma::step`] per period `Ts`:
+//! 1. sanitise the inputs, cross-check battery signals and gears ([`crate::faults`]);
+//! 2. decide Safe mode (a battery faulty, disconnected or implausible; left
+//!    after `safe_mode_exit_s` without such a fault);
+//! 3. aggregate the units' limits for the topology (totals, `count ×
+//!    smallest` for equal shares);
+//! 4. drive event ([`crate::drive_event`]), SOC window and SOC control
+//!    ([`crate::soc_control`]), feasible modes ([`crate::modes`]);
+//! 5. acceleration/cruising: power vector ([`crate::power_vector`]) and Ω
+//!    optimisation ([`crate::split`]); deceleration and halt: the rules;
+//! 6. start/stop: the engines run unless the chosen mode lets them stay off;
+//!    a coupled split that needs an engine that is not running yet starts it
+//!    and drives electrically meanwhile;
+//! 7. gear ([`crate::gear`]), distribution ([`crate::distribution`]), every
+//!    demand clamped to the limit its unit reported, ϱ update
+//!    ([`crate::charge_factor`]), diagnostics.
+//!
+//! `step` has no failure path: every arithmetic result is finite for finite
+//! sanitised inputs, and a last guard replaces any non-finite output by 0.
 
-use crate::params::ValidParams;
-use crate::signals::{Inputs, Outputs};
+use crate::charge_factor::ChargeFactor;
+use crate::distribution::{distribute, UnitShare};
+use crate::drive_event::DriveEventClassifier;
+use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
+use crate::faults::{Plausibility, Sanitizer};
+use crate::gear::GearSelector;
+use crate::modes::{classify_split, feasible, halt_mode, ModeState, SocWindow};
+use crate::params::{StartStop, Topology, ValidParams};
+use crate::power_vector::{self, Candidate, Limits, Permissions, PowerVector};
+use crate::signals::{Diagnostics, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitOutputs, MAX_UNITS};
+use crate::soc_control::SocControl;
+use crate::split::{optimise, SystemModel};
+use crate::tables;
 
-/// The power management algorithm with `K` candidate splits per step.
+/// The power management algorithm with `K` grid candidates per step (plus
+/// the pure-ICE and pure-electric splits when feasible).
+///
+/// ```
+/// use pma_core::{params::Params, signals::Inputs, Pma};
+/// let mut pma: Pma = Pma::new(Params::vt642().validate().unwrap());
+/// let out = pma.step(&Inputs::default()); // all-zero inputs: a dead battery
+/// assert!(out.faults.contains(pma_core::signals::FaultFlags::SAFE_MODE));
+/// assert!(out.units.iter().all(|u| u.mg_power_w == 0.0));
+/// ```
 #[derive(Clone, Debug)]
 pub struct Pma<const K: usize = 64> {
     p: ValidParams,
+    s: State,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct State {
+    sanitizer: Sanitizer,
+    plaus: Plausibility,
+    events: DriveEventClassifier,
+    window: SocWindow,
+    soc_ctl: SocControl,
+    rho: ChargeFactor,
+    rho_started: bool,
+    gear: GearSelector,
+    engine_plan_max_w: [f32; MAX_UNITS],
+    last_gear_request: [u8; MAX_UNITS],
+    safe: bool,
+    safe_clear_s: f32,
+    /// η_ICE·η_MG of the previous step when the engine charged the battery, else 0.
+    charge_path_efficiency: f32,
+}
+
+impl State {
+    fn new(p: &ValidParams) -> Self {
+        let e_total = p.battery_energy_100_j * p.batteries as f32;
+        State {
+            sanitizer: Sanitizer::new(p),
+            plaus: Plausibility::new(p),
+            events: DriveEventClassifier::new(p),
+            window: SocWindow::new(p.soc_min, p.soc_max, p.soc_hysteresis),
+            soc_ctl: SocControl::new(p, e_total),
+            rho: ChargeFactor::new(0.0, p.charge_factor_initial, p.charge_factor_min),
+            rho_started: false,
+            gear: GearSelector::new(p),
+            engine_plan_max_w: [0.0; MAX_UNITS],
+            last_gear_request: [0; MAX_UNITS],
+            safe: false,
+            safe_clear_s: 0.0,
+            charge_path_efficiency: 0.0,
+        }
+    }
+}
+
+#[inline]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+#[inline]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+#[inline]
+fn finite_or_zero(x: f32) -> f32 {
+    if x.is_finite() {
+        x
+    } else {
+        0.0
+    }
 }
 
 impl<const K: usize> Pma<K> {
-    /// A controller in its initial state.
+    /// A controller in its initial state (drive event halt, ϱ = ϱ_0,
+    /// F_Rec = F_Rec^0, trigger idle).
     pub fn new(params: ValidParams) -> Self {
-        Pma { p: params }
-    }
-
-    /// One controller period. Never fails, never panics.
-    pub fn step(&mut self, _inputs: &Inputs) -> Outputs {
-        Outputs::default()
+        Pma {
+            s: State::new(&params),
+            p: params,
+        }
     }
 
     /// Back to the initial state.
     pub fn reset(&mut self) {
-        *self = Self::new(self.p);
+        self.s = State::new(&self.p);
     }
 
     /// The parameters.
     pub fn params(&self) -> &ValidParams {
         &self.p
+    }
+
+    /// Present charge factor ϱ.
+    pub fn charge_factor(&self) -> f32 {
+        self.s.rho.rho
+    }
+
+    /// The charge-factor accounts (E*_BAT, E*_ChrgFuel).
+    pub fn charge_factor_state(&self) -> &ChargeFactor {
+        &self.s.rho
+    }
+
+    /// Present recuperation correction factor F_Rec.
+    pub fn f_rec(&self) -> f32 {
+        self.s.soc_ctl.f_rec
+    }
+
+    /// The SOC control block (trigger state, F_Rec, brake prediction).
+    pub fn soc_control(&self) -> &SocControl {
+        &self.s.soc_ctl
+    }
+
+    /// Present drive event.
+    pub fn drive_event(&self) -> DriveEvent {
+        self.s.events.event
+    }
+
+    /// Safe mode active.
+    pub fn safe_mode(&self) -> bool {
+        self.s.safe
+    }
+
+    /// The SOC window with its locks.
+    pub fn soc_window(&self) -> &SocWindow {
+        &self.s.window
+    }
+
+    /// One controller period. Never fails, never panics; every output is
+    /// finite and every demand inside the limits the inputs reported.
+    pub fn step(&mut self, inputs: &Inputs) -> Outputs {
+        step_impl::<K>(&self.p, &mut self.s, inputs)
+    }
+}
+
+struct Aggregate {
+    lim: Limits,
+    shares: [UnitShare; MAX_UNITS],
+    engines: usize,
+    engines_running: usize,
+    mgs: usize,
+    mg_speed_radps: f32,
+    soc_mean: f32,
+    soc_lowest: f32,
+    soc_highest: f32,
+    battery_parallel: f32,
+    ice_single_min_w: f32,
+    derated: bool,
+}
+
+fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNITS], flags: &mut FaultFlags) -> Aggregate {
+    let n = p.units;
+    let shared = p.topology.shared_battery();
+    let individual = p.topology == Topology::Individual;
+    let mut shares = [UnitShare::default(); MAX_UNITS];
+    let mut g = 0usize;
+    let mut running = 0usize;
+    let mut m = 0usize;
+    let mut plan_min = f32::INFINITY;
+    let mut plan_sum = 0.0f32;
+    let mut pto = 0.0f32;
+    let mut motor_min = f32::INFINITY;
+    let mut gen_min = f32::INFINITY;
+    let mut speed_sum = 0.0f32;
+    let mut speed_all = 0.0f32;
+    let mut gb_max = 0.0f32;
+    let mut gb_min = 0.0f32;
+    let mut derated = false;
+    let mut i = 0;
+    while i < n {
+        let u = &x.units[i];
+        let present = !(p.topology == Topology::OneEngineRemoved && i + 1 == n);
+        if present && u.engine_fault {
+            flags.insert(FaultFlags::ENGINE_FAULT);
+        }
+        let eng = present && !u.engine_fault;
+        if eng {
+            let run = u.engine_running && u.engine_max_power_w > 0.0;
+            if run {
+                s.engine_plan_max_w[i] = u.engine_max_power_w;
+                running += 1;
+            } else if s.engine_plan_max_w[i] <= 0.0 {
+                s.engine_plan_max_w[i] = p.engine_rated_power_w;
+            }
+            let plan = s.engine_plan_max_w[i];
+            plan_min = fmin(plan_min, plan);
+            plan_sum += plan;
+            pto += u.pto_power_w;
+            g += 1;
+            shares[i].engine = true;
+            shares[i].engine_max_w = plan;
+            shares[i].pto_w = u.pto_power_w;
+        }
+        if u.mg_fault {
+            flags.insert(FaultFlags::MG_FAULT);
+        }
+        if u.mg_derated {
+            flags.insert(FaultFlags::MG_DERATED);
+        }
+        let bi = if shared { 0 } else { i };
+        let elec = !u.mg_fault && bat_ok[bi] && !s.safe;
+        if elec {
+            m += 1;
+            motor_min = fmin(motor_min, u.mg_max_motor_power_w);
+            gen_min = fmin(gen_min, u.mg_max_generator_power_w);
+            speed_sum += u.mg_speed_radps;
+            derated |= u.mg_derated;
+            shares[i].mg = true;
+        }
+        speed_all += u.mg_speed_radps;
+        gb_max += u.gearbox_max_power_w;
+        gb_min += u.gearbox_min_power_w;
+        i += 1;
+    }
+    let mgs_f = m as f32;
+    let mg_speed = if m > 0 {
+        speed_sum / mgs_f
+    } else if n > 0 {
+        speed_all / n as f32
+    } else {
+        0.0
+    };
+    // Batteries: terminal power limits at the current limits (eq. 12).
+    let n_ser = p.battery_cells_series as f32;
+    let scale = p.battery_resistance_scale;
+    let mut aux = 0.0f32;
+    let mut pe_max = 0.0f32;
+    let mut pe_min = 0.0f32;
+    let mut soc_sum = 0.0f32;
+    let mut soc_n = 0usize;
+    let mut soc_lo = f32::INFINITY;
+    let mut soc_hi = f32::NEG_INFINITY;
+    if m > 0 {
+        let mut dis_min = f32::INFINITY;
+        let mut chg_min = f32::INFINITY;
+        let mut dis_sum = 0.0f32;
+        let mut chg_sum = 0.0f32;
+        let mut j = 0;
+        while j < MAX_UNITS {
+            let used = if shared { j == 0 } else { j < n && shares[j].mg };
+            if used {
+                let b = &x.batteries[j];
+                let model = BatteryAtSoc::new(b.soc, n_ser, scale, 1.0);
+                let dis = fmax(model.terminal_power_at_current_w(b.max_discharge_current_a), 0.0);
+                let chg = fmax(-model.terminal_power_at_current_w(-b.max_charge_current_a), 0.0);
+                dis_min = fmin(dis_min, dis - b.aux_power_w);
+                chg_min = fmin(chg_min, chg + b.aux_power_w);
+                dis_sum += dis - b.aux_power_w;
+                chg_sum += chg + b.aux_power_w;
+                aux += b.aux_power_w;
+                soc_sum += b.soc;
+                soc_n += 1;
+                soc_lo = fmin(soc_lo, b.soc);
+                soc_hi = fmax(soc_hi, b.soc);
+            }
+            j += 1;
+        }
+        if shared || individual {
+            pe_max = dis_sum;
+            pe_min = -chg_sum;
+        } else {
+            pe_max = mgs_f * dis_min;
+            pe_min = -mgs_f * chg_min;
+        }
+    }
+    if soc_n == 0 {
+        // no battery in use: judge the SOC window on every healthy battery
+        let mut j = 0;
+        while j < p.batteries && j < MAX_UNITS {
+            if bat_ok[j] {
+                let b = &x.batteries[j];
+                soc_sum += b.soc;
+                soc_n += 1;
+                soc_lo = fmin(soc_lo, b.soc);
+                soc_hi = fmax(soc_hi, b.soc);
+            }
+            j += 1;
+        }
+    }
+    let (soc_mean, soc_lo, soc_hi) = if soc_n > 0 {
+        (soc_sum / soc_n as f32, soc_lo, soc_hi)
+    } else {
+        (p.soc_target, p.soc_target, p.soc_target)
+    };
+    let ice_max = if g == 0 {
+        0.0
+    } else if individual {
+        plan_sum
+    } else {
+        g as f32 * plan_min
+    };
+    let lim = Limits {
+        ice_max_w: ice_max,
+        pto_w: pto,
+        aux_w: aux,
+        mg_motor_max_w: if m > 0 { mgs_f * motor_min } else { 0.0 },
+        mg_generator_max_w: if m > 0 { mgs_f * gen_min } else { 0.0 },
+        mg_electric_max_w: pe_max,
+        mg_electric_min_w: if pe_min < pe_max { pe_min } else { pe_max },
+        gearbox_max_w: gb_max,
+        gearbox_min_w: gb_min,
+    };
+    Aggregate {
+        lim,
+        shares,
+        engines: g,
+        engines_running: running,
+        mgs: m,
+        mg_speed_radps: mg_speed,
+        soc_mean,
+        soc_lowest: soc_lo,
+        soc_highest: soc_hi,
+        battery_parallel: if shared { 1.0 } else { fmax(mgs_f, 1.0) },
+        ice_single_min_w: if g > 0 { plan_min } else { 0.0 },
+        derated,
+    }
+}
+
+fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Outputs {
+    let n = p.units;
+    let nb = p.batteries;
+    let ts = p.ts_s;
+    let n_ser = p.battery_cells_series as f32;
+
+    // 1. inputs
+    let clean = s.sanitizer.sanitize(raw, n, nb);
+    let x = clean.inputs;
+    let mut flags = clean.flags;
+    let mut models = [BatteryAtSoc::default(); MAX_UNITS];
+    let mut j = 0;
+    while j < nb && j < MAX_UNITS {
+        models[j] = BatteryAtSoc::new(x.batteries[j].soc, n_ser, p.battery_resistance_scale, 1.0);
+        j += 1;
+    }
+    s.plaus.check_batteries(&x, &models, nb, p);
+    s.plaus.check_gears(&x, &s.last_gear_request, n, p);
+
+    // 2. battery health and Safe mode
+    let mut bat_ok = [false; MAX_UNITS];
+    let mut safe_cause = false;
+    j = 0;
+    while j < nb && j < MAX_UNITS {
+        let b = &x.batteries[j];
+        let hw = b.connected && !b.fault;
+        if !hw {
+            flags.insert(FaultFlags::BATTERY_FAULT);
+        }
+        if s.plaus.soc_implausible[j] {
+            flags.insert(FaultFlags::SOC_IMPLAUSIBLE);
+        }
+        if s.plaus.current_implausible[j] {
+            flags.insert(FaultFlags::CURRENT_SENSOR_FAULT);
+        }
+        bat_ok[j] = hw && !s.plaus.soc_implausible[j] && !s.plaus.current_implausible[j] && !clean.battery_signal_bad[j];
+        safe_cause |= !bat_ok[j];
+        j += 1;
+    }
+    let mut i = 0;
+    while i < n {
+        if s.plaus.gear_implausible[i] {
+            flags.insert(FaultFlags::GEAR_SIGNAL_FAULT);
+        }
+        i += 1;
+    }
+    if safe_cause {
+        s.safe = true;
+        s.safe_clear_s = 0.0;
+    } else if s.safe {
+        s.safe_clear_s += ts;
+        if s.safe_clear_s >= p.safe_mode_exit_s {
+            s.safe = false;
+        }
+    }
+    let safe = s.safe;
+
+    // 3. aggregate
+    let a = aggregate(p, s, &x, &bat_ok, &mut flags);
+    let lim = a.lim;
+    let all_running = a.engines > 0 && a.engines_running == a.engines;
+
+    // 4. event, SOC window, SOC control, modes
+    let p_req = x.traction_power_request_w;
+    let v = x.vehicle_speed_mps;
+    s.window.update(a.soc_lowest, a.soc_highest);
+    let event = s.events.update(p_req, v);
+    let soc_out = s.soc_ctl.update(event, v, a.soc_mean);
+    let ms = ModeState {
+        discharge_ok: s.window.discharge_ok(),
+        charge_ok: s.window.charge_ok(),
+        engine_available: a.engines > 0,
+        electric_available: a.mgs > 0,
+        mg_derated: a.derated,
+        start_stop: p.start_stop,
+        start_stop_soc_ok: a.soc_lowest > p.start_stop_soc_min && lim.mg_electric_max_w >= 0.0,
+        safe,
+    };
+    let set = feasible(event, &ms);
+    let mg = MgGroup::new(a.mg_speed_radps, a.mgs);
+    let coupled_speed = fmax(a.mg_speed_radps, p.engine_idle_speed_radps);
+    let model = SystemModel {
+        engine: EngineAtSpeed::new(coupled_speed),
+        engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
+        engines: a.engines,
+        mg,
+        battery: BatteryAtSoc::new(a.soc_mean, n_ser, p.battery_resistance_scale, a.battery_parallel),
+        aux_w: lim.aux_w,
+        individual: p.topology == Topology::Individual,
+        engine_single_max_w: a.ice_single_min_w,
+    };
+    let rho = s.rho.rho;
+
+    // 5./6. decide the split
+    let mut omega_max = 0.0f32;
+    let mut evaluated = 0u16;
+    let mut psi_range: Option<(f32, f32)> = None;
+    let mode: Mode;
+    let cand: Candidate;
+    let electric = a.mgs > 0;
+    let pto_running = if a.engines_running > 0 { lim.pto_w } else { 0.0 };
+    if safe {
+        mode = Mode::Safe;
+        let on = a.engines > 0;
+        cand = match event {
+            DriveEvent::Deceleration => {
+                Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: false, engine_on: on }
+            }
+            DriveEvent::Halt => Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: true, engine_on: on },
+            _ => {
+                let want = fmax(fmin(p_req, lim.gearbox_max_w), 0.0) + lim.pto_w;
+                let p_ice = fmin(want, lim.ice_max_w);
+                if p_ice < want - 1.0 {
+                    flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+                }
+                Candidate { p_ice_w: p_ice, p_mg_w: 0.0, pto_w: lim.pto_w, clutch_closed: true, engine_on: on }
+            }
+        };
+    } else {
+        match event {
+            DriveEvent::Acceleration | DriveEvent::Cruising => {
+                let forced = soc_out.trigger && event == DriveEvent::Cruising && set.contains(Mode::Charge);
+                let perm = Permissions {
+                    engine: a.engines > 0,
+                    discharge: electric && s.window.discharge_ok(),
+                    charge: set.contains(Mode::Charge),
+                    pure_electric: set.contains(Mode::PureElectric),
+                    engine_off_in_pure_electric: (p.start_stop == StartStop::Always && ms.start_stop_soc_ok) || a.engines == 0,
+                    forced_charge_w: if forced { p.charge_mode_min_power_w } else { 0.0 },
+                };
+                let pv: PowerVector = power_vector::define(p_req, &lim, &perm, &mg, K);
+                if pv.limited {
+                    flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+                }
+                psi_range = Some(pv.psi_range());
+                let mut c = match optimise(&pv, &model, rho) {
+                    Some(ch) => {
+                        omega_max = ch.omega_max;
+                        evaluated = ch.evaluated;
+                        ch.candidate
+                    }
+                    None => Candidate::default(),
+                };
+                if c.engine_on && c.clutch_closed && !all_running {
+                    // Start the engines; drive electrically until they run.
+                    let hi = if perm.discharge {
+                        fmax(fmin(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w)), 0.0)
+                    } else {
+                        0.0
+                    };
+                    let p_mg = fmin(pv.traction_w, hi);
+                    if p_mg < pv.traction_w - 1.0 {
+                        flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+                    }
+                    c = Candidate { p_ice_w: pto_running, p_mg_w: p_mg, pto_w: pto_running, clutch_closed: false, engine_on: true };
+                }
+                mode = if c.clutch_closed {
+                    classify_split(true, model.evaluate(&c).battery_terminal_w)
+                } else if c.p_mg_w > 0.0 || electric {
+                    Mode::PureElectric
+                } else {
+                    Mode::PureIce
+                };
+                cand = c;
+            }
+            DriveEvent::Deceleration => {
+                mode = Mode::Recuperation;
+                let keep_off = p.start_stop == StartStop::Always && a.engines_running == 0;
+                let on = a.engines > 0 && !keep_off;
+                // (the friction share is recomputed below from the clamped outputs)
+                let (c, _friction) = power_vector::recuperation(p_req, &lim, s.window.charge_ok(), electric, on, &mg);
+                cand = c;
+            }
+            DriveEvent::Halt => {
+                let hm = halt_mode(set, soc_out.trigger, s.window.discharge_locked);
+                mode = hm;
+                cand = match hm {
+                    Mode::HaltCharge | Mode::NormalHalt => {
+                        let charge = if hm == Mode::HaltCharge { p.halt_charge_power_w } else { 0.0 };
+                        if all_running {
+                            power_vector::halt(&lim, charge, electric, &mg)
+                        } else {
+                            // starting the engines; auxiliaries from the battery meanwhile
+                            Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: true, engine_on: true }
+                        }
+                    }
+                    _ => Candidate { p_ice_w: 0.0, p_mg_w: 0.0, pto_w: 0.0, clutch_closed: false, engine_on: false },
+                };
+            }
+        }
+    }
+
+    // 7. gear, distribution, limits
+    let installed = lim.ice_max_w + lim.mg_motor_max_w;
+    let load = if installed > 0.0 { p_req / installed } else { 1.0 };
+    let gear = s.gear.select(v, load, event == DriveEvent::Halt);
+    let coupled = model.engines_needed(cand.p_ice_w);
+    let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear);
+    let mut sum_ice = 0.0f32;
+    let mut sum_mg = 0.0f32;
+    let mut pto_carried = 0.0f32;
+    i = 0;
+    while i < MAX_UNITS {
+        let o: &mut UnitOutputs = &mut units[i];
+        if i < n {
+            let u = &x.units[i];
+            // Never command more than the unit reported it can do now.
+            let e_max = if u.engine_running { u.engine_max_power_w } else { 0.0 };
+            o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
+            o.mg_power_w = fmax(fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w), -u.mg_max_generator_power_w);
+            if o.engine_on && o.engine_power_w > 0.0 {
+                pto_carried += fmin(u.pto_power_w, o.engine_power_w);
+            }
+            sum_ice += o.engine_power_w;
+            sum_mg += o.mg_power_w;
+            s.last_gear_request[i] = o.gear_request;
+        } else {
+            *o = UnitOutputs::default();
+        }
+        i += 1;
+    }
+    let p_d = sum_ice + sum_mg;
+    let traction = p_d - pto_carried;
+    // Braking the powertrain cannot take goes to the friction brakes.
+    let friction = if p_req < 0.0 { fmax(traction - p_req, 0.0) } else { 0.0 };
+    let eval = model.evaluate(&Candidate {
+        p_ice_w: sum_ice,
+        p_mg_w: sum_mg,
+        pto_w: pto_carried,
+        clutch_closed: cand.clutch_closed,
+        engine_on: cand.engine_on && sum_ice > 0.0,
+    });
+
+    // ϱ (eqs. 28–31) from the measured battery currents.
+    let mut internal_charge = 0.0f32;
+    let mut terminal_charge = 0.0f32;
+    j = 0;
+    while j < nb && j < MAX_UNITS {
+        if bat_ok[j] {
+            let b = &x.batteries[j];
+            internal_charge += models[j].ocv_v * -b.current_a;
+            terminal_charge += b.voltage_v * -b.current_a;
+        }
+        j += 1;
+    }
+    if !s.rho_started {
+        let e = p.battery_capacity_as * n_ser * p.batteries as f32;
+        let lo = tables::cell_ocv_integral_v(p.soc_min);
+        let at = tables::cell_ocv_integral_v(fmin(a.soc_mean, p.soc_max));
+        s.rho = ChargeFactor::new(e * fmax(at - lo, 0.0), p.charge_factor_initial, p.charge_factor_min);
+        s.rho_started = true;
+    }
+    let fuel_for_charge = crate::charge_factor::charge_fuel_power_w(terminal_charge, s.charge_path_efficiency, 1.0);
+    let in_window = a.soc_mean >= p.soc_min && a.soc_mean <= p.soc_max;
+    s.rho.update(internal_charge, fuel_for_charge, in_window, ts);
+    // path efficiency of this step's engine charging, for the next update (eq. 31)
+    s.charge_path_efficiency = if cand.clutch_closed && cand.engine_on && eval.battery_terminal_w < 0.0 && sum_mg < 0.0 && eval.fuel_power_w > 0.0 {
+        let eta_ice = sum_ice / eval.fuel_power_w;
+        let eta_mg = fmin(fmax(eval.mg_electric_w / sum_mg, 0.0), 1.0);
+        eta_ice * eta_mg
+    } else {
+        0.0
+    };
+
+    if safe {
+        flags.insert(FaultFlags::SAFE_MODE);
+    }
+    let (psi_min, psi_max) = match psi_range {
+        Some(r) => r,
+        None => {
+            let c = Candidate { p_ice_w: sum_ice, p_mg_w: sum_mg, ..cand };
+            (c.psi(), c.psi())
+        }
+    };
+    let chosen = Candidate { p_ice_w: sum_ice, p_mg_w: sum_mg, ..cand };
+    Outputs {
+        units,
+        friction_brake_power_w: finite_or_zero(friction),
+        propelling_demand_w: finite_or_zero(p_d),
+        mode,
+        drive_event: event,
+        faults: flags,
+        diagnostics: Diagnostics {
+            psi: finite_or_zero(chosen.psi()),
+            psi_min: finite_or_zero(psi_min),
+            psi_max: finite_or_zero(psi_max),
+            omega_max: finite_or_zero(omega_max),
+            charge_factor: finite_or_zero(s.rho.rho),
+            soc_rec_calc: finite_or_zero(soc_out.soc_rec_calc),
+            f_rec: finite_or_zero(soc_out.f_rec),
+            charge_trigger: soc_out.trigger,
+            candidates: evaluated,
+            traction_power_w: finite_or_zero(traction),
+            battery_power_w: finite_or_zero(eval.battery_terminal_w),
+            fuel_power_w: finite_or_zero(eval.fuel_power_w),
+        },
     }
 }

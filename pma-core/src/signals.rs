@@ -275,6 +275,15 @@ pub struct Diagnostics {
     pub charge_trigger: bool,
     /// Number of candidate splits evaluated this step.
     pub candidates: u16,
+    /// Traction the commanded split delivers at the gearbox input shafts
+    /// (`P_D − P_PTO` carried by the engines), W; with the friction brake
+    /// power it adds up to the (saturated) traction request.
+    pub traction_power_w: f32,
+    /// Battery terminal power the controller's model predicts for the
+    /// commanded split, summed over the batteries, W (+ discharging).
+    pub battery_power_w: f32,
+    /// Fuel power the controller's model predicts for the commanded split, W.
+    pub fuel_power_w: f32,
 }
 
 /// Everything the controller writes in one step.

@@ -1,0 +1,384 @@
+//! Fault handling and bad input (DESIGN §4 item 10).
+//!
+//! * [`Sanitizer`]: every input is checked for being finite and inside a
+//!   physical range. A non-finite value is replaced (measurements by their
+//!   last valid value, limits by 0, the most conservative limit) and flagged
+//!   [`FaultFlags::NON_FINITE_INPUT`]; an out-of-range value is saturated and
+//!   flagged [`FaultFlags::OUT_OF_RANGE_INPUT`]. Speeds slightly below zero
+//!   (down to −0.5 m/s or −1 rad/s, sensor noise) read as 0 without a flag.
+//!   A bad battery signal (SOC, voltage, current) marks that battery
+//!   untrustworthy: the controller goes to Safe mode.
+//! * [`Plausibility`]: what an ECU can cross-check. SOC against the
+//!   integrated current (coulomb counting, eq. 16 with our sign: SOC falls
+//!   when the current is positive) over a window, and SOC jumps; the
+//!   terminal voltage against `U_OC(SOC) − R_i·I` (eq. 12), which exposes a
+//!   current sensor that is stuck, scaled or of the wrong sign; the engaged
+//!   gear following the request.
+
+use crate::efficiency::BatteryAtSoc;
+use crate::params::ValidParams;
+use crate::signals::{FaultFlags, Inputs, MAX_UNITS};
+
+/// Largest SOC change in one step that is still plausible, fraction.
+pub const MAX_SOC_STEP: f32 = 0.02;
+/// Tolerated negative speed read as standstill, m/s.
+pub const SPEED_NOISE_MPS: f32 = 0.5;
+/// Tolerated negative shaft speed read as standstill, rad/s.
+pub const SHAFT_NOISE_RADPS: f32 = 1.0;
+
+/// Input sanitiser with the last valid measurements.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sanitizer {
+    last_speed_mps: f32,
+    last_engine_speed_radps: [f32; MAX_UNITS],
+    last_mg_speed_radps: [f32; MAX_UNITS],
+    last_soc: [f32; MAX_UNITS],
+    last_voltage_v: [f32; MAX_UNITS],
+    last_aux_w: [f32; MAX_UNITS],
+    // ranges
+    max_request_w: f32,
+    max_speed_mps: f32,
+    max_shaft_radps: f32,
+    max_engine_w: f32,
+    max_mg_w: f32,
+    max_voltage_v: f32,
+    max_current_a: f32,
+}
+
+/// Sanitised inputs of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clean {
+    /// Finite, in-range inputs.
+    pub inputs: Inputs,
+    /// Flags raised.
+    pub flags: FaultFlags,
+    /// Battery `i` had a non-finite or out-of-range SOC, voltage or current.
+    pub battery_signal_bad: [bool; MAX_UNITS],
+}
+
+fn fix(x: f32, lo: f32, hi: f32, fallback: f32, flags: &mut FaultFlags, bad: &mut bool) -> f32 {
+    if !x.is_finite() {
+        flags.insert(FaultFlags::NON_FINITE_INPUT);
+        *bad = true;
+        fallback
+    } else if x < lo {
+        flags.insert(FaultFlags::OUT_OF_RANGE_INPUT);
+        *bad = true;
+        lo
+    } else if x > hi {
+        flags.insert(FaultFlags::OUT_OF_RANGE_INPUT);
+        *bad = true;
+        hi
+    } else {
+        x
+    }
+}
+
+/// A speed: small negative values are noise (0, no flag).
+fn fix_speed(x: f32, noise: f32, hi: f32, last: f32, flags: &mut FaultFlags) -> f32 {
+    let mut bad = false;
+    if x.is_finite() && x < 0.0 && x >= -noise {
+        return 0.0;
+    }
+    fix(x, 0.0, hi, last, flags, &mut bad)
+}
+
+impl Sanitizer {
+    /// Ranges from the parameters.
+    pub fn new(p: &ValidParams) -> Self {
+        let n = p.units as f32;
+        let installed = n * (p.engine_rated_power_w + p.mg_rated_power_w * p.mg_overload_factor);
+        Sanitizer {
+            last_speed_mps: 0.0,
+            last_engine_speed_radps: [0.0; MAX_UNITS],
+            last_mg_speed_radps: [0.0; MAX_UNITS],
+            last_soc: [p.soc_target; MAX_UNITS],
+            last_voltage_v: [0.0; MAX_UNITS],
+            last_aux_w: [0.0; MAX_UNITS],
+            max_request_w: 10.0 * installed,
+            max_speed_mps: 2.0 * p.max_speed_mps,
+            max_shaft_radps: 1.5 * if p.engine_max_speed_radps > p.mg_max_speed_radps {
+                p.engine_max_speed_radps
+            } else {
+                p.mg_max_speed_radps
+            },
+            max_engine_w: 1.5 * p.engine_rated_power_w,
+            max_mg_w: 2.0 * p.mg_overload_factor * p.mg_rated_power_w,
+            max_voltage_v: 2.0 * p.battery_cells_series as f32 * 4.2,
+            max_current_a: 5.0 * p.battery_max_current_a,
+        }
+    }
+
+    /// Cleans `raw` (the first `units` units and the used batteries).
+    pub fn sanitize(&mut self, raw: &Inputs, units: usize, batteries: usize) -> Clean {
+        let mut f = FaultFlags::default();
+        let mut x = *raw;
+        let mut ignore = false;
+        x.traction_power_request_w = fix(
+            raw.traction_power_request_w,
+            -self.max_request_w,
+            self.max_request_w,
+            0.0,
+            &mut f,
+            &mut ignore,
+        );
+        x.vehicle_speed_mps = fix_speed(raw.vehicle_speed_mps, SPEED_NOISE_MPS, self.max_speed_mps, self.last_speed_mps, &mut f);
+        self.last_speed_mps = x.vehicle_speed_mps;
+        let mut i = 0;
+        while i < MAX_UNITS {
+            if i >= units {
+                x.units[i] = Default::default();
+                i += 1;
+                continue;
+            }
+            let r = &raw.units[i];
+            let u = &mut x.units[i];
+            u.engine_speed_radps = fix_speed(r.engine_speed_radps, SHAFT_NOISE_RADPS, self.max_shaft_radps, self.last_engine_speed_radps[i], &mut f);
+            self.last_engine_speed_radps[i] = u.engine_speed_radps;
+            u.mg_speed_radps = fix_speed(r.mg_speed_radps, SHAFT_NOISE_RADPS, self.max_shaft_radps, self.last_mg_speed_radps[i], &mut f);
+            self.last_mg_speed_radps[i] = u.mg_speed_radps;
+            u.engine_max_power_w = fix(r.engine_max_power_w, 0.0, self.max_engine_w, 0.0, &mut f, &mut ignore);
+            u.pto_power_w = fix(r.pto_power_w, 0.0, self.max_engine_w, 0.0, &mut f, &mut ignore);
+            u.mg_max_motor_power_w = fix(r.mg_max_motor_power_w, 0.0, self.max_mg_w, 0.0, &mut f, &mut ignore);
+            u.mg_max_generator_power_w = fix(r.mg_max_generator_power_w, 0.0, self.max_mg_w, 0.0, &mut f, &mut ignore);
+            u.mg_temperature_k = fix(r.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
+            u.gearbox_max_power_w = fix(r.gearbox_max_power_w, 0.0, self.max_request_w, 0.0, &mut f, &mut ignore);
+            u.gearbox_min_power_w = fix(r.gearbox_min_power_w, -self.max_request_w, 0.0, 0.0, &mut f, &mut ignore);
+            if r.gear as usize > crate::params::GEARS {
+                f.insert(FaultFlags::OUT_OF_RANGE_INPUT);
+                f.insert(FaultFlags::GEAR_SIGNAL_FAULT);
+                u.gear = crate::params::GEARS as u8;
+            }
+            i += 1;
+        }
+        let mut bad = [false; MAX_UNITS];
+        let mut j = 0;
+        while j < MAX_UNITS {
+            if j >= batteries {
+                x.batteries[j] = Default::default();
+                j += 1;
+                continue;
+            }
+            let r = &raw.batteries[j];
+            let b = &mut x.batteries[j];
+            let mut sb = false;
+            b.soc = fix(r.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
+            if sb {
+                f.insert(FaultFlags::SOC_IMPLAUSIBLE);
+            }
+            self.last_soc[j] = b.soc;
+            let mut vb = false;
+            b.voltage_v = fix(r.voltage_v, 0.0, self.max_voltage_v, self.last_voltage_v[j], &mut f, &mut vb);
+            self.last_voltage_v[j] = b.voltage_v;
+            let mut cb = false;
+            b.current_a = fix(r.current_a, -self.max_current_a, self.max_current_a, 0.0, &mut f, &mut cb);
+            if cb {
+                f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
+            }
+            b.max_discharge_current_a = fix(r.max_discharge_current_a, 0.0, self.max_current_a, 0.0, &mut f, &mut ignore);
+            b.max_charge_current_a = fix(r.max_charge_current_a, 0.0, self.max_current_a, 0.0, &mut f, &mut ignore);
+            b.aux_power_w = fix(r.aux_power_w, 0.0, self.max_request_w, self.last_aux_w[j], &mut f, &mut ignore);
+            self.last_aux_w[j] = b.aux_power_w;
+            bad[j] = sb || vb || cb;
+            j += 1;
+        }
+        Clean {
+            inputs: x,
+            flags: f,
+            battery_signal_bad: bad,
+        }
+    }
+}
+
+/// Plausibility checks across signals, per battery and per unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plausibility {
+    window_s: f32,
+    elapsed_s: [f32; MAX_UNITS],
+    soc_start: [f32; MAX_UNITS],
+    integrated: [f32; MAX_UNITS],
+    last_soc: [f32; MAX_UNITS],
+    started: bool,
+    /// SOC judged implausible (latched until a window passes).
+    pub soc_implausible: [bool; MAX_UNITS],
+    voltage_bad_s: [f32; MAX_UNITS],
+    /// Current/voltage inconsistent for longer than the debounce time.
+    pub current_implausible: [bool; MAX_UNITS],
+    gear_mismatch_s: [f32; MAX_UNITS],
+    /// Engaged gear has not followed the request in time.
+    pub gear_implausible: [bool; MAX_UNITS],
+}
+
+impl Plausibility {
+    /// Empty state.
+    pub fn new(p: &ValidParams) -> Self {
+        Plausibility {
+            window_s: p.soc_plausibility_window_s,
+            elapsed_s: [0.0; MAX_UNITS],
+            soc_start: [0.0; MAX_UNITS],
+            integrated: [0.0; MAX_UNITS],
+            last_soc: [0.0; MAX_UNITS],
+            started: false,
+            soc_implausible: [false; MAX_UNITS],
+            voltage_bad_s: [0.0; MAX_UNITS],
+            current_implausible: [false; MAX_UNITS],
+            gear_mismatch_s: [0.0; MAX_UNITS],
+            gear_implausible: [false; MAX_UNITS],
+        }
+    }
+
+    /// Battery checks on sanitised inputs; `models[j]` is battery `j`'s
+    /// circuit at its reported SOC.
+    pub fn check_batteries(&mut self, x: &Inputs, models: &[BatteryAtSoc; MAX_UNITS], batteries: usize, p: &ValidParams) {
+        let ts = p.ts_s;
+        let mut j = 0;
+        while j < batteries && j < MAX_UNITS {
+            let b = &x.batteries[j];
+            if !self.started {
+                self.soc_start[j] = b.soc;
+                self.last_soc[j] = b.soc;
+            }
+            // coulomb counting, eq. (16) with discharge-positive current
+            self.integrated[j] -= b.current_a * ts / p.battery_capacity_as;
+            self.elapsed_s[j] += ts;
+            if libm::fabsf(b.soc - self.last_soc[j]) > MAX_SOC_STEP {
+                self.soc_implausible[j] = true;
+            }
+            self.last_soc[j] = b.soc;
+            if self.elapsed_s[j] >= self.window_s {
+                let dev = libm::fabsf((b.soc - self.soc_start[j]) - self.integrated[j]);
+                self.soc_implausible[j] = dev > p.soc_plausibility_tolerance;
+                self.elapsed_s[j] = 0.0;
+                self.integrated[j] = 0.0;
+                self.soc_start[j] = b.soc;
+            }
+            // voltage model, eq. (12)
+            if b.connected && !b.fault {
+                let m = &models[j];
+                let expect = m.terminal_voltage_v(b.current_a);
+                if libm::fabsf(b.voltage_v - expect) > p.voltage_plausibility_tolerance * m.ocv_v {
+                    self.voltage_bad_s[j] += ts;
+                } else {
+                    self.voltage_bad_s[j] = 0.0;
+                }
+                self.current_implausible[j] = self.voltage_bad_s[j] > p.plausibility_debounce_s;
+            } else {
+                self.voltage_bad_s[j] = 0.0;
+                self.current_implausible[j] = false;
+            }
+            j += 1;
+        }
+        self.started = true;
+    }
+
+    /// Gear check: `requested[i]` is last step's request to unit `i`.
+    pub fn check_gears(&mut self, x: &Inputs, requested: &[u8; MAX_UNITS], units: usize, p: &ValidParams) {
+        let mut i = 0;
+        while i < units && i < MAX_UNITS {
+            if requested[i] >= 1 && x.units[i].gear != requested[i] {
+                self.gear_mismatch_s[i] += p.ts_s;
+            } else {
+                self.gear_mismatch_s[i] = 0.0;
+            }
+            self.gear_implausible[i] = self.gear_mismatch_s[i] > p.gear_shift_timeout_s;
+            i += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+
+    fn inputs() -> Inputs {
+        let mut x = Inputs::default();
+        x.vehicle_speed_mps = 10.0;
+        for b in x.batteries.iter_mut() {
+            b.soc = 0.5;
+            b.voltage_v = 669.0;
+            b.connected = true;
+            b.max_charge_current_a = 300.0;
+            b.max_discharge_current_a = 300.0;
+        }
+        x
+    }
+
+    #[test]
+    fn non_finite_and_out_of_range_are_replaced_and_flagged() {
+        let p = Params::vt642().validate().unwrap();
+        let mut s = Sanitizer::new(&p);
+        let c = s.sanitize(&inputs(), 2, 2);
+        assert_eq!(c.flags, FaultFlags::default());
+        let mut x = inputs();
+        x.traction_power_request_w = f32::NAN;
+        x.vehicle_speed_mps = f32::INFINITY;
+        x.units[0].engine_max_power_w = -5.0;
+        x.batteries[1].soc = 1.5;
+        let c = s.sanitize(&x, 2, 2);
+        assert!(c.flags.contains(FaultFlags::NON_FINITE_INPUT));
+        assert!(c.flags.contains(FaultFlags::OUT_OF_RANGE_INPUT));
+        assert!(c.flags.contains(FaultFlags::SOC_IMPLAUSIBLE));
+        assert_eq!(c.inputs.traction_power_request_w, 0.0);
+        assert_eq!(c.inputs.vehicle_speed_mps, 10.0, "last valid value held");
+        assert_eq!(c.inputs.units[0].engine_max_power_w, 0.0);
+        assert_eq!(c.inputs.batteries[1].soc, 1.0);
+        assert_eq!(c.battery_signal_bad, [false, true, false, false]);
+        // speed noise below zero is standstill without a flag
+        let mut x = inputs();
+        x.vehicle_speed_mps = -0.01;
+        let c = s.sanitize(&x, 2, 2);
+        assert_eq!((c.inputs.vehicle_speed_mps, c.flags.0), (0.0, 0));
+    }
+
+    #[test]
+    fn soc_against_coulomb_counting() {
+        let p = Params::vt642().validate().unwrap();
+        let mut pl = Plausibility::new(&p);
+        let m = [BatteryAtSoc::new(0.5, 181.0, p.battery_resistance_scale, 1.0); MAX_UNITS];
+        let mut x = inputs();
+        // 100 A discharge for one window (1000 steps): ΔSOC = −100·10/324 000 = −0.003086
+        let mut soc = 0.5f32;
+        for _ in 0..1000 {
+            x.batteries[0].current_a = 100.0;
+            x.batteries[0].voltage_v = m[0].terminal_voltage_v(100.0);
+            soc -= 100.0 * 0.01 / 324_000.0;
+            x.batteries[0].soc = soc;
+            // battery 1: SOC stuck while the current flows (tolerance is 0.01 → use 400 A)
+            x.batteries[1].current_a = 400.0;
+            x.batteries[1].voltage_v = m[1].terminal_voltage_v(400.0);
+            x.batteries[1].soc = 0.5;
+            pl.check_batteries(&x, &m, 2, &p);
+        }
+        assert!(!pl.soc_implausible[0]);
+        assert!(pl.soc_implausible[1], "stuck SOC against 1.2 % integrated");
+        assert!(!pl.current_implausible[0]);
+        // current reads zero while the voltage sags by 60 V (≈ 1000 A): implausible after 0.5 s
+        for k in 0..60 {
+            x.batteries[0].current_a = 0.0;
+            x.batteries[0].voltage_v = 669.157 - 70.0;
+            pl.check_batteries(&x, &m, 2, &p);
+            assert_eq!(pl.current_implausible[0], k >= 50, "{k}");
+        }
+    }
+
+    #[test]
+    fn gear_must_follow_request() {
+        let p = Params::vt642().validate().unwrap();
+        let mut pl = Plausibility::new(&p);
+        let mut x = inputs();
+        x.units[0].gear = 2;
+        let req = [3, 0, 0, 0];
+        for _ in 0..200 {
+            pl.check_gears(&x, &req, 2, &p);
+        }
+        assert!(!pl.gear_implausible[0]);
+        for _ in 0..2 {
+            pl.check_gears(&x, &req, 2, &p);
+        }
+        assert!(pl.gear_implausible[0]);
+        x.units[0].gear = 3;
+        pl.check_gears(&x, &req, 2, &p);
+        assert!(!pl.gear_implausible[0]);
+    }
+}
