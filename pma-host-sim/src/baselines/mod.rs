@@ -9,6 +9,8 @@
 
 pub mod compare;
 pub mod dp;
+pub mod dp_strategy;
+pub mod ecms;
 pub mod equivalence;
 pub mod harness;
 pub mod quasi_static;

@@ -1,0 +1,305 @@
+//! The `dp` strategy: dynamic programming over SOC on the journey's hybrid
+//! speed and demand profile, replayed through the full plant.
+//!
+//! 1. **Profile.** The `pma` strategy is run once on the journey; a hook on
+//!    its controller ([`StageRecorder`]) keeps, per DP stage of `stage_s`
+//!    (default 1 s = 100 controller periods), the controller inputs of the
+//!    stage's middle period (speeds, gear, PTO, auxiliaries, every present
+//!    limit) with the traction request replaced by the stage mean (so the
+//!    stage's traction energy is kept), and the majority drive event.
+//! 2. **Quasi-static model.** Each stage's candidates are the harness's
+//!    ([`super::harness::options`]: the PMA's power vector with the same
+//!    limits, halt options and start/stop) with the SOC window open (the DP
+//!    grid enforces `[SOC_min, SOC_max]`), plus the PMA's rule-based
+//!    recuperation while braking; fuel and battery terminal power from
+//!    pma-core's `SystemModel`, the same maps the controllers use (pma-plant
+//!    builds its own maps from the same public reference values; the plant
+//!    replay shows the difference). The battery transition is the exact
+//!    equivalent circuit of all batteries as one pack ([`Pack`],
+//!    [`super::quasi_static`]).
+//! 3. **DP** ([`super::dp`]): backward recursion, end SOC = start SOC.
+//! 4. **Replay** ([`DpChooser`]): in the closed loop, every controller period
+//!    in stage `k` the harness builds the live candidate set from the
+//!    measured state and the DP's decision rule is applied at the *measured*
+//!    SOC: `argmin_u fuel_u·Δ + J_{k+1}(SOC − I_u·Δ/C)` with `Δ = stage_s`.
+//!    This is the optimal feedback policy of the DP (not an open-loop replay
+//!    of the split sequence), so the small deviations of the plant from the
+//!    quasi-static model (speed profile, shaft speeds, converter) are
+//!    corrected by the cost-to-go instead of accumulating in SOC.
+
+use super::dp::DpSolution;
+use super::harness::{self, argmin, CandidateSet, Chooser, K};
+use super::quasi_static::{self, BatteryModel, Split};
+use pma_core::modes::SocWindow;
+use pma_core::params::ValidParams;
+use pma_core::power_vector;
+use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use std::sync::Arc;
+
+/// All batteries as one pack (identical batteries at the same SOC in
+/// parallel, each carrying an equal share): U_OC of one battery, R_i / n,
+/// capacity n · C. pma-core's battery tables (eqs. 12–14).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pack {
+    params: ValidParams,
+    n: f32,
+}
+
+impl Pack {
+    /// The pack of the calibrated batteries.
+    pub fn new(params: &ValidParams) -> Self {
+        Pack {
+            params: *params,
+            n: params.batteries.max(1) as f32,
+        }
+    }
+    /// Number of batteries in the pack.
+    pub fn batteries(&self) -> usize {
+        self.n as usize
+    }
+}
+
+impl BatteryModel for Pack {
+    fn ocv_v(&self, soc: f64) -> f64 {
+        f64::from(harness::battery_at(&self.params, soc as f32, self.n).ocv_v)
+    }
+    fn resistance_ohm(&self, soc: f64, charging: bool) -> f64 {
+        let b = harness::battery_at(&self.params, soc as f32, self.n);
+        f64::from(if charging {
+            b.r_charge_ohm
+        } else {
+            b.r_discharge_ohm
+        })
+    }
+    fn capacity_as(&self) -> f64 {
+        f64::from(self.n * self.params.battery_capacity_as)
+    }
+}
+
+/// One recorded stage of the profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageRecord {
+    /// Inputs of the middle period, traction request = stage mean.
+    pub inputs: Inputs,
+    /// Majority drive event of the stage.
+    pub event: DriveEvent,
+}
+
+/// Aggregates the `pma` run's `(Inputs, Outputs)` into [`StageRecord`]s
+/// (bounded memory: one record per stage).
+#[derive(Debug, Clone)]
+pub struct StageRecorder {
+    per_stage: usize,
+    count: usize,
+    request_sum_w: f64,
+    events: [usize; 4],
+    mid: Option<Inputs>,
+    last: Option<Inputs>,
+    /// Finished stages.
+    pub stages: Vec<StageRecord>,
+}
+
+impl StageRecorder {
+    /// A recorder for stages of `per_stage >= 1` controller periods.
+    pub fn new(per_stage: usize) -> Self {
+        StageRecorder {
+            per_stage: per_stage.max(1),
+            count: 0,
+            request_sum_w: 0.0,
+            events: [0; 4],
+            mid: None,
+            last: None,
+            stages: Vec::new(),
+        }
+    }
+    /// Adds one controller period.
+    pub fn push(&mut self, inputs: &Inputs, outputs: &Outputs) {
+        self.count += 1;
+        self.request_sum_w += f64::from(inputs.traction_power_request_w);
+        self.events[event_index(outputs.drive_event)] += 1;
+        if self.count == self.per_stage.div_ceil(2) {
+            self.mid = Some(*inputs);
+        }
+        self.last = Some(*inputs);
+        if self.count == self.per_stage {
+            self.close();
+        }
+    }
+    fn close(&mut self) {
+        if let Some(mut inputs) = self.mid.take().or(self.last) {
+            inputs.traction_power_request_w = (self.request_sum_w / self.count as f64) as f32;
+            let mut best = 0;
+            for i in 1..4 {
+                if self.events[i] > self.events[best] {
+                    best = i;
+                }
+            }
+            self.stages.push(StageRecord {
+                inputs,
+                event: EVENTS[best],
+            });
+        }
+        self.count = 0;
+        self.request_sum_w = 0.0;
+        self.events = [0; 4];
+    }
+    /// Closes a partial last stage and returns the records.
+    pub fn finish(mut self) -> Vec<StageRecord> {
+        if self.count > 0 {
+            self.close();
+        }
+        self.stages
+    }
+}
+
+const EVENTS: [DriveEvent; 4] = [
+    DriveEvent::Halt,
+    DriveEvent::Acceleration,
+    DriveEvent::Cruising,
+    DriveEvent::Deceleration,
+];
+
+fn event_index(e: DriveEvent) -> usize {
+    match e {
+        DriveEvent::Halt => 0,
+        DriveEvent::Acceleration => 1,
+        DriveEvent::Cruising => 2,
+        DriveEvent::Deceleration => 3,
+    }
+}
+
+fn split_of(o: &harness::Evaluated) -> Split {
+    Split {
+        engine_power_w: f64::from(o.candidate.p_ice_w),
+        mg_power_w: f64::from(o.candidate.p_mg_w),
+        engine_on: o.candidate.engine_on,
+        clutch_closed: o.candidate.clutch_closed,
+        friction_brake_w: f64::from(o.friction_brake_w),
+        mode: o.mode,
+    }
+}
+
+/// The quasi-static stages of the recorded profile (module docs, step 2).
+pub fn build_stages(
+    p: &ValidParams,
+    records: &[StageRecord],
+    stage_s: f64,
+) -> Vec<quasi_static::Stage> {
+    let open = SocWindow::new(0.0, 1.0, 0.0);
+    let lhv = f64::from(p.fuel_lower_heating_value_jpkg);
+    records
+        .iter()
+        .map(|r| {
+            let nb = p.batteries.min(r.inputs.batteries.len());
+            let bats = &r.inputs.batteries[..nb];
+            let (max_dis, max_chg) = bats.iter().fold((0.0, 0.0), |(d, c), b| {
+                (
+                    d + f64::from(b.max_discharge_current_a.max(0.0)),
+                    c + f64::from(b.max_charge_current_a.max(0.0)),
+                )
+            });
+            let set = match r.event {
+                DriveEvent::Deceleration => recuperation_set(p, &r.inputs),
+                e => harness::options(p, &r.inputs, e, &open, K),
+            };
+            quasi_static::Stage {
+                dt_s: stage_s,
+                candidates: set
+                    .list
+                    .iter()
+                    .map(|o| quasi_static::Candidate {
+                        fuel_kgps: f64::from(o.evaluation.fuel_power_w) / lhv,
+                        battery_power_w: f64::from(o.evaluation.battery_terminal_w),
+                        split: split_of(o),
+                    })
+                    .collect(),
+                max_discharge_a: max_dis,
+                max_charge_a: max_chg,
+            }
+        })
+        .collect()
+}
+
+/// The PMA's rule-based recuperation as a one-candidate set.
+fn recuperation_set(p: &ValidParams, inputs: &Inputs) -> CandidateSet {
+    let soc = harness::mean_soc(p, inputs);
+    let lim = harness::limits(p, inputs);
+    let model = harness::system_model(p, inputs, soc);
+    let (c, friction) = power_vector::recuperation(
+        inputs.traction_power_request_w,
+        &lim,
+        true,
+        model.mg.count > 0.0,
+        true,
+        &model.mg,
+    );
+    CandidateSet {
+        list: vec![harness::Evaluated {
+            candidate: c,
+            evaluation: model.evaluate(&c),
+            mode: Mode::Recuperation,
+            friction_brake_w: friction,
+        }],
+        model: Some(model),
+    }
+}
+
+/// The DP's feedback policy in the closed loop (module docs, step 4).
+#[derive(Debug, Clone)]
+pub struct DpChooser {
+    solution: Arc<DpSolution>,
+    stage_s: f64,
+    pack: Pack,
+    lhv_jpkg: f64,
+    fallback_s: f64,
+    /// Periods in which no candidate had a finite cost-to-go (SOC off the
+    /// grid): the chooser then used ECMS with `fallback_s`.
+    pub fallbacks: u64,
+}
+
+impl DpChooser {
+    /// The policy of `solution` (stages of `stage_s`) for `params`.
+    pub fn new(solution: Arc<DpSolution>, stage_s: f64, params: &ValidParams) -> Self {
+        DpChooser {
+            solution,
+            stage_s,
+            pack: Pack::new(params),
+            lhv_jpkg: f64::from(params.fuel_lower_heating_value_jpkg),
+            fallback_s: 2.5,
+            fallbacks: 0,
+        }
+    }
+}
+
+impl Chooser for DpChooser {
+    fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, _dt_s: f64) -> usize {
+        let n = self.solution.stages();
+        let k = ((t_s / self.stage_s) as usize).min(n - 1);
+        let d = self.stage_s;
+        let cap = self.pack.capacity_as();
+        let sol = &self.solution;
+        let pack = &self.pack;
+        let lhv = self.lhv_jpkg;
+        let best = argmin(set.list.len(), |i| {
+            let e = &set.list[i].evaluation;
+            match quasi_static::battery_current_a(pack, soc, f64::from(e.battery_terminal_w)) {
+                Some(cur) => {
+                    f64::from(e.fuel_power_w) / lhv * d + sol.cost_to_go(k + 1, soc - cur * d / cap)
+                }
+                None => f64::INFINITY,
+            }
+        });
+        match best {
+            Some(i) => i,
+            None => {
+                self.fallbacks += 1;
+                let s = self.fallback_s;
+                argmin(set.list.len(), |i| {
+                    let e = &set.list[i].evaluation;
+                    f64::from(e.fuel_power_w) + s * f64::from(e.battery_internal_w)
+                })
+                .unwrap_or(0)
+            }
+        }
+    }
+}
