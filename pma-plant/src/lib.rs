@@ -2,4 +2,20 @@
 //!
 //! Std physics of the hybrid power units, the vehicle, the driver and the
 //! track that the controller is tested against. It knows nothing of
-//! `pma-core`.
+//! `pma-core` (DESIGN §2); its sign conventions are those of
+//! `pma-core::signals` (mechanical power + drives the gearbox input; engine
+//! power is gross brake power incl. PTO, `>= 0`; MG + motor / − generator;
+//! battery current + discharging; electric auxiliaries load the DC link).
+
+pub mod auxiliaries;
+pub mod battery;
+pub mod clutch;
+pub mod config;
+pub mod engine;
+pub mod gearbox;
+pub mod motor_generator;
+pub mod table;
+pub mod torque_converter;
+pub mod vehicle;
+
+pub use config::{ConfigError, PowerUnitConfig, Topology, TrainConfig};

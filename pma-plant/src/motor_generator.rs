@@ -1,0 +1,357 @@
+//! Permanent-magnet motor/generator with its inverter (§3.1.4, eqs. 9–11).
+//!
+//! * Efficiency maps (MG and inverter together) for the motor and generator
+//!   quadrants over speed and torque magnitude; motor `Pe = P/η`, generator
+//!   `Pe = P·η` (pma-core `signals`).
+//! * Thermal model, eq. (9): `m'c dT/dt = Q̇_Loss + Q̇_Cooling`, eq. (11):
+//!   `Q̇_Cooling = α_w A' (T_Coolant − T)`. Eq. (10) writes the loss as
+//!   `(1 − η) P_MG`; we use the exact loss `|Pe − P_mech|` (it is what the
+//!   ledger books; physics wins, the two differ by a factor η in motor mode).
+//! * Limits: continuous torque `T_c = P_rated/ω_rated` below the rated speed
+//!   and continuous power `P_rated` above it, times the overload factor 1.5
+//!   while the winding is below the overload threshold. Once the threshold is
+//!   reached the MG is **derated** to its continuous rating until it has cooled
+//!   `overload_hysteresis_k` below the threshold; above `derate_start_k` the
+//!   continuous rating falls linearly to zero at `derate_zero_k`.
+//!
+//! Thermal parameters (chosen to meet §3.1.4's rule "steady state at rated
+//! continuous power"): coolant 338.15 K (65 °C); steady state at 200 kW /
+//! 1600 rpm at 423.15 K (150 °C), hence `α_w A' = Q̇_Loss(rated)/85 K`; a
+//! heating time constant `m'c/(α_w A')` of 600 s; overload threshold 433.15 K
+//! (160 °C), hysteresis 15 K, derating from 443.15 K to zero at 463.15 K.
+//!
+//! Efficiency maps (generic, after DESIGN §5: ADVISOR MC_PM100_UQM peaks at
+//! ≈ 94 %, NREL FASTSim large motors 0.83 at light load rising to 0.94 at
+//! 40–60 % load) are generated from a loss model of machine plus inverter,
+//! `P_loss = P_0 + k_ω ω + k_ωω ω² + k_T T²` with `P_0` = 1.5 kW, `k_ω` = 5
+//! W·s, `k_ωω` = 0.06 W·s², `k_T` = 0.005 W/(N·m)²; the tables are what the
+//! plant interpolates (bilinear, clamped).
+
+use crate::table::Table2;
+use serde::{Deserialize, Serialize};
+
+/// MG parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorGeneratorConfig {
+    /// Rated continuous mechanical power, W (Table 1: 200 kW).
+    pub rated_power_w: f64,
+    /// Rated speed (corner of the constant-torque range), rad/s (1600 rpm).
+    pub rated_speed_radps: f64,
+    /// Largest speed, rad/s; no torque above it.
+    pub max_speed_radps: f64,
+    /// Overload factor on torque and power while below the threshold (1.5).
+    pub overload_factor: f64,
+    /// Rotor inertia, kg·m².
+    pub inertia_kgm2: f64,
+    /// Motor-quadrant efficiency incl. inverter: x speed rad/s, y torque N·m (≥ 0), z –.
+    pub motor_efficiency: Table2,
+    /// Generator-quadrant efficiency incl. inverter: x speed rad/s, y torque magnitude N·m, z –.
+    pub generator_efficiency: Table2,
+    /// Heat capacity m'c of eq. (9), J/K.
+    pub heat_capacity_jpk: f64,
+    /// Cooling conductance α_w A' of eq. (11), W/K.
+    pub cooling_conductance_wpk: f64,
+    /// Coolant temperature T_Coolant, K.
+    pub coolant_temperature_k: f64,
+    /// Winding temperature at the start, K.
+    pub initial_temperature_k: f64,
+    /// Temperature at which the overload mode is switched off, K.
+    pub overload_threshold_k: f64,
+    /// Cooling below the threshold needed to re-enable the overload, K.
+    pub overload_hysteresis_k: f64,
+    /// Temperature where the continuous rating starts to fall, K.
+    pub derate_start_k: f64,
+    /// Temperature where no torque is left, K.
+    pub derate_zero_k: f64,
+}
+
+/// Loss model of machine + inverter used to generate the default maps, W.
+fn loss_model_w(speed_radps: f64, torque_nm: f64) -> f64 {
+    1.5e3 + 5.0 * speed_radps + 0.06 * speed_radps * speed_radps + 0.005 * torque_nm * torque_nm
+}
+
+impl MotorGeneratorConfig {
+    /// 200 kW / 1600 rpm permanent-magnet MG of Table 1 (module doc).
+    pub fn pm_200kw() -> Self {
+        let rpm = crate::engine::RPM;
+        let rated_speed = 1600.0 * rpm;
+        let rated_power = 200e3;
+        let t_c = rated_power / rated_speed;
+        let speeds: Vec<f64> = [50.0, 200.0, 400.0, 800.0, 1200.0, 1600.0, 2000.0, 2400.0]
+            .iter()
+            .map(|n| n * rpm)
+            .collect();
+        let torques: Vec<f64> = [0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.25, 1.5]
+            .iter()
+            .map(|f| f * t_c)
+            .collect();
+        let mk = |motor: bool| -> Vec<Vec<f64>> {
+            speeds
+                .iter()
+                .map(|w| {
+                    torques
+                        .iter()
+                        .map(|t| {
+                            let p = t * w;
+                            let l = loss_model_w(*w, *t);
+                            if motor {
+                                p / (p + l)
+                            } else {
+                                ((p - l) / p).max(0.05)
+                            }
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let motor = mk(true);
+        let generator = mk(false);
+        let q_rated = {
+            // loss at the rated point from the interpolated map (motor mode)
+            let m = Table2 {
+                x: speeds.clone(),
+                y: torques.clone(),
+                z: motor.clone(),
+            };
+            let eta = m.eval(rated_speed, t_c);
+            rated_power / eta - rated_power
+        };
+        let coolant = 338.15;
+        let steady = 423.15;
+        let g = q_rated / (steady - coolant);
+        Self {
+            rated_power_w: rated_power,
+            rated_speed_radps: rated_speed,
+            max_speed_radps: 2400.0 * rpm,
+            overload_factor: 1.5,
+            inertia_kgm2: 1.2,
+            motor_efficiency: Table2 {
+                x: speeds.clone(),
+                y: torques.clone(),
+                z: motor,
+            },
+            generator_efficiency: Table2 {
+                x: speeds,
+                y: torques,
+                z: generator,
+            },
+            heat_capacity_jpk: g * 600.0,
+            cooling_conductance_wpk: g,
+            coolant_temperature_k: coolant,
+            initial_temperature_k: coolant,
+            overload_threshold_k: 433.15,
+            overload_hysteresis_k: 15.0,
+            derate_start_k: 443.15,
+            derate_zero_k: 463.15,
+        }
+    }
+
+    /// Continuous torque `P_rated/ω_rated`, N·m.
+    #[inline]
+    pub fn continuous_torque_nm(&self) -> f64 {
+        self.rated_power_w / self.rated_speed_radps
+    }
+
+    /// Electric power drawn from the DC link for a mechanical power at a
+    /// speed, W (motor `P/η`, generator `P·η`).
+    #[inline]
+    pub fn electric_power_w(&self, speed_radps: f64, mech_power_w: f64) -> f64 {
+        if mech_power_w == 0.0 || speed_radps <= 0.0 {
+            return 0.0;
+        }
+        let t = (mech_power_w / speed_radps).abs();
+        if mech_power_w > 0.0 {
+            mech_power_w / self.motor_efficiency.eval(speed_radps, t)
+        } else {
+            mech_power_w * self.generator_efficiency.eval(speed_radps, t)
+        }
+    }
+
+    /// Checks the fields.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        for (k, v) in [
+            ("rated_power_w", self.rated_power_w),
+            ("rated_speed_radps", self.rated_speed_radps),
+            ("max_speed_radps", self.max_speed_radps),
+            ("inertia_kgm2", self.inertia_kgm2),
+            ("heat_capacity_jpk", self.heat_capacity_jpk),
+            ("cooling_conductance_wpk", self.cooling_conductance_wpk),
+            ("coolant_temperature_k", self.coolant_temperature_k),
+            ("initial_temperature_k", self.initial_temperature_k),
+            ("overload_threshold_k", self.overload_threshold_k),
+            ("derate_start_k", self.derate_start_k),
+            ("derate_zero_k", self.derate_zero_k),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err((k.into(), format!("must be finite and > 0 (got {v})")));
+            }
+        }
+        if !self.overload_factor.is_finite() || self.overload_factor < 1.0 {
+            return Err(("overload_factor".into(), "must be finite and >= 1".into()));
+        }
+        if !self.overload_hysteresis_k.is_finite() || self.overload_hysteresis_k < 0.0 {
+            return Err(("overload_hysteresis_k".into(), "must be finite and >= 0".into()));
+        }
+        if self.max_speed_radps <= self.rated_speed_radps {
+            return Err(("max_speed_radps".into(), "must be above rated_speed_radps".into()));
+        }
+        if !(self.coolant_temperature_k < self.overload_threshold_k
+            && self.overload_threshold_k <= self.derate_start_k
+            && self.derate_start_k < self.derate_zero_k)
+        {
+            return Err((
+                "overload_threshold_k".into(),
+                "temperatures must satisfy coolant < overload threshold <= derate start < derate zero".into(),
+            ));
+        }
+        self.motor_efficiency
+            .check(0.01, 1.0)
+            .map_err(|e| ("motor_efficiency".to_string(), e))?;
+        self.generator_efficiency
+            .check(0.01, 1.0)
+            .map_err(|e| ("generator_efficiency".to_string(), e))?;
+        Ok(())
+    }
+}
+
+/// Thermal state and present limits of one MG.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MgThermal {
+    /// Winding temperature T, K.
+    pub temperature_k: f64,
+    /// Overload switched off (derated to the continuous rating or below).
+    pub derated: bool,
+}
+
+impl MgThermal {
+    /// Initial state.
+    pub fn new(cfg: &MotorGeneratorConfig) -> Self {
+        Self {
+            temperature_k: cfg.initial_temperature_k,
+            derated: false,
+        }
+    }
+
+    /// Factor on the continuous rating that is available now: the overload
+    /// factor, 1 when derated, falling to 0 above `derate_start_k`.
+    #[inline]
+    pub fn rating_factor(&self, cfg: &MotorGeneratorConfig) -> f64 {
+        let base = if self.derated { 1.0 } else { cfg.overload_factor };
+        if self.temperature_k <= cfg.derate_start_k {
+            base
+        } else {
+            let f = (cfg.derate_zero_k - self.temperature_k) / (cfg.derate_zero_k - cfg.derate_start_k);
+            base.min(f.clamp(0.0, 1.0))
+        }
+    }
+
+    /// Largest torque magnitude available at a speed now, N·m (both quadrants).
+    #[inline]
+    pub fn max_torque_nm(&self, cfg: &MotorGeneratorConfig, speed_radps: f64) -> f64 {
+        let w = speed_radps.abs();
+        if w > cfg.max_speed_radps {
+            return 0.0;
+        }
+        let f = self.rating_factor(cfg);
+        let t_c = cfg.continuous_torque_nm();
+        if w <= cfg.rated_speed_radps {
+            f * t_c
+        } else {
+            f * cfg.rated_power_w / w
+        }
+    }
+
+    /// Largest mechanical power magnitude available at a speed now, W.
+    #[inline]
+    pub fn max_power_w(&self, cfg: &MotorGeneratorConfig, speed_radps: f64) -> f64 {
+        self.max_torque_nm(cfg, speed_radps) * speed_radps.abs()
+    }
+
+    /// Advances eq. (9) by `dt_s` with a loss heat flow `loss_w` (exact
+    /// solution of the linear first-order ODE over the step), then updates the
+    /// overload/derating state.
+    #[inline]
+    pub fn step(&mut self, cfg: &MotorGeneratorConfig, loss_w: f64, dt_s: f64) {
+        let g = cfg.cooling_conductance_wpk;
+        let t_inf = cfg.coolant_temperature_k + loss_w / g;
+        let decay = (-dt_s * g / cfg.heat_capacity_jpk).exp();
+        self.temperature_k = t_inf + (self.temperature_k - t_inf) * decay;
+        if self.temperature_k >= cfg.overload_threshold_k {
+            self.derated = true;
+        } else if self.temperature_k <= cfg.overload_threshold_k - cfg.overload_hysteresis_k {
+            self.derated = false;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn efficiency_shape_matches_public_figures() {
+        let c = MotorGeneratorConfig::pm_200kw();
+        let w = c.rated_speed_radps;
+        let tc = c.continuous_torque_nm();
+        let peak = c.motor_efficiency.eval(w, 0.5 * tc);
+        assert!((0.93..0.96).contains(&peak), "{peak}");
+        let rated = c.motor_efficiency.eval(w, tc);
+        assert!((0.93..0.96).contains(&rated), "{rated}");
+        let light = c.motor_efficiency.eval(w, 0.1 * tc);
+        assert!((0.78..0.90).contains(&light), "{light}");
+        // generator: Pe = P·η less than |P|
+        let pe = c.electric_power_w(w, -100e3);
+        assert!(pe > -100e3 && pe < -90e3);
+        let pm = c.electric_power_w(w, 100e3);
+        assert!(pm > 100e3 && pm < 110e3);
+    }
+
+    #[test]
+    fn steady_state_at_rated_continuous_power() {
+        let c = MotorGeneratorConfig::pm_200kw();
+        let eta = c.motor_efficiency.eval(c.rated_speed_radps, c.continuous_torque_nm());
+        let loss = 200e3 / eta - 200e3;
+        let mut th = MgThermal::new(&c);
+        for _ in 0..30_000 {
+            th.step(&c, loss, 1.0);
+        }
+        assert!((th.temperature_k - 423.15).abs() < 1e-6);
+        assert!(!th.derated, "continuous rating never derates");
+    }
+
+    #[test]
+    fn time_to_threshold_at_overload_closed_form() {
+        // Start hot at the rated steady state (423.15 K), run at 1.5 × rated
+        // torque at rated speed (300 kW). Closed form of eq. (9):
+        // T(t) = T∞ + (T0 − T∞) e^(−t/τ), τ = m'c/(α_w A'),
+        // T∞ = T_cool + Q/(α_w A')  ⇒  t = τ ln((T∞ − T0)/(T∞ − T_thr)).
+        let c = MotorGeneratorConfig::pm_200kw();
+        let w = c.rated_speed_radps;
+        let t = 1.5 * c.continuous_torque_nm();
+        let p = t * w;
+        let loss = c.electric_power_w(w, p) - p;
+        let g = c.cooling_conductance_wpk;
+        let tau = c.heat_capacity_jpk / g;
+        assert!((tau - 600.0).abs() < 1e-9);
+        let t_inf = c.coolant_temperature_k + loss / g;
+        let t0 = 423.15;
+        let t_hand = tau * ((t_inf - t0) / (t_inf - c.overload_threshold_k)).ln();
+        let mut th = MgThermal {
+            temperature_k: t0,
+            derated: false,
+        };
+        let dt = 0.01;
+        let mut time = 0.0;
+        while !th.derated {
+            assert!(th.max_power_w(&c, w) > 299e3, "overload available until the threshold");
+            th.step(&c, loss, dt);
+            time += dt;
+            assert!(time < 1e4);
+        }
+        assert!((time - t_hand).abs() <= dt + 1e-9, "sim {time} s vs closed form {t_hand} s");
+        // after the threshold: continuous rating only
+        assert!((th.max_power_w(&c, w) - 200e3).abs() < 1e-6);
+        assert!((40.0..400.0).contains(&t_hand), "{t_hand}");
+    }
+}

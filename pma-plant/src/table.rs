@@ -1,0 +1,178 @@
+//! Interpolation tables (1-D and 2-D) with their axes, as plain data.
+//!
+//! Linear (bilinear) interpolation that clamps at the edges of the axes
+//! (DESIGN §4): outside the axis range the edge value is used. Axes must be
+//! strictly increasing and every value finite; [`Table1::check`] and
+//! [`Table2::check`] say which rule is broken.
+
+use serde::{Deserialize, Serialize};
+
+/// A 1-D table `y(x)`, linear between the points, clamped at the ends.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table1 {
+    /// Axis, strictly increasing (unit given by the field that holds the table).
+    pub x: Vec<f64>,
+    /// Values at the axis points, same length as `x`.
+    pub y: Vec<f64>,
+}
+
+/// A 2-D table `z(x, y)`, bilinear, clamped at the edges; `z[i][j]` is the
+/// value at `x[i]`, `y[j]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table2 {
+    /// First axis, strictly increasing.
+    pub x: Vec<f64>,
+    /// Second axis, strictly increasing.
+    pub y: Vec<f64>,
+    /// Values, `x.len()` rows of `y.len()` values.
+    pub z: Vec<Vec<f64>>,
+}
+
+/// Index `i` and weight `w` such that `v ≈ axis[i]·(1−w) + axis[i+1]·w`,
+/// clamped to the axis range. `axis` has at least two points.
+#[inline]
+fn locate(axis: &[f64], v: f64) -> (usize, f64) {
+    let n = axis.len();
+    if v <= axis[0] {
+        return (0, 0.0);
+    }
+    if v >= axis[n - 1] {
+        return (n - 2, 1.0);
+    }
+    let mut i = 0;
+    while i + 2 < n && v >= axis[i + 1] {
+        i += 1;
+    }
+    let w = (v - axis[i]) / (axis[i + 1] - axis[i]);
+    (i, w)
+}
+
+fn check_axis(axis: &[f64], name: &str) -> Result<(), String> {
+    if axis.len() < 2 {
+        return Err(format!("axis `{name}` needs at least 2 points"));
+    }
+    for (k, v) in axis.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(format!("axis `{name}` point {k} is not finite"));
+        }
+    }
+    for k in 1..axis.len() {
+        if axis[k] <= axis[k - 1] {
+            return Err(format!(
+                "axis `{name}` must be strictly increasing (point {k}: {} after {})",
+                axis[k],
+                axis[k - 1]
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl Table1 {
+    /// Builds a table from its points (not checked; see [`Table1::check`]).
+    pub fn new(x: &[f64], y: &[f64]) -> Self {
+        Self {
+            x: x.to_vec(),
+            y: y.to_vec(),
+        }
+    }
+
+    /// Interpolated value at `v`, clamped at the ends.
+    #[inline]
+    pub fn eval(&self, v: f64) -> f64 {
+        let (i, w) = locate(&self.x, v);
+        self.y[i] + (self.y[i + 1] - self.y[i]) * w
+    }
+
+    /// Checks the rules: ≥ 2 points, strictly increasing finite axis, one
+    /// finite value per point, every value in `[min, max]`.
+    pub fn check(&self, min: f64, max: f64) -> Result<(), String> {
+        check_axis(&self.x, "x")?;
+        if self.y.len() != self.x.len() {
+            return Err(format!(
+                "`y` has {} values but `x` has {} points",
+                self.y.len(),
+                self.x.len()
+            ));
+        }
+        for (k, v) in self.y.iter().enumerate() {
+            if !v.is_finite() || *v < min || *v > max {
+                return Err(format!("value y[{k}] = {v} outside [{min}, {max}]"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Table2 {
+    /// Interpolated value at `(u, v)`, clamped at the edges.
+    #[inline]
+    pub fn eval(&self, u: f64, v: f64) -> f64 {
+        let (i, wu) = locate(&self.x, u);
+        let (j, wv) = locate(&self.y, v);
+        let a = self.z[i][j] + (self.z[i][j + 1] - self.z[i][j]) * wv;
+        let b = self.z[i + 1][j] + (self.z[i + 1][j + 1] - self.z[i + 1][j]) * wv;
+        a + (b - a) * wu
+    }
+
+    /// Checks the rules: strictly increasing finite axes, `x.len()` rows of
+    /// `y.len()` finite values in `[min, max]`.
+    pub fn check(&self, min: f64, max: f64) -> Result<(), String> {
+        check_axis(&self.x, "x")?;
+        check_axis(&self.y, "y")?;
+        if self.z.len() != self.x.len() {
+            return Err(format!(
+                "`z` has {} rows but `x` has {} points",
+                self.z.len(),
+                self.x.len()
+            ));
+        }
+        for (i, row) in self.z.iter().enumerate() {
+            if row.len() != self.y.len() {
+                return Err(format!(
+                    "row z[{i}] has {} values but `y` has {} points",
+                    row.len(),
+                    self.y.len()
+                ));
+            }
+            for (j, v) in row.iter().enumerate() {
+                if !v.is_finite() || *v < min || *v > max {
+                    return Err(format!("value z[{i}][{j}] = {v} outside [{min}, {max}]"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolates_and_clamps() {
+        let t = Table1::new(&[0.0, 1.0, 3.0], &[10.0, 20.0, 0.0]);
+        assert_eq!(t.eval(-5.0), 10.0);
+        assert_eq!(t.eval(0.5), 15.0);
+        assert_eq!(t.eval(2.0), 10.0);
+        assert_eq!(t.eval(9.0), 0.0);
+        let m = Table2 {
+            x: vec![0.0, 2.0],
+            y: vec![0.0, 1.0],
+            z: vec![vec![0.0, 1.0], vec![2.0, 5.0]],
+        };
+        // hand: at (1, 0.5): rows 0.5 and 3.5, mean 2.0
+        assert_eq!(m.eval(1.0, 0.5), 2.0);
+        assert_eq!(m.eval(5.0, 5.0), 5.0);
+    }
+
+    #[test]
+    fn check_names_the_rule() {
+        let t = Table1::new(&[0.0, 0.0], &[1.0, 1.0]);
+        assert!(t.check(0.0, 2.0).unwrap_err().contains("strictly increasing"));
+        let t = Table1::new(&[0.0, 1.0], &[1.0, f64::NAN]);
+        assert!(t.check(0.0, 2.0).unwrap_err().contains("y[1]"));
+    }
+}

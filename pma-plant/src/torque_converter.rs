@@ -1,0 +1,125 @@
+//! Hydrodynamic torque converter in first gear (§3.1.3, eqs. 7, 8).
+//!
+//! Eq. (7): `M_Imp = (ω_Imp / K_HTC)²`, `K_HTC = f1(ω_Turb/ω_Imp)`;
+//! eq. (8): `M_Turb = i_HTC M_Imp`, `i_HTC = f2(ω_Turb/ω_Imp)`.
+//!
+//! Tables (DESIGN §5, ADVISOR TX_ZF5HP590AT / Allison TC-419): torque ratio
+//! 2.02 at stall, 1.88 at ν = 0.1, 1.60 at 0.3, 1.32 at 0.55, 1.04 at 0.85, 1.0
+//! from 0.9; capacity factor 5.76 rad/s/√(N·m) at stall. The rest of the
+//! capacity curve is not public; we use the usual shape (flat up to ν ≈ 0.6,
+//! rising steeply towards the coupling point): 5.76, 5.78, 5.85, 6.0, 6.3,
+//! 7.3, 8.5, 12, 22 at ν = 0, 0.1, 0.3, 0.55, 0.7, 0.85, 0.9, 0.95, 0.98.
+//! Between the last table point and ν = 1 the impeller torque fades linearly to
+//! zero (no torque at synchronous speed, instead of an infinite K).
+//!
+//! Overrun (ν > 1, the wheels drive the input): the flow reverses; we use the
+//! same capacity with the roles swapped, `M = −(ω_Turb / K(1/ν))²` on both
+//! shafts (torque ratio 1). Documented simplification.
+
+use crate::table::Table1;
+use serde::{Deserialize, Serialize};
+
+/// Torque converter parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TorqueConverterConfig {
+    /// Capacity factor K over speed ratio ν = ω_Turb/ω_Imp: x –, y rad/s/√(N·m).
+    pub capacity_factor: Table1,
+    /// Torque ratio i_HTC over speed ratio: x –, y –.
+    pub torque_ratio: Table1,
+}
+
+impl TorqueConverterConfig {
+    /// The DESIGN §5 tables (module doc).
+    pub fn tc419() -> Self {
+        Self {
+            capacity_factor: Table1::new(
+                &[0.0, 0.1, 0.3, 0.55, 0.7, 0.85, 0.9, 0.95, 0.98],
+                &[5.76, 5.78, 5.85, 6.0, 6.3, 7.3, 8.5, 12.0, 22.0],
+            ),
+            torque_ratio: Table1::new(
+                &[0.0, 0.1, 0.3, 0.55, 0.85, 0.9, 1.0],
+                &[2.02, 1.88, 1.60, 1.32, 1.04, 1.0, 1.0],
+            ),
+        }
+    }
+
+    /// Impeller and turbine torques `(M_Imp, M_Turb)`, N·m, at the impeller
+    /// (input) and turbine speeds, rad/s (eqs. 7, 8; overrun as in the module
+    /// doc). Both speeds are `>= 0`.
+    #[inline]
+    pub fn torques_nm(&self, impeller_radps: f64, turbine_radps: f64) -> (f64, f64) {
+        let wi = impeller_radps.max(0.0);
+        let wt = turbine_radps.max(0.0);
+        if wi <= 0.0 && wt <= 0.0 {
+            return (0.0, 0.0);
+        }
+        if wt <= wi {
+            let nu = wt / wi;
+            let last = *self.capacity_factor.x.last().unwrap_or(&1.0);
+            let k = self.capacity_factor.eval(nu);
+            let mut m_imp = (wi / k) * (wi / k);
+            if nu > last && last < 1.0 {
+                m_imp *= (1.0 - nu) / (1.0 - last);
+            }
+            (m_imp, self.torque_ratio.eval(nu) * m_imp)
+        } else {
+            let nu = wi / wt;
+            let last = *self.capacity_factor.x.last().unwrap_or(&1.0);
+            let k = self.capacity_factor.eval(nu);
+            let mut m = (wt / k) * (wt / k);
+            if nu > last && last < 1.0 {
+                m *= (1.0 - nu) / (1.0 - last);
+            }
+            (-m, -m)
+        }
+    }
+
+    /// Checks the tables: speed-ratio axes within [0, 1], K > 0, torque ratio ≥ 1.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        self.capacity_factor
+            .check(0.1, 1e4)
+            .map_err(|e| ("capacity_factor".to_string(), e))?;
+        self.torque_ratio
+            .check(1.0, 10.0)
+            .map_err(|e| ("torque_ratio".to_string(), e))?;
+        for (name, t) in [("capacity_factor", &self.capacity_factor), ("torque_ratio", &self.torque_ratio)] {
+            if t.x[0] != 0.0 || *t.x.last().unwrap_or(&2.0) > 1.0 {
+                return Err((name.into(), "speed-ratio axis must start at 0 and end at or below 1".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stall_torque_from_k_and_torque_ratio() {
+        // Stall (turbine at rest), impeller 1500 rpm = 157.08 rad/s:
+        // M_Imp = (157.08/5.76)² = 743.7 N·m, M_Turb = 2.02·M_Imp = 1502.2 N·m.
+        let tc = TorqueConverterConfig::tc419();
+        let w = 1500.0 * crate::engine::RPM;
+        let (mi, mt) = tc.torques_nm(w, 0.0);
+        let hand_imp = (w / 5.76).powi(2);
+        assert!((mi - hand_imp).abs() < 1e-9);
+        assert!((hand_imp - 743.69).abs() < 0.05);
+        assert!((mt - 2.02 * hand_imp).abs() < 1e-9);
+    }
+
+    #[test]
+    fn no_torque_at_coupling_and_overrun_brakes() {
+        let tc = TorqueConverterConfig::tc419();
+        let (mi, mt) = tc.torques_nm(100.0, 100.0);
+        assert_eq!((mi, mt), (0.0, 0.0));
+        let (mi, mt) = tc.torques_nm(80.0, 100.0);
+        assert!(mi < 0.0 && mt == mi);
+        // the converter always dissipates: M_Imp ω_Imp − M_Turb ω_Turb ≥ 0
+        for &(wi, wt) in &[(150.0, 0.0), (150.0, 60.0), (150.0, 140.0), (80.0, 100.0), (10.0, 200.0)] {
+            let (mi, mt) = tc.torques_nm(wi, wt);
+            assert!(mi * wi - mt * wt >= -1e-9, "{wi} {wt}");
+        }
+    }
+}
