@@ -188,11 +188,12 @@ impl MgGroup {
         }
     }
 
-    /// Total electric power for total mechanical power `p_w`, W (0 with no MG:
-    /// its inverter is off).
+    /// Total electric power for total mechanical power `p_w`, W. Zero torque
+    /// (and no MG) means the inverters are off: 0 W (the no-load iron losses
+    /// are then a drag on the shaft, not a load on the DC link).
     #[inline]
     pub fn electric_power_w(&self, p_w: f32) -> f32 {
-        if self.count > 0.0 {
+        if self.count > 0.0 && p_w != 0.0 {
             p_w + self.count * self.at.loss_w(p_w * self.inv_count)
         } else {
             0.0

@@ -1,0 +1,234 @@
+//! Every row of Table 3 reached from a suitable input, and the start/stop
+//! and fault behaviour of the whole step.
+
+mod common;
+
+use common::*;
+use pma_core::params::{Params, StartStop, Topology};
+use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs};
+use pma_core::Pma;
+
+/// Runs `steps` identical steps (gears followed) and returns the last output.
+fn run(pma: &mut Pma, x: &Inputs, steps: usize) -> Outputs {
+    let mut x = *x;
+    let mut out = pma.step(&x);
+    for _ in 1..steps {
+        follow_gears(&mut x, &out);
+        out = pma.step(&x);
+    }
+    out
+}
+
+fn sum_ice(o: &Outputs) -> f32 {
+    o.units.iter().map(|u| u.engine_power_w).sum()
+}
+fn sum_mg(o: &Outputs) -> f32 {
+    o.units.iter().map(|u| u.mg_power_w).sum()
+}
+
+fn check_balance(o: &Outputs) {
+    assert!((o.propelling_demand_w - sum_ice(o) - sum_mg(o)).abs() < 1.0);
+}
+
+#[test]
+fn acceleration_pure_ice_when_soc_at_minimum() {
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(10.0, 400e3, 0.29), 5);
+    assert_eq!(o.drive_event, DriveEvent::Acceleration);
+    assert_eq!(o.mode, Mode::PureIce);
+    assert!(o.diagnostics.battery_power_w.abs() < 500.0);
+    // P_D = traction + PTO, engines carry it, MGs generate the auxiliaries
+    assert!((o.propelling_demand_w - 420e3).abs() < 1.0);
+    assert!(sum_mg(&o) < 0.0);
+    check_balance(&o);
+}
+
+#[test]
+fn acceleration_combined_beyond_engine_power() {
+    let mut pma: Pma = Pma::new(params());
+    // 900 kW > 2 × 350 kW − PTO: the MGs must add power
+    let o = run(&mut pma, &nominal(10.0, 900e3, 0.6), 5);
+    assert_eq!(o.drive_event, DriveEvent::Acceleration);
+    assert_eq!(o.mode, Mode::Combined);
+    assert!(sum_mg(&o) > 0.0 && sum_ice(&o) > 0.0);
+    // feasible: 2 × 350 kW engines + up to 2 × 300 kW MGs, inside the 1.2 MW gearbox
+    assert!(!o.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
+    assert!((o.diagnostics.traction_power_w - 900e3).abs() < 1.0);
+    check_balance(&o);
+    // beyond everything: saturated and flagged, still inside every limit
+    let o = run(&mut pma, &nominal(10.0, 5e6, 0.6), 2);
+    assert!(o.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
+    assert!(o.units.iter().all(|u| u.engine_power_w <= 350e3 && u.mg_power_w <= 300e3));
+}
+
+#[test]
+fn cruising_rows() {
+    // Pure electric: moderate request, cheap battery energy (ϱ = 1)
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(20.0, 80e3, 0.6), 5);
+    assert_eq!(o.drive_event, DriveEvent::Cruising);
+    assert_eq!(o.mode, Mode::PureElectric);
+    assert!(o.units.iter().take(2).all(|u| !u.clutch_closed && u.engine_on));
+    // engines idle carrying only their PTO; MGs carry the traction
+    assert!((sum_ice(&o) - 20e3).abs() < 1.0);
+    assert!((sum_mg(&o) - 80e3).abs() < 1.0);
+    assert!((o.diagnostics.traction_power_w - 80e3).abs() < 1.0);
+    check_balance(&o);
+
+    // Pure ICE: SOC at the minimum and the BMS refuses charging
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(20.0, 80e3, 0.29);
+    x.batteries[0].max_charge_current_a = 0.0;
+    x.batteries[1].max_charge_current_a = 0.0;
+    let o = run(&mut pma, &x, 5);
+    assert_eq!((o.drive_event, o.mode), (DriveEvent::Cruising, Mode::PureIce));
+
+    // Combined: a derated MG rules out pure electric; cheap electricity makes the MGs help
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(33.0, 350e3, 0.7);
+    x.units[0].mg_derated = true;
+    let o = run(&mut pma, &x, 5);
+    assert_eq!(o.drive_event, DriveEvent::Cruising);
+    assert_eq!(o.mode, Mode::Combined);
+    assert!(o.faults.contains(FaultFlags::MG_DERATED));
+
+    // Charge: SOC well below target − predicted recuperation → trigger → Charge Mode
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(20.0, 80e3, 0.45), 5);
+    assert_eq!(o.drive_event, DriveEvent::Cruising);
+    assert!(o.diagnostics.charge_trigger);
+    assert_eq!(o.mode, Mode::Charge);
+    // at least the minimum charge power (40 kW) flows into the batteries
+    assert!(o.diagnostics.battery_power_w <= -40e3 + 1.0, "{}", o.diagnostics.battery_power_w);
+    check_balance(&o);
+}
+
+#[test]
+fn deceleration_recuperation_with_brake_blending() {
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(20.0, -900e3, 0.6), 3);
+    assert_eq!((o.drive_event, o.mode), (DriveEvent::Deceleration, Mode::Recuperation));
+    assert!(o.units.iter().take(2).all(|u| !u.clutch_closed && u.mg_power_w < 0.0));
+    // MG braking limited by the generator limits (2 × 300 kW) and the battery charge limit
+    let mg = sum_mg(&o);
+    assert!(mg >= -600e3 - 1.0);
+    // traction at the gearbox + friction = request (beyond the 2 × 600 kW gearbox limit: none here)
+    assert!((o.diagnostics.traction_power_w - o.friction_brake_power_w + 900e3).abs() < 1.0);
+    assert!(o.friction_brake_power_w > 0.0);
+    // the batteries are charged within ±300 A
+    assert!(o.diagnostics.battery_power_w < 0.0);
+}
+
+#[test]
+fn halt_rows_and_start_stop() {
+    // Normal halt
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(0.0, 0.0, 0.55), 3);
+    assert_eq!((o.drive_event, o.mode), (DriveEvent::Halt, Mode::NormalHalt));
+    assert!(o.diagnostics.battery_power_w.abs() < 500.0, "MGs generate the auxiliaries");
+    assert!(o.units.iter().take(2).all(|u| u.gear_request == 0 && u.engine_on));
+    // Charge at halt below the target
+    let mut pma: Pma = Pma::new(params());
+    let o = run(&mut pma, &nominal(0.0, 0.0, 0.50), 3);
+    assert_eq!(o.mode, Mode::HaltCharge);
+    assert!((o.diagnostics.battery_power_w + 100e3).abs() < 1e3, "{}", o.diagnostics.battery_power_w);
+    // Start/stop at halt
+    let mut p = Params::vt642();
+    p.start_stop = StartStop::Halt;
+    let mut pma: Pma = Pma::new(p.validate().unwrap());
+    let o = run(&mut pma, &nominal(0.0, 0.0, 0.55), 3);
+    assert_eq!(o.mode, Mode::StartStop);
+    assert!(o.units.iter().all(|u| !u.engine_on && u.engine_power_w == 0.0 && u.mg_power_w == 0.0));
+    assert!((o.diagnostics.battery_power_w - 30e3).abs() < 500.0, "aux from the battery");
+    // engine stopped; a start request restarts it and drives electrically meanwhile
+    let mut x = nominal(0.0, 200e3, 0.55);
+    for u in x.units.iter_mut() {
+        u.engine_running = false;
+        u.engine_max_power_w = 0.0;
+        u.pto_power_w = 0.0;
+    }
+    let o = pma.step(&x);
+    assert_eq!(o.drive_event, DriveEvent::Acceleration);
+    assert!(o.units.iter().take(2).all(|u| u.engine_on && u.engine_power_w == 0.0));
+    assert!((sum_mg(&o) - 200e3).abs() < 1.0);
+}
+
+#[test]
+fn start_stop_always_switches_off_in_pure_electric_cruising() {
+    let mut p = Params::vt642();
+    p.start_stop = StartStop::Always;
+    let mut pma: Pma = Pma::new(p.validate().unwrap());
+    let o = run(&mut pma, &nominal(20.0, 80e3, 0.6), 5);
+    assert_eq!(o.mode, Mode::PureElectric);
+    assert!(o.units.iter().all(|u| !u.engine_on && u.engine_power_w == 0.0));
+    // engine off: no PTO, P_D = traction
+    assert!((o.propelling_demand_w - 80e3).abs() < 1.0);
+}
+
+#[test]
+fn battery_fault_gives_safe_mode_pure_ice() {
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(20.0, 200e3, 0.6);
+    x.batteries[1].fault = true;
+    let o = run(&mut pma, &x, 3);
+    assert_eq!(o.mode, Mode::Safe);
+    assert!(o.faults.contains(FaultFlags::SAFE_MODE) && o.faults.contains(FaultFlags::BATTERY_FAULT));
+    assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
+    assert!((sum_ice(&o) - 220e3).abs() < 1.0);
+    // braking in Safe mode: all friction
+    x.traction_power_request_w = -300e3;
+    let o = run(&mut pma, &x, 3);
+    assert_eq!(o.mode, Mode::Safe);
+    assert!((o.friction_brake_power_w - 300e3).abs() < 1.0);
+    // fault gone: Safe mode is left after 1 s
+    let x = nominal(20.0, 200e3, 0.6);
+    let o = run(&mut pma, &x, 50);
+    assert_eq!(o.mode, Mode::Safe);
+    let o = run(&mut pma, &x, 60);
+    assert_ne!(o.mode, Mode::Safe);
+}
+
+#[test]
+fn engine_fault_runs_on_the_healthy_engine() {
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(10.0, 300e3, 0.6);
+    x.units[1].engine_fault = true;
+    let o = run(&mut pma, &x, 5);
+    assert!(o.faults.contains(FaultFlags::ENGINE_FAULT));
+    assert_eq!(o.units[1].engine_power_w, 0.0);
+    assert!(!o.units[1].engine_on);
+    check_balance(&o);
+}
+
+#[test]
+fn topologies_split_the_demand() {
+    for topo in [Topology::SharedBattery, Topology::OneEngineRemoved, Topology::Individual] {
+        let mut p = Params::vt642();
+        p.topology = topo;
+        let mut pma: Pma = Pma::new(p.validate().unwrap());
+        let o = run(&mut pma, &nominal(10.0, 500e3, 0.6), 5);
+        check_balance(&o);
+        assert!((o.diagnostics.traction_power_w - 500e3).abs() < 1.0, "{topo:?}");
+        if topo == Topology::OneEngineRemoved {
+            assert_eq!(o.units[1].engine_power_w, 0.0);
+        }
+    }
+    // individual operation at low power runs one engine coupled
+    let mut p = Params::vt642();
+    p.topology = Topology::Individual;
+    let mut pma: Pma = Pma::new(p.validate().unwrap());
+    let mut x = nominal(10.0, 150e3, 0.6);
+    x.batteries[0].max_discharge_current_a = 0.0; // force the engines
+    x.batteries[1].max_discharge_current_a = 0.0;
+    let o = run(&mut pma, &x, 5);
+    let coupled = o.units.iter().filter(|u| u.clutch_closed).count();
+    assert_eq!(coupled, 1, "{o:?}");
+}
+
+#[test]
+fn size_of_pma() {
+    let s = core::mem::size_of::<Pma<64>>();
+    println!("size_of::<Pma<64>>() = {s} bytes");
+    assert!(s < 4096);
+    assert_eq!(s, core::mem::size_of::<Pma<8>>(), "state does not grow with K");
+}
