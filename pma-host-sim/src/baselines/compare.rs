@@ -47,6 +47,13 @@ pub struct DpReport {
     pub predicted_fuel_kg: f64,
     /// End SOC of the DP's forward pass, fraction.
     pub predicted_soc_end: f64,
+    /// Fuel plus terminal cost of the forward pass (the policy's cost in the
+    /// quasi-static model, evaluated at the actual off-grid SOC), kg.
+    pub predicted_cost_kg: f64,
+    /// The interpolated cost-to-go at the start, J_0(SOC_0), kg; its
+    /// difference to `predicted_cost_kg` is the a-posteriori interpolation
+    /// (discretisation) error of the SOC grid.
+    pub value_kg: f64,
     /// Wall time of the backward recursion, s.
     pub backward_s: f64,
     /// Bytes of the cost-to-go table.

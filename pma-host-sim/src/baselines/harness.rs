@@ -75,7 +75,13 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
     let mut l = Limits::default();
     for u in &inputs.units[..n] {
         if !u.engine_fault {
-            l.ice_max_w += u.engine_max_power_w.max(0.0);
+            // As the PMA plans: the present full-load power of a running
+            // engine, the rated power of one that is off (it can be started).
+            l.ice_max_w += if u.engine_running && u.engine_max_power_w > 0.0 {
+                u.engine_max_power_w
+            } else {
+                p.engine_rated_power_w
+            };
             l.pto_w += u.pto_power_w.max(0.0);
         }
         if !u.mg_fault {
@@ -85,15 +91,39 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
         l.gearbox_max_w += u.gearbox_max_power_w.max(0.0);
         l.gearbox_min_w += u.gearbox_min_power_w.min(0.0);
     }
+    // Battery terminal-power limits at the current limits (eq. 12). With one
+    // battery per synchronous unit every battery carries an equal share, so
+    // the weakest battery sets the limit of all (as the PMA plans).
     let nb = p.batteries.min(inputs.batteries.len());
+    let (mut dis_min, mut chg_min) = (f32::INFINITY, f32::INFINITY);
+    let (mut dis_sum, mut chg_sum) = (0.0f32, 0.0f32);
     for b in &inputs.batteries[..nb] {
         let bat = battery_at(p, b.soc, 1.0);
         l.aux_w += b.aux_power_w.max(0.0);
-        if b.connected && !b.fault {
-            l.mg_electric_max_w +=
-                bat.terminal_power_at_current_w(b.max_discharge_current_a.max(0.0)) - b.aux_power_w;
-            l.mg_electric_min_w +=
-                bat.terminal_power_at_current_w(-b.max_charge_current_a.max(0.0)) - b.aux_power_w;
+        let (dis, chg) = if b.connected && !b.fault {
+            (
+                bat.terminal_power_at_current_w(b.max_discharge_current_a.max(0.0))
+                    .max(0.0),
+                (-bat.terminal_power_at_current_w(-b.max_charge_current_a.max(0.0))).max(0.0),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        dis_min = dis_min.min(dis - b.aux_power_w);
+        chg_min = chg_min.min(chg + b.aux_power_w);
+        dis_sum += dis - b.aux_power_w;
+        chg_sum += chg + b.aux_power_w;
+    }
+    if nb > 0 {
+        if p.topology.shared_battery() {
+            l.mg_electric_max_w = dis_sum;
+            l.mg_electric_min_w = -chg_sum;
+        } else {
+            l.mg_electric_max_w = nb as f32 * dis_min;
+            l.mg_electric_min_w = -(nb as f32) * chg_min;
+        }
+        if l.mg_electric_min_w > l.mg_electric_max_w {
+            l.mg_electric_min_w = l.mg_electric_max_w;
         }
     }
     l
@@ -290,6 +320,9 @@ pub struct BaselineController<C> {
     window: SocWindow,
     chooser: C,
     t_s: f64,
+    /// Periods in which the PMA's command was kept because the chosen split
+    /// needs an engine that is still starting.
+    pub pma_kept: u64,
 }
 
 impl<C: Chooser> BaselineController<C> {
@@ -301,6 +334,7 @@ impl<C: Chooser> BaselineController<C> {
             window: SocWindow::new(params.soc_min, params.soc_max, params.soc_hysteresis),
             chooser,
             t_s: 0.0,
+            pma_kept: 0,
         }
     }
     /// The chooser.
@@ -336,7 +370,19 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                     .chooser
                     .choose(&set, self.t_s, soc, dt)
                     .min(set.list.len() - 1);
-                apply(&mut out, &set.list[i], p.units);
+                let chosen = set.list[i];
+                let n = p.units.min(inputs.units.len());
+                let all_running = inputs.units[..n]
+                    .iter()
+                    .all(|u| u.engine_fault || u.engine_running);
+                if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
+                    // As the PMA: start the engines and meanwhile keep the
+                    // PMA's own command (it drives electrically / runs the
+                    // auxiliaries from the battery until they run).
+                    self.pma_kept += 1;
+                } else {
+                    apply(&mut out, &chosen, p.units);
+                }
             }
         }
         self.t_s += dt;

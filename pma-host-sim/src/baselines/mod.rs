@@ -14,3 +14,4 @@ pub mod ecms;
 pub mod equivalence;
 pub mod harness;
 pub mod quasi_static;
+pub mod run;

@@ -1,0 +1,350 @@
+//! The baselines in the closed loop: the [`Strategy`] wrapper, the ECMS
+//! tuning, the DP plan, and the registry entry used by
+//! [`crate::strategies::build`].
+
+use super::compare::DpReport;
+use super::dp::{self, DpOptions, DpSolution, SocGrid};
+use super::dp_strategy::{build_stages, DpChooser, Pack, StageRecorder};
+use super::ecms::{Aecms, Ecms};
+use super::equivalence::{tune_constant_factor, AdaptiveFactor, Tuning};
+use super::harness::{check_topology, BaselineController, Chooser, K};
+use super::quasi_static::QsProblem;
+use crate::controller::{CoreController, Hooked};
+use crate::mapping::{command_from_outputs, inputs_from_measurements};
+use crate::sim::{self, RunOutput, Scenario};
+use crate::strategies::pma::PmaStrategy;
+use crate::strategy::{DriveStyle, Request, StartStop, StepInfo, Strategy};
+use anyhow::{Context, Result};
+use pma_core::params::ValidParams;
+use pma_core::signals::FaultFlags;
+use pma_plant::{TrainCommand, TrainMeasurements};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// A baseline controller as a closed-loop [`Strategy`].
+#[derive(Debug, Clone)]
+pub struct BaselineStrategy<C> {
+    name: &'static str,
+    controller: BaselineController<C>,
+    units: usize,
+    start_stop: StartStop,
+    soc_target: f64,
+}
+
+impl<C: Chooser> BaselineStrategy<C> {
+    /// The baseline `name` choosing with `chooser`, with `params`.
+    pub fn new(name: &'static str, params: &ValidParams, chooser: C) -> Self {
+        BaselineStrategy {
+            name,
+            controller: BaselineController::new(*params, chooser),
+            units: params.units,
+            start_stop: params.start_stop,
+            soc_target: f64::from(params.soc_target),
+        }
+    }
+    /// The controller.
+    pub fn controller(&self) -> &BaselineController<C> {
+        &self.controller
+    }
+}
+
+impl<C: Chooser> Strategy for BaselineStrategy<C> {
+    fn name(&self) -> &str {
+        self.name
+    }
+    fn start_stop(&self) -> StartStop {
+        self.start_stop
+    }
+    fn drive_style(&self) -> DriveStyle {
+        DriveStyle::Hybrid
+    }
+    fn soc_target(&self) -> f64 {
+        self.soc_target
+    }
+    fn command(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        _dt_s: f64,
+    ) -> (TrainCommand, StepInfo) {
+        let inputs = inputs_from_measurements(m, request.traction_power_w);
+        let out = self.controller.step(&inputs);
+        let info = StepInfo {
+            mode: out.mode,
+            drive_event: out.drive_event,
+            charge_factor: None,
+            demand_infeasible: out.faults.contains(FaultFlags::DEMAND_INFEASIBLE),
+            faults: out.faults.0,
+        };
+        (command_from_outputs(&out, self.units), info)
+    }
+}
+
+/// Search interval of the constant ECMS factor (widened by the search if
+/// the charge-sustaining factor lies outside).
+pub const ECMS_S_RANGE: (f64, f64) = (1.5, 4.0);
+/// End-SOC tolerance of the ECMS tuning, fraction (0.1 percentage points).
+pub const ECMS_SOC_TOL: f64 = 0.001;
+/// Most journeys the ECMS tuning may run.
+pub const ECMS_MAX_EVALS: usize = 14;
+
+/// Tunes the constant ECMS factor on the scenario's journey (non-causal) and
+/// returns the tuning with the run of the chosen factor.
+///
+/// # Errors
+/// A failing run, or no charge-sustaining factor in the widened interval.
+pub fn tune_ecms(sc: &Scenario, params: &ValidParams) -> Result<Tuning<RunOutput>> {
+    check_topology(params)?;
+    let t = tune_constant_factor(
+        ECMS_S_RANGE.0,
+        ECMS_S_RANGE.1,
+        ECMS_SOC_TOL,
+        ECMS_MAX_EVALS,
+        |s| {
+            let mut st = BaselineStrategy::new("ecms", params, Ecms { s });
+            let out = sim::run(sc, &mut st, None)?;
+            Ok((out.summary.soc_end - out.summary.soc_start, out))
+        },
+    )?;
+    Ok(t)
+}
+
+/// DP settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DpSettings {
+    /// Stage length, s (a multiple of the controller period).
+    pub stage_s: f64,
+    /// SOC grid points over `[SOC_min, SOC_max]`.
+    pub soc_points: usize,
+    /// Worker threads and progress bar.
+    pub options: DpOptions,
+}
+
+impl Default for DpSettings {
+    /// 1 s stages, 501 SOC points (0.1 % SOC spacing over the default
+    /// window 0.30–0.80), all cores, progress bar on a terminal.
+    fn default() -> Self {
+        DpSettings {
+            stage_s: 1.0,
+            soc_points: 501,
+            options: DpOptions::default(),
+        }
+    }
+}
+
+/// A solved DP, ready to replay.
+#[derive(Debug, Clone)]
+pub struct DpPlan {
+    /// The cost-to-go of every stage.
+    pub solution: Arc<DpSolution>,
+    /// Stage length, s.
+    pub stage_s: f64,
+    /// What was computed.
+    pub report: DpReport,
+    /// The `pma` run that gave the profile.
+    pub pma_run: RunOutput,
+}
+
+/// Records the hybrid profile with one `pma` run, builds the quasi-static
+/// stages and solves the DP (see [`super::dp_strategy`]).
+///
+/// # Errors
+/// Unsupported topology, a failing run, a bad grid, or no feasible solution.
+pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Result<DpPlan> {
+    check_topology(params)?;
+    let per_stage = (settings.stage_s / sc.dt_s).round();
+    if !(per_stage >= 1.0)
+        || ((per_stage * sc.dt_s) - settings.stage_s).abs() > 1e-9 * settings.stage_s.max(1.0)
+    {
+        anyhow::bail!(
+            "DP stage {} s is not a positive multiple of the controller period {} s",
+            settings.stage_s,
+            sc.dt_s
+        );
+    }
+    let mut rec = StageRecorder::new(per_stage as usize);
+    let pma_run = {
+        let ctrl = Hooked {
+            inner: pma_core::Pma::<K>::new(*params),
+            hook: |i: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| rec.push(i, o),
+        };
+        let mut st = PmaStrategy::new(ctrl, params);
+        sim::run(sc, &mut st, None).context("DP: recording the hybrid profile (pma run)")?
+    };
+    let records = rec.finish();
+    let stages = build_stages(params, &records, settings.stage_s);
+    let pack = Pack::new(params);
+    let soc0 = pma_run.summary.soc_start;
+    let problem = QsProblem {
+        stages: &stages,
+        battery: &pack,
+        soc_start: soc0,
+        lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(pack.batteries()),
+    };
+    let grid = SocGrid::new(
+        f64::from(params.soc_min),
+        f64::from(params.soc_max),
+        settings.soc_points,
+    )?;
+    let t0 = Instant::now();
+    let solution = dp::solve(&problem, grid, settings.options)?;
+    let backward_s = t0.elapsed().as_secs_f64();
+    let traj = solution.forward(&problem, soc0)?;
+    let report = DpReport {
+        stages: stages.len(),
+        stage_s: settings.stage_s,
+        soc_points: settings.soc_points,
+        soc_range: [grid.min(), grid.max()],
+        candidates: stages.iter().map(|s| s.candidates.len()).max().unwrap_or(0),
+        predicted_fuel_kg: traj.stage_cost,
+        predicted_soc_end: traj.soc.last().copied().unwrap_or(soc0),
+        predicted_cost_kg: traj.total_cost,
+        value_kg: solution.cost_to_go(0, soc0),
+        backward_s,
+        cost_to_go_bytes: solution.memory_bytes(),
+    };
+    Ok(DpPlan {
+        solution: Arc::new(solution),
+        stage_s: settings.stage_s,
+        report,
+        pma_run,
+    })
+}
+
+/// The `dp` strategy replaying `plan`.
+pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> BaselineStrategy<DpChooser> {
+    BaselineStrategy::new(
+        "dp",
+        params,
+        DpChooser::new(plan.solution.clone(), plan.stage_s, params),
+    )
+}
+
+/// The `aecms` strategy (causal) with the default law around the SOC target.
+pub fn aecms_strategy(params: &ValidParams) -> BaselineStrategy<Aecms> {
+    BaselineStrategy::new(
+        "aecms",
+        params,
+        Aecms::new(AdaptiveFactor::new(f64::from(params.soc_target))),
+    )
+}
+
+/// Builds the baseline `name` for the scenario (registry entry of
+/// [`crate::strategies::build`]). `ecms` first tunes its factor on the
+/// journey and `dp` first solves the DP: both are non-causal.
+///
+/// # Errors
+/// Unknown name, unsupported topology, or a failing tuning/planning run.
+pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn Strategy>> {
+    check_topology(params)?;
+    Ok(match name {
+        "ecms" => {
+            let t = tune_ecms(sc, params)?;
+            eprintln!(
+                "ecms: constant equivalence factor s = {:.4} tuned over {} whole journeys to end at the start SOC (non-causal)",
+                t.best.s,
+                t.tried.len()
+            );
+            Box::new(BaselineStrategy::new("ecms", params, Ecms { s: t.best.s }))
+        }
+        "aecms" => Box::new(aecms_strategy(params)),
+        "dp" => {
+            let plan = plan_dp(sc, params, &DpSettings::default())?;
+            eprintln!(
+                "dp: {} stages × {} SOC points solved in {:.1} s (non-causal optimum, replayed as a feedback policy)",
+                plan.report.stages, plan.report.soc_points, plan.report.backward_s
+            );
+            Box::new(dp_strategy(&plan, params))
+        }
+        other => anyhow::bail!("unknown baseline `{other}` (known: ecms, aecms, dp)"),
+    })
+}
+
+/// Every strategy of `compare` on one scenario, in the table's order:
+/// conventional, rule, pma, ecms, aecms, dp. Returns the comparison and each
+/// run's time series.
+///
+/// # Errors
+/// Any failing run, tuning or DP.
+pub fn compare(
+    sc: &Scenario,
+    settings: &DpSettings,
+    show_progress: bool,
+) -> Result<(
+    super::compare::Comparison,
+    Vec<(String, Vec<crate::series::Sample>)>,
+)> {
+    use crate::strategy::StrategySpec;
+    let params = sc.calibration.params;
+    let bar = |label: &str| {
+        show_progress.then(|| {
+            sim::progress_bar(
+                crate::plant_glue::scheduled_duration_s(&sc.timetable),
+                label,
+            )
+        })
+    };
+    let mut outs: Vec<RunOutput> = Vec::new();
+    for spec in [StrategySpec::Conventional, StrategySpec::Rule] {
+        let mut st = crate::strategies::build(&spec, sc, None)?;
+        let b = bar(spec.name());
+        outs.push(sim::run(sc, &mut st, b.as_ref())?);
+    }
+    // The pma run also records the DP's profile.
+    let plan = plan_dp(sc, &params, settings)?;
+    outs.push(plan.pma_run.clone());
+    let tuning = tune_ecms(sc, &params)?;
+    let ecms_factor = tuning.best.s;
+    let ecms_tried = tuning.tried.clone();
+    outs.push(tuning.best.result);
+    let mut st = aecms_strategy(&params);
+    let b = bar("aecms");
+    outs.push(sim::run(sc, &mut st, b.as_ref())?);
+    let mut st = dp_strategy(&plan, &params);
+    let b = bar("dp");
+    outs.push(sim::run(sc, &mut st, b.as_ref())?);
+    let series = outs
+        .iter()
+        .map(|o| (o.summary.strategy.clone(), o.series.clone()))
+        .collect();
+    let cmp = super::compare::Comparison::new(
+        outs.into_iter().map(|o| o.summary).collect(),
+        Some(ecms_factor),
+        ecms_tried,
+        Some(plan.report),
+    );
+    Ok((cmp, series))
+}
+
+/// `pma-host-sim compare`.
+///
+/// # Errors
+/// Bad scenario, failing runs, unwritable outputs.
+pub fn cli(a: &crate::cli::CompareArgs) -> Result<()> {
+    let sc = Scenario::load(&a.scenario.spec())?;
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let (cmp, series) = compare(&sc, &DpSettings::default(), terminal)?;
+    let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
+    if json_to_stdout {
+        eprint!("{}", cmp.table());
+    } else {
+        print!("{}", cmp.table());
+    }
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join("soc_over_distance.svg");
+        super::compare::plot_soc_over_distance(&path, &series)?;
+        for (name, s) in &series {
+            crate::series::write_csv(&dir.join(format!("compare-{name}.csv")), s)?;
+        }
+        eprintln!(
+            "wrote soc_over_distance.svg and compare-*.csv to {}",
+            dir.display()
+        );
+    }
+    if let Some(path) = &a.json {
+        let text = serde_json::to_string_pretty(&cmp).context("cannot encode JSON")?;
+        crate::cli::write_output(path, &text)?;
+    }
+    Ok(())
+}
