@@ -29,6 +29,7 @@
 
 use super::dp::DpSolution;
 use super::harness::{self, argmin, CandidateSet, Chooser, K};
+use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
 use pma_core::params::ValidParams;
@@ -182,11 +183,11 @@ fn split_of(o: &harness::Evaluated) -> Split {
 /// The quasi-static stages of the recorded profile (module docs, step 2).
 pub fn build_stages(
     p: &ValidParams,
+    plant: &PlantModel,
     records: &[StageRecord],
     stage_s: f64,
 ) -> Vec<quasi_static::Stage> {
     let open = SocWindow::new(0.0, 1.0, 0.0);
-    let lhv = f64::from(p.fuel_lower_heating_value_jpkg);
     records
         .iter()
         .map(|r| {
@@ -207,10 +208,13 @@ pub fn build_stages(
                 candidates: set
                     .list
                     .iter()
-                    .map(|o| quasi_static::Candidate {
-                        fuel_kgps: f64::from(o.evaluation.fuel_power_w) / lhv,
-                        battery_power_w: f64::from(o.evaluation.battery_terminal_w),
-                        split: split_of(o),
+                    .map(|o| {
+                        let (fuel_kgps, battery_power_w) = plant_flows(plant, &set, o);
+                        quasi_static::Candidate {
+                            fuel_kgps,
+                            battery_power_w,
+                            split: split_of(o),
+                        }
                     })
                     .collect(),
                 max_discharge_a: max_dis,
@@ -218,6 +222,16 @@ pub fn build_stages(
             }
         })
         .collect()
+}
+
+/// Fuel mass flow (kg/s) and battery terminal power (W, all batteries) of
+/// candidate `o` of `set` by the plant's maps.
+pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluated) -> (f64, f64) {
+    let w = f64::from(set.mg_speed_radps);
+    (
+        plant.fuel_kgps(&o.candidate, w),
+        plant.mg_electric_w(&o.candidate, w) + f64::from(set.aux_w),
+    )
 }
 
 /// The PMA's rule-based recuperation as a one-candidate set.
@@ -241,6 +255,8 @@ fn recuperation_set(p: &ValidParams, inputs: &Inputs) -> CandidateSet {
             friction_brake_w: friction,
         }],
         model: Some(model),
+        mg_speed_radps: inputs.units[0].mg_speed_radps,
+        aux_w: model.aux_w,
     }
 }
 
@@ -249,8 +265,8 @@ fn recuperation_set(p: &ValidParams, inputs: &Inputs) -> CandidateSet {
 pub struct DpChooser {
     solution: Arc<DpSolution>,
     stage_s: f64,
-    pack: Pack,
-    lhv_jpkg: f64,
+    plant: PlantModel,
+    pack: PlantPack,
     fallback_s: f64,
     /// Periods in which no candidate had a finite cost-to-go (SOC off the
     /// grid): the chooser then used ECMS with `fallback_s`.
@@ -258,16 +274,22 @@ pub struct DpChooser {
 }
 
 impl DpChooser {
-    /// The policy of `solution` (stages of `stage_s`) for `params`.
-    pub fn new(solution: Arc<DpSolution>, stage_s: f64, params: &ValidParams) -> Self {
-        DpChooser {
+    /// The policy of `solution` (stages of `stage_s`) with the plant maps `plant`.
+    ///
+    /// # Errors
+    /// A train without a battery.
+    pub fn new(solution: Arc<DpSolution>, stage_s: f64, plant: PlantModel) -> anyhow::Result<Self> {
+        let pack = plant
+            .pack()
+            .ok_or_else(|| anyhow::anyhow!("dp needs a train with a battery"))?;
+        Ok(DpChooser {
             solution,
             stage_s,
-            pack: Pack::new(params),
-            lhv_jpkg: f64::from(params.fuel_lower_heating_value_jpkg),
+            plant,
+            pack,
             fallback_s: 2.5,
             fallbacks: 0,
-        }
+        })
     }
 }
 
@@ -279,13 +301,11 @@ impl Chooser for DpChooser {
         let cap = self.pack.capacity_as();
         let sol = &self.solution;
         let pack = &self.pack;
-        let lhv = self.lhv_jpkg;
+        let plant = &self.plant;
         let best = argmin(set.list.len(), |i| {
-            let e = &set.list[i].evaluation;
-            match quasi_static::battery_current_a(pack, soc, f64::from(e.battery_terminal_w)) {
-                Some(cur) => {
-                    f64::from(e.fuel_power_w) / lhv * d + sol.cost_to_go(k + 1, soc - cur * d / cap)
-                }
+            let (fuel, p_bat) = plant_flows(plant, set, &set.list[i]);
+            match quasi_static::battery_current_a(pack, soc, p_bat) {
+                Some(cur) => fuel * d + sol.cost_to_go(k + 1, soc - cur * d / cap),
                 None => f64::INFINITY,
             }
         });

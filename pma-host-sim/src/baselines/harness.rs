@@ -53,6 +53,10 @@ pub struct CandidateSet {
     pub list: Vec<Evaluated>,
     /// The evaluation model of this period.
     pub model: Option<SystemModel>,
+    /// MG (gearbox input) speed of the period, rad/s.
+    pub mg_speed_radps: f32,
+    /// Electric auxiliary power on the DC links, W.
+    pub aux_w: f32,
 }
 
 /// Refuses topologies the baselines do not distribute for.
@@ -202,6 +206,8 @@ pub fn options(
     let mut out = CandidateSet {
         list: Vec::with_capacity(k + 3),
         model: Some(model),
+        mg_speed_radps: units.first().map_or(0.0, |u| u.mg_speed_radps),
+        aux_w: model.aux_w,
     };
     let mut push = |c: Candidate, mode: Option<Mode>| {
         let e = model.evaluate(&c);

@@ -13,5 +13,6 @@ pub mod dp_strategy;
 pub mod ecms;
 pub mod equivalence;
 pub mod harness;
+pub mod plant_model;
 pub mod quasi_static;
 pub mod run;

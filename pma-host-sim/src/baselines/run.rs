@@ -4,10 +4,11 @@
 
 use super::compare::DpReport;
 use super::dp::{self, DpOptions, DpSolution, SocGrid};
-use super::dp_strategy::{build_stages, DpChooser, Pack, StageRecorder};
+use super::dp_strategy::{build_stages, DpChooser, StageRecorder};
 use super::ecms::{Aecms, Ecms};
 use super::equivalence::{tune_constant_factor, AdaptiveFactor, Tuning};
 use super::harness::{check_topology, BaselineController, Chooser, K};
+use super::plant_model::PlantModel;
 use super::quasi_static::QsProblem;
 use crate::controller::{CoreController, Hooked};
 use crate::mapping::{command_from_outputs, inputs_from_measurements};
@@ -143,6 +144,8 @@ pub struct DpPlan {
     pub report: DpReport,
     /// The `pma` run that gave the profile.
     pub pma_run: RunOutput,
+    /// The plant maps of the quasi-static model.
+    pub plant: PlantModel,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -172,14 +175,17 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         sim::run(sc, &mut st, None).context("DP: recording the hybrid profile (pma run)")?
     };
     let records = rec.finish();
-    let stages = build_stages(params, &records, settings.stage_s);
-    let pack = Pack::new(params);
+    let plant = PlantModel::new(&sc.train)?;
+    let pack = plant
+        .pack()
+        .ok_or_else(|| anyhow::anyhow!("dp needs a train with a battery"))?;
+    let stages = build_stages(params, &plant, &records, settings.stage_s);
     let soc0 = pma_run.summary.soc_start;
     let problem = QsProblem {
         stages: &stages,
         battery: &pack,
         soc_start: soc0,
-        lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(pack.batteries()),
+        lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(sc.train.batteries.len()),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),
@@ -208,16 +214,20 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         stage_s: settings.stage_s,
         report,
         pma_run,
+        plant,
     })
 }
 
 /// The `dp` strategy replaying `plan`.
-pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> BaselineStrategy<DpChooser> {
-    BaselineStrategy::new(
+///
+/// # Errors
+/// A train without a battery.
+pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrategy<DpChooser>> {
+    Ok(BaselineStrategy::new(
         "dp",
         params,
-        DpChooser::new(plan.solution.clone(), plan.stage_s, params),
-    )
+        DpChooser::new(plan.solution.clone(), plan.stage_s, plan.plant.clone())?,
+    ))
 }
 
 /// The `aecms` strategy (causal) with the default law around the SOC target.
@@ -254,7 +264,7 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
                 "dp: {} stages × {} SOC points solved in {:.1} s (non-causal optimum, replayed as a feedback policy)",
                 plan.report.stages, plan.report.soc_points, plan.report.backward_s
             );
-            Box::new(dp_strategy(&plan, params))
+            Box::new(dp_strategy(&plan, params)?)
         }
         other => anyhow::bail!("unknown baseline `{other}` (known: ecms, aecms, dp)"),
     })
@@ -300,7 +310,7 @@ pub fn compare(
     let mut st = aecms_strategy(&params);
     let b = bar("aecms");
     outs.push(sim::run(sc, &mut st, b.as_ref())?);
-    let mut st = dp_strategy(&plan, &params);
+    let mut st = dp_strategy(&plan, &params)?;
     let b = bar("dp");
     outs.push(sim::run(sc, &mut st, b.as_ref())?);
     let series = outs

@@ -1,0 +1,124 @@
+//! The quasi-static power-unit model of the DP from pma-plant's own public
+//! component maps (the plant's truth, not the controller's copy): engine fuel
+//! map over speed and brake torque, MG motor/generator efficiency maps over
+//! speed and torque, battery OCV and charge/discharge resistance over SOC.
+//!
+//! Quasi-static: shaft speeds are those measured (or recorded) in the period;
+//! a coupled engine runs at the gearbox input (MG) speed, at least at idle,
+//! a declutched one at its idle speed carrying its PTO; inertia, governor and
+//! torque-converter dynamics are left out (the plant replay contains them).
+
+use super::dp_strategy::Pack;
+use super::quasi_static::BatteryModel;
+use pma_core::power_vector::Candidate;
+use pma_plant::battery::BatteryConfig;
+use pma_plant::engine::EngineConfig;
+use pma_plant::motor_generator::MotorGeneratorConfig;
+use pma_plant::TrainConfig;
+
+/// The plant's maps for identical units sharing the demand equally.
+#[derive(Debug, Clone)]
+pub struct PlantModel {
+    engine: Option<EngineConfig>,
+    engines: usize,
+    mg: Option<MotorGeneratorConfig>,
+    mgs: usize,
+    battery: Option<BatteryConfig>,
+    batteries: usize,
+}
+
+impl PlantModel {
+    /// The maps of `train` (its first engine, MG and battery stand for all).
+    ///
+    /// # Errors
+    /// Units with different engines or MGs, or different batteries.
+    pub fn new(train: &TrainConfig) -> anyhow::Result<Self> {
+        let engines: Vec<&EngineConfig> = train
+            .units
+            .iter()
+            .filter_map(|u| u.engine.as_ref())
+            .collect();
+        let mgs: Vec<&MotorGeneratorConfig> = train
+            .units
+            .iter()
+            .filter_map(|u| u.motor_generator.as_ref())
+            .collect();
+        if engines.windows(2).any(|w| w[0] != w[1]) || mgs.windows(2).any(|w| w[0] != w[1]) {
+            anyhow::bail!(
+                "the DP's quasi-static model needs identical power units in `{}`",
+                train.name
+            );
+        }
+        if train.batteries.windows(2).any(|w| w[0] != w[1]) {
+            anyhow::bail!(
+                "the DP's quasi-static model needs identical batteries in `{}`",
+                train.name
+            );
+        }
+        Ok(PlantModel {
+            engine: engines.first().map(|e| (*e).clone()),
+            engines: engines.len(),
+            mg: mgs.first().map(|m| (*m).clone()),
+            mgs: mgs.len(),
+            battery: train.batteries.first().cloned(),
+            batteries: train.batteries.len(),
+        })
+    }
+
+    /// Fuel mass flow of all engines for candidate `c` at MG (gearbox input)
+    /// speed `mg_speed_radps`, kg/s.
+    pub fn fuel_kgps(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
+        let Some(e) = &self.engine else { return 0.0 };
+        if !c.engine_on || self.engines == 0 {
+            return 0.0;
+        }
+        let n = self.engines as f64;
+        let speed = if c.clutch_closed {
+            mg_speed_radps.max(e.idle_speed_radps)
+        } else {
+            e.idle_speed_radps
+        };
+        let p_each = (f64::from(c.p_ice_w) / n).max(0.0);
+        n * e.fuel_rate_kgps(speed, p_each / speed)
+    }
+
+    /// Electric power of all MGs for candidate `c` (W, + drawn from the DC link).
+    pub fn mg_electric_w(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
+        let Some(m) = &self.mg else { return 0.0 };
+        if self.mgs == 0 {
+            return 0.0;
+        }
+        let n = self.mgs as f64;
+        n * m.electric_power_w(mg_speed_radps, f64::from(c.p_mg_w) / n)
+    }
+
+    /// All batteries as one pack with the plant's circuit.
+    pub fn pack(&self) -> Option<PlantPack> {
+        self.battery.clone().map(|b| PlantPack {
+            battery: b,
+            n: self.batteries.max(1) as f64,
+        })
+    }
+}
+
+/// Identical plant batteries in parallel at one SOC: U_OC, R_i / n, n · C.
+#[derive(Debug, Clone)]
+pub struct PlantPack {
+    battery: BatteryConfig,
+    n: f64,
+}
+
+impl BatteryModel for PlantPack {
+    fn ocv_v(&self, soc: f64) -> f64 {
+        self.battery.ocv_v(soc)
+    }
+    fn resistance_ohm(&self, soc: f64, charging: bool) -> f64 {
+        self.battery.resistance_ohm(soc, !charging) / self.n
+    }
+    fn capacity_as(&self) -> f64 {
+        self.battery.capacity_as() * self.n
+    }
+}
+
+/// Keeps [`Pack`] (pma-core's tables) reachable for comparison in tests.
+pub type ControllerPack = Pack;
