@@ -234,26 +234,32 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
     )
 }
 
-/// The PMA's rule-based recuperation as a one-candidate set.
+/// The PMA's rule-based recuperation, and the same with charging forbidden
+/// (the MGs then brake only for the auxiliaries, as the PMA does at SOC_max)
+/// so that a braking stage near SOC_max stays feasible.
 fn recuperation_set(p: &ValidParams, inputs: &Inputs) -> CandidateSet {
     let soc = harness::mean_soc(p, inputs);
     let lim = harness::limits(p, inputs);
     let model = harness::system_model(p, inputs, soc);
-    let (c, friction) = power_vector::recuperation(
-        inputs.traction_power_request_w,
-        &lim,
-        true,
-        model.mg.count > 0.0,
-        true,
-        &model.mg,
-    );
-    CandidateSet {
-        list: vec![harness::Evaluated {
+    let mut list = Vec::with_capacity(2);
+    for charge_ok in [true, false] {
+        let (c, friction) = power_vector::recuperation(
+            inputs.traction_power_request_w,
+            &lim,
+            charge_ok,
+            model.mg.count > 0.0,
+            true,
+            &model.mg,
+        );
+        list.push(harness::Evaluated {
             candidate: c,
             evaluation: model.evaluate(&c),
             mode: Mode::Recuperation,
             friction_brake_w: friction,
-        }],
+        });
+    }
+    CandidateSet {
+        list,
         model: Some(model),
         mg_speed_radps: inputs.units[0].mg_speed_radps,
         aux_w: model.aux_w,

@@ -1,0 +1,123 @@
+//! The baselines on the default journey (Staudenbahn round trip, VT642
+//! hybrid): dp is the lowest corrected fuel of all strategies, refining its
+//! SOC grid does not raise its corrected fuel by more than the stated
+//! discretisation error, and the baselines keep the limits and close the
+//! energy balance.
+//!
+//! Heavy: the whole comparison (about 20 journeys and two DP solutions) runs
+//! once per test binary (`OnceLock`), on a coarse-but-valid SOC grid.
+
+use pma_host_sim::baselines::compare::Comparison;
+use pma_host_sim::baselines::dp::DpOptions;
+use pma_host_sim::baselines::run::{self, DpSettings};
+use pma_host_sim::scenario::ScenarioSpec;
+use pma_host_sim::sim::{self, Scenario};
+use std::sync::OnceLock;
+
+/// SOC grid of the tests: 0.2 % SOC spacing over 0.30–0.80.
+const COARSE_POINTS: usize = 251;
+/// The refined grid: 0.1 % spacing (the default).
+const FINE_POINTS: usize = 501;
+
+fn settings(points: usize) -> DpSettings {
+    DpSettings {
+        stage_s: 1.0,
+        soc_points: points,
+        options: DpOptions {
+            threads: 2,
+            progress: false,
+        },
+    }
+}
+
+fn scenario() -> &'static Scenario {
+    static SC: OnceLock<Scenario> = OnceLock::new();
+    SC.get_or_init(|| Scenario::load(&ScenarioSpec::default()).expect("default scenario"))
+}
+
+fn comparison() -> &'static Comparison {
+    static CMP: OnceLock<Comparison> = OnceLock::new();
+    CMP.get_or_init(|| {
+        run::compare(scenario(), &settings(COARSE_POINTS), false)
+            .expect("compare on the default journey")
+            .0
+    })
+}
+
+/// dp's corrected fuel and its DP report on the fine grid.
+fn fine_dp() -> &'static (f64, f64) {
+    static FINE: OnceLock<(f64, f64)> = OnceLock::new();
+    FINE.get_or_init(|| {
+        let sc = scenario();
+        let params = sc.calibration.params;
+        let plan = run::plan_dp(sc, &params, &settings(FINE_POINTS)).expect("fine DP");
+        let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+        let out = sim::run(sc, &mut st, None).expect("dp replay");
+        (out.summary.fc_cor_l, plan.report.predicted_cost_kg)
+    })
+}
+
+#[test]
+fn dp_has_the_lowest_corrected_fuel() {
+    let c = comparison();
+    let names: Vec<&str> = c.rows.iter().map(|r| r.strategy.as_str()).collect();
+    assert_eq!(names, ["conventional", "rule", "pma", "ecms", "aecms", "dp"]);
+    let dp = c.row("dp").unwrap();
+    for r in &c.rows {
+        assert!(
+            r.fc_cor_l >= dp.fc_cor_l,
+            "{} has fc_cor {:.4} L below dp's {:.4} L:\n{}",
+            r.strategy,
+            r.fc_cor_l,
+            dp.fc_cor_l,
+            c.table()
+        );
+        assert_eq!(r.gap_to_dp_pct.map(|g| g >= 0.0), Some(true));
+    }
+    // dp ends at its start SOC (hard end constraint up to the grid spacing
+    // and the replay's deviation): within 0.5 percentage points.
+    let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
+    assert!((s.soc_end - s.soc_start).abs() < 0.005, "dp end SOC {} vs {}", s.soc_end, s.soc_start);
+    eprintln!("{}", c.table());
+}
+
+#[test]
+fn ecms_is_charge_sustaining_and_aecms_tracks_the_target() {
+    let c = comparison();
+    let e = c.runs.iter().find(|s| s.strategy == "ecms").unwrap();
+    // The tuning stops at 0.1 points or after its journeys: at most 0.5 points.
+    assert!((e.soc_end - e.soc_start).abs() < 0.005, "ecms {} vs {}", e.soc_end, e.soc_start);
+    let factor = c.ecms_factor.unwrap();
+    assert!(factor > 0.5 && factor < 10.0, "{factor}");
+    let a = c.runs.iter().find(|s| s.strategy == "aecms").unwrap();
+    assert!((a.soc_end - a.soc_target).abs() < 0.03, "aecms end SOC {}", a.soc_end);
+}
+
+#[test]
+fn baselines_keep_limits_and_close_the_energy_balance() {
+    for s in &comparison().runs {
+        assert_eq!(s.constraint_violations, 0, "{}", s.strategy);
+        assert_eq!(s.speed_limit_violations, 0, "{}", s.strategy);
+        assert!(s.energy_balance_rel_error < 0.005, "{}: {}", s.strategy, s.energy_balance_rel_error);
+        assert!(s.soc_min >= 0.3 - 1e-3 && s.soc_max <= 0.8 + 1e-3, "{}", s.strategy);
+    }
+}
+
+/// Discretisation error of the DP (stated): the a-posteriori interpolation
+/// error |J_0(SOC_0) − cost of the forward pass| on the coarse grid plus the
+/// replay noise, bounded here by 0.5 % of dp's corrected fuel. Refining the
+/// grid from 0.2 % to 0.1 % SOC spacing must not raise dp's corrected fuel
+/// by more than that.
+#[test]
+fn refining_the_soc_grid_does_not_raise_dp_fuel() {
+    let c = comparison();
+    let coarse = c.row("dp").unwrap().fc_cor_l;
+    let d = c.dp.as_ref().unwrap();
+    let interp_err_kg = (d.value_kg - d.predicted_cost_kg).abs();
+    let (fine, _) = *fine_dp();
+    let tol = 0.005 * coarse;
+    assert!(
+        fine <= coarse + tol,
+        "fine grid dp {fine:.4} L > coarse {coarse:.4} L + {tol:.4} L (interpolation error {interp_err_kg:.4} kg)"
+    );
+}
