@@ -32,9 +32,6 @@ use crate::tables::{
 /// dividing by zero at standstill; the torque then clamps at the map edge).
 pub const MG_MIN_SPEED_RADPS: f32 = 1.0;
 
-/// Fixed-point iterations used to invert the MG loss map.
-pub const MG_INVERSE_ITERATIONS: usize = 6;
-
 /// The engine's Willans line at one speed: `P_fuel = slope·P_b + offset`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EngineAtSpeed {
@@ -129,17 +126,52 @@ impl MgAtSpeed {
         p_w + self.loss_w(p_w)
     }
 
-    /// Mechanical power whose electric power is `pe_w`, W (inverse of
-    /// [`MgAtSpeed::electric_power_w`], bounded fixed-point iteration; the
-    /// loss slope is well below 1 so it contracts).
+    /// Mechanical power whose electric power is `pe_w`, W: the exact inverse
+    /// of [`MgAtSpeed::electric_power_w`] on the piecewise-linear loss row
+    /// (bounded scan over its segments, no iteration). For `pe_w` at or above
+    /// the no-load loss the MG motors; below it generates, and where the
+    /// generator cannot deliver that much (losses growing faster than the
+    /// power, at very low speed) the point of largest generation is returned.
     pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
-        let mut p = pe_w;
-        let mut i = 0;
-        while i < MG_INVERSE_ITERATIONS {
-            p = pe_w - self.loss_w(p);
-            i += 1;
+        let y = &self.row.y;
+        let dt = self.row.dx;
+        let w = 1.0 / self.inv_speed;
+        let n = y.len();
+        if !pe_w.is_finite() {
+            return 0.0;
         }
-        p
+        if pe_w >= y[0] {
+            // motor: pe = x + L_k + s_k·(x/ω − T_k) on segment k
+            let mut k = 0;
+            while k + 1 < n {
+                let sk = (y[k + 1] - y[k]) / dt;
+                let tk = k as f32 * dt;
+                let x = (pe_w - y[k] + sk * tk) / (1.0 + sk * self.inv_speed);
+                if x <= (tk + dt) * w {
+                    return x;
+                }
+                k += 1;
+            }
+            pe_w - y[n - 1]
+        } else {
+            // generator: pe = −x + L_k + s_k·(x/ω − T_k)
+            let mut k = 0;
+            while k + 1 < n {
+                let sk = (y[k + 1] - y[k]) / dt;
+                let tk = k as f32 * dt;
+                let d = sk * self.inv_speed - 1.0;
+                if d >= 0.0 {
+                    // no more generation possible beyond this torque
+                    return -(tk * w);
+                }
+                let x = (pe_w - y[k] + sk * tk) / d;
+                if x <= (tk + dt) * w {
+                    return -x;
+                }
+                k += 1;
+            }
+            -(y[n - 1] - pe_w)
+        }
     }
 
     /// η_MG at mechanical power `p_w`: motor `P/(P + P_loss)`, generator
@@ -201,7 +233,12 @@ impl MgGroup {
     }
 
     /// Total mechanical power whose total electric power is `pe_w`, W.
+    /// Between 0 and the no-load loss the answer is 0 (inverters off): that
+    /// is the largest power not exceeding an upper electric bound there.
     pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
+        if pe_w >= 0.0 && pe_w < self.count * self.at.loss_w(0.0) {
+            return 0.0;
+        }
         if self.count > 0.0 {
             self.count * self.at.mechanical_power_w(pe_w * self.inv_count)
         } else {
@@ -356,11 +393,21 @@ mod tests {
         // motor: Pe = P/η; generator: Pe = P·η
         assert!((m.electric_power_w(100e3) - 100e3 / eta_m).abs() < 0.5);
         assert!((m.electric_power_w(-100e3) - (-100e3 * eta_g)).abs() < 0.5);
-        // inverse
-        let p = m.mechanical_power_w(-30e3);
-        assert!((m.electric_power_w(p) + 30e3).abs() < 1.0, "{p}");
-        let p = m.mechanical_power_w(250e3);
-        assert!((m.electric_power_w(p) - 250e3).abs() < 1.0, "{p}");
+        // exact inverse, both quadrants, several speeds
+        for rpm in [50.0f32, 300.0, 1600.0, 3000.0] {
+            let m = MgAtSpeed::new(rpm * RPM);
+            for pe in [-250e3f32, -30e3, 0.0, 500.0, 30e3, 250e3, 400e3] {
+                let p = m.mechanical_power_w(pe);
+                if rpm >= 300.0 || pe > 0.0 {
+                    let back = m.electric_power_w(p);
+                    assert!((back - pe).abs() < 0.05 + 1e-6 * pe.abs(), "{rpm} rpm, {pe}: {p} → {back}");
+                }
+            }
+        }
+        // at 50 rpm the generator cannot deliver 250 kW: the best it can
+        let m50 = MgAtSpeed::new(50.0 * RPM);
+        let p = m50.mechanical_power_w(-250e3);
+        assert!(m50.electric_power_w(p) > -250e3 && p < 0.0);
         assert_eq!(m.efficiency(0.0), 0.0);
         assert!(eta_mg(50e3, f32::NAN).is_finite());
     }

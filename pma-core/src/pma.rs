@@ -268,12 +268,10 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
     let n_ser = p.battery_cells_series as f32;
     let scale = p.battery_resistance_scale;
     let mut aux = 0.0f32;
+    let mut aux_hi = 0.0f32;
+    let mut aux_lo = f32::INFINITY;
     let mut pe_max = 0.0f32;
     let mut pe_min = 0.0f32;
-    let mut soc_sum = 0.0f32;
-    let mut soc_n = 0usize;
-    let mut soc_lo = f32::INFINITY;
-    let mut soc_hi = f32::NEG_INFINITY;
     if m > 0 {
         let mut dis_min = f32::INFINITY;
         let mut chg_min = f32::INFINITY;
@@ -292,10 +290,8 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
                 dis_sum += dis - b.aux_power_w;
                 chg_sum += chg + b.aux_power_w;
                 aux += b.aux_power_w;
-                soc_sum += b.soc;
-                soc_n += 1;
-                soc_lo = fmin(soc_lo, b.soc);
-                soc_hi = fmax(soc_hi, b.soc);
+                aux_hi = fmax(aux_hi, b.aux_power_w);
+                aux_lo = fmin(aux_lo, b.aux_power_w);
             }
             j += 1;
         }
@@ -307,8 +303,14 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
             pe_min = -mgs_f * chg_min;
         }
     }
-    if soc_n == 0 {
-        // no battery in use: judge the SOC window on every healthy battery
+    // The SOC window is judged on every healthy battery of the topology
+    // (conservative when an MG is out: a full battery forbids charging even
+    // if its own MG cannot charge it).
+    let mut soc_sum = 0.0f32;
+    let mut soc_n = 0usize;
+    let mut soc_lo = f32::INFINITY;
+    let mut soc_hi = f32::NEG_INFINITY;
+    {
         let mut j = 0;
         while j < p.batteries && j < MAX_UNITS {
             if bat_ok[j] {
@@ -326,6 +328,24 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
     } else {
         (p.soc_target, p.soc_target, p.soc_target)
     };
+    if m > 0 && pe_min > pe_max {
+        // Equal MG shares cannot keep every battery inside its current limits
+        // with its auxiliaries (e.g. one battery may neither charge nor
+        // discharge while the other must be charged): no MG command is
+        // consistent. MG torque 0 (no current is pushed into a battery
+        // against its limit), flagged.
+        flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+        m = 0;
+        aux = 0.0;
+        pe_max = 0.0;
+        pe_min = 0.0;
+        let mut k = 0;
+        while k < MAX_UNITS {
+            shares[k].mg = false;
+            k += 1;
+        }
+    }
+    let mgs_f = m as f32;
     let ice_max = if g == 0 {
         0.0
     } else if individual {
@@ -343,6 +363,8 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
         mg_electric_min_w: if pe_min < pe_max { pe_min } else { pe_max },
         gearbox_max_w: gb_max,
         gearbox_min_w: gb_min,
+        aux_excess_w: if m > 0 && !shared && !individual { fmax(mgs_f * aux_hi - aux, 0.0) } else { 0.0 },
+        aux_deficit_w: if m > 0 && !shared && !individual { fmax(aux - mgs_f * aux_lo, 0.0) } else { 0.0 },
     };
     Aggregate {
         lim,
@@ -452,6 +474,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         engine_single_max_w: a.ice_single_min_w,
     };
     let rho = s.rho.rho;
+    if a.mgs > 0 && !power_vector::mg_range(&lim, &mg).2 {
+        // battery limits and MG limits contradict: the battery limit cannot be kept
+        flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+    }
 
     // 5./6. decide the split
     let mut omega_max = 0.0f32;
@@ -503,6 +529,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                     }
                     None => Candidate::default(),
                 };
+                let mut starting = false;
                 if c.engine_on && c.clutch_closed && !all_running {
                     // Start the engines; drive electrically until they run.
                     let hi = if perm.discharge {
@@ -515,13 +542,24 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                         flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                     }
                     c = Candidate { p_ice_w: pto_running, p_mg_w: p_mg, pto_w: pto_running, clutch_closed: false, engine_on: true };
+                    starting = true;
                 }
-                mode = if c.clutch_closed {
+                mode = if pv.is_empty() {
+                    // No engine and no battery power: nothing can be
+                    // commanded (both fallbacks are gone), MG torque 0.
+                    flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+                    flags.insert(FaultFlags::SAFE_MODE);
+                    Mode::Safe
+                } else if c.clutch_closed {
                     classify_split(true, model.evaluate(&c).battery_terminal_w)
-                } else if c.p_mg_w > 0.0 || electric {
-                    Mode::PureElectric
-                } else {
+                } else if starting && (!electric || model.evaluate(&c).battery_terminal_w > fmax(lim.mg_electric_max_w + lim.aux_w, 0.0) + 1.0) {
+                    // Engines starting and the battery cannot carry even the
+                    // auxiliaries: not a pure electric mode; report the mode
+                    // the engines are started for.
+                    flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                     Mode::PureIce
+                } else {
+                    Mode::PureElectric
                 };
                 cand = c;
             }

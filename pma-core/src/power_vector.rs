@@ -97,6 +97,13 @@ pub struct Limits {
     pub gearbox_max_w: f32,
     /// Gearbox input limit when braking P_GR^min, W, `<= 0`.
     pub gearbox_min_w: f32,
+    /// With equal MG shares over batteries whose auxiliary loads differ:
+    /// `m·max_i(Pe_AUX,i) − ΣPe_AUX`, W, `>= 0` (0 for equal loads or one
+    /// battery). No battery discharges when `Pe_MG ≤ −Pe_AUX − this`.
+    pub aux_excess_w: f32,
+    /// `ΣPe_AUX − m·min_i(Pe_AUX,i)`, W, `>= 0`. No battery charges when
+    /// `Pe_MG ≥ −Pe_AUX + this`.
+    pub aux_deficit_w: f32,
 }
 
 /// What the feasible modes permit.
@@ -237,6 +244,27 @@ fn min(a: f32, b: f32) -> f32 {
     }
 }
 
+/// The MGs' feasible mechanical power range `[lo, hi]`, W: their own limits
+/// intersected with the battery current limits mapped through the loss map.
+/// When the two contradict (the battery would need more generation than
+/// the MGs can give, or cannot take what they must give), the MG limits win
+/// (the range collapses to the point of the MG range nearest to the battery
+/// range) and the third value is `false`: the battery limit cannot be kept.
+pub fn mg_range(lim: &Limits, mg: &MgGroup) -> (f32, f32, bool) {
+    let lo_m = -max(lim.mg_generator_max_w, 0.0);
+    let hi_m = max(lim.mg_motor_max_w, 0.0);
+    let lo_b = mg.mechanical_power_w(lim.mg_electric_min_w);
+    let hi_b = mg.mechanical_power_w(lim.mg_electric_max_w);
+    let lo = max(lo_m, lo_b);
+    let hi = min(hi_m, hi_b);
+    if lo <= hi {
+        (lo, hi, true)
+    } else {
+        let p = if hi_b < lo_m { lo_m } else { min(max(lo_b, lo_m), hi_m) };
+        (p, p, false)
+    }
+}
+
 /// Defines the power vector for a driving request (acceleration or cruising)
 /// with `k` grid points. Inputs must be finite (the controller sanitises
 /// them); the result respects every limit in `lim`.
@@ -247,9 +275,10 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
         p_trac = max(lim.gearbox_max_w, 0.0);
         limited = true;
     }
-    let mg_hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
-    let mg_lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
-    let mg_hi_phys = max(mg_hi_phys, min(0.0, mg_lo_phys));
+    let (mg_lo_phys, mg_hi_phys, consistent) = mg_range(lim, mg);
+    if !consistent {
+        limited = true;
+    }
     // Pure-ICE point: the MGs generate exactly the auxiliaries (battery 0).
     let p_mg_ice = if mg.count > 0.0 { mg.mechanical_power_w(-lim.aux_w) } else { 0.0 };
 
@@ -260,7 +289,7 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
 
     if !perm.engine {
         // Electric only (no engine): pure electric up to the MG/battery limit.
-        let hi = if perm.pure_electric { max(mg_hi_phys, 0.0) } else { 0.0 };
+        let hi = if perm.pure_electric && lim.mg_electric_max_w >= 0.0 { max(mg_hi_phys, 0.0) } else { 0.0 };
         if p_trac > hi {
             p_trac = hi;
             limited = true;
@@ -268,6 +297,13 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
         pv.traction_w = p_trac;
         pv.pto_w = 0.0;
         pv.p_d_w = p_trac;
+        if mg.electric_power_w(p_trac) > lim.mg_electric_max_w {
+            // The battery cannot even carry the auxiliaries: nothing feasible.
+            pv.traction_w = 0.0;
+            pv.p_d_w = 0.0;
+            pv.limited = true;
+            return pv;
+        }
         pv.pure_electric = Some(Candidate {
             p_ice_w: 0.0,
             p_mg_w: p_trac,
@@ -283,10 +319,10 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
     let mut lo = mg_lo_phys;
     let mut hi = mg_hi_phys;
     if !perm.charge {
-        lo = max(lo, p_mg_ice);
+        lo = max(lo, mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)));
     }
     if !perm.discharge {
-        hi = min(hi, p_mg_ice);
+        hi = min(hi, mg.mechanical_power_w(-lim.aux_w - max(lim.aux_excess_w, 0.0)));
     }
     if perm.charge && perm.forced_charge_w > 0.0 {
         hi = min(hi, mg.mechanical_power_w(-lim.aux_w - perm.forced_charge_w));
@@ -296,9 +332,13 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
         }
     }
     if lo > hi {
-        let p = min(max(p_mg_ice, mg_lo_phys), mg_hi_phys);
+        // The SOC rules and the battery limits contradict each other (only
+        // with unequal auxiliary loads on separate batteries): hold the total
+        // battery power at zero (pure ICE) within the MGs' own limits, flagged.
+        let p = min(max(p_mg_ice, -lim.mg_generator_max_w), lim.mg_motor_max_w);
         lo = p;
         hi = p;
+        limited = true;
     }
     // Engine limits: P_PTO ≤ P_D − P_MG ≤ P_ICE^max.
     let ice_max = max(lim.ice_max_w, 0.0);
@@ -326,7 +366,9 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
             engine_on: true,
         });
     }
-    if perm.pure_electric && perm.discharge && p_trac <= mg_hi_phys && perm.forced_charge_w <= 0.0 {
+    // Pure electric only when the MGs and the battery can deliver it.
+    let pe_ok = p_trac <= mg_hi_phys && mg.electric_power_w(p_trac) <= lim.mg_electric_max_w;
+    if perm.pure_electric && perm.discharge && pe_ok && perm.forced_charge_w <= 0.0 {
         let off = perm.engine_off_in_pure_electric;
         let pto = if off { 0.0 } else { lim.pto_w };
         // With the clutch open the engine carries only its PTO.
@@ -361,16 +403,15 @@ pub fn recuperation(
     let friction_extra = min(traction_request_w, 0.0) - req; // beyond the gearbox: friction
     let mut p = 0.0;
     if electric && mg.count > 0.0 {
-        let lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
-        let hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
+        let (lo_phys, hi_phys, _) = mg_range(lim, mg);
         let mut lo = lo_phys;
         if !charge_ok {
-            lo = max(lo, mg.mechanical_power_w(-lim.aux_w));
+            lo = max(lo, mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)));
         }
-        p = max(req, lo);
-        p = min(p, min(hi_phys, 0.0));
+        p = min(max(req, lo), hi_phys);
         // Never brake harder than requested, never drive while braking.
         p = min(max(p, req), 0.0);
+        p = max(p, lo_phys);
     }
     let pto = if engine_on { lim.pto_w } else { 0.0 };
     let c = Candidate {
@@ -390,13 +431,11 @@ pub fn recuperation(
 pub fn halt(lim: &Limits, charge_w: f32, electric: bool, mg: &MgGroup) -> Candidate {
     let mut p = 0.0;
     if electric && mg.count > 0.0 {
-        let lo_phys = max(-lim.mg_generator_max_w, mg.mechanical_power_w(lim.mg_electric_min_w));
-        let hi_phys = min(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w));
+        let (lo_phys, hi_phys, _) = mg_range(lim, mg);
         p = mg.mechanical_power_w(-lim.aux_w - max(charge_w, 0.0));
         // engine limit: P_ICE = P_PTO − P_MG ≤ P_ICE^max
         p = max(p, lim.pto_w - max(lim.ice_max_w, lim.pto_w));
-        p = max(p, lo_phys);
-        p = min(p, min(hi_phys, 0.0));
+        p = min(max(p, lo_phys), hi_phys);
     }
     Candidate {
         p_ice_w: lim.pto_w - p,
@@ -422,6 +461,7 @@ mod tests {
             mg_electric_min_w: -430e3,
             gearbox_max_w: 1.2e6,
             gearbox_min_w: -1.2e6,
+            ..Limits::default()
         }
     }
     fn perm() -> Permissions {

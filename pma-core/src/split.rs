@@ -219,6 +219,7 @@ mod tests {
             mg_electric_min_w: -430e3,
             gearbox_max_w: 1.2e6,
             gearbox_min_w: -1.2e6,
+            ..Limits::default()
         };
         let perm = Permissions { engine: true, discharge: true, charge: true, pure_electric: true, engine_off_in_pure_electric: false, forced_charge_w: 0.0 };
         let pv = define(150e3, &lim, &perm, &mg, 64);
