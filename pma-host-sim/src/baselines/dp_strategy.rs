@@ -11,12 +11,12 @@
 //!    ([`super::harness::options`]: the PMA's power vector with the same
 //!    limits, halt options and start/stop) with the SOC window open (the DP
 //!    grid enforces `[SOC_min, SOC_max]`), plus the PMA's rule-based
-//!    recuperation while braking; fuel and battery terminal power from
-//!    pma-core's `SystemModel`, the same maps the controllers use (pma-plant
-//!    builds its own maps from the same public reference values; the plant
-//!    replay shows the difference). The battery transition is the exact
-//!    equivalent circuit of all batteries as one pack ([`Pack`],
-//!    [`super::quasi_static`]).
+//!    recuperation while braking (and the same without charging, so that a
+//!    braking stage near SOC_max stays feasible); fuel mass flow and battery
+//!    terminal power from the plant's own public maps
+//!    ([`super::plant_model`]: the plant's truth, not the controller's copy),
+//!    the battery transition through the plant's equivalent circuit of all
+//!    batteries as one pack ([`super::quasi_static`]).
 //! 3. **DP** ([`super::dp`]): backward recursion, end SOC = start SOC.
 //! 4. **Replay** ([`DpChooser`]): in the closed loop, every controller period
 //!    in stage `k` the harness builds the live candidate set from the
@@ -36,46 +36,6 @@ use pma_core::params::ValidParams;
 use pma_core::power_vector;
 use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
 use std::sync::Arc;
-
-/// All batteries as one pack (identical batteries at the same SOC in
-/// parallel, each carrying an equal share): U_OC of one battery, R_i / n,
-/// capacity n · C. pma-core's battery tables (eqs. 12–14).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pack {
-    params: ValidParams,
-    n: f32,
-}
-
-impl Pack {
-    /// The pack of the calibrated batteries.
-    pub fn new(params: &ValidParams) -> Self {
-        Pack {
-            params: *params,
-            n: params.batteries.max(1) as f32,
-        }
-    }
-    /// Number of batteries in the pack.
-    pub fn batteries(&self) -> usize {
-        self.n as usize
-    }
-}
-
-impl BatteryModel for Pack {
-    fn ocv_v(&self, soc: f64) -> f64 {
-        f64::from(harness::battery_at(&self.params, soc as f32, self.n).ocv_v)
-    }
-    fn resistance_ohm(&self, soc: f64, charging: bool) -> f64 {
-        let b = harness::battery_at(&self.params, soc as f32, self.n);
-        f64::from(if charging {
-            b.r_charge_ohm
-        } else {
-            b.r_discharge_ohm
-        })
-    }
-    fn capacity_as(&self) -> f64 {
-        f64::from(self.n * self.params.battery_capacity_as)
-    }
-}
 
 /// One recorded stage of the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]

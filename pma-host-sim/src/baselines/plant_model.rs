@@ -8,7 +8,6 @@
 //! a declutched one at its idle speed carrying its PTO; inertia, governor and
 //! torque-converter dynamics are left out (the plant replay contains them).
 
-use super::dp_strategy::Pack;
 use super::quasi_static::BatteryModel;
 use pma_core::power_vector::Candidate;
 use pma_plant::battery::BatteryConfig;
@@ -119,6 +118,3 @@ impl BatteryModel for PlantPack {
         self.battery.capacity_as() * self.n
     }
 }
-
-/// Keeps [`Pack`] (pma-core's tables) reachable for comparison in tests.
-pub type ControllerPack = Pack;
