@@ -56,7 +56,13 @@ impl ChargeFactor {
     /// One step of `dt_s`: `internal_charge_w = U_OC·(−I_BAT)` (W, positive
     /// when charging), `charge_fuel_w` = P_ChrgFuel (W, ≥ 0; 0 for
     /// recuperation), `in_window` = SOC inside [SOC_min, SOC_max]. Returns ϱ.
-    pub fn update(&mut self, internal_charge_w: f32, charge_fuel_w: f32, in_window: bool, dt_s: f32) -> f32 {
+    pub fn update(
+        &mut self,
+        internal_charge_w: f32,
+        charge_fuel_w: f32,
+        in_window: bool,
+        dt_s: f32,
+    ) -> f32 {
         if !(internal_charge_w.is_finite() && charge_fuel_w.is_finite() && dt_s.is_finite()) {
             return self.rho;
         }

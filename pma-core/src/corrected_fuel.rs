@@ -35,7 +35,13 @@ pub fn fc_cor_kg(fuel_kg: f32, lambda_kg_per_soc: f32, soc_start: f32, soc_end: 
 }
 
 /// FC_Cor in litres at `density_kgpl`.
-pub fn fc_cor_l(fuel_kg: f32, lambda_kg_per_soc: f32, soc_start: f32, soc_end: f32, density_kgpl: f32) -> f32 {
+pub fn fc_cor_l(
+    fuel_kg: f32,
+    lambda_kg_per_soc: f32,
+    soc_start: f32,
+    soc_end: f32,
+    density_kgpl: f32,
+) -> f32 {
     if density_kgpl > 0.0 {
         fc_cor_kg(fuel_kg, lambda_kg_per_soc, soc_start, soc_end) / density_kgpl
     } else {

@@ -37,7 +37,14 @@ pub struct UnitShare {
 
 /// Splits the total `c` over the first `n` units. `coupled` is the number
 /// of engines that run coupled (individual operation; otherwise all).
-pub fn distribute(c: &Candidate, coupled: usize, units: &[UnitShare; MAX_UNITS], n: usize, topology: Topology, gear: u8) -> [UnitOutputs; MAX_UNITS] {
+pub fn distribute(
+    c: &Candidate,
+    coupled: usize,
+    units: &[UnitShare; MAX_UNITS],
+    n: usize,
+    topology: Topology,
+    gear: u8,
+) -> [UnitOutputs; MAX_UNITS] {
     let n = if n > MAX_UNITS { MAX_UNITS } else { n };
     let mut out = [UnitOutputs::default(); MAX_UNITS];
     let mut g = 0usize;
@@ -63,7 +70,10 @@ pub fn distribute(c: &Candidate, coupled: usize, units: &[UnitShare; MAX_UNITS],
             let mut best = MAX_UNITS;
             let mut j = 0;
             while j < n {
-                if units[j].engine && !is_coupled[j] && (best == MAX_UNITS || units[j].engine_max_w > units[best].engine_max_w) {
+                if units[j].engine
+                    && !is_coupled[j]
+                    && (best == MAX_UNITS || units[j].engine_max_w > units[best].engine_max_w)
+                {
                     best = j;
                 }
                 j += 1;
@@ -107,7 +117,11 @@ pub fn distribute(c: &Candidate, coupled: usize, units: &[UnitShare; MAX_UNITS],
                 };
             } else if coupled_n == 0 && g > 0 {
                 // all declutched: each carries its own share of the PTO total
-                o.engine_power_w = if idle_pto > 0.0 { c.p_ice_w * u.pto_w / idle_pto } else { c.p_ice_w / g as f32 };
+                o.engine_power_w = if idle_pto > 0.0 {
+                    c.p_ice_w * u.pto_w / idle_pto
+                } else {
+                    c.p_ice_w / g as f32
+                };
             } else {
                 o.engine_power_w = u.pto_w;
             }
@@ -125,13 +139,24 @@ mod tests {
     use super::*;
 
     fn units() -> [UnitShare; MAX_UNITS] {
-        let u = UnitShare { engine: true, engine_max_w: 390e3, pto_w: 10e3, mg: true };
+        let u = UnitShare {
+            engine: true,
+            engine_max_w: 390e3,
+            pto_w: 10e3,
+            mg: true,
+        };
         [u, u, UnitShare::default(), UnitShare::default()]
     }
 
     #[test]
     fn synchronous_equal_shares_sum_to_total() {
-        let c = Candidate { p_ice_w: 300e3, p_mg_w: 100e3, pto_w: 20e3, clutch_closed: true, engine_on: true };
+        let c = Candidate {
+            p_ice_w: 300e3,
+            p_mg_w: 100e3,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
         let o = distribute(&c, 2, &units(), 2, Topology::Synchronous, 3);
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (150e3, 150e3));
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (50e3, 50e3));
@@ -142,7 +167,13 @@ mod tests {
 
     #[test]
     fn individual_runs_one_engine_and_idles_the_other() {
-        let c = Candidate { p_ice_w: 200e3, p_mg_w: 0.0, pto_w: 20e3, clutch_closed: true, engine_on: true };
+        let c = Candidate {
+            p_ice_w: 200e3,
+            p_mg_w: 0.0,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
         let mut u = units();
         u[1].engine_max_w = 380e3;
         let o = distribute(&c, 1, &u, 2, Topology::Individual, 2);
@@ -157,13 +188,25 @@ mod tests {
     fn one_engine_removed_and_clutch_open() {
         let mut u = units();
         u[1].engine = false;
-        let c = Candidate { p_ice_w: 200e3, p_mg_w: 300e3, pto_w: 10e3, clutch_closed: true, engine_on: true };
+        let c = Candidate {
+            p_ice_w: 200e3,
+            p_mg_w: 300e3,
+            pto_w: 10e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
         let o = distribute(&c, 1, &u, 2, Topology::OneEngineRemoved, 2);
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (200e3, 0.0));
         assert!(!o[1].engine_on && !o[1].clutch_closed);
         assert_eq!(o[0].mg_power_w + o[1].mg_power_w, 300e3);
         // pure electric with the engines idling: each carries its PTO
-        let c = Candidate { p_ice_w: 20e3, p_mg_w: 100e3, pto_w: 20e3, clutch_closed: false, engine_on: true };
+        let c = Candidate {
+            p_ice_w: 20e3,
+            p_mg_w: 100e3,
+            pto_w: 20e3,
+            clutch_closed: false,
+            engine_on: true,
+        };
         let o = distribute(&c, 2, &units(), 2, Topology::Synchronous, 2);
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (10e3, 10e3));
         assert!(!o[0].clutch_closed);

@@ -53,7 +53,11 @@ impl VehicleModel {
     /// Acceleration the request `p_trac_w` (at the gearbox input) implies at
     /// `v_mps` on a flat track, m/s².
     pub fn implied_acceleration_mps2(&self, p_trac_w: f32, v_mps: f32) -> f32 {
-        let v = if v_mps > MIN_FORCE_SPEED_MPS { v_mps } else { MIN_FORCE_SPEED_MPS };
+        let v = if v_mps > MIN_FORCE_SPEED_MPS {
+            v_mps
+        } else {
+            MIN_FORCE_SPEED_MPS
+        };
         let wheel_w = if p_trac_w >= 0.0 {
             p_trac_w * self.driveline_efficiency
         } else {

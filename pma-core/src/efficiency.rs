@@ -101,8 +101,16 @@ pub struct MgAtSpeed {
 impl MgAtSpeed {
     /// The loss row at `speed_radps` (magnitude used; clamped to the map).
     pub fn new(speed_radps: f32) -> Self {
-        let w = if speed_radps.is_finite() { libm::fabsf(speed_radps) } else { 0.0 };
-        let w = if w > MG_MIN_SPEED_RADPS { w } else { MG_MIN_SPEED_RADPS };
+        let w = if speed_radps.is_finite() {
+            libm::fabsf(speed_radps)
+        } else {
+            0.0
+        };
+        let w = if w > MG_MIN_SPEED_RADPS {
+            w
+        } else {
+            MG_MIN_SPEED_RADPS
+        };
         let row = MG_LOSS_W.row_at(w);
         MgAtSpeed {
             row,
@@ -400,7 +408,10 @@ mod tests {
                 let p = m.mechanical_power_w(pe);
                 if rpm >= 300.0 || pe > 0.0 {
                     let back = m.electric_power_w(p);
-                    assert!((back - pe).abs() < 0.05 + 1e-6 * pe.abs(), "{rpm} rpm, {pe}: {p} → {back}");
+                    assert!(
+                        (back - pe).abs() < 0.05 + 1e-6 * pe.abs(),
+                        "{rpm} rpm, {pe}: {p} → {back}"
+                    );
                 }
             }
         }

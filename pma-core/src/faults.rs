@@ -97,11 +97,12 @@ impl Sanitizer {
             last_aux_w: [0.0; MAX_UNITS],
             max_request_w: 10.0 * installed,
             max_speed_mps: 2.0 * p.max_speed_mps,
-            max_shaft_radps: 1.5 * if p.engine_max_speed_radps > p.mg_max_speed_radps {
-                p.engine_max_speed_radps
-            } else {
-                p.mg_max_speed_radps
-            },
+            max_shaft_radps: 1.5
+                * if p.engine_max_speed_radps > p.mg_max_speed_radps {
+                    p.engine_max_speed_radps
+                } else {
+                    p.mg_max_speed_radps
+                },
             max_engine_w: 1.5 * p.engine_rated_power_w,
             max_mg_w: 2.0 * p.mg_overload_factor * p.mg_rated_power_w,
             max_voltage_v: 2.0 * p.battery_cells_series as f32 * 4.2,
@@ -122,7 +123,13 @@ impl Sanitizer {
             &mut f,
             &mut ignore,
         );
-        x.vehicle_speed_mps = fix_speed(raw.vehicle_speed_mps, SPEED_NOISE_MPS, self.max_speed_mps, self.last_speed_mps, &mut f);
+        x.vehicle_speed_mps = fix_speed(
+            raw.vehicle_speed_mps,
+            SPEED_NOISE_MPS,
+            self.max_speed_mps,
+            self.last_speed_mps,
+            &mut f,
+        );
         self.last_speed_mps = x.vehicle_speed_mps;
         let mut i = 0;
         while i < MAX_UNITS {
@@ -133,17 +140,71 @@ impl Sanitizer {
             }
             let r = &raw.units[i];
             let u = &mut x.units[i];
-            u.engine_speed_radps = fix_speed(r.engine_speed_radps, SHAFT_NOISE_RADPS, self.max_shaft_radps, self.last_engine_speed_radps[i], &mut f);
+            u.engine_speed_radps = fix_speed(
+                r.engine_speed_radps,
+                SHAFT_NOISE_RADPS,
+                self.max_shaft_radps,
+                self.last_engine_speed_radps[i],
+                &mut f,
+            );
             self.last_engine_speed_radps[i] = u.engine_speed_radps;
-            u.mg_speed_radps = fix_speed(r.mg_speed_radps, SHAFT_NOISE_RADPS, self.max_shaft_radps, self.last_mg_speed_radps[i], &mut f);
+            u.mg_speed_radps = fix_speed(
+                r.mg_speed_radps,
+                SHAFT_NOISE_RADPS,
+                self.max_shaft_radps,
+                self.last_mg_speed_radps[i],
+                &mut f,
+            );
             self.last_mg_speed_radps[i] = u.mg_speed_radps;
-            u.engine_max_power_w = fix(r.engine_max_power_w, 0.0, self.max_engine_w, 0.0, &mut f, &mut ignore);
-            u.pto_power_w = fix(r.pto_power_w, 0.0, self.max_engine_w, 0.0, &mut f, &mut ignore);
-            u.mg_max_motor_power_w = fix(r.mg_max_motor_power_w, 0.0, self.max_mg_w, 0.0, &mut f, &mut ignore);
-            u.mg_max_generator_power_w = fix(r.mg_max_generator_power_w, 0.0, self.max_mg_w, 0.0, &mut f, &mut ignore);
+            u.engine_max_power_w = fix(
+                r.engine_max_power_w,
+                0.0,
+                self.max_engine_w,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            u.pto_power_w = fix(
+                r.pto_power_w,
+                0.0,
+                self.max_engine_w,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            u.mg_max_motor_power_w = fix(
+                r.mg_max_motor_power_w,
+                0.0,
+                self.max_mg_w,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            u.mg_max_generator_power_w = fix(
+                r.mg_max_generator_power_w,
+                0.0,
+                self.max_mg_w,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
             u.mg_temperature_k = fix(r.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
-            u.gearbox_max_power_w = fix(r.gearbox_max_power_w, 0.0, self.max_request_w, 0.0, &mut f, &mut ignore);
-            u.gearbox_min_power_w = fix(r.gearbox_min_power_w, -self.max_request_w, 0.0, 0.0, &mut f, &mut ignore);
+            u.gearbox_max_power_w = fix(
+                r.gearbox_max_power_w,
+                0.0,
+                self.max_request_w,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            u.gearbox_min_power_w = fix(
+                r.gearbox_min_power_w,
+                -self.max_request_w,
+                0.0,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
             if r.gear as usize > crate::params::GEARS {
                 f.insert(FaultFlags::OUT_OF_RANGE_INPUT);
                 f.insert(FaultFlags::GEAR_SIGNAL_FAULT);
@@ -168,16 +229,51 @@ impl Sanitizer {
             }
             self.last_soc[j] = b.soc;
             let mut vb = false;
-            b.voltage_v = fix(r.voltage_v, 0.0, self.max_voltage_v, self.last_voltage_v[j], &mut f, &mut vb);
+            b.voltage_v = fix(
+                r.voltage_v,
+                0.0,
+                self.max_voltage_v,
+                self.last_voltage_v[j],
+                &mut f,
+                &mut vb,
+            );
             self.last_voltage_v[j] = b.voltage_v;
             let mut cb = false;
-            b.current_a = fix(r.current_a, -self.max_current_a, self.max_current_a, 0.0, &mut f, &mut cb);
+            b.current_a = fix(
+                r.current_a,
+                -self.max_current_a,
+                self.max_current_a,
+                0.0,
+                &mut f,
+                &mut cb,
+            );
             if cb {
                 f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
             }
-            b.max_discharge_current_a = fix(r.max_discharge_current_a, 0.0, self.max_current_a, 0.0, &mut f, &mut ignore);
-            b.max_charge_current_a = fix(r.max_charge_current_a, 0.0, self.max_current_a, 0.0, &mut f, &mut ignore);
-            b.aux_power_w = fix(r.aux_power_w, 0.0, self.max_request_w, self.last_aux_w[j], &mut f, &mut ignore);
+            b.max_discharge_current_a = fix(
+                r.max_discharge_current_a,
+                0.0,
+                self.max_current_a,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            b.max_charge_current_a = fix(
+                r.max_charge_current_a,
+                0.0,
+                self.max_current_a,
+                0.0,
+                &mut f,
+                &mut ignore,
+            );
+            b.aux_power_w = fix(
+                r.aux_power_w,
+                0.0,
+                self.max_request_w,
+                self.last_aux_w[j],
+                &mut f,
+                &mut ignore,
+            );
             self.last_aux_w[j] = b.aux_power_w;
             bad[j] = sb || vb || cb;
             j += 1;
@@ -229,7 +325,13 @@ impl Plausibility {
 
     /// Battery checks on sanitised inputs; `models[j]` is battery `j`'s
     /// circuit at its reported SOC.
-    pub fn check_batteries(&mut self, x: &Inputs, models: &[BatteryAtSoc; MAX_UNITS], batteries: usize, p: &ValidParams) {
+    pub fn check_batteries(
+        &mut self,
+        x: &Inputs,
+        models: &[BatteryAtSoc; MAX_UNITS],
+        batteries: usize,
+        p: &ValidParams,
+    ) {
         let ts = p.ts_s;
         let mut j = 0;
         while j < batteries && j < MAX_UNITS {
@@ -272,7 +374,13 @@ impl Plausibility {
     }
 
     /// Gear check: `requested[i]` is last step's request to unit `i`.
-    pub fn check_gears(&mut self, x: &Inputs, requested: &[u8; MAX_UNITS], units: usize, p: &ValidParams) {
+    pub fn check_gears(
+        &mut self,
+        x: &Inputs,
+        requested: &[u8; MAX_UNITS],
+        units: usize,
+        p: &ValidParams,
+    ) {
         let mut i = 0;
         while i < units && i < MAX_UNITS {
             if requested[i] >= 1 && x.units[i].gear != requested[i] {
@@ -292,8 +400,10 @@ mod tests {
     use crate::params::Params;
 
     fn inputs() -> Inputs {
-        let mut x = Inputs::default();
-        x.vehicle_speed_mps = 10.0;
+        let mut x = Inputs {
+            vehicle_speed_mps: 10.0,
+            ..Default::default()
+        };
         for b in x.batteries.iter_mut() {
             b.soc = 0.5;
             b.voltage_v = 669.0;

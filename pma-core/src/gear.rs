@@ -45,7 +45,15 @@ impl GearSelector {
 
     /// Upshift speed at `load` (fraction 0..=1, clamped), rad/s.
     pub fn upshift_speed_radps(&self, load: f32) -> f32 {
-        let l = if load > 0.0 { if load < 1.0 { load } else { 1.0 } } else { 0.0 };
+        let l = if load > 0.0 {
+            if load < 1.0 {
+                load
+            } else {
+                1.0
+            }
+        } else {
+            0.0
+        };
         self.up_low + (self.up_full - self.up_low) * l
     }
 
@@ -56,7 +64,11 @@ impl GearSelector {
             self.gear = 1;
             return 0;
         }
-        let v = if v_mps.is_finite() && v_mps > 0.0 { v_mps } else { 0.0 };
+        let v = if v_mps.is_finite() && v_mps > 0.0 {
+            v_mps
+        } else {
+            0.0
+        };
         let up = self.upshift_speed_radps(load);
         let mut g = self.gear.clamp(1, GEARS as u8);
         let mut n = 0;

@@ -87,11 +87,7 @@ impl<const NX: usize, const NY: usize> Uniform2<NX, NY> {
 
     /// True when both steps are positive and every value finite.
     pub fn is_valid(&self) -> bool {
-        NX >= 2
-            && NY >= 2
-            && self.dx > 0.0
-            && self.dy > 0.0
-            && self.z.iter().all(|r| all_finite(r))
+        NX >= 2 && NY >= 2 && self.dx > 0.0 && self.dy > 0.0 && self.z.iter().all(|r| all_finite(r))
     }
 }
 
@@ -104,8 +100,8 @@ pub fn cell(x0: f32, inv_dx: f32, n: usize, x: f32) -> (usize, f32) {
     }
     let s = (x - x0) * inv_dx;
     let last = (n - 1) as f32;
-    // `!(s > 0)` also catches NaN.
-    if !(s > 0.0) {
+    // NaN (and everything at or below the first point) → the first cell.
+    if s.is_nan() || s <= 0.0 {
         return (0, 0.0);
     }
     if s >= last {
@@ -140,7 +136,7 @@ pub fn interp1<const N: usize>(xs: &[f32; N], ys: &[f32; N], x: f32) -> f32 {
     if N == 0 {
         return 0.0;
     }
-    if !(x > xs[0]) {
+    if x.is_nan() || x <= xs[0] {
         return ys[0];
     }
     if x >= xs[N - 1] {

@@ -235,30 +235,60 @@ mod tests {
         assert!(a.contains(Mode::PureIce) && a.contains(Mode::Combined));
         assert!(!a.contains(Mode::PureElectric) && !a.contains(Mode::Charge));
         let c = feasible(DriveEvent::Cruising, &s);
-        for m in [Mode::PureIce, Mode::PureElectric, Mode::Combined, Mode::Charge] {
+        for m in [
+            Mode::PureIce,
+            Mode::PureElectric,
+            Mode::Combined,
+            Mode::Charge,
+        ] {
             assert!(c.contains(m), "{m:?}");
         }
-        assert_eq!(feasible(DriveEvent::Deceleration, &s).0, 1 << Mode::Recuperation.index());
+        assert_eq!(
+            feasible(DriveEvent::Deceleration, &s).0,
+            1 << Mode::Recuperation.index()
+        );
         let h = feasible(DriveEvent::Halt, &s);
         assert!(h.contains(Mode::NormalHalt) && h.contains(Mode::HaltCharge));
         assert!(!h.contains(Mode::StartStop), "start/stop off");
-        let h = feasible(DriveEvent::Halt, &ModeState { start_stop: StartStop::Halt, ..s });
+        let h = feasible(
+            DriveEvent::Halt,
+            &ModeState {
+                start_stop: StartStop::Halt,
+                ..s
+            },
+        );
         assert!(h.contains(Mode::StartStop));
     }
 
     #[test]
     fn soc_bounds_reject_modes() {
-        let s = ModeState { charge_ok: false, ..state() };
+        let s = ModeState {
+            charge_ok: false,
+            ..state()
+        };
         assert!(!feasible(DriveEvent::Cruising, &s).contains(Mode::Charge));
         assert!(!feasible(DriveEvent::Halt, &s).contains(Mode::HaltCharge));
-        let s = ModeState { discharge_ok: false, start_stop: StartStop::Always, ..state() };
+        let s = ModeState {
+            discharge_ok: false,
+            start_stop: StartStop::Always,
+            ..state()
+        };
         let c = feasible(DriveEvent::Cruising, &s);
         assert!(!c.contains(Mode::PureElectric) && !c.contains(Mode::Combined));
         assert!(!feasible(DriveEvent::Halt, &s).contains(Mode::StartStop));
-        let s = ModeState { mg_derated: true, ..state() };
+        let s = ModeState {
+            mg_derated: true,
+            ..state()
+        };
         assert!(!feasible(DriveEvent::Cruising, &s).contains(Mode::PureElectric));
-        let s = ModeState { safe: true, ..state() };
-        assert_eq!(feasible(DriveEvent::Cruising, &s).0, 1 << Mode::Safe.index());
+        let s = ModeState {
+            safe: true,
+            ..state()
+        };
+        assert_eq!(
+            feasible(DriveEvent::Cruising, &s).0,
+            1 << Mode::Safe.index()
+        );
     }
 
     #[test]

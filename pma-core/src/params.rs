@@ -344,8 +344,14 @@ impl Params {
         }
         fraction_pos("gearbox_efficiency", p.gearbox_efficiency)?;
         pos("downshift_speed_radps", p.downshift_speed_radps)?;
-        pos("upshift_speed_low_load_radps", p.upshift_speed_low_load_radps)?;
-        pos("upshift_speed_full_load_radps", p.upshift_speed_full_load_radps)?;
+        pos(
+            "upshift_speed_low_load_radps",
+            p.upshift_speed_low_load_radps,
+        )?;
+        pos(
+            "upshift_speed_full_load_radps",
+            p.upshift_speed_full_load_radps,
+        )?;
         if p.upshift_speed_full_load_radps < p.upshift_speed_low_load_radps {
             return Err(E::new("upshift_speed_full_load_radps", R::Order));
         }
@@ -372,7 +378,10 @@ impl Params {
             return Err(E::new("upshift_speed_full_load_radps", R::Order));
         }
         pos("engine_rated_power_w", p.engine_rated_power_w)?;
-        pos("fuel_lower_heating_value_jpkg", p.fuel_lower_heating_value_jpkg)?;
+        pos(
+            "fuel_lower_heating_value_jpkg",
+            p.fuel_lower_heating_value_jpkg,
+        )?;
         pos("fuel_density_kgpl", p.fuel_density_kgpl)?;
         pos("mg_rated_power_w", p.mg_rated_power_w)?;
         pos("mg_rated_speed_radps", p.mg_rated_speed_radps)?;
@@ -437,7 +446,10 @@ impl Params {
         fraction_pos("halt_charge_efficiency", p.halt_charge_efficiency)?;
         pos("soc_plausibility_window_s", p.soc_plausibility_window_s)?;
         pos("soc_plausibility_tolerance", p.soc_plausibility_tolerance)?;
-        pos("voltage_plausibility_tolerance", p.voltage_plausibility_tolerance)?;
+        pos(
+            "voltage_plausibility_tolerance",
+            p.voltage_plausibility_tolerance,
+        )?;
         nonneg("plausibility_debounce_s", p.plausibility_debounce_s)?;
         nonneg("safe_mode_exit_s", p.safe_mode_exit_s)?;
         Ok(ValidParams::derive(*p))
@@ -568,7 +580,11 @@ impl ValidParams {
             battery_capacity_as: capacity_as,
             battery_resistance_scale: n_ser * tables::CELL_REFERENCE_CAPACITY_AH
                 / p.battery_capacity_ah,
-            batteries: if p.topology.shared_battery() { 1 } else { p.units },
+            batteries: if p.topology.shared_battery() {
+                1
+            } else {
+                p.units
+            },
         }
     }
 
@@ -604,10 +620,16 @@ mod tests {
         assert_eq!(e.rule, Rule::OutOfRange);
         let mut p = Params::vt642();
         p.soc_max = 0.2;
-        assert_eq!(p.validate().unwrap_err(), ParamError::new("soc_max", Rule::Order));
+        assert_eq!(
+            p.validate().unwrap_err(),
+            ParamError::new("soc_max", Rule::Order)
+        );
         let mut p = Params::vt642();
         p.ts_s = f32::NAN;
-        assert_eq!(p.validate().unwrap_err(), ParamError::new("ts_s", Rule::NotFinite));
+        assert_eq!(
+            p.validate().unwrap_err(),
+            ParamError::new("ts_s", Rule::NotFinite)
+        );
         let mut p = Params::vt642();
         p.gear_ratios[3] = p.gear_ratios[2];
         assert_eq!(

@@ -30,7 +30,9 @@ use crate::gear::GearSelector;
 use crate::modes::{classify_split, feasible, halt_mode, ModeState, SocWindow};
 use crate::params::{StartStop, Topology, ValidParams};
 use crate::power_vector::{self, Candidate, Limits, Permissions, PowerVector};
-use crate::signals::{Diagnostics, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitOutputs, MAX_UNITS};
+use crate::signals::{
+    Diagnostics, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitOutputs, MAX_UNITS,
+};
 use crate::soc_control::SocControl;
 use crate::split::{optimise, SystemModel};
 use crate::tables;
@@ -192,7 +194,13 @@ struct Aggregate {
     derated: bool,
 }
 
-fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNITS], flags: &mut FaultFlags) -> Aggregate {
+fn aggregate(
+    p: &ValidParams,
+    s: &mut State,
+    x: &Inputs,
+    bat_ok: &[bool; MAX_UNITS],
+    flags: &mut FaultFlags,
+) -> Aggregate {
     let n = p.units;
     let shared = p.topology.shared_battery();
     let individual = p.topology == Topology::Individual;
@@ -279,12 +287,22 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
         let mut chg_sum = 0.0f32;
         let mut j = 0;
         while j < MAX_UNITS {
-            let used = if shared { j == 0 } else { j < n && shares[j].mg };
+            let used = if shared {
+                j == 0
+            } else {
+                j < n && shares[j].mg
+            };
             if used {
                 let b = &x.batteries[j];
                 let model = BatteryAtSoc::new(b.soc, n_ser, scale, 1.0);
-                let dis = fmax(model.terminal_power_at_current_w(b.max_discharge_current_a), 0.0);
-                let chg = fmax(-model.terminal_power_at_current_w(-b.max_charge_current_a), 0.0);
+                let dis = fmax(
+                    model.terminal_power_at_current_w(b.max_discharge_current_a),
+                    0.0,
+                );
+                let chg = fmax(
+                    -model.terminal_power_at_current_w(-b.max_charge_current_a),
+                    0.0,
+                );
                 dis_min = fmin(dis_min, dis - b.aux_power_w);
                 chg_min = fmin(chg_min, chg + b.aux_power_w);
                 dis_sum += dis - b.aux_power_w;
@@ -363,8 +381,16 @@ fn aggregate(p: &ValidParams, s: &mut State, x: &Inputs, bat_ok: &[bool; MAX_UNI
         mg_electric_min_w: if pe_min < pe_max { pe_min } else { pe_max },
         gearbox_max_w: gb_max,
         gearbox_min_w: gb_min,
-        aux_excess_w: if m > 0 && !shared && !individual { fmax(mgs_f * aux_hi - aux, 0.0) } else { 0.0 },
-        aux_deficit_w: if m > 0 && !shared && !individual { fmax(aux - mgs_f * aux_lo, 0.0) } else { 0.0 },
+        aux_excess_w: if m > 0 && !shared && !individual {
+            fmax(mgs_f * aux_hi - aux, 0.0)
+        } else {
+            0.0
+        },
+        aux_deficit_w: if m > 0 && !shared && !individual {
+            fmax(aux - mgs_f * aux_lo, 0.0)
+        } else {
+            0.0
+        },
     };
     Aggregate {
         lim,
@@ -417,7 +443,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         if s.plaus.current_implausible[j] {
             flags.insert(FaultFlags::CURRENT_SENSOR_FAULT);
         }
-        bat_ok[j] = hw && !s.plaus.soc_implausible[j] && !s.plaus.current_implausible[j] && !clean.battery_signal_bad[j];
+        bat_ok[j] = hw
+            && !s.plaus.soc_implausible[j]
+            && !s.plaus.current_implausible[j]
+            && !clean.battery_signal_bad[j];
         safe_cause |= !bat_ok[j];
         j += 1;
     }
@@ -468,7 +497,12 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
         engines: a.engines,
         mg,
-        battery: BatteryAtSoc::new(a.soc_mean, n_ser, p.battery_resistance_scale, a.battery_parallel),
+        battery: BatteryAtSoc::new(
+            a.soc_mean,
+            n_ser,
+            p.battery_resistance_scale,
+            a.battery_parallel,
+        ),
         aux_w: lim.aux_w,
         individual: p.topology == Topology::Individual,
         engine_single_max_w: a.ice_single_min_w,
@@ -486,35 +520,62 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let mode: Mode;
     let cand: Candidate;
     let electric = a.mgs > 0;
-    let pto_running = if a.engines_running > 0 { lim.pto_w } else { 0.0 };
+    let pto_running = if a.engines_running > 0 {
+        lim.pto_w
+    } else {
+        0.0
+    };
     if safe {
         mode = Mode::Safe;
         let on = a.engines > 0;
         cand = match event {
-            DriveEvent::Deceleration => {
-                Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: false, engine_on: on }
-            }
-            DriveEvent::Halt => Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: true, engine_on: on },
+            DriveEvent::Deceleration => Candidate {
+                p_ice_w: pto_running,
+                p_mg_w: 0.0,
+                pto_w: pto_running,
+                clutch_closed: false,
+                engine_on: on,
+            },
+            DriveEvent::Halt => Candidate {
+                p_ice_w: pto_running,
+                p_mg_w: 0.0,
+                pto_w: pto_running,
+                clutch_closed: true,
+                engine_on: on,
+            },
             _ => {
                 let want = fmax(fmin(p_req, lim.gearbox_max_w), 0.0) + lim.pto_w;
                 let p_ice = fmin(want, lim.ice_max_w);
                 if p_ice < want - 1.0 {
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                 }
-                Candidate { p_ice_w: p_ice, p_mg_w: 0.0, pto_w: lim.pto_w, clutch_closed: true, engine_on: on }
+                Candidate {
+                    p_ice_w: p_ice,
+                    p_mg_w: 0.0,
+                    pto_w: lim.pto_w,
+                    clutch_closed: true,
+                    engine_on: on,
+                }
             }
         };
     } else {
         match event {
             DriveEvent::Acceleration | DriveEvent::Cruising => {
-                let forced = soc_out.trigger && event == DriveEvent::Cruising && set.contains(Mode::Charge);
+                let forced =
+                    soc_out.trigger && event == DriveEvent::Cruising && set.contains(Mode::Charge);
                 let perm = Permissions {
                     engine: a.engines > 0,
                     discharge: electric && s.window.discharge_ok(),
                     charge: set.contains(Mode::Charge),
                     pure_electric: set.contains(Mode::PureElectric),
-                    engine_off_in_pure_electric: (p.start_stop == StartStop::Always && ms.start_stop_soc_ok) || a.engines == 0,
-                    forced_charge_w: if forced { p.charge_mode_min_power_w } else { 0.0 },
+                    engine_off_in_pure_electric: (p.start_stop == StartStop::Always
+                        && ms.start_stop_soc_ok)
+                        || a.engines == 0,
+                    forced_charge_w: if forced {
+                        p.charge_mode_min_power_w
+                    } else {
+                        0.0
+                    },
                 };
                 let pv: PowerVector = power_vector::define(p_req, &lim, &perm, &mg, K);
                 if pv.limited {
@@ -533,7 +594,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 if c.engine_on && c.clutch_closed && !all_running {
                     // Start the engines; drive electrically until they run.
                     let hi = if perm.discharge {
-                        fmax(fmin(lim.mg_motor_max_w, mg.mechanical_power_w(lim.mg_electric_max_w)), 0.0)
+                        fmax(
+                            fmin(
+                                lim.mg_motor_max_w,
+                                mg.mechanical_power_w(lim.mg_electric_max_w),
+                            ),
+                            0.0,
+                        )
                     } else {
                         0.0
                     };
@@ -541,7 +608,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                     if p_mg < pv.traction_w - 1.0 {
                         flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                     }
-                    c = Candidate { p_ice_w: pto_running, p_mg_w: p_mg, pto_w: pto_running, clutch_closed: false, engine_on: true };
+                    c = Candidate {
+                        p_ice_w: pto_running,
+                        p_mg_w: p_mg,
+                        pto_w: pto_running,
+                        clutch_closed: false,
+                        engine_on: true,
+                    };
                     starting = true;
                 }
                 mode = if pv.is_empty() {
@@ -552,7 +625,11 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                     Mode::Safe
                 } else if c.clutch_closed {
                     classify_split(true, model.evaluate(&c).battery_terminal_w)
-                } else if starting && (!electric || model.evaluate(&c).battery_terminal_w > fmax(lim.mg_electric_max_w + lim.aux_w, 0.0) + 1.0) {
+                } else if starting
+                    && (!electric
+                        || model.evaluate(&c).battery_terminal_w
+                            > fmax(lim.mg_electric_max_w + lim.aux_w, 0.0) + 1.0)
+                {
                     // Engines starting and the battery cannot carry even the
                     // auxiliaries: not a pure electric mode; report the mode
                     // the engines are started for.
@@ -568,7 +645,14 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 let keep_off = p.start_stop == StartStop::Always && a.engines_running == 0;
                 let on = a.engines > 0 && !keep_off;
                 // (the friction share is recomputed below from the clamped outputs)
-                let (c, _friction) = power_vector::recuperation(p_req, &lim, s.window.charge_ok(), electric, on, &mg);
+                let (c, _friction) = power_vector::recuperation(
+                    p_req,
+                    &lim,
+                    s.window.charge_ok(),
+                    electric,
+                    on,
+                    &mg,
+                );
                 cand = c;
             }
             DriveEvent::Halt => {
@@ -576,15 +660,31 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 mode = hm;
                 cand = match hm {
                     Mode::HaltCharge | Mode::NormalHalt => {
-                        let charge = if hm == Mode::HaltCharge { p.halt_charge_power_w } else { 0.0 };
+                        let charge = if hm == Mode::HaltCharge {
+                            p.halt_charge_power_w
+                        } else {
+                            0.0
+                        };
                         if all_running {
                             power_vector::halt(&lim, charge, electric, &mg)
                         } else {
                             // starting the engines; auxiliaries from the battery meanwhile
-                            Candidate { p_ice_w: pto_running, p_mg_w: 0.0, pto_w: pto_running, clutch_closed: true, engine_on: true }
+                            Candidate {
+                                p_ice_w: pto_running,
+                                p_mg_w: 0.0,
+                                pto_w: pto_running,
+                                clutch_closed: true,
+                                engine_on: true,
+                            }
                         }
                     }
-                    _ => Candidate { p_ice_w: 0.0, p_mg_w: 0.0, pto_w: 0.0, clutch_closed: false, engine_on: false },
+                    _ => Candidate {
+                        p_ice_w: 0.0,
+                        p_mg_w: 0.0,
+                        pto_w: 0.0,
+                        clutch_closed: false,
+                        engine_on: false,
+                    },
                 };
             }
         }
@@ -592,7 +692,11 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
 
     // 7. gear, distribution, limits
     let installed = lim.ice_max_w + lim.mg_motor_max_w;
-    let load = if installed > 0.0 { p_req / installed } else { 1.0 };
+    let load = if installed > 0.0 {
+        p_req / installed
+    } else {
+        1.0
+    };
     let gear = s.gear.select(v, load, event == DriveEvent::Halt);
     let coupled = model.engines_needed(cand.p_ice_w);
     let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear);
@@ -605,9 +709,16 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         if i < n {
             let u = &x.units[i];
             // Never command more than the unit reported it can do now.
-            let e_max = if u.engine_running { u.engine_max_power_w } else { 0.0 };
+            let e_max = if u.engine_running {
+                u.engine_max_power_w
+            } else {
+                0.0
+            };
             o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
-            o.mg_power_w = fmax(fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w), -u.mg_max_generator_power_w);
+            o.mg_power_w = fmax(
+                fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w),
+                -u.mg_max_generator_power_w,
+            );
             if o.engine_on && o.engine_power_w > 0.0 {
                 pto_carried += fmin(u.pto_power_w, o.engine_power_w);
             }
@@ -622,7 +733,11 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let p_d = sum_ice + sum_mg;
     let traction = p_d - pto_carried;
     // Braking the powertrain cannot take goes to the friction brakes.
-    let friction = if p_req < 0.0 { fmax(traction - p_req, 0.0) } else { 0.0 };
+    let friction = if p_req < 0.0 {
+        fmax(traction - p_req, 0.0)
+    } else {
+        0.0
+    };
     let eval = model.evaluate(&Candidate {
         p_ice_w: sum_ice,
         p_mg_w: sum_mg,
@@ -647,14 +762,25 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         let e = p.battery_capacity_as * n_ser * p.batteries as f32;
         let lo = tables::cell_ocv_integral_v(p.soc_min);
         let at = tables::cell_ocv_integral_v(fmin(a.soc_mean, p.soc_max));
-        s.rho = ChargeFactor::new(e * fmax(at - lo, 0.0), p.charge_factor_initial, p.charge_factor_min);
+        s.rho = ChargeFactor::new(
+            e * fmax(at - lo, 0.0),
+            p.charge_factor_initial,
+            p.charge_factor_min,
+        );
         s.rho_started = true;
     }
-    let fuel_for_charge = crate::charge_factor::charge_fuel_power_w(terminal_charge, s.charge_path_efficiency, 1.0);
+    let fuel_for_charge =
+        crate::charge_factor::charge_fuel_power_w(terminal_charge, s.charge_path_efficiency, 1.0);
     let in_window = a.soc_mean >= p.soc_min && a.soc_mean <= p.soc_max;
-    s.rho.update(internal_charge, fuel_for_charge, in_window, ts);
+    s.rho
+        .update(internal_charge, fuel_for_charge, in_window, ts);
     // path efficiency of this step's engine charging, for the next update (eq. 31)
-    s.charge_path_efficiency = if cand.clutch_closed && cand.engine_on && eval.battery_terminal_w < 0.0 && sum_mg < 0.0 && eval.fuel_power_w > 0.0 {
+    s.charge_path_efficiency = if cand.clutch_closed
+        && cand.engine_on
+        && eval.battery_terminal_w < 0.0
+        && sum_mg < 0.0
+        && eval.fuel_power_w > 0.0
+    {
         let eta_ice = sum_ice / eval.fuel_power_w;
         let eta_mg = fmin(fmax(eval.mg_electric_w / sum_mg, 0.0), 1.0);
         eta_ice * eta_mg
@@ -668,11 +794,19 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let (psi_min, psi_max) = match psi_range {
         Some(r) => r,
         None => {
-            let c = Candidate { p_ice_w: sum_ice, p_mg_w: sum_mg, ..cand };
+            let c = Candidate {
+                p_ice_w: sum_ice,
+                p_mg_w: sum_mg,
+                ..cand
+            };
             (c.psi(), c.psi())
         }
     };
-    let chosen = Candidate { p_ice_w: sum_ice, p_mg_w: sum_mg, ..cand };
+    let chosen = Candidate {
+        p_ice_w: sum_ice,
+        p_mg_w: sum_mg,
+        ..cand
+    };
     Outputs {
         units,
         friction_brake_power_w: finite_or_zero(friction),

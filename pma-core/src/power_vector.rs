@@ -260,7 +260,11 @@ pub fn mg_range(lim: &Limits, mg: &MgGroup) -> (f32, f32, bool) {
     if lo <= hi {
         (lo, hi, true)
     } else {
-        let p = if hi_b < lo_m { lo_m } else { min(max(lo_b, lo_m), hi_m) };
+        let p = if hi_b < lo_m {
+            lo_m
+        } else {
+            min(max(lo_b, lo_m), hi_m)
+        };
         (p, p, false)
     }
 }
@@ -268,7 +272,13 @@ pub fn mg_range(lim: &Limits, mg: &MgGroup) -> (f32, f32, bool) {
 /// Defines the power vector for a driving request (acceleration or cruising)
 /// with `k` grid points. Inputs must be finite (the controller sanitises
 /// them); the result respects every limit in `lim`.
-pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &MgGroup, k: usize) -> PowerVector {
+pub fn define(
+    traction_request_w: f32,
+    lim: &Limits,
+    perm: &Permissions,
+    mg: &MgGroup,
+    k: usize,
+) -> PowerVector {
     let mut limited = false;
     let mut p_trac = max(traction_request_w, 0.0);
     if p_trac > lim.gearbox_max_w {
@@ -280,7 +290,11 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
         limited = true;
     }
     // Pure-ICE point: the MGs generate exactly the auxiliaries (battery 0).
-    let p_mg_ice = if mg.count > 0.0 { mg.mechanical_power_w(-lim.aux_w) } else { 0.0 };
+    let p_mg_ice = if mg.count > 0.0 {
+        mg.mechanical_power_w(-lim.aux_w)
+    } else {
+        0.0
+    };
 
     let mut pv = PowerVector {
         pto_w: lim.pto_w,
@@ -289,7 +303,11 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
 
     if !perm.engine {
         // Electric only (no engine): pure electric up to the MG/battery limit.
-        let hi = if perm.pure_electric && lim.mg_electric_max_w >= 0.0 { max(mg_hi_phys, 0.0) } else { 0.0 };
+        let hi = if perm.pure_electric && lim.mg_electric_max_w >= 0.0 {
+            max(mg_hi_phys, 0.0)
+        } else {
+            0.0
+        };
         if p_trac > hi {
             p_trac = hi;
             limited = true;
@@ -319,10 +337,16 @@ pub fn define(traction_request_w: f32, lim: &Limits, perm: &Permissions, mg: &Mg
     let mut lo = mg_lo_phys;
     let mut hi = mg_hi_phys;
     if !perm.charge {
-        lo = max(lo, mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)));
+        lo = max(
+            lo,
+            mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)),
+        );
     }
     if !perm.discharge {
-        hi = min(hi, mg.mechanical_power_w(-lim.aux_w - max(lim.aux_excess_w, 0.0)));
+        hi = min(
+            hi,
+            mg.mechanical_power_w(-lim.aux_w - max(lim.aux_excess_w, 0.0)),
+        );
     }
     if perm.charge && perm.forced_charge_w > 0.0 {
         hi = min(hi, mg.mechanical_power_w(-lim.aux_w - perm.forced_charge_w));
@@ -406,7 +430,10 @@ pub fn recuperation(
         let (lo_phys, hi_phys, _) = mg_range(lim, mg);
         let mut lo = lo_phys;
         if !charge_ok {
-            lo = max(lo, mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)));
+            lo = max(
+                lo,
+                mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)),
+            );
         }
         p = min(max(req, lo), hi_phys);
         // Never brake harder than requested, never drive while braking.
@@ -486,7 +513,10 @@ mod tests {
         assert_eq!(pv.mg_hi_w, 200e3);
         assert!((mg.electric_power_w(pv.mg_lo_w) - l.mg_electric_min_w).abs() < 5.0);
         let pe = pv.pure_electric.unwrap();
-        assert_eq!((pe.p_ice_w, pe.p_mg_w, pe.clutch_closed), (20e3, 200e3, false));
+        assert_eq!(
+            (pe.p_ice_w, pe.p_mg_w, pe.clutch_closed),
+            (20e3, 200e3, false)
+        );
         let pi = pv.pure_ice.unwrap();
         assert!((mg.electric_power_w(pi.p_mg_w) + 30e3).abs() < 1.0);
         for i in 0..pv.len() {
@@ -499,9 +529,27 @@ mod tests {
         assert_eq!(pv.grid(0).p_mg_w, pv.mg_lo_w);
         assert_eq!(pv.grid(7).p_mg_w, pv.mg_hi_w);
         // no charge → ψ_max at pure ICE; no discharge → ψ_min at pure ICE
-        let pv = define(200e3, &l, &Permissions { charge: false, ..perm() }, &mg, 8);
+        let pv = define(
+            200e3,
+            &l,
+            &Permissions {
+                charge: false,
+                ..perm()
+            },
+            &mg,
+            8,
+        );
         assert_eq!(pv.mg_lo_w, pi.p_mg_w);
-        let pv = define(200e3, &l, &Permissions { discharge: false, ..perm() }, &mg, 8);
+        let pv = define(
+            200e3,
+            &l,
+            &Permissions {
+                discharge: false,
+                ..perm()
+            },
+            &mg,
+            8,
+        );
         assert_eq!(pv.mg_hi_w, pi.p_mg_w);
         assert!(pv.pure_electric.is_none());
         let (psi_min, psi_max) = pv.psi_range();
@@ -532,7 +580,10 @@ mod tests {
         assert!((fr - (c.p_mg_w + 800e3)).abs() < 1.0);
         assert_eq!(c.p_ice_w, 20e3);
         let (c, fr) = recuperation(-800e3, &l, false, true, true, &mg);
-        assert!((mg.electric_power_w(c.p_mg_w) + 30e3).abs() < 1.0, "only the auxiliaries");
+        assert!(
+            (mg.electric_power_w(c.p_mg_w) + 30e3).abs() < 1.0,
+            "only the auxiliaries"
+        );
         assert!(fr > 0.0);
         let (c, fr) = recuperation(-800e3, &l, true, false, true, &mg);
         assert_eq!((c.p_mg_w, fr), (0.0, 800e3));

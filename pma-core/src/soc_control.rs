@@ -57,7 +57,9 @@ impl BrakePrediction {
             let mut j = 0;
             while j < BRAKE_SUBSTEPS {
                 let u = ((i - 1) * BRAKE_SUBSTEPS + j) as f32 * h + 0.5 * h;
-                t += model.effective_mass_kg * u / (p.recuperation_brake_power_w + model.resistance_n(u) * u) * h;
+                t += model.effective_mass_kg * u
+                    / (p.recuperation_brake_power_w + model.resistance_n(u) * u)
+                    * h;
                 j += 1;
             }
             y[i] = t;
@@ -151,7 +153,7 @@ impl SocControl {
     /// eq. (33)/(34): adapts F_Rec with the observed `soc_rec` against the
     /// uncorrected prediction `base`. Returns the clamped dF.
     pub fn adapt(&mut self, soc_rec: f32, base: f32) -> f32 {
-        if !(base > MIN_PREDICTION_FOR_ADAPTATION) || !soc_rec.is_finite() {
+        if base.is_nan() || base <= MIN_PREDICTION_FOR_ADAPTATION || !soc_rec.is_finite() {
             return 0.0;
         }
         let mut d = soc_rec / base - self.f_rec;
@@ -259,7 +261,7 @@ mod tests {
         let mut c = SocControl::new(&p, 400e6);
         let base = c.base_prediction(20.0);
         let thr = 0.55 - base; // F_Rec = 1
-        // Idle stays idle inside the band
+                               // Idle stays idle inside the band
         assert!(!c.update(DriveEvent::Cruising, 20.0, thr - 0.004).trigger);
         // Idle → Charging below threshold − band
         assert!(c.update(DriveEvent::Cruising, 20.0, thr - 0.006).trigger);

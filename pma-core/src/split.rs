@@ -114,8 +114,16 @@ impl SystemModel {
 /// charge factor `rho` (`> 0`). 0 when nothing is consumed.
 #[inline]
 pub fn omega(c: &Candidate, e: &Evaluation, aux_w: f32, rho: f32) -> f32 {
-    let stored = if e.battery_internal_w < 0.0 { -e.battery_internal_w } else { 0.0 };
-    let drawn = if e.battery_internal_w > 0.0 { e.battery_internal_w } else { 0.0 };
+    let stored = if e.battery_internal_w < 0.0 {
+        -e.battery_internal_w
+    } else {
+        0.0
+    };
+    let drawn = if e.battery_internal_w > 0.0 {
+        e.battery_internal_w
+    } else {
+        0.0
+    };
     let num = c.p_d_w() + aux_w + stored;
     let den = e.fuel_power_w + drawn / rho;
     if den > 1e-3 {
@@ -181,12 +189,37 @@ mod tests {
         // A: pure ICE, fuel 600 kW, battery 0:            Ω = 250/600 = 0.41667
         // B: combined, fuel 400 kW, battery draws 80 kW:  Ω = 250/(400 + 80/0.5) = 250/560 = 0.44643
         // C: charge, fuel 800 kW, battery stores 50 kW:   Ω = (250 + 50)/800 = 0.375
-        let a = Candidate { p_ice_w: 250e3, p_mg_w: -30e3, pto_w: 20e3, clutch_closed: true, engine_on: true };
-        let b = Candidate { p_ice_w: 150e3, p_mg_w: 70e3, ..a };
-        let c = Candidate { p_ice_w: 300e3, p_mg_w: -80e3, ..a };
-        let ea = Evaluation { fuel_power_w: 600e3, ..Default::default() };
-        let eb = Evaluation { fuel_power_w: 400e3, battery_internal_w: 80e3, ..Default::default() };
-        let ec = Evaluation { fuel_power_w: 800e3, battery_internal_w: -50e3, ..Default::default() };
+        let a = Candidate {
+            p_ice_w: 250e3,
+            p_mg_w: -30e3,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let b = Candidate {
+            p_ice_w: 150e3,
+            p_mg_w: 70e3,
+            ..a
+        };
+        let c = Candidate {
+            p_ice_w: 300e3,
+            p_mg_w: -80e3,
+            ..a
+        };
+        let ea = Evaluation {
+            fuel_power_w: 600e3,
+            ..Default::default()
+        };
+        let eb = Evaluation {
+            fuel_power_w: 400e3,
+            battery_internal_w: 80e3,
+            ..Default::default()
+        };
+        let ec = Evaluation {
+            fuel_power_w: 800e3,
+            battery_internal_w: -50e3,
+            ..Default::default()
+        };
         assert!((omega(&a, &ea, 30e3, 0.5) - 0.416_667).abs() < 1e-5);
         assert!((omega(&b, &eb, 30e3, 0.5) - 0.446_429).abs() < 1e-5);
         assert!((omega(&c, &ec, 30e3, 0.5) - 0.375).abs() < 1e-5);
@@ -221,7 +254,14 @@ mod tests {
             gearbox_min_w: -1.2e6,
             ..Limits::default()
         };
-        let perm = Permissions { engine: true, discharge: true, charge: true, pure_electric: true, engine_off_in_pure_electric: false, forced_charge_w: 0.0 };
+        let perm = Permissions {
+            engine: true,
+            discharge: true,
+            charge: true,
+            pure_electric: true,
+            engine_off_in_pure_electric: false,
+            forced_charge_w: 0.0,
+        };
         let pv = define(150e3, &lim, &perm, &mg, 64);
         for rho in [1.0f32, 0.6, 0.3] {
             let ch = optimise(&pv, &model, rho).unwrap();

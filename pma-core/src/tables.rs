@@ -59,7 +59,8 @@ pub const ENGINE_WILLANS_OFFSET_W: Uniform1<6> = Uniform1 {
 };
 
 /// Both engine tables, slope then offset.
-pub const ENGINE_WILLANS: (Uniform1<6>, Uniform1<6>) = (ENGINE_WILLANS_SLOPE, ENGINE_WILLANS_OFFSET_W);
+pub const ENGINE_WILLANS: (Uniform1<6>, Uniform1<6>) =
+    (ENGINE_WILLANS_SLOPE, ENGINE_WILLANS_OFFSET_W);
 
 /// Torque grid step of [`MG_LOSS_W`], N·m.
 pub const MG_TORQUE_STEP_NM: f32 = 225.0;
@@ -75,15 +76,33 @@ pub const MG_LOSS_W: Uniform2<9, 9> = Uniform2 {
     y0: 0.0,
     dy: MG_TORQUE_STEP_NM,
     z: [
-        [800.0, 1253.4, 2613.5, 4880.3, 8053.9, 12134.3, 17121.3, 23015.1, 29815.7],
-        [1397.5, 1850.9, 3211.0, 5477.8, 8651.4, 12731.8, 17718.8, 23612.6, 30413.2],
-        [1995.0, 2448.4, 3808.5, 6075.3, 9248.9, 13329.3, 18316.3, 24210.1, 31010.7],
-        [2592.5, 3045.9, 4406.0, 6672.8, 9846.4, 13926.8, 18913.8, 24807.6, 31608.2],
-        [3190.0, 3643.4, 5003.5, 7270.3, 10443.9, 14524.3, 19511.3, 25405.1, 32205.7],
-        [3787.5, 4240.9, 5601.0, 7867.8, 11041.4, 15121.8, 20108.8, 26002.6, 32803.2],
-        [4385.0, 4838.4, 6198.5, 8465.3, 11638.9, 15719.3, 20706.3, 26600.1, 33400.7],
-        [4982.5, 5435.9, 6796.0, 9062.8, 12236.4, 16316.8, 21303.8, 27197.6, 33998.2],
-        [5580.0, 6033.4, 7393.5, 9660.3, 12833.9, 16914.3, 21901.3, 27795.1, 34595.7],
+        [
+            800.0, 1253.4, 2613.5, 4880.3, 8053.9, 12134.3, 17121.3, 23015.1, 29815.7,
+        ],
+        [
+            1397.5, 1850.9, 3211.0, 5477.8, 8651.4, 12731.8, 17718.8, 23612.6, 30413.2,
+        ],
+        [
+            1995.0, 2448.4, 3808.5, 6075.3, 9248.9, 13329.3, 18316.3, 24210.1, 31010.7,
+        ],
+        [
+            2592.5, 3045.9, 4406.0, 6672.8, 9846.4, 13926.8, 18913.8, 24807.6, 31608.2,
+        ],
+        [
+            3190.0, 3643.4, 5003.5, 7270.3, 10443.9, 14524.3, 19511.3, 25405.1, 32205.7,
+        ],
+        [
+            3787.5, 4240.9, 5601.0, 7867.8, 11041.4, 15121.8, 20108.8, 26002.6, 32803.2,
+        ],
+        [
+            4385.0, 4838.4, 6198.5, 8465.3, 11638.9, 15719.3, 20706.3, 26600.1, 33400.7,
+        ],
+        [
+            4982.5, 5435.9, 6796.0, 9062.8, 12236.4, 16316.8, 21303.8, 27197.6, 33998.2,
+        ],
+        [
+            5580.0, 6033.4, 7393.5, 9660.3, 12833.9, 16914.3, 21901.3, 27795.1, 34595.7,
+        ],
     ],
 };
 
@@ -92,7 +111,9 @@ pub const MG_LOSS_W: Uniform2<9, 9> = Uniform2 {
 pub const CELL_OCV_V: Uniform1<11> = Uniform1 {
     x0: 0.0,
     dx: 0.1,
-    y: [3.200, 3.494, 3.575, 3.625, 3.655, 3.697, 3.768, 3.854, 3.937, 4.046, 4.187],
+    y: [
+        3.200, 3.494, 3.575, 3.625, 3.655, 3.697, 3.768, 3.854, 3.937, 4.046, 4.187,
+    ],
 };
 
 /// Discharge internal resistance of the 6 A·h cell, Ω, over SOC 0..=1 in
@@ -129,7 +150,15 @@ pub fn cell_ocv_mean_v() -> f32 {
 /// `∫_0^soc U_cell(s) ds`, V (fraction of charge × volt), exact for the
 /// piecewise-linear table; `soc` clamped to 0..=1. Bounded loop over the grid.
 pub fn cell_ocv_integral_v(soc: f32) -> f32 {
-    let s = if soc > 0.0 { if soc < 1.0 { soc } else { 1.0 } } else { 0.0 };
+    let s = if soc > 0.0 {
+        if soc < 1.0 {
+            soc
+        } else {
+            1.0
+        }
+    } else {
+        0.0
+    };
     let y = &CELL_OCV_V.y;
     let dx = CELL_OCV_V.dx;
     let mut acc = 0.0f32;
@@ -158,11 +187,19 @@ mod tests {
     fn tables_are_valid_and_physical() {
         assert!(ENGINE_WILLANS_SLOPE.is_valid() && ENGINE_WILLANS_OFFSET_W.is_valid());
         assert!(MG_LOSS_W.is_valid());
-        assert!(CELL_OCV_V.is_valid() && CELL_R_CHARGE_OHM.is_valid() && CELL_R_DISCHARGE_OHM.is_valid());
+        assert!(
+            CELL_OCV_V.is_valid()
+                && CELL_R_CHARGE_OHM.is_valid()
+                && CELL_R_DISCHARGE_OHM.is_valid()
+        );
         // OCV increases with SOC; resistances and losses positive; slopes > 1
         // (marginal engine efficiency < 100 %).
         assert!(strictly_increasing(&CELL_OCV_V.y));
-        assert!(CELL_R_CHARGE_OHM.y.iter().chain(CELL_R_DISCHARGE_OHM.y.iter()).all(|&r| r > 0.0));
+        assert!(CELL_R_CHARGE_OHM
+            .y
+            .iter()
+            .chain(CELL_R_DISCHARGE_OHM.y.iter())
+            .all(|&r| r > 0.0));
         assert!(ENGINE_WILLANS_SLOPE.y.iter().all(|&a| a > 1.0));
         assert!(strictly_increasing(&ENGINE_WILLANS_OFFSET_W.y));
         for row in MG_LOSS_W.z.iter() {

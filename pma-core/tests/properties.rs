@@ -8,7 +8,9 @@ mod common;
 use common::*;
 use pma_core::efficiency::BatteryAtSoc;
 use pma_core::params::{Params, StartStop, Topology};
-use pma_core::signals::{BatteryInputs, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitInputs, MAX_UNITS};
+use pma_core::signals::{
+    BatteryInputs, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitInputs, MAX_UNITS,
+};
 use pma_core::Pma;
 use proptest::prelude::*;
 
@@ -30,8 +32,21 @@ fn rare() -> impl Strategy<Value = bool> {
 
 fn unit() -> impl Strategy<Value = UnitInputs> {
     (
-        (val(0.0, 230.0), val(0.0, 230.0), prop::bool::weighted(0.9), rare(), val(0.0, 400e3), val(0.0, 30e3)),
-        (val(0.0, 320e3), val(0.0, 320e3), val(280.0, 420.0), rare(), rare()),
+        (
+            val(0.0, 230.0),
+            val(0.0, 230.0),
+            prop::bool::weighted(0.9),
+            rare(),
+            val(0.0, 400e3),
+            val(0.0, 30e3),
+        ),
+        (
+            val(0.0, 320e3),
+            val(0.0, 320e3),
+            val(280.0, 420.0),
+            rare(),
+            rare(),
+        ),
         (val(0.0, 800e3), val(-800e3, 0.0), 0u8..9, any::<bool>()),
     )
         .prop_map(|(a, b, c)| UnitInputs {
@@ -54,7 +69,16 @@ fn unit() -> impl Strategy<Value = UnitInputs> {
 }
 
 fn battery() -> impl Strategy<Value = BatteryInputs> {
-    (val(0.0, 1.0), val(550.0, 780.0), val(-400.0, 400.0), val(0.0, 350.0), val(0.0, 350.0), prop::bool::weighted(0.95), rare(), val(0.0, 40e3))
+    (
+        val(0.0, 1.0),
+        val(550.0, 780.0),
+        val(-400.0, 400.0),
+        val(0.0, 350.0),
+        val(0.0, 350.0),
+        prop::bool::weighted(0.95),
+        rare(),
+        val(0.0, 40e3),
+    )
         .prop_map(|t| BatteryInputs {
             soc: t.0,
             voltage_v: t.1,
@@ -68,38 +92,66 @@ fn battery() -> impl Strategy<Value = BatteryInputs> {
 }
 
 fn inputs() -> impl Strategy<Value = Inputs> {
-    (val(-1.5e6, 1.5e6), val(0.0, 35.0), prop::array::uniform4(unit()), prop::array::uniform4(battery())).prop_map(|(r, v, u, b)| Inputs {
-        traction_power_request_w: r,
-        vehicle_speed_mps: v,
-        units: u,
-        batteries: b,
-    })
+    (
+        val(-1.5e6, 1.5e6),
+        val(0.0, 35.0),
+        prop::array::uniform4(unit()),
+        prop::array::uniform4(battery()),
+    )
+        .prop_map(|(r, v, u, b)| Inputs {
+            traction_power_request_w: r,
+            vehicle_speed_mps: v,
+            units: u,
+            batteries: b,
+        })
 }
 
 /// Consistent inputs (physical ranges, voltage matching SOC and current):
 /// reach the optimisation rather than Safe mode.
 fn healthy() -> impl Strategy<Value = Inputs> {
-    (-1.2e6f32..1.5e6, 0.0f32..35.0, 0.05f32..0.95, 0.0f32..350.0, 0.0f32..350.0, 50e3f32..390e3, 50e3f32..320e3, 0.0f32..40e3, any::<bool>(), prop::bool::weighted(0.2))
-        .prop_map(|(r, v, soc, idis, ichg, emax, mgmax, aux, running, derated)| {
-            let mut x = nominal(v, r, soc);
-            for i in 0..2 {
-                x.units[i].engine_max_power_w = if running { emax } else { 0.0 };
-                x.units[i].engine_running = running;
-                x.units[i].mg_max_motor_power_w = mgmax;
-                x.units[i].mg_max_generator_power_w = mgmax;
-                x.units[i].mg_derated = derated;
-                x.batteries[i].max_discharge_current_a = idis;
-                x.batteries[i].max_charge_current_a = ichg;
-                x.batteries[i].aux_power_w = aux;
-            }
-            x
-        })
+    (
+        -1.2e6f32..1.5e6,
+        0.0f32..35.0,
+        0.05f32..0.95,
+        0.0f32..350.0,
+        0.0f32..350.0,
+        50e3f32..390e3,
+        50e3f32..320e3,
+        0.0f32..40e3,
+        any::<bool>(),
+        prop::bool::weighted(0.2),
+    )
+        .prop_map(
+            |(r, v, soc, idis, ichg, emax, mgmax, aux, running, derated)| {
+                let mut x = nominal(v, r, soc);
+                for i in 0..2 {
+                    x.units[i].engine_max_power_w = if running { emax } else { 0.0 };
+                    x.units[i].engine_running = running;
+                    x.units[i].mg_max_motor_power_w = mgmax;
+                    x.units[i].mg_max_generator_power_w = mgmax;
+                    x.units[i].mg_derated = derated;
+                    x.batteries[i].max_discharge_current_a = idis;
+                    x.batteries[i].max_charge_current_a = ichg;
+                    x.batteries[i].aux_power_w = aux;
+                }
+                x
+            },
+        )
 }
 
 fn params_strategy() -> impl Strategy<Value = Params> {
     (
-        prop_oneof![Just(Topology::Synchronous), Just(Topology::SharedBattery), Just(Topology::OneEngineRemoved), Just(Topology::Individual)],
-        prop_oneof![Just(StartStop::Off), Just(StartStop::Halt), Just(StartStop::Always)],
+        prop_oneof![
+            Just(Topology::Synchronous),
+            Just(Topology::SharedBattery),
+            Just(Topology::OneEngineRemoved),
+            Just(Topology::Individual)
+        ],
+        prop_oneof![
+            Just(StartStop::Off),
+            Just(StartStop::Halt),
+            Just(StartStop::Always)
+        ],
         2usize..=MAX_UNITS,
     )
         .prop_map(|(t, s, n)| {
@@ -113,10 +165,25 @@ fn params_strategy() -> impl Strategy<Value = Params> {
 
 fn outputs_finite(o: &Outputs) -> bool {
     let d = &o.diagnostics;
-    o.units.iter().all(|u| u.engine_power_w.is_finite() && u.mg_power_w.is_finite())
-        && [o.friction_brake_power_w, o.propelling_demand_w, d.psi, d.psi_min, d.psi_max, d.omega_max, d.charge_factor, d.soc_rec_calc, d.f_rec, d.traction_power_w, d.battery_power_w, d.fuel_power_w]
-            .iter()
-            .all(|x| x.is_finite())
+    o.units
+        .iter()
+        .all(|u| u.engine_power_w.is_finite() && u.mg_power_w.is_finite())
+        && [
+            o.friction_brake_power_w,
+            o.propelling_demand_w,
+            d.psi,
+            d.psi_min,
+            d.psi_max,
+            d.omega_max,
+            d.charge_factor,
+            d.soc_rec_calc,
+            d.f_rec,
+            d.traction_power_w,
+            d.battery_power_w,
+            d.fuel_power_w,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
 }
 
 /// A limit as the controller must read it: non-finite or negative → 0.
@@ -140,10 +207,24 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
             continue;
         }
         let r = &x.units[i];
-        let emax = if r.engine_running { lim(r.engine_max_power_w).min(1.5 * p.engine_rated_power_w) } else { 0.0 };
-        prop_assert!(u.engine_power_w >= 0.0 && u.engine_power_w <= emax + 1e-3, "engine {i}: {} > {emax}", u.engine_power_w);
-        prop_assert!(u.mg_power_w <= lim(r.mg_max_motor_power_w) + 1e-3, "mg {i} motor");
-        prop_assert!(u.mg_power_w >= -lim(r.mg_max_generator_power_w) - 1e-3, "mg {i} generator");
+        let emax = if r.engine_running {
+            lim(r.engine_max_power_w).min(1.5 * p.engine_rated_power_w)
+        } else {
+            0.0
+        };
+        prop_assert!(
+            u.engine_power_w >= 0.0 && u.engine_power_w <= emax + 1e-3,
+            "engine {i}: {} > {emax}",
+            u.engine_power_w
+        );
+        prop_assert!(
+            u.mg_power_w <= lim(r.mg_max_motor_power_w) + 1e-3,
+            "mg {i} motor"
+        );
+        prop_assert!(
+            u.mg_power_w >= -lim(r.mg_max_generator_power_w) - 1e-3,
+            "mg {i} generator"
+        );
         if r.mg_fault {
             prop_assert_eq!(u.mg_power_w, 0.0);
         }
@@ -157,7 +238,11 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
         prop_assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
     }
     // SOC as the controller reads it
-    let nb = if p.topology.shared_battery() { 1 } else { p.units };
+    let nb = if p.topology.shared_battery() {
+        1
+    } else {
+        p.units
+    };
     let soc = |j: usize| {
         let s = x.batteries[j].soc;
         if s.is_finite() {
@@ -173,7 +258,11 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
     }
     let healthy_bat = (0..nb).all(|j| {
         let b = &x.batteries[j];
-        b.connected && !b.fault && b.soc.is_finite() && b.current_a.is_finite() && b.voltage_v.is_finite()
+        b.connected
+            && !b.fault
+            && b.soc.is_finite()
+            && b.current_a.is_finite()
+            && b.voltage_v.is_finite()
     });
     let vp = p.validate().unwrap();
     // battery limits as terminal power (eq. 12) at the reported current limits
@@ -182,29 +271,70 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
     for j in 0..nb {
         let b = &x.batteries[j];
         if b.soc.is_finite() {
-            let m = BatteryAtSoc::new(b.soc.clamp(0.0, 1.0), 181.0, vp.battery_resistance_scale, 1.0);
-            dis += m.terminal_power_at_current_w(lim(b.max_discharge_current_a).min(1500.0)).max(0.0);
-            chg += (-m.terminal_power_at_current_w(-lim(b.max_charge_current_a).min(1500.0))).max(0.0);
+            let m = BatteryAtSoc::new(
+                b.soc.clamp(0.0, 1.0),
+                181.0,
+                vp.battery_resistance_scale,
+                1.0,
+            );
+            dis += m
+                .terminal_power_at_current_w(lim(b.max_discharge_current_a).min(1500.0))
+                .max(0.0);
+            chg +=
+                (-m.terminal_power_at_current_w(-lim(b.max_charge_current_a).min(1500.0))).max(0.0);
         }
     }
     if o.mode == Mode::PureElectric && healthy_bat {
         // the battery can deliver what pure electric driving needs
-        prop_assert!(o.diagnostics.battery_power_w <= dis + 1.0, "pure electric {} > battery {}", o.diagnostics.battery_power_w, dis);
+        prop_assert!(
+            o.diagnostics.battery_power_w <= dis + 1.0,
+            "pure electric {} > battery {}",
+            o.diagnostics.battery_power_w,
+            dis
+        );
     }
-    if !o.faults.contains(FaultFlags::SAFE_MODE) && !o.faults.contains(FaultFlags::DEMAND_INFEASIBLE) && healthy_bat && o.mode != Mode::StartStop {
+    if !o.faults.contains(FaultFlags::SAFE_MODE)
+        && !o.faults.contains(FaultFlags::DEMAND_INFEASIBLE)
+        && healthy_bat
+        && o.mode != Mode::StartStop
+    {
         // the commanded split keeps the battery inside its current limits
-        prop_assert!(o.diagnostics.battery_power_w <= dis.max(x_aux(x, nb)) + 1.0, "discharge {} > {}", o.diagnostics.battery_power_w, dis);
-        prop_assert!(o.diagnostics.battery_power_w >= -chg - 1.0, "charge {} < −{}", o.diagnostics.battery_power_w, chg);
+        prop_assert!(
+            o.diagnostics.battery_power_w <= dis.max(x_aux(x, nb)) + 1.0,
+            "discharge {} > {}",
+            o.diagnostics.battery_power_w,
+            dis
+        );
+        prop_assert!(
+            o.diagnostics.battery_power_w >= -chg - 1.0,
+            "charge {} < −{}",
+            o.diagnostics.battery_power_w,
+            chg
+        );
     }
     // feasible driving demand: the traction request is delivered exactly
     let req = x.traction_power_request_w;
-    if req.is_finite() && !o.faults.contains(FaultFlags::DEMAND_INFEASIBLE) && !o.faults.contains(FaultFlags::OUT_OF_RANGE_INPUT) && !o.faults.contains(FaultFlags::SAFE_MODE) {
-        if matches!(o.drive_event, DriveEvent::Acceleration | DriveEvent::Cruising) {
+    if req.is_finite()
+        && !o.faults.contains(FaultFlags::DEMAND_INFEASIBLE)
+        && !o.faults.contains(FaultFlags::OUT_OF_RANGE_INPUT)
+        && !o.faults.contains(FaultFlags::SAFE_MODE)
+    {
+        if matches!(
+            o.drive_event,
+            DriveEvent::Acceleration | DriveEvent::Cruising
+        ) {
             let want = req.max(0.0);
-            prop_assert!((o.diagnostics.traction_power_w - want).abs() <= 1.0 + 1e-4 * want, "traction {} vs {want}", o.diagnostics.traction_power_w);
+            prop_assert!(
+                (o.diagnostics.traction_power_w - want).abs() <= 1.0 + 1e-4 * want,
+                "traction {} vs {want}",
+                o.diagnostics.traction_power_w
+            );
         }
         if o.drive_event == DriveEvent::Deceleration {
-            prop_assert!((o.diagnostics.traction_power_w - o.friction_brake_power_w - req).abs() <= 1.0 + 1e-4 * req.abs());
+            prop_assert!(
+                (o.diagnostics.traction_power_w - o.friction_brake_power_w - req).abs()
+                    <= 1.0 + 1e-4 * req.abs()
+            );
         }
     }
     Ok(())
@@ -213,7 +343,10 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
 /// Auxiliary load on the used batteries (a battery that cannot carry its
 /// auxiliaries is discharged by them regardless of the MG command).
 fn x_aux(x: &Inputs, nb: usize) -> f32 {
-    (0..nb).map(|j| lim(x.batteries[j].aux_power_w)).sum::<f32>() + 5e3
+    (0..nb)
+        .map(|j| lim(x.batteries[j].aux_power_w))
+        .sum::<f32>()
+        + 5e3
 }
 
 proptest! {

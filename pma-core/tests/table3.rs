@@ -58,7 +58,10 @@ fn acceleration_combined_beyond_engine_power() {
     // beyond everything: saturated and flagged, still inside every limit
     let o = run(&mut pma, &nominal(10.0, 5e6, 0.6), 2);
     assert!(o.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
-    assert!(o.units.iter().all(|u| u.engine_power_w <= 350e3 && u.mg_power_w <= 300e3));
+    assert!(o
+        .units
+        .iter()
+        .all(|u| u.engine_power_w <= 350e3 && u.mg_power_w <= 300e3));
 }
 
 #[test]
@@ -68,7 +71,11 @@ fn cruising_rows() {
     let o = run(&mut pma, &nominal(20.0, 80e3, 0.6), 5);
     assert_eq!(o.drive_event, DriveEvent::Cruising);
     assert_eq!(o.mode, Mode::PureElectric);
-    assert!(o.units.iter().take(2).all(|u| !u.clutch_closed && u.engine_on));
+    assert!(o
+        .units
+        .iter()
+        .take(2)
+        .all(|u| !u.clutch_closed && u.engine_on));
     // engines idle carrying only their PTO; MGs carry the traction
     assert!((sum_ice(&o) - 20e3).abs() < 1.0);
     assert!((sum_mg(&o) - 80e3).abs() < 1.0);
@@ -81,7 +88,10 @@ fn cruising_rows() {
     x.batteries[0].max_charge_current_a = 0.0;
     x.batteries[1].max_charge_current_a = 0.0;
     let o = run(&mut pma, &x, 5);
-    assert_eq!((o.drive_event, o.mode), (DriveEvent::Cruising, Mode::PureIce));
+    assert_eq!(
+        (o.drive_event, o.mode),
+        (DriveEvent::Cruising, Mode::PureIce)
+    );
 
     // Combined: a derated MG rules out pure electric; cheap electricity makes the MGs help
     let mut pma: Pma = Pma::new(params());
@@ -99,7 +109,11 @@ fn cruising_rows() {
     assert!(o.diagnostics.charge_trigger);
     assert_eq!(o.mode, Mode::Charge);
     // at least the minimum charge power (40 kW) flows into the batteries
-    assert!(o.diagnostics.battery_power_w <= -40e3 + 1.0, "{}", o.diagnostics.battery_power_w);
+    assert!(
+        o.diagnostics.battery_power_w <= -40e3 + 1.0,
+        "{}",
+        o.diagnostics.battery_power_w
+    );
     check_balance(&o);
 }
 
@@ -107,8 +121,15 @@ fn cruising_rows() {
 fn deceleration_recuperation_with_brake_blending() {
     let mut pma: Pma = Pma::new(params());
     let o = run(&mut pma, &nominal(20.0, -900e3, 0.6), 3);
-    assert_eq!((o.drive_event, o.mode), (DriveEvent::Deceleration, Mode::Recuperation));
-    assert!(o.units.iter().take(2).all(|u| !u.clutch_closed && u.mg_power_w < 0.0));
+    assert_eq!(
+        (o.drive_event, o.mode),
+        (DriveEvent::Deceleration, Mode::Recuperation)
+    );
+    assert!(o
+        .units
+        .iter()
+        .take(2)
+        .all(|u| !u.clutch_closed && u.mg_power_w < 0.0));
     // MG braking limited by the generator limits (2 × 300 kW) and the battery charge limit
     let mg = sum_mg(&o);
     assert!(mg >= -600e3 - 1.0);
@@ -124,22 +145,42 @@ fn halt_rows_and_start_stop() {
     // Normal halt
     let mut pma: Pma = Pma::new(params());
     let o = run(&mut pma, &nominal(0.0, 0.0, 0.55), 3);
-    assert_eq!((o.drive_event, o.mode), (DriveEvent::Halt, Mode::NormalHalt));
-    assert!(o.diagnostics.battery_power_w.abs() < 500.0, "MGs generate the auxiliaries");
-    assert!(o.units.iter().take(2).all(|u| u.gear_request == 0 && u.engine_on));
+    assert_eq!(
+        (o.drive_event, o.mode),
+        (DriveEvent::Halt, Mode::NormalHalt)
+    );
+    assert!(
+        o.diagnostics.battery_power_w.abs() < 500.0,
+        "MGs generate the auxiliaries"
+    );
+    assert!(o
+        .units
+        .iter()
+        .take(2)
+        .all(|u| u.gear_request == 0 && u.engine_on));
     // Charge at halt below the target
     let mut pma: Pma = Pma::new(params());
     let o = run(&mut pma, &nominal(0.0, 0.0, 0.50), 3);
     assert_eq!(o.mode, Mode::HaltCharge);
-    assert!((o.diagnostics.battery_power_w + 100e3).abs() < 1e3, "{}", o.diagnostics.battery_power_w);
+    assert!(
+        (o.diagnostics.battery_power_w + 100e3).abs() < 1e3,
+        "{}",
+        o.diagnostics.battery_power_w
+    );
     // Start/stop at halt
     let mut p = Params::vt642();
     p.start_stop = StartStop::Halt;
     let mut pma: Pma = Pma::new(p.validate().unwrap());
     let o = run(&mut pma, &nominal(0.0, 0.0, 0.55), 3);
     assert_eq!(o.mode, Mode::StartStop);
-    assert!(o.units.iter().all(|u| !u.engine_on && u.engine_power_w == 0.0 && u.mg_power_w == 0.0));
-    assert!((o.diagnostics.battery_power_w - 30e3).abs() < 500.0, "aux from the battery");
+    assert!(o
+        .units
+        .iter()
+        .all(|u| !u.engine_on && u.engine_power_w == 0.0 && u.mg_power_w == 0.0));
+    assert!(
+        (o.diagnostics.battery_power_w - 30e3).abs() < 500.0,
+        "aux from the battery"
+    );
     // engine stopped; a start request restarts it and drives electrically meanwhile
     let mut x = nominal(0.0, 200e3, 0.55);
     for u in x.units.iter_mut() {
@@ -149,7 +190,11 @@ fn halt_rows_and_start_stop() {
     }
     let o = pma.step(&x);
     assert_eq!(o.drive_event, DriveEvent::Acceleration);
-    assert!(o.units.iter().take(2).all(|u| u.engine_on && u.engine_power_w == 0.0));
+    assert!(o
+        .units
+        .iter()
+        .take(2)
+        .all(|u| u.engine_on && u.engine_power_w == 0.0));
     assert!((sum_mg(&o) - 200e3).abs() < 1.0);
 }
 
@@ -160,7 +205,10 @@ fn start_stop_always_switches_off_in_pure_electric_cruising() {
     let mut pma: Pma = Pma::new(p.validate().unwrap());
     let o = run(&mut pma, &nominal(20.0, 80e3, 0.6), 5);
     assert_eq!(o.mode, Mode::PureElectric);
-    assert!(o.units.iter().all(|u| !u.engine_on && u.engine_power_w == 0.0));
+    assert!(o
+        .units
+        .iter()
+        .all(|u| !u.engine_on && u.engine_power_w == 0.0));
     // engine off: no PTO, P_D = traction
     assert!((o.propelling_demand_w - 80e3).abs() < 1.0);
 }
@@ -172,7 +220,9 @@ fn battery_fault_gives_safe_mode_pure_ice() {
     x.batteries[1].fault = true;
     let o = run(&mut pma, &x, 3);
     assert_eq!(o.mode, Mode::Safe);
-    assert!(o.faults.contains(FaultFlags::SAFE_MODE) && o.faults.contains(FaultFlags::BATTERY_FAULT));
+    assert!(
+        o.faults.contains(FaultFlags::SAFE_MODE) && o.faults.contains(FaultFlags::BATTERY_FAULT)
+    );
     assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
     assert!((sum_ice(&o) - 220e3).abs() < 1.0);
     // braking in Safe mode: all friction
@@ -202,13 +252,20 @@ fn engine_fault_runs_on_the_healthy_engine() {
 
 #[test]
 fn topologies_split_the_demand() {
-    for topo in [Topology::SharedBattery, Topology::OneEngineRemoved, Topology::Individual] {
+    for topo in [
+        Topology::SharedBattery,
+        Topology::OneEngineRemoved,
+        Topology::Individual,
+    ] {
         let mut p = Params::vt642();
         p.topology = topo;
         let mut pma: Pma = Pma::new(p.validate().unwrap());
         let o = run(&mut pma, &nominal(10.0, 500e3, 0.6), 5);
         check_balance(&o);
-        assert!((o.diagnostics.traction_power_w - 500e3).abs() < 1.0, "{topo:?}");
+        assert!(
+            (o.diagnostics.traction_power_w - 500e3).abs() < 1.0,
+            "{topo:?}"
+        );
         if topo == Topology::OneEngineRemoved {
             assert_eq!(o.units[1].engine_power_w, 0.0);
         }
@@ -230,5 +287,9 @@ fn size_of_pma() {
     let s = core::mem::size_of::<Pma<64>>();
     println!("size_of::<Pma<64>>() = {s} bytes");
     assert!(s < 4096);
-    assert_eq!(s, core::mem::size_of::<Pma<8>>(), "state does not grow with K");
+    assert_eq!(
+        s,
+        core::mem::size_of::<Pma<8>>(),
+        "state does not grow with K"
+    );
 }
