@@ -30,10 +30,7 @@ impl PtoConfig {
         let rpm = [600.0, 1000.0, 1400.0, 1800.0, 2000.0];
         let kw = [3.0, 6.0, 10.5, 16.0, 18.5];
         Self {
-            power: Table1::new(
-                &rpm.map(|n| n * crate::engine::RPM),
-                &kw.map(|p| p * 1e3),
-            ),
+            power: Table1::new(&rpm.map(|n| n * crate::engine::RPM), &kw.map(|p| p * 1e3)),
         }
     }
 

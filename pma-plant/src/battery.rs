@@ -52,7 +52,9 @@ impl BatteryConfig {
     /// The 670 V / 90 Ah / ±300 A pack of one power unit (module doc).
     pub fn vt642_pack() -> Self {
         let soc = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0];
-        let ocv = [3.200, 3.494, 3.575, 3.625, 3.655, 3.697, 3.768, 3.854, 3.937, 4.046, 4.187];
+        let ocv = [
+            3.200, 3.494, 3.575, 3.625, 3.655, 3.697, 3.768, 3.854, 3.937, 4.046, 4.187,
+        ];
         let rs = [0.0, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0];
         let rd = [72.0, 15.2, 8.4, 4.9, 5.1, 5.5, 5.7].map(|r| r * 1e-3);
         let rc = [12.4, 6.8, 5.4, 4.4, 4.6, 5.8, 5.8].map(|r| r * 1e-3);
@@ -137,12 +139,25 @@ impl BatteryConfig {
             }
         }
         if self.min_cell_voltage_v >= self.max_cell_voltage_v {
-            return Err(("min_cell_voltage_v".into(), "must be below max_cell_voltage_v".into()));
+            return Err((
+                "min_cell_voltage_v".into(),
+                "must be below max_cell_voltage_v".into(),
+            ));
         }
         for (k, t, lo, hi) in [
             ("cell_ocv", &self.cell_ocv, 0.5, 10.0),
-            ("cell_resistance_discharge", &self.cell_resistance_discharge, 1e-6, 10.0),
-            ("cell_resistance_charge", &self.cell_resistance_charge, 1e-6, 10.0),
+            (
+                "cell_resistance_discharge",
+                &self.cell_resistance_discharge,
+                1e-6,
+                10.0,
+            ),
+            (
+                "cell_resistance_charge",
+                &self.cell_resistance_charge,
+                1e-6,
+                10.0,
+            ),
         ] {
             t.check(lo, hi).map_err(|e| (k.to_string(), e))?;
             if t.x[0] > 0.0 || *t.x.last().unwrap_or(&0.0) < 1.0 {
@@ -210,8 +225,12 @@ impl Battery {
         let n = c.cells_in_series as f64;
         let rd = c.resistance_ohm(self.soc, true);
         let rc = c.resistance_ohm(self.soc, false);
-        let mut imax = c.max_discharge_current_a.min(((u - n * c.min_cell_voltage_v) / rd).max(0.0));
-        let mut imin = c.max_charge_current_a.min(((n * c.max_cell_voltage_v - u) / rc).max(0.0));
+        let mut imax = c
+            .max_discharge_current_a
+            .min(((u - n * c.min_cell_voltage_v) / rd).max(0.0));
+        let mut imin = c
+            .max_charge_current_a
+            .min(((n * c.max_cell_voltage_v - u) / rc).max(0.0));
         if self.soc <= 0.0 {
             imax = 0.0;
         }

@@ -97,36 +97,50 @@ pub const MAX_UNITS: usize = 4;
 
 impl TrainConfig {
     /// Names of the embedded presets.
-    pub const PRESETS: &'static [&'static str] =
-        &["vt642-hybrid", "vt642-shared-battery", "vt642-one-engine", "vt642-diesel"];
+    pub const PRESETS: &'static [&'static str] = &[
+        "vt642-hybrid",
+        "vt642-shared-battery",
+        "vt642-one-engine",
+        "vt642-diesel",
+    ];
 
     /// An embedded preset by name (module doc).
     pub fn preset(name: &str) -> Option<TrainConfig> {
-        let unit = |engine: bool, mg: bool, battery: Option<usize>, aux_gen: bool| PowerUnitConfig {
-            engine: engine.then(EngineConfig::mtu_6h1800),
-            pto: PtoConfig::generic(),
-            motor_generator: mg.then(MotorGeneratorConfig::pm_200kw),
-            battery,
-            aux_generator: aux_gen,
-            gearbox: GearboxConfig::ecolife(),
-            torque_converter: TorqueConverterConfig::tc419(),
-        };
+        let unit =
+            |engine: bool, mg: bool, battery: Option<usize>, aux_gen: bool| PowerUnitConfig {
+                engine: engine.then(EngineConfig::mtu_6h1800),
+                pto: PtoConfig::generic(),
+                motor_generator: mg.then(MotorGeneratorConfig::pm_200kw),
+                battery,
+                aux_generator: aux_gen,
+                gearbox: GearboxConfig::ecolife(),
+                torque_converter: TorqueConverterConfig::tc419(),
+            };
         let pack = BatteryConfig::vt642_pack();
         let (topology, batteries, units) = match name {
             "vt642-hybrid" => (
                 Topology::BatteryPerUnit,
                 vec![pack.clone(), pack],
-                vec![unit(true, true, Some(0), false), unit(true, true, Some(1), false)],
+                vec![
+                    unit(true, true, Some(0), false),
+                    unit(true, true, Some(1), false),
+                ],
             ),
             "vt642-shared-battery" => (
                 Topology::SharedBattery,
                 vec![pack.doubled()],
-                vec![unit(true, true, Some(0), false), unit(true, true, Some(0), false)],
+                vec![
+                    unit(true, true, Some(0), false),
+                    unit(true, true, Some(0), false),
+                ],
             ),
             "vt642-one-engine" => (
                 Topology::OneEngineRemoved,
                 vec![pack.doubled()],
-                vec![unit(true, true, Some(0), false), unit(false, true, Some(0), false)],
+                vec![
+                    unit(true, true, Some(0), false),
+                    unit(false, true, Some(0), false),
+                ],
             ),
             "vt642-diesel" => (
                 Topology::Diesel,
@@ -189,48 +203,69 @@ impl TrainConfig {
             .map_err(|(f, r)| err(format!("vehicle.{f}"), r))?;
         let a = &self.auxiliaries;
         if !a.electric_power_w.is_finite() || a.electric_power_w < 0.0 {
-            return Err(err("auxiliaries.electric_power_w".into(), "must be finite and >= 0".into()));
+            return Err(err(
+                "auxiliaries.electric_power_w".into(),
+                "must be finite and >= 0".into(),
+            ));
         }
         let e = a.generator_efficiency;
         if !e.is_finite() || e <= 0.0 || e > 1.0 {
-            return Err(err("auxiliaries.generator_efficiency".into(), "must be in (0, 1]".into()));
+            return Err(err(
+                "auxiliaries.generator_efficiency".into(),
+                "must be in (0, 1]".into(),
+            ));
         }
         for (k, b) in self.batteries.iter().enumerate() {
-            b.check().map_err(|(f, r)| err(format!("batteries[{k}].{f}"), r))?;
+            b.check()
+                .map_err(|(f, r)| err(format!("batteries[{k}].{f}"), r))?;
         }
         if self.units.is_empty() || self.units.len() > MAX_UNITS {
-            return Err(err("units".into(), format!("needs 1 to {MAX_UNITS} power units")));
+            return Err(err(
+                "units".into(),
+                format!("needs 1 to {MAX_UNITS} power units"),
+            ));
         }
         let mut used = vec![false; self.batteries.len()];
         for (k, u) in self.units.iter().enumerate() {
             let at = |f: &str| format!("units[{k}].{f}");
             if let Some(en) = &u.engine {
-                en.check().map_err(|(f, r)| err(at(&format!("engine.{f}")), r))?;
+                en.check()
+                    .map_err(|(f, r)| err(at(&format!("engine.{f}")), r))?;
             }
             u.pto
                 .power
                 .check(0.0, 1e6)
                 .map_err(|r| err(at("pto.power"), r))?;
             if let Some(mg) = &u.motor_generator {
-                mg.check().map_err(|(f, r)| err(at(&format!("motor_generator.{f}")), r))?;
+                mg.check()
+                    .map_err(|(f, r)| err(at(&format!("motor_generator.{f}")), r))?;
                 match u.battery {
                     Some(b) if b < self.batteries.len() => used[b] = true,
                     Some(b) => {
                         return Err(err(
                             at("battery"),
-                            format!("battery index {b} but only {} batteries", self.batteries.len()),
+                            format!(
+                                "battery index {b} but only {} batteries",
+                                self.batteries.len()
+                            ),
                         ))
                     }
                     None => return Err(err(at("battery"), "an MG needs a battery index".into())),
                 }
             } else if u.battery.is_some() {
-                return Err(err(at("battery"), "a unit without MG has no battery".into()));
+                return Err(err(
+                    at("battery"),
+                    "a unit without MG has no battery".into(),
+                ));
             }
             if u.engine.is_none() && u.motor_generator.is_none() {
                 return Err(err(at("engine"), "a unit needs an engine or an MG".into()));
             }
             if u.aux_generator && u.engine.is_none() {
-                return Err(err(at("aux_generator"), "needs an engine to drive it".into()));
+                return Err(err(
+                    at("aux_generator"),
+                    "needs an engine to drive it".into(),
+                ));
             }
             u.gearbox
                 .check()
@@ -240,7 +275,10 @@ impl TrainConfig {
                 .map_err(|(f, r)| err(at(&format!("torque_converter.{f}")), r))?;
         }
         if let Some(k) = used.iter().position(|u| !u) {
-            return Err(err(format!("batteries[{k}]"), "no MG is connected to this battery".into()));
+            return Err(err(
+                format!("batteries[{k}]"),
+                "no MG is connected to this battery".into(),
+            ));
         }
         let gens = self.units.iter().filter(|u| u.aux_generator).count();
         if self.batteries.is_empty() && gens == 0 && self.auxiliaries.electric_power_w > 0.0 {
@@ -256,14 +294,23 @@ impl TrainConfig {
             ));
         }
         let consistent = match self.topology {
-            Topology::Diesel => self.batteries.is_empty() && self.units.iter().all(|u| u.motor_generator.is_none()),
+            Topology::Diesel => {
+                self.batteries.is_empty() && self.units.iter().all(|u| u.motor_generator.is_none())
+            }
             Topology::BatteryPerUnit => {
                 self.batteries.len() == self.units.len()
-                    && self.units.iter().enumerate().all(|(k, u)| u.battery == Some(k) && u.engine.is_some())
+                    && self
+                        .units
+                        .iter()
+                        .enumerate()
+                        .all(|(k, u)| u.battery == Some(k) && u.engine.is_some())
             }
             Topology::SharedBattery => {
                 self.batteries.len() == 1
-                    && self.units.iter().all(|u| u.battery == Some(0) && u.engine.is_some())
+                    && self
+                        .units
+                        .iter()
+                        .all(|u| u.battery == Some(0) && u.engine.is_some())
             }
             Topology::OneEngineRemoved => {
                 self.batteries.len() == 1
@@ -274,7 +321,10 @@ impl TrainConfig {
         if !consistent {
             return Err(err(
                 "topology".into(),
-                format!("{:?} does not match the units and batteries given", self.topology),
+                format!(
+                    "{:?} does not match the units and batteries given",
+                    self.topology
+                ),
             ));
         }
         Ok(())
@@ -305,7 +355,9 @@ mod tests {
         let e = TrainConfig::from_toml_str(&bad, "train.toml").unwrap_err();
         assert_eq!(e.source_name, "train.toml");
         assert_eq!(e.entry, "vehicle.mass_kg");
-        assert!(e.to_string().starts_with("train.toml: vehicle.mass_kg: must be"));
+        assert!(e
+            .to_string()
+            .starts_with("train.toml: vehicle.mass_kg: must be"));
         let bad = text.replacen("mass_kg = 83000.0", "mass_kg = nan", 1);
         let e = TrainConfig::from_toml_str(&bad, "train.toml").unwrap_err();
         assert_eq!(e.entry, "vehicle.mass_kg");

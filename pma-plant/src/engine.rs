@@ -59,11 +59,17 @@ impl EngineConfig {
     /// The 390 kW / 1800 rpm engine of Table 1 with the Willans-line fuel map
     /// described in the module doc.
     pub fn mtu_6h1800() -> Self {
-        let rpm = [600.0, 800.0, 1000.0, 1200.0, 1400.0, 1600.0, 1800.0, 1900.0, 2000.0];
+        let rpm = [
+            600.0, 800.0, 1000.0, 1200.0, 1400.0, 1600.0, 1800.0, 1900.0, 2000.0,
+        ];
         let speeds: Vec<f64> = rpm.iter().map(|n| n * RPM).collect();
-        let torque = [1100.0, 1600.0, 2100.0, 2400.0, 2450.0, 2300.0, 2069.0, 1750.0, 0.0];
+        let torque = [
+            1100.0, 1600.0, 2100.0, 2400.0, 2450.0, 2300.0, 2069.0, 1750.0, 0.0,
+        ];
         // b(n): friction/idle fuel power, W, through the two Willans points.
-        let b_w = [10.0e3, 12.5e3, 16.0e3, 21.15e3, 29.0e3, 39.5e3, 52.95e3, 60.5e3, 68.5e3];
+        let b_w = [
+            10.0e3, 12.5e3, 16.0e3, 21.15e3, 29.0e3, 39.5e3, 52.95e3, 60.5e3, 68.5e3,
+        ];
         let hu = 42.8e6;
         let torque_axis: Vec<f64> = (0..=11).map(|k| k as f64 * 250.0).collect();
         let z = rpm
@@ -143,12 +149,17 @@ impl EngineConfig {
             return Err(("start_time_s".into(), "must be finite and >= 0".into()));
         }
         if self.idle_speed_radps >= self.max_speed_radps {
-            return Err(("idle_speed_radps".into(), "must be below max_speed_radps".into()));
+            return Err((
+                "idle_speed_radps".into(),
+                "must be below max_speed_radps".into(),
+            ));
         }
         self.full_load_torque
             .check(0.0, 1e6)
             .map_err(|e| ("full_load_torque".to_string(), e))?;
-        self.fuel_map.check(0.0, 10.0).map_err(|e| ("fuel_map".to_string(), e))?;
+        self.fuel_map
+            .check(0.0, 10.0)
+            .map_err(|e| ("fuel_map".to_string(), e))?;
         Ok(())
     }
 }

@@ -75,10 +75,16 @@ impl GearboxConfig {
         }
         for (k, r) in self.ratios.iter().enumerate() {
             if !r.is_finite() || *r <= 0.0 {
-                return Err(("ratios".into(), format!("ratio of gear {} must be finite and > 0", k + 1)));
+                return Err((
+                    "ratios".into(),
+                    format!("ratio of gear {} must be finite and > 0", k + 1),
+                ));
             }
             if k > 0 && *r >= self.ratios[k - 1] {
-                return Err(("ratios".into(), format!("ratio of gear {} must be below gear {}", k + 1, k)));
+                return Err((
+                    "ratios".into(),
+                    format!("ratio of gear {} must be below gear {}", k + 1, k),
+                ));
             }
         }
         let e = self.efficiency;

@@ -191,10 +191,16 @@ impl MotorGeneratorConfig {
             return Err(("overload_factor".into(), "must be finite and >= 1".into()));
         }
         if !self.overload_hysteresis_k.is_finite() || self.overload_hysteresis_k < 0.0 {
-            return Err(("overload_hysteresis_k".into(), "must be finite and >= 0".into()));
+            return Err((
+                "overload_hysteresis_k".into(),
+                "must be finite and >= 0".into(),
+            ));
         }
         if self.max_speed_radps <= self.rated_speed_radps {
-            return Err(("max_speed_radps".into(), "must be above rated_speed_radps".into()));
+            return Err((
+                "max_speed_radps".into(),
+                "must be above rated_speed_radps".into(),
+            ));
         }
         if !(self.coolant_temperature_k < self.overload_threshold_k
             && self.overload_threshold_k <= self.derate_start_k
@@ -237,11 +243,16 @@ impl MgThermal {
     /// factor, 1 when derated, falling to 0 above `derate_start_k`.
     #[inline]
     pub fn rating_factor(&self, cfg: &MotorGeneratorConfig) -> f64 {
-        let base = if self.derated { 1.0 } else { cfg.overload_factor };
+        let base = if self.derated {
+            1.0
+        } else {
+            cfg.overload_factor
+        };
         if self.temperature_k <= cfg.derate_start_k {
             base
         } else {
-            let f = (cfg.derate_zero_k - self.temperature_k) / (cfg.derate_zero_k - cfg.derate_start_k);
+            let f =
+                (cfg.derate_zero_k - self.temperature_k) / (cfg.derate_zero_k - cfg.derate_start_k);
             base.min(f.clamp(0.0, 1.0))
         }
     }
@@ -310,7 +321,9 @@ mod tests {
     #[test]
     fn steady_state_at_rated_continuous_power() {
         let c = MotorGeneratorConfig::pm_200kw();
-        let eta = c.motor_efficiency.eval(c.rated_speed_radps, c.continuous_torque_nm());
+        let eta = c
+            .motor_efficiency
+            .eval(c.rated_speed_radps, c.continuous_torque_nm());
         let loss = 200e3 / eta - 200e3;
         let mut th = MgThermal::new(&c);
         for _ in 0..30_000 {
@@ -344,12 +357,18 @@ mod tests {
         let dt = 0.01;
         let mut time = 0.0;
         while !th.derated {
-            assert!(th.max_power_w(&c, w) > 299e3, "overload available until the threshold");
+            assert!(
+                th.max_power_w(&c, w) > 299e3,
+                "overload available until the threshold"
+            );
             th.step(&c, loss, dt);
             time += dt;
             assert!(time < 1e4);
         }
-        assert!((time - t_hand).abs() <= dt + 1e-9, "sim {time} s vs closed form {t_hand} s");
+        assert!(
+            (time - t_hand).abs() <= dt + 1e-9,
+            "sim {time} s vs closed form {t_hand} s"
+        );
         // after the threshold: continuous rating only
         assert!((th.max_power_w(&c, w) - 200e3).abs() < 1e-6);
         assert!((40.0..400.0).contains(&t_hand), "{t_hand}");

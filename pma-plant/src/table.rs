@@ -171,7 +171,10 @@ mod tests {
     #[test]
     fn check_names_the_rule() {
         let t = Table1::new(&[0.0, 0.0], &[1.0, 1.0]);
-        assert!(t.check(0.0, 2.0).unwrap_err().contains("strictly increasing"));
+        assert!(t
+            .check(0.0, 2.0)
+            .unwrap_err()
+            .contains("strictly increasing"));
         let t = Table1::new(&[0.0, 1.0], &[1.0, f64::NAN]);
         assert!(t.check(0.0, 2.0).unwrap_err().contains("y[1]"));
     }

@@ -83,9 +83,15 @@ impl TorqueConverterConfig {
         self.torque_ratio
             .check(1.0, 10.0)
             .map_err(|e| ("torque_ratio".to_string(), e))?;
-        for (name, t) in [("capacity_factor", &self.capacity_factor), ("torque_ratio", &self.torque_ratio)] {
+        for (name, t) in [
+            ("capacity_factor", &self.capacity_factor),
+            ("torque_ratio", &self.torque_ratio),
+        ] {
             if t.x[0] != 0.0 || *t.x.last().unwrap_or(&2.0) > 1.0 {
-                return Err((name.into(), "speed-ratio axis must start at 0 and end at or below 1".into()));
+                return Err((
+                    name.into(),
+                    "speed-ratio axis must start at 0 and end at or below 1".into(),
+                ));
             }
         }
         Ok(())
@@ -117,7 +123,13 @@ mod tests {
         let (mi, mt) = tc.torques_nm(80.0, 100.0);
         assert!(mi < 0.0 && mt == mi);
         // the converter always dissipates: M_Imp ω_Imp − M_Turb ω_Turb ≥ 0
-        for &(wi, wt) in &[(150.0, 0.0), (150.0, 60.0), (150.0, 140.0), (80.0, 100.0), (10.0, 200.0)] {
+        for &(wi, wt) in &[
+            (150.0, 0.0),
+            (150.0, 60.0),
+            (150.0, 140.0),
+            (80.0, 100.0),
+            (10.0, 200.0),
+        ] {
             let (mi, mt) = tc.torques_nm(wi, wt);
             assert!(mi * wi - mt * wt >= -1e-9, "{wi} {wt}");
         }

@@ -90,7 +90,11 @@ impl VehicleConfig {
     /// Aerodynamic drag `½ c_D A ρ v²`, N.
     #[inline]
     pub fn drag_n(&self, speed_mps: f64) -> f64 {
-        0.5 * self.drag_coefficient * self.frontal_area_m2 * self.air_density_kgpm3 * speed_mps * speed_mps
+        0.5 * self.drag_coefficient
+            * self.frontal_area_m2
+            * self.air_density_kgpm3
+            * speed_mps
+            * speed_mps
     }
 
     /// Grade force `m g sin α`, N (positive uphill).
@@ -102,7 +106,9 @@ impl VehicleConfig {
     /// Driving resistance of eq. (1) without the inertia term, N (moving).
     #[inline]
     pub fn resistance_n(&self, speed_mps: f64, grade_rad: f64) -> f64 {
-        self.rolling_resistance_n(grade_rad) + self.drag_n(speed_mps) + self.grade_force_n(grade_rad)
+        self.rolling_resistance_n(grade_rad)
+            + self.drag_n(speed_mps)
+            + self.grade_force_n(grade_rad)
     }
 
     /// Checks every field: finite, positive where physical, efficiency in (0, 1].
@@ -114,7 +120,10 @@ impl VehicleConfig {
             ("wheel_radius_m", self.wheel_radius_m),
             ("differential_ratio", self.differential_ratio),
             ("max_tractive_force_n", self.max_tractive_force_n),
-            ("max_friction_brake_force_n", self.max_friction_brake_force_n),
+            (
+                "max_friction_brake_force_n",
+                self.max_friction_brake_force_n,
+            ),
             ("max_speed_mps", self.max_speed_mps),
         ];
         for (k, v) in pos {
@@ -134,7 +143,10 @@ impl VehicleConfig {
         }
         let e = self.differential_efficiency;
         if !e.is_finite() || e <= 0.0 || e > 1.0 {
-            return Err(("differential_efficiency".into(), format!("must be in (0, 1] (got {e})")));
+            return Err((
+                "differential_efficiency".into(),
+                format!("must be in (0, 1] (got {e})"),
+            ));
         }
         Ok(())
     }

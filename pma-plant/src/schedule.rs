@@ -1,0 +1,405 @@
+//! Timetable and drive profile (§2.2, DESIGN §6).
+//!
+//! * **Capability**: a fast kinematic model of the train for planning: wheel
+//!   force `min(F_adh, η P / v)` with `P` the engines' full-load power at rated
+//!   speed minus PTO and aux generator, plus the MGs' continuous power (limited
+//!   by the battery current at nominal voltage minus the auxiliaries), times a
+//!   planning margin of 0.9 (so that the real train, with converter and gear
+//!   shifts, can follow); resistances of eq. (1); mass `m(1 + θ) · 1.03` (3 %
+//!   for the engine/MG shafts reflected in the lower gears).
+//! * **Timetable**: one per track for every strategy. A stop's `run_time_s`
+//!   if given, otherwise the conventional train's technical minimum (full
+//!   acceleration, line speed, −1 m/s² comfort braking) × (1 + supplement).
+//! * **Drive profile**: per sequence the lowest cruise speed that keeps the
+//!   scheduled running time, found by bisection (40 halvings of the speed
+//!   interval) on the kinematic profile: full acceleration, cruise, braking
+//!   either at the comfort limit (conventional) or at the constant maximum MG
+//!   brake power (hybrid, capped at the comfort limit at low speed). The
+//!   profile is computed on a 2 m grid of positions, forward pass (traction
+//!   limit) and backward pass (braking), and keeps [`LIMIT_MARGIN_MPS`] below
+//!   every speed limit.
+
+use crate::config::TrainConfig;
+use crate::track::Track;
+use crate::vehicle::{VehicleConfig, GRAVITY_MPS2};
+
+/// The profile stays this far below each speed limit, m/s.
+pub const LIMIT_MARGIN_MPS: f64 = 0.15;
+/// Grid spacing of the profile, m.
+pub const PROFILE_DX_M: f64 = 2.0;
+/// Planning margin on the drive power.
+pub const PLANNING_POWER_FRACTION: f64 = 0.9;
+/// Comfort deceleration limit, m/s² (§2.2).
+pub const COMFORT_DECEL_MPS2: f64 = 1.0;
+/// Least deceleration the planner assumes while braking, m/s².
+const MIN_PLANNED_DECEL_MPS2: f64 = 0.05;
+
+/// How the drive strategy brakes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BrakingStyle {
+    /// Conventional train: constant deceleration (1.0 m/s²).
+    Comfort {
+        /// Deceleration, m/s², `> 0`.
+        decel_mps2: f64,
+    },
+    /// Hybrid: constant brake power at the gearbox inputs (the MGs' total
+    /// maximum generator power), capped at the comfort deceleration.
+    ConstantPower {
+        /// Brake power at the gearbox inputs, W, `> 0`.
+        power_w: f64,
+    },
+}
+
+impl BrakingStyle {
+    /// The conventional style, −1 m/s².
+    pub fn comfort() -> Self {
+        BrakingStyle::Comfort {
+            decel_mps2: COMFORT_DECEL_MPS2,
+        }
+    }
+
+    /// The hybrid style for a configuration: the MGs' total continuous
+    /// generator power (the comfort style if it has no MG).
+    pub fn for_train(cfg: &TrainConfig) -> Self {
+        let p: f64 = cfg
+            .units
+            .iter()
+            .filter_map(|u| u.motor_generator.as_ref().map(|m| m.rated_power_w))
+            .sum();
+        if p > 0.0 {
+            BrakingStyle::ConstantPower { power_w: p }
+        } else {
+            Self::comfort()
+        }
+    }
+}
+
+/// Planning model of the train's traction (module doc).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Capability {
+    /// Vehicle parameters.
+    pub vehicle: VehicleConfig,
+    /// Planning mass, kg.
+    pub mass_kg: f64,
+    /// Wheel power available for traction, W.
+    pub wheel_power_w: f64,
+    /// Adhesion limit, N.
+    pub max_force_n: f64,
+    /// Driveline efficiency (gearbox × differential).
+    pub driveline_efficiency: f64,
+}
+
+impl Capability {
+    /// From a configuration, with the MGs at `mg_power_fraction` of their
+    /// continuous rating (0 for the conventional train).
+    pub fn from_config(cfg: &TrainConfig, mg_power_fraction: f64) -> Self {
+        let mut p_in = 0.0;
+        let nbat_users = |b: usize| {
+            cfg.units
+                .iter()
+                .filter(|u| u.battery == Some(b))
+                .count()
+                .max(1) as f64
+        };
+        let aux_per_battery = if cfg.batteries.is_empty() {
+            0.0
+        } else {
+            cfg.auxiliaries.electric_power_w / cfg.batteries.len() as f64
+        };
+        let gens = cfg.units.iter().filter(|u| u.aux_generator).count().max(1) as f64;
+        let mut eta = 1.0;
+        for u in &cfg.units {
+            eta = u.gearbox.efficiency * cfg.vehicle.differential_efficiency;
+            if let Some(e) = &u.engine {
+                let w = e.rated_speed_radps;
+                let mut p = e.full_load_power_w(w) - u.pto.power_w(w);
+                if u.aux_generator {
+                    p -= cfg.auxiliaries.electric_power_w
+                        / gens
+                        / cfg.auxiliaries.generator_efficiency;
+                }
+                p_in += p.max(0.0);
+            }
+            if let (Some(m), Some(b)) = (&u.motor_generator, u.battery) {
+                let bat = &cfg.batteries[b];
+                let u_nom = bat.ocv_v(0.5);
+                let p_bat = (bat.max_discharge_current_a * u_nom - aux_per_battery).max(0.0)
+                    / nbat_users(b)
+                    * 0.94;
+                p_in += (m.rated_power_w * mg_power_fraction).min(p_bat);
+            }
+        }
+        Capability {
+            vehicle: cfg.vehicle.clone(),
+            mass_kg: cfg.vehicle.equivalent_mass_kg() * 1.03,
+            wheel_power_w: p_in * eta * PLANNING_POWER_FRACTION,
+            max_force_n: cfg.vehicle.max_tractive_force_n,
+            driveline_efficiency: eta,
+        }
+    }
+
+    /// Largest wheel force at a speed, N.
+    #[inline]
+    pub fn max_force_n(&self, speed_mps: f64) -> f64 {
+        if speed_mps <= 0.0 {
+            self.max_force_n
+        } else {
+            self.max_force_n.min(self.wheel_power_w / speed_mps)
+        }
+    }
+
+    /// Largest acceleration at a speed on a grade, m/s² (may be negative).
+    #[inline]
+    pub fn max_accel_mps2(&self, speed_mps: f64, grade_rad: f64) -> f64 {
+        (self.max_force_n(speed_mps) - self.vehicle.resistance_n(speed_mps, grade_rad))
+            / self.mass_kg
+    }
+
+    /// Planned deceleration magnitude at a speed on a grade, m/s².
+    #[inline]
+    pub fn decel_mps2(&self, style: BrakingStyle, speed_mps: f64, grade_rad: f64) -> f64 {
+        match style {
+            BrakingStyle::Comfort { decel_mps2 } => decel_mps2,
+            BrakingStyle::ConstantPower { power_w } => {
+                let v = speed_mps.max(0.1);
+                let f = power_w / (self.driveline_efficiency * v)
+                    + self.vehicle.resistance_n(v, grade_rad);
+                (f / self.mass_kg).clamp(MIN_PLANNED_DECEL_MPS2, COMFORT_DECEL_MPS2)
+            }
+        }
+    }
+
+    /// Driving resistance, N.
+    #[inline]
+    pub fn resistance_n(&self, speed_mps: f64, grade_rad: f64) -> f64 {
+        self.vehicle.resistance_n(speed_mps, grade_rad)
+    }
+}
+
+/// One sequence: from one stop to the next.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sequence {
+    /// Index of the departure stop.
+    pub from_stop: usize,
+    /// Departure position, m.
+    pub start_m: f64,
+    /// Arrival position, m.
+    pub end_m: f64,
+    /// Dwell at the departure stop before this sequence, s.
+    pub dwell_before_s: f64,
+    /// Conventional technical minimum running time, s.
+    pub technical_minimum_s: f64,
+    /// Scheduled running time, s.
+    pub run_time_s: f64,
+}
+
+/// The timetable of a track (one for every strategy).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Timetable {
+    /// Sequences in journey order.
+    pub sequences: Vec<Sequence>,
+}
+
+impl Timetable {
+    /// The timetable of `track`, with technical minimum running times of the
+    /// conventional train described by `conventional` (see the module doc).
+    pub fn new(track: &Track, conventional: &Capability) -> Timetable {
+        let mut seqs = Vec::new();
+        let mut buf = ProfileBuf::default();
+        for k in 0..track.stops.len() - 1 {
+            let (a, b) = (&track.stops[k], &track.stops[k + 1]);
+            buf.prepare(track, a.position_m, b.position_m);
+            let vmax = buf.max_ceiling();
+            let tmin = buf.run(conventional, BrakingStyle::comfort(), vmax);
+            let rt = b
+                .run_time_s
+                .unwrap_or(tmin * (1.0 + track.running_time_supplement));
+            seqs.push(Sequence {
+                from_stop: k,
+                start_m: a.position_m,
+                end_m: b.position_m,
+                dwell_before_s: a.dwell_s,
+                technical_minimum_s: tmin,
+                run_time_s: rt,
+            });
+        }
+        Timetable { sequences: seqs }
+    }
+
+    /// The timetable for a track from the conventional reference train
+    /// (`vt642-diesel`'s capability; the `cfg` given is only used if it is a
+    /// diesel itself, otherwise its engines alone define the conventional train).
+    pub fn for_track(track: &Track, cfg: &TrainConfig) -> Timetable {
+        Timetable::new(track, &Capability::from_config(cfg, 0.0))
+    }
+
+    /// Total scheduled running time, s (without dwells).
+    pub fn running_time_s(&self) -> f64 {
+        self.sequences.iter().map(|s| s.run_time_s).sum()
+    }
+
+    /// Total scheduled journey time: running times plus the dwells between
+    /// departure and final arrival, s.
+    pub fn journey_time_s(&self) -> f64 {
+        self.sequences
+            .iter()
+            .map(|s| s.run_time_s + s.dwell_before_s)
+            .sum()
+    }
+}
+
+/// Working buffers of the profile computation (reused over the bisection).
+#[derive(Clone, Debug, Default)]
+struct ProfileBuf {
+    start_m: f64,
+    dx: f64,
+    grade: Vec<f64>,
+    limit: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl ProfileBuf {
+    fn prepare(&mut self, track: &Track, start_m: f64, end_m: f64) {
+        let len = end_m - start_m;
+        let n = ((len / PROFILE_DX_M).ceil() as usize).max(2);
+        self.dx = len / n as f64;
+        self.start_m = start_m;
+        self.grade.clear();
+        self.limit.clear();
+        for k in 0..=n {
+            let x = start_m + k as f64 * self.dx;
+            self.grade.push(track.grade_rad(x));
+            let l = track
+                .speed_limit_mps(x - self.dx)
+                .min(track.speed_limit_mps(x))
+                .min(track.speed_limit_mps(x + self.dx));
+            self.limit.push((l - LIMIT_MARGIN_MPS).max(0.1));
+        }
+        self.v.resize(n + 1, 0.0);
+    }
+
+    fn max_ceiling(&self) -> f64 {
+        self.limit.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Computes the profile for a cruise speed into `self.v`, returns its running time, s.
+    fn run(&mut self, cap: &Capability, style: BrakingStyle, cruise: f64) -> f64 {
+        let n = self.v.len() - 1;
+        let dx = self.dx;
+        self.v[0] = 0.0;
+        for k in 0..n {
+            let vk = self.v[k];
+            let a = cap.max_accel_mps2(vk, self.grade[k]);
+            let cap_v = cruise.min(self.limit[k + 1]);
+            let v2 = (vk * vk + 2.0 * a * dx).max(0.0);
+            self.v[k + 1] = v2.sqrt().min(cap_v);
+        }
+        self.v[n] = 0.0;
+        for k in (0..n).rev() {
+            let vn = self.v[k + 1];
+            let b = cap.decel_mps2(style, vn, self.grade[k + 1]);
+            let vb = (vn * vn + 2.0 * b * dx).sqrt();
+            if vb < self.v[k] {
+                self.v[k] = vb;
+            }
+        }
+        let mut t = 0.0;
+        for k in 0..n {
+            let vm = 0.5 * (self.v[k] + self.v[k + 1]);
+            t += dx / vm.max(1e-3);
+        }
+        t
+    }
+}
+
+/// Target speed over position for every sequence, with the cruise speeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveProfile {
+    /// Per sequence.
+    pub sequences: Vec<SequenceProfile>,
+}
+
+/// The profile of one sequence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SequenceProfile {
+    /// Departure position, m.
+    pub start_m: f64,
+    /// Arrival position, m.
+    pub end_m: f64,
+    /// Grid spacing, m.
+    pub dx_m: f64,
+    /// Target speed at `start_m + k dx_m`, m/s.
+    pub speed_mps: Vec<f64>,
+    /// Cruise speed chosen, m/s.
+    pub cruise_mps: f64,
+    /// Running time of the profile, s.
+    pub planned_time_s: f64,
+    /// Scheduled running time, s.
+    pub scheduled_time_s: f64,
+    /// False when even the fastest profile misses the schedule (then the
+    /// fastest is used).
+    pub feasible: bool,
+}
+
+impl SequenceProfile {
+    /// Target speed and its slope dv/dx at a position (linear on the grid).
+    #[inline]
+    pub fn target_at(&self, position_m: f64) -> (f64, f64) {
+        let n = self.speed_mps.len() - 1;
+        let s = ((position_m - self.start_m) / self.dx_m).max(0.0);
+        let k = (s as usize).min(n - 1);
+        let w = (s - k as f64).clamp(0.0, 1.0);
+        let (v0, v1) = (self.speed_mps[k], self.speed_mps[k + 1]);
+        (v0 + (v1 - v0) * w, (v1 - v0) / self.dx_m)
+    }
+}
+
+impl DriveProfile {
+    /// The profile for `track` and `timetable` with the planning model `cap`
+    /// of the train that drives it and its braking style (module doc).
+    pub fn new(
+        track: &Track,
+        timetable: &Timetable,
+        cap: &Capability,
+        style: BrakingStyle,
+    ) -> DriveProfile {
+        let mut buf = ProfileBuf::default();
+        let mut out = Vec::with_capacity(timetable.sequences.len());
+        for s in &timetable.sequences {
+            buf.prepare(track, s.start_m, s.end_m);
+            let vmax = buf.max_ceiling();
+            let t_fast = buf.run(cap, style, vmax);
+            let (cruise, feasible) = if t_fast > s.run_time_s {
+                (vmax, false)
+            } else {
+                let (mut lo, mut hi) = (0.5_f64.min(vmax), vmax);
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    if buf.run(cap, style, mid) > s.run_time_s {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                (hi, true)
+            };
+            let t = buf.run(cap, style, cruise);
+            out.push(SequenceProfile {
+                start_m: s.start_m,
+                end_m: s.end_m,
+                dx_m: buf.dx,
+                speed_mps: buf.v.clone(),
+                cruise_mps: cruise,
+                planned_time_s: t,
+                scheduled_time_s: s.run_time_s,
+                feasible,
+            });
+        }
+        DriveProfile { sequences: out }
+    }
+}
+
+/// `m g`, N, of a vehicle (helper for holding forces).
+pub fn weight_n(vehicle: &VehicleConfig) -> f64 {
+    vehicle.mass_kg * GRAVITY_MPS2
+}
