@@ -201,7 +201,8 @@ fn aggregate(
     bat_ok: &[bool; MAX_UNITS],
     flags: &mut FaultFlags,
 ) -> Aggregate {
-    let n = p.units;
+    // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
+    let n = if p.units < MAX_UNITS { p.units } else { MAX_UNITS };
     let shared = p.topology.shared_battery();
     let individual = p.topology == Topology::Individual;
     let mut shares = [UnitShare::default(); MAX_UNITS];
@@ -409,8 +410,9 @@ fn aggregate(
 }
 
 fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Outputs {
-    let n = p.units;
-    let nb = p.batteries;
+    // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
+    let n = if p.units < MAX_UNITS { p.units } else { MAX_UNITS };
+    let nb = if p.batteries < MAX_UNITS { p.batteries } else { MAX_UNITS };
     let ts = p.ts_s;
     let n_ser = p.battery_cells_series as f32;
 

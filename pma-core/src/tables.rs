@@ -136,6 +136,17 @@ pub const CELL_R_CHARGE_OHM: Uniform1<11> = Uniform1 {
     ],
 };
 
+/// Torque-converter speed-ratio axis (turbine/impeller speed), - (ADVISOR
+/// TX_ZF5HP590AT, Allison TC-419 data). Not used by the controller (the
+/// plant models the converter); kept with the other public maps.
+pub const TC_SPEED_RATIO: [f32; 7] = [0.0, 0.1, 0.3, 0.55, 0.85, 0.9, 1.0];
+
+/// Torque-converter torque ratio i_HTC over [`TC_SPEED_RATIO`], -.
+pub const TC_TORQUE_RATIO: [f32; 7] = [2.02, 1.88, 1.60, 1.32, 1.04, 1.0, 1.0];
+
+/// Torque-converter capacity factor at stall K_HTC, rad/s/√(N·m).
+pub const TC_STALL_CAPACITY_FACTOR: f32 = 5.76;
+
 /// Cell OCV at `soc` (fraction), V, clamped to the table.
 pub fn cell_ocv_v(soc: f32) -> f32 {
     CELL_OCV_V.eval(soc)
@@ -205,6 +216,17 @@ mod tests {
         for row in MG_LOSS_W.z.iter() {
             assert!(strictly_increasing(row));
         }
+    }
+
+    #[test]
+    fn torque_converter_table_is_valid() {
+        assert!(strictly_increasing(&TC_SPEED_RATIO));
+        // torque ratio falls to 1 (coupling point) and never below
+        assert!(TC_TORQUE_RATIO.windows(2).all(|w| w[1] <= w[0]));
+        assert!(TC_TORQUE_RATIO.iter().all(|&r| r >= 1.0));
+        // half-way 0.3..0.55: (1.60 + 1.32)/2 = 1.46
+        let r = crate::interp::interp1(&TC_SPEED_RATIO, &TC_TORQUE_RATIO, 0.425);
+        assert!((r - 1.46).abs() < 1e-5);
     }
 
     #[test]

@@ -293,3 +293,33 @@ fn size_of_pma() {
         "state does not grow with K"
     );
 }
+
+/// η_chrg^op of eq. (19) (`Params::halt_charge_efficiency`) is consistent
+/// with the controller's own maps at the halt charging point: engines at
+/// idle (600 rpm, the governor speed at halt), MGs at the same speed,
+/// `halt_charge_power_w` into two batteries at SOC 0.55 on top of the 30 kW
+/// auxiliaries. By hand (per unit, 62.83 rad/s): normal halt Pe = −15 kW →
+/// T ≈ 263 N·m, loss ≈ 2.3 kW, P ≈ −17.3 kW; charging Pe = −65 kW → T ≈ 1230
+/// N·m, loss ≈ 15 kW, P ≈ −80 kW; Δfuel = 2.34 × 2 × 62.7 kW ≈ 293 kW for
+/// ≈ 98.8 kW stored: η ≈ 0.34.
+#[test]
+fn halt_charge_efficiency_matches_the_maps() {
+    use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
+    let p = params();
+    let w = p.engine_idle_speed_radps;
+    let mg = MgGroup::new(w, 2);
+    let e = EngineAtSpeed::new(w);
+    let b = BatteryAtSoc::new(0.55, 181.0, p.battery_resistance_scale, 2.0);
+    let aux = 30e3;
+    let p0 = mg.mechanical_power_w(-aux);
+    let p1 = mg.mechanical_power_w(-aux - p.halt_charge_power_w);
+    let fuel = e.slope * (p0 - p1); // both engines, offsets cancel
+    let stored = -b.internal_power_w(-p.halt_charge_power_w);
+    let eta = stored / fuel;
+    assert!(eta > 0.30 && eta < 0.38, "{eta}");
+    assert!(
+        (p.halt_charge_efficiency - eta).abs() < 0.01,
+        "param {} vs maps {eta}",
+        p.halt_charge_efficiency
+    );
+}
