@@ -8,7 +8,12 @@
 //! `k_v` = 1 /s and the eq. (1) resistance `R`. Guards: above the limit minus
 //! 0.05 m/s the request is capped at `R − 0.3 m` (a gentle brake); near the
 //! stop the target never drops below a 0.3 m/s creep until 0.5 m before the
-//! stop, then the driver brakes to a halt at 1 m/s². After the halt it dwells
+//! stop, then the driver brakes to a halt at 1 m/s². Delay recovery: when
+//! the train is behind the profile's planned time `t*(x)` by `δ`, the target
+//! is raised by the factor `1 + min(1.2 δ / T_rem, 0.1)` (`T_rem` the planned
+//! remaining time, at least 30 s), but never above the braking envelope of the
+//! profile nor the speed limit minus the profile margin, so braking stays at
+//! the planned deceleration and no limit is exceeded. After the halt it dwells
 //! for the stop's dwell time (requesting a holding brake), then departs on the
 //! next sequence. The wheel-force request goes to
 //! `Train::gearbox_input_power_for_wheel_force` (the traction request of the
@@ -24,6 +29,12 @@ pub const CREEP_MPS: f64 = 0.3;
 pub const STOP_WINDOW_M: f64 = 0.5;
 /// Speed-tracking gain k_v, 1/s.
 pub const SPEED_GAIN_PER_S: f64 = 1.0;
+/// Delay-recovery gain: fraction of the delay recovered over the remaining planned time.
+pub const DELAY_GAIN: f64 = 1.2;
+/// Largest delay-recovery speed-up of the target, fraction.
+pub const MAX_DELAY_SPEEDUP: f64 = 0.1;
+/// Shortest horizon over which a delay is recovered, s.
+pub const DELAY_HORIZON_MIN_S: f64 = 30.0;
 /// Holding-brake force at stops, N.
 pub const HOLDING_BRAKE_N: f64 = 30_000.0;
 
@@ -192,6 +203,15 @@ impl Driver {
             return out;
         }
         let (mut vt, slope) = sp.target_at(position_m);
+        // delay recovery: behind the planned time, raise the target up to the
+        // braking envelope (never above it, never above the limit margin)
+        let (envelope, t_plan) = sp.envelope_and_time_at(position_m);
+        let delay = (self.time_s - self.seq_start_s) - t_plan;
+        if delay > 0.0 {
+            let remaining = (sp.scheduled_time_s - t_plan).max(DELAY_HORIZON_MIN_S);
+            let scale = 1.0 + (DELAY_GAIN * delay / remaining).min(MAX_DELAY_SPEEDUP);
+            vt = (vt * scale).min(envelope).min(limit - crate::schedule::LIMIT_MARGIN_MPS).max(vt.min(envelope));
+        }
         vt = vt.max(CREEP_MPS);
         let a_ff = if vt > CREEP_MPS { vt * slope } else { 0.0 };
         let mut f = m * (a_ff + SPEED_GAIN_PER_S * (vt - speed_mps)) + r;

@@ -17,6 +17,7 @@ pub mod engine;
 pub mod gearbox;
 pub mod motor_generator;
 pub mod power_unit;
+pub mod reference_drive;
 pub mod schedule;
 pub mod table;
 pub mod torque_converter;

@@ -256,6 +256,7 @@ struct ProfileBuf {
     grade: Vec<f64>,
     limit: Vec<f64>,
     v: Vec<f64>,
+    vb: Vec<f64>,
 }
 
 impl ProfileBuf {
@@ -276,6 +277,7 @@ impl ProfileBuf {
             self.limit.push((l - LIMIT_MARGIN_MPS).max(0.1));
         }
         self.v.resize(n + 1, 0.0);
+        self.vb.resize(n + 1, 0.0);
     }
 
     fn max_ceiling(&self) -> f64 {
@@ -295,12 +297,13 @@ impl ProfileBuf {
             self.v[k + 1] = v2.sqrt().min(cap_v);
         }
         self.v[n] = 0.0;
+        self.vb[n] = 0.0;
         for k in (0..n).rev() {
-            let vn = self.v[k + 1];
+            let vn = self.vb[k + 1];
             let b = cap.decel_mps2(style, vn, self.grade[k + 1]);
-            let vb = (vn * vn + 2.0 * b * dx).sqrt();
-            if vb < self.v[k] {
-                self.v[k] = vb;
+            self.vb[k] = (vn * vn + 2.0 * b * dx).sqrt().min(self.limit[k]);
+            if self.vb[k] < self.v[k] {
+                self.v[k] = self.vb[k];
             }
         }
         let mut t = 0.0;
@@ -330,6 +333,11 @@ pub struct SequenceProfile {
     pub dx_m: f64,
     /// Target speed at `start_m + k dx_m`, m/s.
     pub speed_mps: Vec<f64>,
+    /// Braking envelope alone (backward pass from the stop and the limits) at
+    /// the grid points, m/s: the target may be raised up to it, never above.
+    pub brake_curve_mps: Vec<f64>,
+    /// Planned time since departure at the grid points, s.
+    pub time_s: Vec<f64>,
     /// Cruise speed chosen, m/s.
     pub cruise_mps: f64,
     /// Running time of the profile, s.
@@ -351,6 +359,18 @@ impl SequenceProfile {
         let w = (s - k as f64).clamp(0.0, 1.0);
         let (v0, v1) = (self.speed_mps[k], self.speed_mps[k + 1]);
         (v0 + (v1 - v0) * w, (v1 - v0) / self.dx_m)
+    }
+
+    /// Braking envelope and planned time since departure at a position.
+    #[inline]
+    pub fn envelope_and_time_at(&self, position_m: f64) -> (f64, f64) {
+        let n = self.speed_mps.len() - 1;
+        let s = ((position_m - self.start_m) / self.dx_m).max(0.0);
+        let k = (s as usize).min(n - 1);
+        let w = (s - k as f64).clamp(0.0, 1.0);
+        let b = self.brake_curve_mps[k] + (self.brake_curve_mps[k + 1] - self.brake_curve_mps[k]) * w;
+        let t = self.time_s[k] + (self.time_s[k + 1] - self.time_s[k]) * w;
+        (b, t)
     }
 }
 
@@ -384,11 +404,20 @@ impl DriveProfile {
                 (hi, true)
             };
             let t = buf.run(cap, style, cruise);
+            let mut time = Vec::with_capacity(buf.v.len());
+            let mut acc = 0.0;
+            time.push(0.0);
+            for k in 0..buf.v.len() - 1 {
+                acc += buf.dx / (0.5 * (buf.v[k] + buf.v[k + 1])).max(1e-3);
+                time.push(acc);
+            }
             out.push(SequenceProfile {
                 start_m: s.start_m,
                 end_m: s.end_m,
                 dx_m: buf.dx,
                 speed_mps: buf.v.clone(),
+                brake_curve_mps: buf.vb.clone(),
+                time_s: time,
                 cruise_mps: cruise,
                 planned_time_s: t,
                 scheduled_time_s: s.run_time_s,

@@ -295,6 +295,45 @@ impl Train {
         }
     }
 
+    /// Initial condition: sets the vehicle speed (m/s, `>= 0`, finite; other
+    /// values are ignored) with every locked shaft following it, and restarts
+    /// the kinetic-energy reference of the ledger. For tests and for starting a
+    /// run at speed; not a control input.
+    pub fn set_speed_mps(&mut self, speed_mps: f64) {
+        if !(speed_mps.is_finite() && speed_mps >= 0.0) {
+            return;
+        }
+        self.speed = speed_mps;
+        let r = self.cfg.vehicle.wheel_radius_m;
+        for k in 0..self.units.len() {
+            if let Some(ratio) = self.total_ratio(k, self.units[k].gear) {
+                if self.units[k].gear >= 2 {
+                    self.units[k].shaft_speed_radps = speed_mps * ratio / r;
+                    if self.units[k].clutch_closed {
+                        self.units[k].engine_speed_radps = self.units[k].shaft_speed_radps;
+                    }
+                }
+            }
+        }
+        self.ke0 = self.kinetic_energy_j() - self.ledger.kinetic_j;
+        self.update_measurements();
+    }
+
+    /// Initial condition: every healthy engine running at idle with the
+    /// clutch open (as after the start before departure), without the start
+    /// time. The shafts' kinetic energy enters the ledger's reference.
+    pub fn set_engines_running(&mut self) {
+        for u in self.units.iter_mut() {
+            if let (Some(e), false) = (&u.cfg.engine, u.engine_fault) {
+                u.engine_state = EngineState::Running;
+                u.engine_speed_radps = e.idle_speed_radps;
+                u.clutch_closed = false;
+            }
+        }
+        self.ke0 = self.kinetic_energy_j() - self.ledger.kinetic_j;
+        self.update_measurements();
+    }
+
     /// Total kinetic energy: vehicle (with its rotating-mass factor) plus all
     /// shafts, J.
     pub fn kinetic_energy_j(&self) -> f64 {
