@@ -149,6 +149,18 @@ impl<B: Board> Link<B> {
                     step_count,
                 });
             }
+            HostMsg::Configure { seq, params } => {
+                let accepted = match params.validate() {
+                    Ok(valid) => {
+                        self.pma = Pma::new(valid);
+                        self.last_outputs = Outputs::default();
+                        true
+                    }
+                    Err(_) => false,
+                };
+                defmt::info!("configure: accepted = {}", accepted);
+                self.send(&TargetMsg::Configured { seq, accepted });
+            }
             HostMsg::Calibrate { seq, iterations } => {
                 let count = self.calibrate(iterations);
                 self.send(&TargetMsg::Calibration {
@@ -222,6 +234,7 @@ impl<B: Board> Link<B> {
         loop {
             self.tick();
             if !matches!(self.board.serial().read_ready(), Ok(true)) {
+                B::idle();
                 continue;
             }
             let n = match self.board.serial().read(&mut buf) {

@@ -48,6 +48,12 @@ pub trait Board {
     /// Only call it when the owner of the first handle will never run again.
     unsafe fn steal_serial() -> Self::Serial;
 
+    /// Called between polls of an idle link. Under QEMU, polling a device
+    /// register in a tight loop starves QEMU's I/O thread (every MMIO access
+    /// takes its big lock), so the mps2 board spins on registers only for a
+    /// while; real boards return at once.
+    fn idle() {}
+
     /// Ticks elapsed from `start` to `end`, taking one wrap into account.
     fn elapsed(start: u32, end: u32) -> u32 {
         end.wrapping_sub(start) & Self::COUNTER_MASK

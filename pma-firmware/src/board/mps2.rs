@@ -36,6 +36,9 @@ const CTRL_RX_EN: u32 = 1 << 1;
 /// 115 200 Bd at 25 MHz (QEMU does not pace the UART; real FPGA boards would).
 const BAUD_DIVISOR: u32 = CORE_HZ / 115_200;
 
+/// Iterations of the idle spin between UART polls (2 instructions each).
+const IDLE_SPIN: u32 = 5000;
+
 /// The CMSDK APB UART, polled.
 pub struct CmsdkUart {
     base: usize,
@@ -137,6 +140,21 @@ impl Board for Mps2 {
     };
     const TICK_HZ: u32 = CORE_HZ;
     const COUNTER_MASK: u32 = 0x00FF_FFFF;
+
+    #[inline(always)]
+    fn idle() {
+        // 2 · IDLE_SPIN instructions of virtual time without touching a device.
+        // SAFETY: register-only loop.
+        unsafe {
+            core::arch::asm!(
+                "3:",
+                "subs {0}, {0}, #1",
+                "bne 3b",
+                inout(reg) IDLE_SPIN => _,
+                options(nomem, nostack),
+            );
+        }
+    }
 
     fn serial(&mut self) -> &mut CmsdkUart {
         &mut self.uart

@@ -1,0 +1,1197 @@
+//! Processor-in-the-loop (DESIGN §8): the firmware, running in QEMU's
+//! `mps2-an386` (Cortex-M4F), is the controller of the closed loop; every one
+//! of its outputs is compared with the host build of the core fed the same
+//! inputs.
+//!
+//! * [`Target`]: starts QEMU with the firmware ELF (`-icount shift=0`, UART0 on
+//!   a loopback TCP socket that this process listens on), and speaks the
+//!   frames of [`pma_core::wire`].
+//! * [`PilController`]: a [`CoreController`] that steps the firmware over the
+//!   link and the host core side by side, counting mismatches (bit-exact
+//!   comparison of the whole [`Outputs`]) and the largest difference.
+//! * [`adversarial_inputs`]: every drive event and mode, every limit at its
+//!   edge, non-finite inputs, random bit patterns, for the WCET.
+//! * [`cli`]: `pma-host-sim pil [--track T] [--json FILE] [--firmware ELF]
+//!   [--vehicle V] [--adversarial] [--no-journey] [--qemu PATH]`. It builds
+//!   nothing (`cargo xtask pil` builds the firmware first).
+//!
+//! The firmware ELF is `--firmware`, else `$PMA_FIRMWARE_ELF`, else
+//! [`default_firmware_elf`]; QEMU is `--qemu`, else `$PMA_QEMU`, else
+//! `qemu-system-arm` on `PATH`.
+
+use crate::controller::CoreController;
+use anyhow::{anyhow, bail, Context, Result};
+use pma_core::params::{Params, ValidParams};
+use pma_core::signals::{
+    BatteryInputs, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitInputs, MAX_UNITS,
+};
+use pma_core::wire::{
+    encode, link_safe_outputs, FrameDecoder, HostMsg, LinkCounters, LinkError, StepCounter,
+    TargetMsg, MAX_FRAME_LEN, PROTOCOL_VERSION,
+};
+use serde::Serialize;
+use std::collections::{BTreeMap, VecDeque};
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Environment variable naming the firmware ELF.
+pub const FIRMWARE_ENV: &str = "PMA_FIRMWARE_ELF";
+/// Environment variable naming the QEMU binary.
+pub const QEMU_ENV: &str = "PMA_QEMU";
+/// Environment variable with extra QEMU arguments (e.g. `-d int -D qemu.log`
+/// to debug the firmware), split at whitespace.
+pub const QEMU_EXTRA_ARGS_ENV: &str = "PMA_QEMU_ARGS";
+/// QEMU binary used when neither `--qemu` nor [`QEMU_ENV`] is given.
+pub const DEFAULT_QEMU: &str = "qemu-system-arm";
+/// Wall-clock time the host waits for QEMU to connect or for one reply, s.
+/// A hang guard only; nothing is asserted on wall-clock time.
+pub const REPLY_WAIT_S: u64 = 20;
+
+/// The release firmware ELF as `cargo xtask firmware` builds it.
+pub fn default_firmware_elf() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("pma-firmware/target/thumbv7em-none-eabihf/release/pma-firmware")
+}
+
+/// The firmware ELF to use: `explicit`, else [`FIRMWARE_ENV`], else the default.
+pub fn firmware_elf(explicit: Option<&Path>) -> PathBuf {
+    explicit
+        .map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(FIRMWARE_ENV).map(PathBuf::from))
+        .unwrap_or_else(default_firmware_elf)
+}
+
+/// The QEMU binary to use: `explicit`, else [`QEMU_ENV`], else [`DEFAULT_QEMU`].
+pub fn qemu_binary(explicit: Option<&Path>) -> PathBuf {
+    explicit
+        .map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(QEMU_ENV).map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_QEMU))
+}
+
+/// True when `qemu` can be started (`qemu --version` succeeds).
+pub fn qemu_available(qemu: &Path) -> bool {
+    Command::new(qemu)
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+}
+
+/// What the firmware said in its hello frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hello {
+    /// Candidate splits `K` of the firmware's core.
+    pub candidates: u16,
+    /// What the step counter counts.
+    pub counter: StepCounter,
+    /// Link timeout of the firmware, ms (virtual time).
+    pub link_timeout_ms: u32,
+}
+
+/// Firmware statistics ([`TargetMsg::Stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct FirmwareStats {
+    /// The firmware receiver's counters.
+    pub counters: LinkCountersJson,
+    /// Steps run since boot.
+    pub steps: u32,
+    /// Largest step count since boot (instructions under QEMU).
+    pub step_count_max: u32,
+    /// Stack high-water mark, bytes.
+    pub stack_high_water_bytes: u32,
+    /// Painted stack region, bytes (a high-water mark equal to it means "at least").
+    pub stack_painted_bytes: u32,
+}
+
+/// [`LinkCounters`] as JSON.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct LinkCountersJson {
+    /// Frames accepted.
+    pub accepted: u32,
+    /// Rejected: COBS.
+    pub cobs: u32,
+    /// Rejected: truncated.
+    pub truncated: u32,
+    /// Rejected: CRC.
+    pub crc: u32,
+    /// Rejected: not a message.
+    pub decode: u32,
+    /// Rejected: oversized.
+    pub oversized: u32,
+    /// Rejected: out of sequence.
+    pub out_of_sequence: u32,
+    /// Link timeouts.
+    pub timeouts: u32,
+}
+
+impl From<LinkCounters> for LinkCountersJson {
+    fn from(c: LinkCounters) -> Self {
+        LinkCountersJson {
+            accepted: c.accepted,
+            cobs: c.cobs,
+            truncated: c.truncated,
+            crc: c.crc,
+            decode: c.decode,
+            oversized: c.oversized,
+            out_of_sequence: c.out_of_sequence,
+            timeouts: c.timeouts,
+        }
+    }
+}
+
+/// The firmware in QEMU, at the other end of the link.
+pub struct Target {
+    child: Child,
+    stream: TcpStream,
+    rx: FrameDecoder,
+    queue: VecDeque<TargetMsg>,
+    next_seq: u32,
+    stderr_path: PathBuf,
+    /// What the firmware said at boot.
+    pub hello: Hello,
+    /// Frames the host's receiver rejected.
+    pub host_counters: LinkCounters,
+    /// [`TargetMsg::Timeout`] frames received.
+    pub timeouts: u64,
+    /// Last [`TargetMsg::Timeout`] received.
+    pub last_timeout: Option<TargetMsg>,
+}
+
+impl Drop for Target {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Target {
+    /// Starts `qemu` with `elf` and waits for the firmware's hello frame.
+    /// The defmt stream of the firmware (semihosting stdout) is written to
+    /// `defmt_log` (decode it with `defmt-print -e <elf> < <log>`).
+    ///
+    /// # Errors
+    /// QEMU or the ELF missing, QEMU exiting, no connection or hello in
+    /// [`REPLY_WAIT_S`], a protocol version other than ours.
+    pub fn start(qemu: &Path, elf: &Path, defmt_log: &Path) -> Result<Target> {
+        if !elf.is_file() {
+            bail!(
+                "firmware ELF {} not found (build it with `cargo xtask firmware`)",
+                elf.display()
+            );
+        }
+        let listener =
+            TcpListener::bind("127.0.0.1:0").context("cannot listen on a loopback port")?;
+        let port = listener.local_addr()?.port();
+        let stdout = std::fs::File::create(defmt_log)
+            .with_context(|| format!("cannot create {}", defmt_log.display()))?;
+        let stderr_path = defmt_log.with_extension("qemu-stderr.txt");
+        let stderr = std::fs::File::create(&stderr_path)
+            .with_context(|| format!("cannot create {}", stderr_path.display()))?;
+        let extra: Vec<String> = std::env::var(QEMU_EXTRA_ARGS_ENV)
+            .map(|v| v.split_whitespace().map(String::from).collect())
+            .unwrap_or_default();
+        let mut args = qemu_args(port);
+        if extra.iter().any(|a| a == "-monitor") {
+            if let Some(k) = args.iter().position(|a| a == "-monitor") {
+                args.drain(k..k + 2);
+            }
+        }
+        let child = Command::new(qemu)
+            .args(&extra)
+            .args(args)
+            .arg(elf)
+            .stdin(Stdio::null())
+            .stdout(stdout)
+            .stderr(stderr)
+            .spawn()
+            .with_context(|| format!("cannot start {}", qemu.display()))?;
+        let mut child = child;
+        listener.set_nonblocking(true)?;
+        let t0 = Instant::now();
+        let stream = loop {
+            match listener.accept() {
+                Ok((s, _)) => break s,
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                Err(e) => return Err(e).context("accepting QEMU's connection"),
+            }
+            if let Some(status) = child.try_wait()? {
+                bail!(
+                    "QEMU exited ({status}) before connecting: {}",
+                    tail(&stderr_path)
+                );
+            }
+            if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                let _ = child.kill();
+                bail!("QEMU did not connect within {REPLY_WAIT_S} s");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        stream.set_nonblocking(false)?;
+        stream.set_nodelay(true)?;
+        stream.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
+        let mut t = Target {
+            child,
+            stream,
+            rx: FrameDecoder::new(),
+            queue: VecDeque::new(),
+            next_seq: 0,
+            stderr_path,
+            hello: Hello {
+                candidates: 0,
+                counter: StepCounter::CpuCycles { core_hz: 0 },
+                link_timeout_ms: 0,
+            },
+            host_counters: LinkCounters::default(),
+            timeouts: 0,
+            last_timeout: None,
+        };
+        match t.recv()? {
+            TargetMsg::Hello {
+                version,
+                candidates,
+                counter,
+                link_timeout_ms,
+            } => {
+                if version != PROTOCOL_VERSION {
+                    bail!("firmware speaks protocol {version}, the host {PROTOCOL_VERSION}: rebuild the firmware");
+                }
+                t.hello = Hello {
+                    candidates,
+                    counter,
+                    link_timeout_ms,
+                };
+            }
+            other => bail!("expected the firmware's hello frame, got {other:?}"),
+        }
+        Ok(t)
+    }
+
+    /// Sends raw bytes (for fault injection).
+    ///
+    /// # Errors
+    /// The socket is closed.
+    pub fn send_raw(&mut self, bytes: &[u8]) -> Result<()> {
+        self.stream
+            .write_all(bytes)
+            .context("writing to the firmware link")
+    }
+
+    /// Sends one message as a frame, as it is (its sequence number included).
+    ///
+    /// # Errors
+    /// The message does not fit a frame, or the socket is closed.
+    pub fn send_msg(&mut self, msg: &HostMsg) -> Result<()> {
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = encode(msg, &mut frame).map_err(|e| anyhow!("{e}"))?;
+        self.send_raw(&frame[..n])
+    }
+
+    /// The next sequence number the host will use.
+    pub fn next_seq(&self) -> u32 {
+        self.next_seq
+    }
+
+    /// Takes the next sequence number.
+    pub fn take_seq(&mut self) -> u32 {
+        let s = self.next_seq;
+        self.next_seq = self.next_seq.wrapping_add(1);
+        s
+    }
+
+    /// The next message from the firmware (blocking, up to [`REPLY_WAIT_S`]).
+    ///
+    /// # Errors
+    /// The link closed or stayed silent.
+    pub fn recv(&mut self) -> Result<TargetMsg> {
+        let mut buf = [0u8; 4096];
+        loop {
+            if let Some(m) = self.queue.pop_front() {
+                return Ok(m);
+            }
+            let n = match self.stream.read(&mut buf) {
+                Ok(0) => bail!("QEMU closed the link: {}", tail(&self.stderr_path)),
+                Ok(n) => n,
+                Err(e) => {
+                    return Err(e).context(format!(
+                        "no frame from the firmware within {REPLY_WAIT_S} s (host receiver: {:?})",
+                        self.host_counters
+                    ))
+                }
+            };
+            for &b in &buf[..n] {
+                match self.rx.push::<TargetMsg>(b) {
+                    Some(Ok(m)) => {
+                        if std::env::var_os("PMA_PIL_TRACE").is_some() {
+                            eprintln!("{:?} <- {m:?}", Instant::now());
+                        }
+                        self.queue.push_back(m)
+                    }
+                    Some(Err(e)) => self.host_counters.count(e),
+                    None => {}
+                }
+            }
+        }
+    }
+
+    /// The next message that is not a [`TargetMsg::Timeout`] (those are counted).
+    ///
+    /// # Errors
+    /// As [`Target::recv`]; a [`TargetMsg::Panicked`] frame.
+    pub fn recv_reply(&mut self) -> Result<TargetMsg> {
+        loop {
+            match self.recv()? {
+                m @ TargetMsg::Timeout { .. } => {
+                    self.timeouts += 1;
+                    self.last_timeout = Some(m);
+                }
+                TargetMsg::Panicked { .. } => bail!("the firmware panicked (debug build)"),
+                m => return Ok(m),
+            }
+        }
+    }
+
+    fn transact(&mut self, make: impl FnOnce(u32) -> HostMsg) -> Result<(u32, TargetMsg)> {
+        let seq = self.take_seq();
+        self.send_msg(&make(seq))?;
+        let reply = self.recv_reply()?;
+        if let TargetMsg::Error { code, expected_seq } = reply {
+            bail!("the firmware rejected frame {seq}: {code} (it expects {expected_seq})");
+        }
+        Ok((seq, reply))
+    }
+
+    /// One controller step on the target: its outputs and step count.
+    ///
+    /// # Errors
+    /// Link failures, a rejected frame, an unexpected reply.
+    pub fn step(&mut self, inputs: &Inputs) -> Result<(Outputs, u32)> {
+        let inputs = *inputs;
+        match self.transact(|seq| HostMsg::Step { seq, inputs })? {
+            (
+                seq,
+                TargetMsg::Outputs {
+                    seq: s,
+                    outputs,
+                    step_count,
+                },
+            ) if s == seq => Ok((outputs, step_count)),
+            (seq, other) => bail!("step {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// Sends the controller parameters; true when the firmware accepted them.
+    ///
+    /// # Errors
+    /// Link failures or an unexpected reply.
+    pub fn configure(&mut self, params: &Params) -> Result<bool> {
+        let params = *params;
+        match self.transact(|seq| HostMsg::Configure { seq, params })? {
+            (seq, TargetMsg::Configured { seq: s, accepted }) if s == seq => Ok(accepted),
+            (seq, other) => bail!("configure {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// Runs the calibration loop of `2 · iterations` instructions; returns the
+    /// measured count (in the unit of the step counter).
+    ///
+    /// # Errors
+    /// Link failures or an unexpected reply.
+    pub fn calibrate(&mut self, iterations: u32) -> Result<u32> {
+        match self.transact(|seq| HostMsg::Calibrate { seq, iterations })? {
+            (seq, TargetMsg::Calibration { seq: s, count, .. }) if s == seq => Ok(count),
+            (seq, other) => bail!("calibrate {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// The firmware's statistics.
+    ///
+    /// # Errors
+    /// Link failures or an unexpected reply.
+    pub fn stats(&mut self) -> Result<FirmwareStats> {
+        match self.transact(|seq| HostMsg::Stats { seq })? {
+            (
+                seq,
+                TargetMsg::Stats {
+                    seq: s,
+                    counters,
+                    steps,
+                    step_count_max,
+                    stack_high_water_bytes,
+                    stack_painted_bytes,
+                },
+            ) if s == seq => Ok(FirmwareStats {
+                counters: counters.into(),
+                steps,
+                step_count_max,
+                stack_high_water_bytes,
+                stack_painted_bytes,
+            }),
+            (seq, other) => bail!("stats {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// Ends the session: the firmware answers and QEMU exits.
+    ///
+    /// # Errors
+    /// Link failures, an unexpected reply, QEMU not exiting with success.
+    pub fn shutdown(mut self) -> Result<()> {
+        match self.transact(|seq| HostMsg::Shutdown { seq })? {
+            (_, TargetMsg::Bye { .. }) => {}
+            (seq, other) => bail!("shutdown {seq}: unexpected reply {other:?}"),
+        }
+        let t0 = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait()? {
+                if status.success() {
+                    return Ok(());
+                }
+                bail!("QEMU exited with {status}: {}", tail(&self.stderr_path));
+            }
+            if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                bail!("QEMU did not exit after shutdown");
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Instructions per counter tick (the resolution of the step count), or 1
+    /// for a cycle counter.
+    pub fn resolution(&self) -> u32 {
+        match self.hello.counter {
+            StepCounter::QemuInstructions {
+                instructions_per_tick,
+            } => instructions_per_tick,
+            StepCounter::CpuCycles { .. } => 1,
+        }
+    }
+}
+
+/// QEMU arguments for the firmware: mps2-an386, instruction counting
+/// (`-icount shift=0`: 1 ns of virtual time per instruction), semihosting for
+/// defmt and exit, UART0 connected to `127.0.0.1:port` (this process listens).
+pub fn qemu_args(port: u16) -> Vec<String> {
+    [
+        "-machine",
+        "mps2-an386",
+        "-cpu",
+        "cortex-m4",
+        "-display",
+        "none",
+        "-monitor",
+        "none",
+        "-semihosting-config",
+        "enable=on,target=native",
+        "-icount",
+        "shift=0",
+        "-chardev",
+        &format!("socket,id=link,host=127.0.0.1,port={port},nodelay=on"),
+        "-serial",
+        "chardev:link",
+        "-kernel",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let t = text.trim();
+    if t.is_empty() {
+        "(no message on stderr)".to_string()
+    } else {
+        t.lines().rev().take(3).collect::<Vec<_>>().join(" | ")
+    }
+}
+
+/// The `f32` fields of [`Outputs`], for the largest difference.
+fn float_fields(o: &Outputs) -> impl Iterator<Item = f32> + '_ {
+    let d = &o.diagnostics;
+    o.units
+        .iter()
+        .flat_map(|u| [u.engine_power_w, u.mg_power_w])
+        .chain([
+            o.friction_brake_power_w,
+            o.propelling_demand_w,
+            d.psi,
+            d.psi_min,
+            d.psi_max,
+            d.omega_max,
+            d.charge_factor,
+            d.soc_rec_calc,
+            d.f_rec,
+        ])
+}
+
+/// Compares two outputs: `(bit-identical, largest |difference| of a float field)`.
+///
+/// Bit-identical means equal postcard encodings of the whole struct: every
+/// float with the same bits, every flag, mode and gear equal. A float that is
+/// not finite on one side only counts as an infinite difference.
+pub fn compare_outputs(a: &Outputs, b: &Outputs) -> (bool, f64) {
+    let (mut fa, mut fb) = ([0u8; MAX_FRAME_LEN], [0u8; MAX_FRAME_LEN]);
+    let same = match (encode(a, &mut fa), encode(b, &mut fb)) {
+        (Ok(na), Ok(nb)) => fa[..na] == fb[..nb],
+        _ => false,
+    };
+    let mut max = 0.0f64;
+    for (x, y) in float_fields(a).zip(float_fields(b)) {
+        let d = if x.to_bits() == y.to_bits() {
+            0.0
+        } else if x.is_finite() && y.is_finite() {
+            (f64::from(x) - f64::from(y)).abs()
+        } else {
+            f64::INFINITY
+        };
+        max = max.max(d);
+    }
+    (same, max)
+}
+
+/// Comparison and timing figures of a PiL run.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PilFigures {
+    /// Steps run on both sides.
+    pub steps: u64,
+    /// Steps whose outputs were not bit-identical.
+    pub mismatches: u64,
+    /// Largest |difference| of a float output over all steps.
+    pub max_abs_diff: f64,
+    /// First mismatching step (0-based), if any.
+    pub first_mismatch_step: Option<u64>,
+    /// Largest step instruction count.
+    pub wcet_instructions_max: u32,
+    /// Mean step instruction count.
+    pub wcet_instructions_mean: f64,
+    /// Step at which the largest count was measured (0-based).
+    pub wcet_step: u64,
+    /// Mode of the firmware's outputs at that step.
+    pub wcet_mode: String,
+    /// Steps per mode of the firmware's outputs (keys: [`Mode::name`]).
+    pub modes: BTreeMap<String, u64>,
+    /// Steps per drive event.
+    pub drive_events: BTreeMap<String, u64>,
+    #[serde(skip)]
+    count_sum: u64,
+}
+
+impl PilFigures {
+    fn record(&mut self, firmware: &Outputs, reference: &Outputs, count: u32) {
+        let (same, diff) = compare_outputs(firmware, reference);
+        if !same {
+            self.mismatches += 1;
+            self.first_mismatch_step.get_or_insert(self.steps);
+        }
+        self.max_abs_diff = self.max_abs_diff.max(diff);
+        if count > self.wcet_instructions_max || self.steps == 0 {
+            self.wcet_instructions_max = count;
+            self.wcet_step = self.steps;
+            self.wcet_mode = firmware.mode.name().to_string();
+        }
+        self.count_sum += u64::from(count);
+        self.steps += 1;
+        self.wcet_instructions_mean = self.count_sum as f64 / self.steps as f64;
+        *self.modes.entry(firmware.mode.name().into()).or_default() += 1;
+        *self
+            .drive_events
+            .entry(drive_event_name(firmware.drive_event).into())
+            .or_default() += 1;
+    }
+}
+
+fn drive_event_name(e: DriveEvent) -> &'static str {
+    match e {
+        DriveEvent::Halt => "halt",
+        DriveEvent::Acceleration => "acceleration",
+        DriveEvent::Cruising => "cruising",
+        DriveEvent::Deceleration => "deceleration",
+    }
+}
+
+/// The firmware as a [`CoreController`], checked step by step against the host
+/// build of the core with the same parameters.
+pub struct PilController {
+    target: Target,
+    reference: pma_core::Pma,
+    last: Outputs,
+    error: Option<anyhow::Error>,
+    /// The comparison and timing figures so far.
+    pub figures: PilFigures,
+}
+
+impl PilController {
+    /// Configures the firmware with `params` and pairs it with a host core.
+    ///
+    /// # Errors
+    /// The firmware rejects the parameters or the link fails.
+    pub fn new(mut target: Target, params: ValidParams) -> Result<Self> {
+        if !target.configure(params.params())? {
+            bail!("the firmware rejected the controller parameters that the host validated");
+        }
+        Ok(PilController {
+            target,
+            reference: pma_core::Pma::new(params),
+            last: Outputs::default(),
+            error: None,
+            figures: PilFigures::default(),
+        })
+    }
+
+    /// The link.
+    pub fn target_mut(&mut self) -> &mut Target {
+        &mut self.target
+    }
+
+    /// The first link error, if the link failed (later steps then returned the
+    /// safe state without asking the firmware).
+    pub fn take_error(&mut self) -> Option<anyhow::Error> {
+        self.error.take()
+    }
+
+    /// Unwraps the link and the figures.
+    pub fn into_parts(self) -> (Target, PilFigures) {
+        (self.target, self.figures)
+    }
+
+    /// Starts a new set of figures (the controllers keep their state).
+    pub fn reset_figures(&mut self) -> PilFigures {
+        std::mem::take(&mut self.figures)
+    }
+}
+
+impl CoreController for PilController {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let reference = self.reference.step(inputs);
+        if self.error.is_some() {
+            return link_safe_outputs(&self.last);
+        }
+        match self.target.step(inputs) {
+            Ok((out, count)) => {
+                self.figures.record(&out, &reference, count);
+                self.last = out;
+                out
+            }
+            Err(e) => {
+                self.error = Some(e);
+                link_safe_outputs(&self.last)
+            }
+        }
+    }
+}
+
+/// A plausible two-unit input set: the base of [`adversarial_inputs`].
+pub fn nominal_inputs(params: &Params) -> Inputs {
+    let unit = UnitInputs {
+        engine_speed_radps: 150.0,
+        mg_speed_radps: 150.0,
+        engine_running: true,
+        engine_fault: false,
+        engine_max_power_w: params.engine_rated_power_w,
+        pto_power_w: 10_000.0,
+        mg_max_motor_power_w: params.mg_rated_power_w * params.mg_overload_factor,
+        mg_max_generator_power_w: params.mg_rated_power_w * params.mg_overload_factor,
+        mg_temperature_k: 330.0,
+        mg_derated: false,
+        mg_fault: false,
+        gearbox_max_power_w: 600_000.0,
+        gearbox_min_power_w: -600_000.0,
+        gear: 3,
+        clutch_closed: true,
+    };
+    let battery = BatteryInputs {
+        soc: 0.55,
+        voltage_v: 670.0,
+        current_a: 0.0,
+        max_discharge_current_a: params.battery_max_current_a,
+        max_charge_current_a: params.battery_max_current_a,
+        connected: true,
+        fault: false,
+        aux_power_w: 15_000.0,
+    };
+    Inputs {
+        traction_power_request_w: 0.0,
+        vehicle_speed_mps: 0.0,
+        units: [unit; MAX_UNITS],
+        batteries: [battery; MAX_UNITS],
+    }
+}
+
+/// Adversarial inputs for the WCET (DESIGN §8): a sweep over traction request,
+/// speed and SOC (every drive event and mode, each point held for a few steps
+/// so hysteresis and state machines move), every reported limit at zero or
+/// its edge, every component fault, every float input non-finite in turn,
+/// and random bit patterns (a fixed-seed xorshift, reproducible).
+pub fn adversarial_inputs(params: &Params) -> Vec<Inputs> {
+    let base = nominal_inputs(params);
+    let mut v = Vec::new();
+    let requests = [
+        -2.0e6, -8.0e5, -4.0e5, -1.0e5, -1.0e4, 0.0, 1.0e4, 5.0e4, 1.5e5, 3.0e5, 6.0e5, 9.0e5,
+        2.0e6,
+    ];
+    let speeds = [0.0, 0.3, 3.0, 12.0, 22.0, 33.0, 40.0];
+    let socs = [0.0, 0.15, 0.3, 0.45, 0.55, 0.7, 0.9, 1.0];
+    for &soc in &socs {
+        for &speed in &speeds {
+            for &req in &requests {
+                let mut i = base;
+                i.traction_power_request_w = req;
+                i.vehicle_speed_mps = speed;
+                let w = speed * 8.0;
+                for u in i.units.iter_mut() {
+                    u.engine_speed_radps = w.max(73.0);
+                    u.mg_speed_radps = w;
+                }
+                for b in i.batteries.iter_mut() {
+                    b.soc = soc;
+                }
+                for _ in 0..3 {
+                    v.push(i);
+                }
+            }
+        }
+    }
+    // Every limit at its edge, every fault, alone and all together.
+    type Edit = fn(&mut Inputs);
+    let edits: [Edit; 16] = [
+        |i| i.units.iter_mut().for_each(|u| u.engine_max_power_w = 0.0),
+        |i| {
+            i.units
+                .iter_mut()
+                .for_each(|u| u.mg_max_motor_power_w = 0.0)
+        },
+        |i| {
+            i.units
+                .iter_mut()
+                .for_each(|u| u.mg_max_generator_power_w = 0.0)
+        },
+        |i| i.units.iter_mut().for_each(|u| u.gearbox_max_power_w = 0.0),
+        |i| i.units.iter_mut().for_each(|u| u.gearbox_min_power_w = 0.0),
+        |i| i.units.iter_mut().for_each(|u| u.pto_power_w = 1.0e6),
+        |i| i.units.iter_mut().for_each(|u| u.mg_derated = true),
+        |i| i.units.iter_mut().for_each(|u| u.mg_fault = true),
+        |i| i.units.iter_mut().for_each(|u| u.engine_fault = true),
+        |i| i.units.iter_mut().for_each(|u| u.engine_running = false),
+        |i| i.units.iter_mut().for_each(|u| u.gear = 0),
+        |i| i.units.iter_mut().for_each(|u| u.gear = u8::MAX),
+        |i| {
+            i.batteries
+                .iter_mut()
+                .for_each(|b| b.max_discharge_current_a = 0.0)
+        },
+        |i| {
+            i.batteries
+                .iter_mut()
+                .for_each(|b| b.max_charge_current_a = 0.0)
+        },
+        |i| i.batteries.iter_mut().for_each(|b| b.fault = true),
+        |i| i.batteries.iter_mut().for_each(|b| b.connected = false),
+    ];
+    for &req in &[-8.0e5, 0.0, 1.5e5, 9.0e5] {
+        for &speed in &[0.0, 15.0] {
+            let mut all = base;
+            all.traction_power_request_w = req;
+            all.vehicle_speed_mps = speed;
+            for edit in &edits {
+                let mut i = all;
+                edit(&mut i);
+                v.push(i);
+                v.push(i);
+                edit(&mut all);
+            }
+            v.push(all);
+            v.push(all);
+        }
+    }
+    // Every float input non-finite in turn (NaN, +inf, -inf), and huge.
+    for bad in [
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::MAX,
+        -f32::MAX,
+    ] {
+        for field in 0..18 {
+            let mut i = base;
+            i.traction_power_request_w = 2.0e5;
+            i.vehicle_speed_mps = 15.0;
+            let (u, b) = (&mut i.units[0], &mut i.batteries[0]);
+            let slot: &mut f32 = match field {
+                0 => &mut i.traction_power_request_w,
+                1 => &mut i.vehicle_speed_mps,
+                2 => &mut u.engine_speed_radps,
+                3 => &mut u.mg_speed_radps,
+                4 => &mut u.engine_max_power_w,
+                5 => &mut u.pto_power_w,
+                6 => &mut u.mg_max_motor_power_w,
+                7 => &mut u.mg_max_generator_power_w,
+                8 => &mut u.mg_temperature_k,
+                9 => &mut u.gearbox_max_power_w,
+                10 => &mut u.gearbox_min_power_w,
+                11 => &mut b.soc,
+                12 => &mut b.voltage_v,
+                13 => &mut b.current_a,
+                14 => &mut b.max_discharge_current_a,
+                15 => &mut b.max_charge_current_a,
+                _ => &mut b.aux_power_w,
+            };
+            *slot = bad;
+            v.push(i);
+        }
+    }
+    // Random bit patterns in every field (fixed seed).
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for _ in 0..400 {
+        let mut i = base;
+        let mut f = || f32::from_bits(next() as u32);
+        i.traction_power_request_w = f();
+        i.vehicle_speed_mps = f();
+        for u in i.units.iter_mut() {
+            u.engine_speed_radps = f();
+            u.mg_speed_radps = f();
+            u.engine_max_power_w = f();
+            u.pto_power_w = f();
+            u.mg_max_motor_power_w = f();
+            u.mg_max_generator_power_w = f();
+            u.mg_temperature_k = f();
+            u.gearbox_max_power_w = f();
+            u.gearbox_min_power_w = f();
+        }
+        for b in i.batteries.iter_mut() {
+            b.soc = f();
+            b.voltage_v = f();
+            b.current_a = f();
+            b.max_discharge_current_a = f();
+            b.max_charge_current_a = f();
+            b.aux_power_w = f();
+        }
+        let bits = next();
+        for (k, u) in i.units.iter_mut().enumerate() {
+            u.engine_running = bits >> k & 1 != 0;
+            u.engine_fault = bits >> (k + 4) & 1 != 0 && bits >> 40 & 7 == 0;
+            u.mg_fault = bits >> (k + 8) & 1 != 0 && bits >> 43 & 7 == 0;
+            u.mg_derated = bits >> (k + 12) & 1 != 0;
+            u.clutch_closed = bits >> (k + 16) & 1 != 0;
+            u.gear = (bits >> (24 + 2 * k)) as u8 % 8;
+        }
+        for (k, b) in i.batteries.iter_mut().enumerate() {
+            b.connected = bits >> (k + 32) & 7 != 0;
+            b.fault = bits >> (k + 36) & 15 == 0;
+        }
+        v.push(i);
+    }
+    v
+}
+
+/// The calibration check of the step counter: a loop of exactly
+/// `2 · iterations` instructions measured on the target.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Calibration {
+    /// Loop iterations.
+    pub iterations: u32,
+    /// Instructions the loop executes (`subs` + `bne` per iteration).
+    pub loop_instructions: u64,
+    /// What the firmware measured.
+    pub measured: u32,
+    /// Resolution of the measurement (instructions per counter tick).
+    pub resolution: u32,
+}
+
+/// Runs the calibration loop with `iterations`.
+///
+/// # Errors
+/// Link failures.
+pub fn calibrate(target: &mut Target, iterations: u32) -> Result<Calibration> {
+    let measured = target.calibrate(iterations)?;
+    Ok(Calibration {
+        iterations,
+        loop_instructions: 2 * u64::from(iterations),
+        measured,
+        resolution: target.resolution(),
+    })
+}
+
+/// The `pil --json` document (DESIGN §7: at least `steps`, `mismatches`,
+/// `max_abs_diff`, `link_errors`, `wcet_instructions_max`,
+/// `wcet_instructions_mean`; the journey's figures at the top level).
+#[derive(Clone, Debug, Serialize)]
+pub struct PilReport {
+    /// Track of the journey.
+    pub track: String,
+    /// Vehicle.
+    pub vehicle: String,
+    /// Firmware ELF.
+    pub firmware: String,
+    /// Candidate splits `K` of the firmware.
+    pub candidates: u16,
+    /// Journey steps (0 with `--no-journey`).
+    pub steps: u64,
+    /// Journey steps whose outputs differed from the host core's.
+    pub mismatches: u64,
+    /// Largest float difference over the journey.
+    pub max_abs_diff: f64,
+    /// Rejected frames on either side of the link (firmware and host receivers).
+    pub link_errors: u64,
+    /// Link timeouts the firmware reported (host too slow; outputs went safe
+    /// for that silence, the controllers' states were not touched).
+    pub link_timeouts: u64,
+    /// Largest step instruction count over the journey.
+    pub wcet_instructions_max: u32,
+    /// Mean step instruction count over the journey.
+    pub wcet_instructions_mean: f64,
+    /// Resolution of the instruction counts (instructions per SysTick tick).
+    pub wcet_resolution_instructions: u32,
+    /// The journey's figures in detail.
+    pub journey: PilFigures,
+    /// The adversarial set's figures (with `--adversarial`).
+    pub adversarial: Option<PilFigures>,
+    /// The step counter's calibration.
+    pub calibration: Calibration,
+    /// Firmware statistics at the end (stack high-water mark, counters).
+    pub firmware_stats: FirmwareStats,
+    /// Distance of the journey, m.
+    pub distance_m: f64,
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// Wall-clock duration of the whole PiL run, s (information, never asserted).
+    pub wall_s: f64,
+}
+
+struct PilOptions {
+    firmware: Option<PathBuf>,
+    qemu: Option<PathBuf>,
+    vehicle: String,
+    adversarial: bool,
+    journey: bool,
+}
+
+fn parse_rest(rest: &[String]) -> Result<PilOptions> {
+    let mut o = PilOptions {
+        firmware: None,
+        qemu: None,
+        vehicle: crate::scenario::DEFAULT_VEHICLE.to_string(),
+        adversarial: false,
+        journey: true,
+    };
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| anyhow!("pil: option `{name}` needs a value"))
+        };
+        match a.as_str() {
+            "--firmware" => o.firmware = Some(PathBuf::from(value("--firmware")?)),
+            "--qemu" => o.qemu = Some(PathBuf::from(value("--qemu")?)),
+            "--vehicle" => o.vehicle = value("--vehicle")?,
+            "--adversarial" => o.adversarial = true,
+            "--no-journey" => o.journey = false,
+            other => bail!(
+                "pil: unknown option `{other}` (known: --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey)"
+            ),
+        }
+    }
+    Ok(o)
+}
+
+/// Runs the PiL journey (and the adversarial set) and returns the report.
+///
+/// # Errors
+/// Missing QEMU or firmware, link failures, a scenario that does not load.
+pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
+    let t0 = Instant::now();
+    let o = parse_rest(rest)?;
+    let elf = firmware_elf(o.firmware.as_deref());
+    let qemu = qemu_binary(o.qemu.as_deref());
+    if !qemu_available(&qemu) {
+        bail!(
+            "{} not found: install QEMU (`cargo xtask setup`) or pass --qemu",
+            qemu.display()
+        );
+    }
+    let spec = crate::scenario::ScenarioSpec {
+        track: track.to_string(),
+        vehicle: o.vehicle.clone(),
+        dt_s: crate::scenario::DEFAULT_DT_S,
+        soc0: None,
+    };
+    let sc = crate::sim::Scenario::load(&spec)?;
+    let params = sc.calibration.params;
+    let log = std::env::temp_dir().join(format!("pma-pil-{}.defmt", std::process::id()));
+    let mut target = Target::start(&qemu, &elf, &log)?;
+    let candidates = target.hello.candidates;
+    let calibration = calibrate(&mut target, 100_000)?;
+    let mut ctl = PilController::new(target, params)?;
+    let (mut distance_m, mut duration_s) = (0.0, 0.0);
+    if o.journey {
+        let mut strategy = crate::strategies::pma::PmaStrategy::new(&mut ctl, &params);
+        let out = crate::sim::run(&sc, &mut strategy, None)?;
+        distance_m = out.summary.distance_m;
+        duration_s = out.summary.duration_s;
+    }
+    if let Some(e) = ctl.take_error() {
+        return Err(e.context("PiL journey: the link failed"));
+    }
+    let journey = ctl.reset_figures();
+    let adversarial = if o.adversarial {
+        for i in adversarial_inputs(params.params()) {
+            ctl.step(&i);
+        }
+        if let Some(e) = ctl.take_error() {
+            return Err(e.context("PiL adversarial set: the link failed"));
+        }
+        Some(ctl.reset_figures())
+    } else {
+        None
+    };
+    let (mut target, _) = ctl.into_parts();
+    let firmware_stats = target.stats()?;
+    let link_timeouts = target.timeouts;
+    let c = firmware_stats.counters;
+    let link_errors =
+        u64::from(c.cobs + c.truncated + c.crc + c.decode + c.oversized + c.out_of_sequence)
+            + u64::from(target.host_counters.rejected());
+    let resolution = target.resolution();
+    target.shutdown()?;
+    Ok(PilReport {
+        track: sc.track_name.clone(),
+        vehicle: sc.vehicle_name.clone(),
+        firmware: elf.display().to_string(),
+        candidates,
+        steps: journey.steps,
+        mismatches: journey.mismatches,
+        max_abs_diff: journey.max_abs_diff,
+        link_errors,
+        link_timeouts,
+        wcet_instructions_max: journey.wcet_instructions_max,
+        wcet_instructions_mean: journey.wcet_instructions_mean,
+        wcet_resolution_instructions: resolution,
+        journey,
+        adversarial,
+        calibration,
+        firmware_stats,
+        distance_m,
+        duration_s,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// `pma-host-sim pil`: runs [`run_pil`], prints a summary, writes `--json`.
+///
+/// # Errors
+/// As [`run_pil`]; a JSON file that cannot be written.
+pub fn cli(args: &crate::cli::PilArgs) -> Result<()> {
+    let r = run_pil(&args.track, &args.rest)?;
+    println!(
+        "pil {} / {}: {} steps, {} mismatches (max |diff| {:e}), {} link errors, {} link timeouts",
+        r.track, r.vehicle, r.steps, r.mismatches, r.max_abs_diff, r.link_errors, r.link_timeouts
+    );
+    println!(
+        "  step: max {} instructions (at step {}, mode {}), mean {:.0} (resolution {})",
+        r.wcet_instructions_max,
+        r.journey.wcet_step,
+        r.journey.wcet_mode,
+        r.wcet_instructions_mean,
+        r.wcet_resolution_instructions
+    );
+    if let Some(a) = &r.adversarial {
+        println!(
+            "  adversarial: {} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}; modes {:?}",
+            a.steps,
+            a.mismatches,
+            a.max_abs_diff,
+            a.wcet_instructions_max,
+            a.wcet_mode,
+            a.wcet_instructions_mean,
+            a.modes
+        );
+    }
+    println!(
+        "  stack high-water {} B (of {} painted); calibration: {} loop instructions measured as {}; {:.1} s wall",
+        r.firmware_stats.stack_high_water_bytes,
+        r.firmware_stats.stack_painted_bytes,
+        r.calibration.loop_instructions,
+        r.calibration.measured,
+        r.wall_s
+    );
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&r)?;
+        crate::cli::write_output(path, &text)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compare_counts_bits_not_values() {
+        let a = Outputs::default();
+        let mut b = a;
+        assert_eq!(compare_outputs(&a, &b), (true, 0.0));
+        b.units[1].mg_power_w = 2.5;
+        assert_eq!(compare_outputs(&a, &b), (false, 2.5));
+        // -0.0 == 0.0 as a value, but not bit-identical.
+        let mut c = a;
+        c.friction_brake_power_w = -0.0;
+        assert!(!compare_outputs(&a, &c).0);
+        // A flag alone is a mismatch with no float difference.
+        let mut d = a;
+        d.faults.insert(FaultFlags::MG_DERATED);
+        assert_eq!(compare_outputs(&a, &d), (false, 0.0));
+        let mut e = a;
+        e.mode = Mode::Safe;
+        assert!(!compare_outputs(&a, &e).0);
+        let mut f = a;
+        f.diagnostics.psi = f32::NAN;
+        assert_eq!(compare_outputs(&a, &f), (false, f64::INFINITY));
+    }
+
+    #[test]
+    fn adversarial_set_covers_non_finite_and_faults() {
+        let p = Params::vt642();
+        let v = adversarial_inputs(&p);
+        assert!(v.iter().any(|i| i.vehicle_speed_mps.is_nan()));
+        assert!(v.iter().any(|i| i.batteries[0].soc == f32::INFINITY));
+        assert!(v.iter().any(|i| i.units.iter().all(|u| u.engine_fault)));
+        assert!(v.iter().any(|i| i.batteries.iter().all(|b| !b.connected)));
+        assert!(v.iter().any(|i| i.traction_power_request_w < 0.0));
+        // Deterministic: the same set every time.
+        let w = adversarial_inputs(&p);
+        assert_eq!(v.len(), w.len());
+        assert!(v.iter().zip(&w).all(|(a, b)| compare_inputs_bits(a, b)));
+    }
+
+    fn compare_inputs_bits(a: &Inputs, b: &Inputs) -> bool {
+        let (mut fa, mut fb) = ([0u8; MAX_FRAME_LEN], [0u8; MAX_FRAME_LEN]);
+        let na = encode(a, &mut fa).unwrap();
+        let nb = encode(b, &mut fb).unwrap();
+        fa[..na] == fb[..nb]
+    }
+
+    #[test]
+    fn options_are_checked() {
+        assert!(parse_rest(&["--bogus".into()]).is_err());
+        assert!(parse_rest(&["--firmware".into()]).is_err());
+        let o = parse_rest(&["--adversarial".into(), "--no-journey".into()]).unwrap();
+        assert!(o.adversarial && !o.journey);
+    }
+
+    #[test]
+    fn link_error_is_displayed() {
+        assert_eq!(LinkError::Crc.to_string(), "CRC mismatch");
+    }
+}
