@@ -1,5 +1,37 @@
 //! `pma-host-sim` command-line interface (DESIGN §7).
-fn main() {
-    eprintln!("error: no subcommand implemented yet");
-    std::process::exit(2);
+//!
+//! Errors end the program with one line on stderr (`error: …`, the causes
+//! joined with `: `) and exit code 1; usage errors exit with clap's code 2.
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = match pma_host_sim::cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version go to stdout with exit 0; usage errors are
+            // reduced to their first line so that the error stays one line.
+            if !e.use_stderr() {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            let text = e.to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("invalid command line");
+            let first = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("error: {first} (see --help)");
+            return ExitCode::from(2);
+        }
+    };
+    match pma_host_sim::cli::dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
 }

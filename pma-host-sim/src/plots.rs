@@ -36,23 +36,31 @@ fn t_max(series: &[&[Sample]]) -> f64 {
         .fold(1.0, f64::max)
 }
 
-/// Fig. 9: speed over time for the conventional and the hybrid run (top) and
-/// the altitude profile over time (bottom).
-pub fn fig9(path: &Path, conventional: &[Sample], hybrid: &[Sample]) -> Result<()> {
+/// Fig. 9: speed over time of each `(label, run)` (top; the first run in blue,
+/// the second in red, further runs in other colours) and the altitude profile
+/// of the last run over time (bottom).
+pub fn fig9(path: &Path, runs: &[(&str, &[Sample])]) -> Result<()> {
     let e = err(path);
     let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
     let (top, bottom) = root.split_vertically(HEIGHT * 55 / 100);
-    let tmax = t_max(&[conventional, hybrid]);
-    let vmax = conventional
+    let all: Vec<&[Sample]> = runs.iter().map(|(_, s)| *s).collect();
+    let tmax = t_max(&all);
+    let vmax = all
         .iter()
-        .chain(hybrid)
+        .flat_map(|s| s.iter())
         .map(|s| s.speed_limit_mps.max(s.speed_mps) * 3.6)
         .fold(10.0, f64::max)
         * 1.08;
+    let hybrid: &[Sample] = all.last().copied().unwrap_or(&[]);
+    let title = if runs.len() == 2 {
+        format!("Fig. 9: velocity, {} vs {}", runs[0].0, runs[1].0)
+    } else {
+        "Fig. 9: velocity".to_string()
+    };
 
     let mut c = ChartBuilder::on(&top)
-        .caption("Fig. 9: velocity, conventional vs hybrid", (FONT, 22))
+        .caption(title, (FONT, 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -71,20 +79,17 @@ pub fn fig9(path: &Path, conventional: &[Sample], hybrid: &[Sample]) -> Result<(
     .map_err(&e)?
     .label("speed limit")
     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.35)));
-    c.draw_series(LineSeries::new(
-        conventional.iter().map(|s| (s.time_s, s.speed_mps * 3.6)),
-        BLUE.stroke_width(2),
-    ))
-    .map_err(&e)?
-    .label("conventional")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-    c.draw_series(LineSeries::new(
-        hybrid.iter().map(|s| (s.time_s, s.speed_mps * 3.6)),
-        RED.stroke_width(2),
-    ))
-    .map_err(&e)?
-    .label("hybrid")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    let colours = [BLUE, RED, GREEN, MAGENTA, CYAN];
+    for (i, (label, samples)) in runs.iter().enumerate() {
+        let colour = colours[i % colours.len()];
+        c.draw_series(LineSeries::new(
+            samples.iter().map(|s| (s.time_s, s.speed_mps * 3.6)),
+            colour.stroke_width(2),
+        ))
+        .map_err(&e)?
+        .label(*label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    }
     c.configure_series_labels()
         .label_font((FONT, 15))
         .background_style(WHITE.mix(0.85))
@@ -95,7 +100,7 @@ pub fn fig9(path: &Path, conventional: &[Sample], hybrid: &[Sample]) -> Result<(
 
     let (amin, amax) = range(hybrid.iter().map(|s| s.altitude_m), 0.08);
     let mut c = ChartBuilder::on(&bottom)
-        .caption("altitude (hybrid run's position over time)", (FONT, 18))
+        .caption("altitude along the journey (last run's position over time)", (FONT, 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)

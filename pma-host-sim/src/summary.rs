@@ -14,8 +14,6 @@ use std::collections::BTreeMap;
 pub const CONSTRAINT_TOL_ABS_W: f64 = 1.0;
 /// Relative part of the constraint tolerance, see [`CONSTRAINT_TOL_ABS_W`].
 pub const CONSTRAINT_TOL_REL: f64 = 1e-4;
-/// Tolerance of the speed-limit check, m/s (0.036 km/h).
-pub const SPEED_LIMIT_TOL_MPS: f64 = 0.01;
 
 /// The summary of one closed-loop run (DESIGN §7, `run --json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,9 +63,10 @@ pub struct Summary {
     pub traction_time_s: f64,
     /// Time the engines ran (summed over engines), s.
     pub engine_on_time_s: f64,
-    /// Energy recuperated into the DC link by the MGs, J.
+    /// Mechanical energy the MGs took from the driveline while the driver
+    /// braked (measured MG power, generator side), J.
     pub recuperated_j: f64,
-    /// Energy dissipated in the friction brakes, J.
+    /// Commanded friction-brake energy, J.
     pub friction_brake_j: f64,
     /// |energy-ledger residual| / fuel chemical energy over the journey.
     pub energy_balance_rel_error: f64,
@@ -75,8 +74,8 @@ pub struct Summary {
     /// or `P_ICE + P_MG ≠ P_D` while the demand was feasible (tolerance
     /// [`CONSTRAINT_TOL_ABS_W`] + [`CONSTRAINT_TOL_REL`]·|limit|).
     pub constraint_violations: u64,
-    /// Steps in which the speed exceeded the speed limit by more than
-    /// [`SPEED_LIMIT_TOL_MPS`].
+    /// Driver periods in which the speed exceeded the speed limit (the
+    /// driver's own count, no tolerance).
     pub speed_limit_violations: u64,
     /// Steps in which the controller raised any fault flag.
     pub fault_steps: u64,

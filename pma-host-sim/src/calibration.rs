@@ -1,0 +1,167 @@
+//! The controller's copy of the vehicle: [`pma_core::params::Params`] built from
+//! the plant's [`TrainConfig`], or loaded from a controller-parameter TOML
+//! (`run --config FILE`), validated once.
+//!
+//! Also the corrected fuel consumption FC_Cor of eqs. (17)–(19), computed with
+//! the same λ for every strategy on a train so that runs ending at different
+//! SOC compare fairly.
+
+use anyhow::{bail, Context, Result};
+use pma_core::params::{Params, StartStop, ValidParams};
+use pma_plant::{TrainConfig, TrainMeasurements};
+use std::path::Path;
+
+/// Validates `p`, turning a [`pma_core::params::ParamError`] into a message
+/// naming `source`, the parameter and the rule.
+///
+/// # Errors
+/// The first rule `p` breaks.
+pub fn validate(p: &Params, source: &str) -> Result<ValidParams> {
+    p.validate()
+        .map_err(|e| anyhow::anyhow!("{source}: {e}"))
+}
+
+/// Loads a controller-parameter TOML file (every field of [`Params`] optional,
+/// defaulting to [`Params::vt642`]; unknown fields are errors) and validates it.
+///
+/// # Errors
+/// Unreadable file, TOML syntax or type error (with line and field), or a
+/// parameter breaking its rule (named).
+pub fn load_params(path: &Path) -> Result<ValidParams> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    params_from_toml_str(&text, &path.display().to_string())
+}
+
+/// Parses and validates controller parameters from TOML text; `source` names
+/// the text in errors.
+///
+/// # Errors
+/// As [`load_params`].
+pub fn params_from_toml_str(text: &str, source: &str) -> Result<ValidParams> {
+    let p: Params = toml::from_str(text).map_err(|e| {
+        let msg = e.message().to_string();
+        match e.span() {
+            Some(span) => {
+                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                anyhow::anyhow!("{source}:{line}: {msg}")
+            }
+            None => anyhow::anyhow!("{source}: {msg}"),
+        }
+    })?;
+    validate(&p, source)
+}
+
+/// Controller parameters as TOML (the format [`load_params`] reads).
+///
+/// # Errors
+/// Serialisation failure (not expected for valid parameters).
+pub fn params_to_toml(p: &Params) -> Result<String> {
+    toml::to_string(p).context("cannot write the controller parameters as TOML")
+}
+
+/// A controller calibrated for one train, with the constants of FC_Cor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Calibration {
+    /// The validated controller parameters (start/stop off; a strategy sets
+    /// its own variant).
+    pub params: ValidParams,
+}
+
+impl Calibration {
+    /// Calibrates the controller for `train` at the period `dt_s`.
+    ///
+    /// # Errors
+    /// A train the controller cannot represent (see [`params_for`]).
+    pub fn for_train(train: &TrainConfig, dt_s: f64) -> Result<Calibration> {
+        let mut p = params_for(train, StartStop::Off)?;
+        p.ts_s = dt_s as f32;
+        Ok(Calibration {
+            params: validate(&p, "calibrated controller parameters")?,
+        })
+    }
+
+    /// Fuel density, kg/L.
+    pub fn fuel_density_kgpl(&self) -> f64 {
+        f64::from(self.params.fuel_density_kgpl)
+    }
+
+    /// λ of eq. (19) summed over `batteries` identical batteries, kg per unit
+    /// SOC (fraction): the fuel that charges them from SOC 0 to 1 at the
+    /// optimised halt charging point, `E_BAT^100 / (H_u · η_chrg^op)`.
+    pub fn lambda_kg_per_soc(&self, batteries: usize) -> f64 {
+        batteries as f64 * lambda_kg_per_soc(&self.params)
+    }
+
+    /// FC_Cor of eqs. (17)–(18), kg: fuel + Σ_b λ_b · (SOC_b(t0) − SOC_b(t_end)).
+    pub fn corrected_fuel_kg(
+        &self,
+        fuel_kg: f64,
+        start: &TrainMeasurements,
+        end: &TrainMeasurements,
+    ) -> f64 {
+        let lambda = lambda_kg_per_soc(&self.params);
+        let dsoc: f64 = start
+            .batteries
+            .iter()
+            .zip(end.batteries.iter())
+            .map(|(a, b)| a.soc - b.soc)
+            .sum();
+        fuel_kg + lambda * dsoc
+    }
+}
+
+/// λ of eq. (19) for one battery, kg per unit SOC (fraction), by
+/// [`pma_core::corrected_fuel::lambda_kg_per_soc`].
+pub fn lambda_kg_per_soc(p: &ValidParams) -> f64 {
+    f64::from(pma_core::corrected_fuel::lambda_kg_per_soc(
+        p.battery_energy_100_j,
+        p.fuel_lower_heating_value_jpkg,
+        p.halt_charge_efficiency,
+    ))
+}
+
+/// The controller parameters for `train`: its vehicle, gearbox, engine, MG and
+/// battery data copied into [`Params`] (starting from [`Params::vt642`] for the
+/// controller's own tuning values), with `start_stop`.
+///
+/// # Errors
+/// More power units than the controller handles, or a train whose copy breaks
+/// a parameter rule.
+pub fn params_for(train: &TrainConfig, start_stop: StartStop) -> Result<Params> {
+    let mut p = Params::vt642();
+    crate::plant_glue::copy_train_into_params(train, &mut p)?;
+    p.start_stop = start_stop;
+    validate(&p, "controller parameters calibrated from the vehicle")?;
+    Ok(p)
+}
+
+/// Checks that `p` (e.g. loaded with `--config`) fits `train` and `dt_s`.
+///
+/// # Errors
+/// A different number of units or topology than the train has, or a period
+/// different from `dt_s`.
+pub fn check_fits(p: &Params, train: &TrainConfig, dt_s: f64, source: &str) -> Result<()> {
+    let own = params_for(train, p.start_stop)?;
+    if p.units != own.units {
+        bail!(
+            "{source}: parameter `units` = {} but the vehicle has {} power units",
+            p.units,
+            own.units
+        );
+    }
+    if p.topology != own.topology {
+        bail!(
+            "{source}: parameter `topology` = {:?} but the vehicle's is {:?}",
+            p.topology,
+            own.topology
+        );
+    }
+    if (f64::from(p.ts_s) - dt_s).abs() > 1e-6 {
+        bail!(
+            "{source}: parameter `ts_s` = {} s but the loop runs at --dt {dt_s} s",
+            p.ts_s
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! The command-line interface of DESIGN §7 (binary `pma-host-sim`).
+//!
+//! ```text
+//! pma-host-sim case-study [--track T] [--vehicle V] [--conventional-vehicle V] [--out DIR] [--json FILE]
+//! pma-host-sim run --strategy S [--start-stop off|halt|always] [--track T]
+//!                  [--vehicle V] [--config FILE] [--out DIR] [--json FILE]
+//! pma-host-sim compare [--track T] [--vehicle V] [--out DIR] [--json FILE]
+//! pma-host-sim pil [--track T] [--json FILE]
+//! pma-host-sim tracks [--export NAME] | vehicles [--export NAME] | params [--vehicle V]
+//! ```
+//! `--track`/`--vehicle` take an embedded name or a file path. Errors are one
+//! line on stderr with a non-zero exit code (see `main.rs`).
+
+use crate::case_study;
+use crate::scenario::{self, ScenarioSpec};
+use crate::strategy::{StartStop, StrategySpec};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Closed-loop simulation of the power management algorithm (PMA) on a hybrid DMU.
+#[derive(Debug, Parser)]
+#[command(name = "pma-host-sim", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The publication's case study: conventional, hybrid, start/stop at halt, start/stop also while cruising.
+    CaseStudy(CaseStudyArgs),
+    /// One closed-loop run of one strategy.
+    Run(RunArgs),
+    /// Every strategy on the same track and train (baselines: ecms, aecms, dp).
+    Compare(CompareArgs),
+    /// Processor-in-the-loop: the firmware in QEMU drives the plant.
+    Pil(PilArgs),
+    /// Lists the embedded tracks, or prints one as TOML.
+    Tracks(ExportArgs),
+    /// Lists the embedded vehicles (train configurations), or prints one as TOML.
+    Vehicles(ExportArgs),
+    /// Prints the controller parameters calibrated for a vehicle, as TOML (the `run --config` format).
+    Params(ParamsArgs),
+}
+
+/// Track and vehicle selection shared by the subcommands.
+#[derive(Debug, Args, Clone)]
+pub struct ScenarioArgs {
+    /// Track: an embedded name (see `tracks`) or a TOML file.
+    #[arg(long, default_value = scenario::DEFAULT_TRACK)]
+    pub track: String,
+    /// Vehicle: an embedded name (see `vehicles`) or a TOML file.
+    #[arg(long, default_value = scenario::DEFAULT_VEHICLE)]
+    pub vehicle: String,
+    /// Controller period Ts, s.
+    #[arg(long, default_value_t = scenario::DEFAULT_DT_S)]
+    pub dt: f64,
+    /// Initial SOC, fraction 0..=1 (default: the SOC target).
+    #[arg(long)]
+    pub soc0: Option<f64>,
+}
+
+impl ScenarioArgs {
+    /// The scenario these arguments describe.
+    pub fn spec(&self) -> ScenarioSpec {
+        ScenarioSpec {
+            track: self.track.clone(),
+            vehicle: self.vehicle.clone(),
+            dt_s: self.dt,
+            soc0: self.soc0,
+        }
+    }
+}
+
+/// `case-study` arguments.
+#[derive(Debug, Args)]
+pub struct CaseStudyArgs {
+    /// Track and (hybrid) vehicle.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Vehicle of the conventional reference run: an embedded name or a TOML file.
+    #[arg(long, default_value = crate::case_study::DEFAULT_CONVENTIONAL_VEHICLE)]
+    pub conventional_vehicle: String,
+    /// Directory for time-series CSV and SVG plots (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Writes the case-study JSON (DESIGN §7) to this file (`-` for stdout).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// Start/stop variants on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum StartStopArg {
+    /// Engine always running.
+    Off,
+    /// Engine off at halts.
+    Halt,
+    /// Engine off at halts and during pure-electric cruising.
+    Always,
+}
+
+impl From<StartStopArg> for StartStop {
+    fn from(a: StartStopArg) -> Self {
+        match a {
+            StartStopArg::Off => StartStop::Off,
+            StartStopArg::Halt => StartStop::Halt,
+            StartStopArg::Always => StartStop::Always,
+        }
+    }
+}
+
+/// `run` arguments.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Strategy: conventional, pma, rule (and the baselines where built: ecms, aecms, dp).
+    #[arg(long)]
+    pub strategy: String,
+    /// Start/stop variant of the PMA.
+    #[arg(long, value_enum, default_value = "off")]
+    pub start_stop: StartStopArg,
+    /// Track and vehicle.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Controller-parameter TOML (see `params`); default: calibrated from the vehicle.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Directory for the time-series CSV and plots (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Writes the run summary JSON (DESIGN §7) to this file (`-` for stdout).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `compare` arguments.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Track and vehicle.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Directory for CSV and plots.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Writes the comparison JSON to this file (`-` for stdout).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `pil` arguments.
+#[derive(Debug, Args)]
+pub struct PilArgs {
+    /// Track: an embedded name or a TOML file.
+    #[arg(long, default_value = scenario::DEFAULT_TRACK)]
+    pub track: String,
+    /// Writes the PiL JSON (DESIGN §7) to this file (`-` for stdout).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Further options of the PiL harness (passed through).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    pub rest: Vec<String>,
+}
+
+/// `tracks` / `vehicles` arguments.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// Prints this embedded entry as TOML (to edit and pass back as a file).
+    #[arg(long)]
+    pub export: Option<String>,
+}
+
+/// `params` arguments.
+#[derive(Debug, Args)]
+pub struct ParamsArgs {
+    /// Vehicle: an embedded name or a TOML file.
+    #[arg(long, default_value = scenario::DEFAULT_VEHICLE)]
+    pub vehicle: String,
+    /// Start/stop variant written into the parameters.
+    #[arg(long, value_enum, default_value = "off")]
+    pub start_stop: StartStopArg,
+}
+
+/// Writes `text` to `path`, or to stdout when `path` is `-`.
+pub fn write_output(path: &std::path::Path, text: &str) -> Result<()> {
+    if path.as_os_str() == "-" {
+        println!("{text}");
+        Ok(())
+    } else {
+        std::fs::write(path, format!("{text}\n"))
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::CaseStudy(a) => case_study::cli(&a),
+        Command::Run(a) => {
+            let spec = StrategySpec::parse(&a.strategy, a.start_stop.into())?;
+            crate::run_cmd::cli(&a, spec)
+        }
+        Command::Compare(a) => crate::compare_cli(&a),
+        Command::Pil(a) => crate::pil_cli(&a),
+        Command::Tracks(a) => {
+            match a.export {
+                None => {
+                    for name in pma_plant::Track::EMBEDDED {
+                        let t = scenario::load_track(name)?;
+                        println!(
+                            "{name:<24} {:>8.0} m  {:>3} stops  {}",
+                            t.length_m(),
+                            t.stops.len(),
+                            t.name
+                        );
+                    }
+                }
+                Some(name) => {
+                    let Some(t) = pma_plant::Track::embedded(&name) else {
+                        bail!(
+                            "no embedded track `{name}` (known: {})",
+                            pma_plant::Track::EMBEDDED.join(", ")
+                        );
+                    };
+                    print!("{}", t.to_toml_string());
+                }
+            }
+            Ok(())
+        }
+        Command::Vehicles(a) => {
+            match a.export {
+                None => {
+                    for name in pma_plant::TrainConfig::PRESETS {
+                        println!("{name}");
+                    }
+                }
+                Some(name) => {
+                    let Some(v) = pma_plant::TrainConfig::preset(&name) else {
+                        bail!(
+                            "no embedded vehicle `{name}` (known: {})",
+                            pma_plant::TrainConfig::PRESETS.join(", ")
+                        );
+                    };
+                    print!("{}", v.to_toml_string());
+                }
+            }
+            Ok(())
+        }
+        Command::Params(a) => {
+            let train = scenario::load_vehicle(&a.vehicle)?;
+            let params = crate::calibration::params_for(&train, a.start_stop.into())?;
+            print!("{}", crate::calibration::params_to_toml(&params)?);
+            Ok(())
+        }
+    }
+}

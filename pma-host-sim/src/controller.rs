@@ -1,0 +1,77 @@
+//! The controller seam: anything that maps the PMA's [`Inputs`] to its
+//! [`Outputs`] once per period.
+//!
+//! The host build of the core ([`pma_core::Pma`]) implements it; so can a link
+//! to the firmware in QEMU (processor-in-the-loop, `pil`). The closed loop
+//! ([`crate::strategies::pma::PmaStrategy`]) is generic over it, and
+//! [`Recording`] keeps every `(Inputs, Outputs)` pair of a journey.
+
+use pma_core::signals::{Inputs, Outputs};
+
+/// A fixed-step controller with the PMA's signal contract ([`pma_core::signals`]).
+pub trait CoreController {
+    /// One controller period: reads `inputs`, returns the commands.
+    fn step(&mut self, inputs: &Inputs) -> Outputs;
+}
+
+impl<const K: usize> CoreController for pma_core::Pma<K> {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        pma_core::Pma::step(self, inputs)
+    }
+}
+
+impl<C: CoreController + ?Sized> CoreController for Box<C> {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        (**self).step(inputs)
+    }
+}
+
+impl<C: CoreController + ?Sized> CoreController for &mut C {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        (**self).step(inputs)
+    }
+}
+
+/// Wraps a controller and records every `(Inputs, Outputs)` pair it sees, in
+/// order (one per step: 100 per simulated second at Ts = 10 ms).
+#[derive(Debug, Clone)]
+pub struct Recording<C> {
+    /// The wrapped controller.
+    pub inner: C,
+    /// Every step's inputs and outputs.
+    pub log: Vec<(Inputs, Outputs)>,
+}
+
+impl<C> Recording<C> {
+    /// Starts recording around `inner`.
+    pub fn new(inner: C) -> Self {
+        Recording {
+            inner,
+            log: Vec::new(),
+        }
+    }
+}
+
+impl<C: CoreController> CoreController for Recording<C> {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let out = self.inner.step(inputs);
+        self.log.push((*inputs, out));
+        out
+    }
+}
+
+/// Wraps a controller and calls a hook with every `(Inputs, Outputs)` pair.
+pub struct Hooked<C, F> {
+    /// The wrapped controller.
+    pub inner: C,
+    /// Called after every step.
+    pub hook: F,
+}
+
+impl<C: CoreController, F: FnMut(&Inputs, &Outputs)> CoreController for Hooked<C, F> {
+    fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let out = self.inner.step(inputs);
+        (self.hook)(inputs, &out);
+        out
+    }
+}

@@ -1,0 +1,98 @@
+//! `pma-host-sim run`: one strategy on one track and train.
+
+use crate::case_study::run_label;
+use crate::cli::{write_output, RunArgs};
+use crate::sim::{self, Scenario};
+use crate::strategy::StrategySpec;
+use crate::summary::Summary;
+use crate::{calibration, plots, series, strategies};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+
+/// A few lines for the terminal.
+pub fn describe(s: &Summary) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{} (start/stop {}) on `{}` with `{}`: {:.1} km in {:.0} s (scheduled {:.0} s)",
+        s.strategy,
+        s.start_stop,
+        s.track,
+        s.vehicle,
+        s.distance_m / 1000.0,
+        s.duration_s,
+        s.scheduled_duration_s
+    );
+    let _ = writeln!(
+        t,
+        "fuel {:.3} L, FC_Cor {:.3} L ({:.3} L/km); SOC {:.2} % → {:.2} % (min {:.2}, max {:.2}, target {:.1}); max |SOC − target| at halts {:.2} %",
+        s.fuel_l,
+        s.fc_cor_l,
+        s.fc_cor_l / (s.distance_m / 1000.0).max(1e-9),
+        s.soc_start * 100.0,
+        s.soc_end * 100.0,
+        s.soc_min * 100.0,
+        s.soc_max * 100.0,
+        s.soc_target * 100.0,
+        s.max_soc_dev_at_halts * 100.0
+    );
+    let shares: Vec<String> = s
+        .mode_share
+        .iter()
+        .filter(|(_, v)| **v > 0.0)
+        .map(|(k, v)| format!("{k} {:.1} %", v * 100.0))
+        .collect();
+    let _ = writeln!(t, "modes in acceleration + cruising: {}", shares.join(", "));
+    let _ = writeln!(
+        t,
+        "energy balance error {:.2e}; constraint violations {}; speed-limit violations {}; {} steps in {:.2} s ({:.0}× real time)",
+        s.energy_balance_rel_error,
+        s.constraint_violations,
+        s.speed_limit_violations,
+        s.steps,
+        s.wall_s,
+        s.real_time_factor()
+    );
+    t
+}
+
+/// `pma-host-sim run`.
+///
+/// # Errors
+/// Bad input, a failed run, or outputs that cannot be written.
+pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
+    let scenario = Scenario::load(&a.scenario.spec())?;
+    let params = match &a.config {
+        Some(path) => {
+            let p = calibration::load_params(path)?;
+            calibration::check_fits(&p, &scenario.train, scenario.dt_s, &path.display().to_string())?;
+            Some(p)
+        }
+        None => None,
+    };
+    let mut strategy = strategies::build(&spec, &scenario, params.as_ref())?;
+    let bar = sim::progress_bar(
+        crate::plant_glue::scheduled_duration_s(&scenario.timetable),
+        spec.name(),
+    );
+    let out = sim::run(&scenario, &mut strategy, Some(&bar))?;
+    let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
+    if json_to_stdout {
+        eprint!("{}", describe(&out.summary));
+    } else {
+        print!("{}", describe(&out.summary));
+    }
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let label = run_label(&out.summary);
+        series::write_csv(&dir.join(format!("{label}.csv")), &out.series)?;
+        plots::fig9(&dir.join(format!("{label}-speed.svg")), &[(label.as_str(), &out.series)])?;
+        plots::fig10(&dir.join(format!("{label}-soc.svg")), &out.series)?;
+        eprintln!("wrote {label}.csv, {label}-speed.svg, {label}-soc.svg to {}", dir.display());
+    }
+    if let Some(path) = &a.json {
+        let text = serde_json::to_string_pretty(&out.summary).context("cannot encode JSON")?;
+        write_output(path, &text)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,97 @@
+//! The publication's PMA in the loop: plant measurements → [`Inputs`] →
+//! [`CoreController::step`] → [`Outputs`] → plant command, through the public
+//! mappings of [`crate::mapping`].
+//!
+//! Generic over the controller, so the same loop runs the host build of the
+//! core ([`pma_core::Pma`]) or the firmware over a link (processor-in-the-loop).
+
+use crate::controller::CoreController;
+use crate::mapping::{command_from_outputs, inputs_from_measurements};
+use crate::strategy::{DriveStyle, Request, StartStop, StepInfo, Strategy};
+use pma_core::params::ValidParams;
+use pma_core::signals::{FaultFlags, Inputs, Outputs};
+use pma_plant::{TrainCommand, TrainMeasurements};
+
+/// The PMA as a [`Strategy`].
+#[derive(Debug, Clone)]
+pub struct PmaStrategy<C> {
+    controller: C,
+    units: usize,
+    start_stop: StartStop,
+    soc_target: f64,
+    last: Option<(Inputs, Outputs)>,
+}
+
+impl PmaStrategy<pma_core::Pma> {
+    /// The host build of the core (K = 64 candidates) with `params`.
+    pub fn host(params: ValidParams) -> Self {
+        Self::new(pma_core::Pma::new(params), &params)
+    }
+}
+
+impl<C: CoreController> PmaStrategy<C> {
+    /// Wraps `controller`, which runs with `params` (the number of units, the
+    /// start/stop variant and the SOC target are read from them).
+    pub fn new(controller: C, params: &ValidParams) -> Self {
+        PmaStrategy {
+            controller,
+            units: params.units,
+            start_stop: params.start_stop,
+            soc_target: f64::from(params.soc_target),
+            last: None,
+        }
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// The controller, mutably.
+    pub fn controller_mut(&mut self) -> &mut C {
+        &mut self.controller
+    }
+
+    /// Unwraps the controller (e.g. a [`crate::controller::Recording`] with its log).
+    pub fn into_controller(self) -> C {
+        self.controller
+    }
+
+    /// The inputs and outputs of the last step.
+    pub fn last_step(&self) -> Option<&(Inputs, Outputs)> {
+        self.last.as_ref()
+    }
+}
+
+impl<C: CoreController> Strategy for PmaStrategy<C> {
+    fn name(&self) -> &str {
+        "pma"
+    }
+    fn start_stop(&self) -> StartStop {
+        self.start_stop
+    }
+    fn drive_style(&self) -> DriveStyle {
+        DriveStyle::Hybrid
+    }
+    fn soc_target(&self) -> f64 {
+        self.soc_target
+    }
+    fn command(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        _dt_s: f64,
+    ) -> (TrainCommand, StepInfo) {
+        let inputs = inputs_from_measurements(m, request.traction_power_w);
+        let out = self.controller.step(&inputs);
+        self.last = Some((inputs, out));
+        let info = StepInfo {
+            mode: out.mode,
+            drive_event: out.drive_event,
+            charge_factor: Some(f64::from(out.diagnostics.charge_factor)),
+            demand_infeasible: out.faults.contains(FaultFlags::DEMAND_INFEASIBLE),
+            faults: out.faults.0,
+        };
+        (command_from_outputs(&out, self.units), info)
+    }
+}
