@@ -196,15 +196,23 @@ mod logger {
     static mut ENCODER: defmt::Encoder = defmt::Encoder::new();
     static mut DROPPED: bool = false;
 
-    /// Semihosting `SYS_WRITE` to the host's stdout (handle 1 under QEMU).
+    /// The host's stdout, opened (`SYS_OPEN ":tt"`, write mode) at the first log.
+    static mut STDOUT: Option<cortex_m_semihosting::hio::HostStream> = None;
+
+    /// Semihosting `SYS_WRITE` to the host's stdout; output is dropped when
+    /// the host offers none.
     fn write(bytes: &[u8]) {
         if bytes.is_empty() {
             return;
         }
-        let args = [1usize, bytes.as_ptr() as usize, bytes.len()];
-        // SAFETY: SYS_WRITE reads `bytes` only; QEMU serves the call.
-        unsafe {
-            cortex_m_semihosting::syscall(cortex_m_semihosting::nr::WRITE, &args);
+        // SAFETY: only called between `acquire` and `release`, inside the
+        // critical section that makes `STDOUT` single-owner.
+        let stdout = unsafe { &mut *core::ptr::addr_of_mut!(STDOUT) };
+        if stdout.is_none() {
+            *stdout = cortex_m_semihosting::hio::hstdout().ok();
+        }
+        if let Some(s) = stdout.as_mut() {
+            let _ = s.write_all(bytes);
         }
     }
 

@@ -194,7 +194,7 @@ mod rtt {
         max_up: 1,
         max_down: 0,
         up: UpBuffer {
-            name: b"defmt\0".as_ptr(),
+            name: c"defmt".as_ptr().cast(),
             buf: core::ptr::null_mut(),
             size: BUF_LEN,
             write: AtomicUsize::new(0),
@@ -229,6 +229,7 @@ mod rtt {
     static TAKEN: AtomicBool = AtomicBool::new(false);
     static mut RESTORE: critical_section::RestoreState = critical_section::RestoreState::invalid();
     static mut ENCODER: defmt::Encoder = defmt::Encoder::new();
+    static mut DROPPED: bool = false;
 
     // SAFETY: acquire/release are paired by defmt; the critical section makes
     // the statics single-owner between them.
@@ -237,8 +238,12 @@ mod rtt {
             // SAFETY: paired with `release`.
             let restore = unsafe { critical_section::acquire() };
             if TAKEN.swap(true, Ordering::Relaxed) {
-                // SAFETY: releases what we just acquired; the log is dropped.
-                unsafe { critical_section::release(restore) };
+                // Re-entrant log (from a fault handler): dropped.
+                // SAFETY: inside the critical section; releases what we just took.
+                unsafe {
+                    DROPPED = true;
+                    critical_section::release(restore);
+                }
                 return;
             }
             // SAFETY: inside the critical section.
@@ -251,6 +256,10 @@ mod rtt {
         unsafe fn release() {
             // SAFETY: `acquire` took the critical section.
             unsafe {
+                if DROPPED {
+                    DROPPED = false;
+                    return;
+                }
                 (*core::ptr::addr_of_mut!(ENCODER)).end_frame(write_bytes);
                 TAKEN.store(false, Ordering::Relaxed);
                 critical_section::release(RESTORE);
@@ -258,7 +267,11 @@ mod rtt {
         }
         unsafe fn write(bytes: &[u8]) {
             // SAFETY: between acquire and release.
-            unsafe { (*core::ptr::addr_of_mut!(ENCODER)).write(bytes, write_bytes) };
+            unsafe {
+                if !DROPPED {
+                    (*core::ptr::addr_of_mut!(ENCODER)).write(bytes, write_bytes);
+                }
+            }
         }
     }
 }

@@ -1,0 +1,182 @@
+//! `cargo xtask pil`: builds the firmware and runs `pma-host-sim pil`
+//! (the firmware in QEMU as the closed loop's controller, every output
+//! compared with the host core).
+//!
+//! * `cargo xtask pil` runs the default journey (the Staudenbahn round trip);
+//!   `--short` the CI line [`SHORT_TRACK`]; `--track T` any track; further
+//!   arguments go to `pma-host-sim pil`.
+//! * [`pil_short`] (for `cargo xtask ci`): the QEMU link tests
+//!   (`tests/tests/pil_link.rs`, with [`REQUIRE_QEMU_ENV`] set so that a missing
+//!   QEMU or ELF fails instead of skipping) and the short journey, which must
+//!   have zero mismatches and zero link errors.
+
+use crate::firmware::{build_mps2, firmware_elf};
+use crate::util::{cargo, root, run};
+use std::path::{Path, PathBuf};
+
+/// Set to `1` by xtask: the QEMU tests fail (instead of skipping) when QEMU
+/// or the firmware ELF is missing.
+pub const REQUIRE_QEMU_ENV: &str = "PMA_REQUIRE_QEMU";
+
+/// The CI's short PiL line.
+pub const SHORT_TRACK: &str = "pma-firmware/pil/short-line.toml";
+
+fn short_track() -> PathBuf {
+    root().join(SHORT_TRACK)
+}
+
+/// Runs `pma-host-sim pil --track T --json FILE [extra…]` (release build)
+/// and returns the JSON text.
+pub fn host_sim_pil(track: &str, extra: &[&str], json: &Path) -> Result<String, String> {
+    let track_arg = if Path::new(track).is_relative() && root().join(track).is_file() {
+        root().join(track).display().to_string()
+    } else {
+        track.to_string()
+    };
+    let json_arg = json.display().to_string();
+    let mut cmd = cargo();
+    cmd.args(["run", "--release", "-q", "-p", "pma-host-sim", "--", "pil"])
+        .args(["--track", &track_arg, "--json", &json_arg])
+        .args(["--firmware", &firmware_elf().display().to_string()])
+        .args(extra);
+    let _ = std::fs::remove_file(json);
+    run(&format!("PiL in QEMU on `{track}`"), &mut cmd)?;
+    std::fs::read_to_string(json).map_err(|e| format!("cannot read {}: {e}", json.display()))
+}
+
+/// The text of the JSON object value of `"key"` (first occurrence, brace-matched).
+pub fn json_object<'a>(text: &'a str, key: &str) -> Option<&'a str> {
+    let pat = format!("\"{key}\":");
+    let start = text.find(&pat)? + pat.len();
+    let rest = &text[start..];
+    let open = rest.find(|c: char| !c.is_whitespace())?;
+    if !rest[open..].starts_with('{') {
+        return None;
+    }
+    let mut depth = 0usize;
+    for (i, c) in rest[open..].char_indices() {
+        match c {
+            '{' => depth += 1,
+            '}' => {
+                depth -= 1;
+                if depth == 0 {
+                    return Some(&rest[open..open + i + 1]);
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The number of `"key"` at the top level of the JSON object `text`.
+pub fn json_number(text: &str, key: &str) -> Option<f64> {
+    let pat = format!("\"{key}\":");
+    let mut depth = 0usize;
+    let mut in_str = false;
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if in_str {
+            if c == b'\\' {
+                i += 1;
+            } else if c == b'"' {
+                in_str = false;
+            }
+        } else if c == b'{' || c == b'[' {
+            depth += 1;
+        } else if c == b'}' || c == b']' {
+            depth = depth.saturating_sub(1);
+        } else if c == b'"' {
+            if depth == 1 && text[i..].starts_with(&pat) {
+                let v = text[i + pat.len()..].trim_start();
+                let end = v
+                    .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+                    .unwrap_or(v.len());
+                return v[..end].parse().ok();
+            }
+            in_str = true;
+        }
+        i += 1;
+    }
+    None
+}
+
+/// The QEMU link tests and the short journey (for `cargo xtask ci`).
+pub fn pil_short() -> Result<(), String> {
+    build_mps2()?;
+    run(
+        "PiL link tests in QEMU (corrupt frames, timeout, calibration)",
+        cargo()
+            .args(["test", "-p", "pma-tests", "--test", "pil_link"])
+            .env(REQUIRE_QEMU_ENV, "1")
+            .env("PMA_FIRMWARE_ELF", firmware_elf()),
+    )?;
+    let json = root().join("target/pil-short.json");
+    let text = host_sim_pil(&short_track().display().to_string(), &[], &json)?;
+    check_clean(&text)
+}
+
+/// Zero mismatches and zero link errors, at least one step.
+fn check_clean(text: &str) -> Result<(), String> {
+    let get = |k: &str| json_number(text, k).ok_or(format!("PiL JSON: no number `{k}`"));
+    let (steps, mismatches, errors) = (get("steps")?, get("mismatches")?, get("link_errors")?);
+    if steps < 1.0 {
+        return Err("PiL: the journey ran no step".into());
+    }
+    if mismatches != 0.0 || errors != 0.0 {
+        return Err(format!(
+            "PiL: {mismatches} mismatching steps and {errors} link errors in {steps} steps (both must be 0)"
+        ));
+    }
+    eprintln!("PiL: {steps} steps, 0 mismatches, 0 link errors");
+    Ok(())
+}
+
+/// `cargo xtask pil [--ci | --short | --track T] [pma-host-sim pil options…]`
+/// (`--ci`: [`pil_short`]).
+pub fn run_pil(args: &[String]) -> Result<(), String> {
+    if args.first().map(String::as_str) == Some("--ci") {
+        return pil_short();
+    }
+    build_mps2()?;
+    let mut track = "staudenbahn".to_string();
+    let mut extra: Vec<&str> = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--short" => track = short_track().display().to_string(),
+            "--track" => track = it.next().ok_or("pil: --track needs a value")?.clone(),
+            other => extra.push(other),
+        }
+    }
+    let json = root().join("target/pil.json");
+    let text = host_sim_pil(&track, &extra, &json)?;
+    eprintln!("PiL JSON: {}", json.display());
+    check_clean(&text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_helpers_scope_to_the_object() {
+        let t = r#"{"steps": 12, "journey": {"steps": 5, "x": {"steps": 1}}, "name": "a\"steps\": 9", "max": 1.5e3}"#;
+        assert_eq!(json_number(t, "steps"), Some(12.0));
+        assert_eq!(json_number(t, "max"), Some(1500.0));
+        let j = json_object(t, "journey").unwrap();
+        assert_eq!(json_number(j, "steps"), Some(5.0));
+        assert_eq!(json_number(t, "missing"), None);
+        assert!(json_object(t, "steps").is_none());
+    }
+
+    #[test]
+    fn clean_run_is_required() {
+        assert!(check_clean(r#"{"steps": 10, "mismatches": 0, "link_errors": 0}"#).is_ok());
+        assert!(check_clean(r#"{"steps": 10, "mismatches": 1, "link_errors": 0}"#).is_err());
+        assert!(check_clean(r#"{"steps": 10, "mismatches": 0, "link_errors": 2}"#).is_err());
+        assert!(check_clean(r#"{"steps": 0, "mismatches": 0, "link_errors": 0}"#).is_err());
+    }
+}
