@@ -3,8 +3,12 @@
 
 mod bench;
 mod ci;
+mod firmware;
+mod flash;
+mod pil;
 mod smoke;
 mod util;
+mod wcet;
 
 use std::process::ExitCode;
 
@@ -17,6 +21,14 @@ tasks:
   bench     criterion benches of pma-host-sim against their real-time budgets
             (--no-run: only read the last estimates)
   smoke     build pma-host-sim and smoke-run every CLI subcommand
+  firmware  build pma-firmware for QEMU mps2-an386 and the NUCLEO-F446RE (release,
+            no-panic proof and its self-check, fmt, clippy); --diagnose lists panic paths
+  pil       build the firmware and run it in QEMU as the controller of a journey,
+            compared with the host core (--short: CI line; --track T;
+            --ci: the QEMU link tests and the short line, as CI runs them)
+  wcet      step instructions (journey + adversarial), stack, flash, RAM of the
+            firmware against the DESIGN §9 budgets, as a table (--track T)
+  flash     build for the NUCLEO-F446RE and flash/run it with probe-rs
   setup     install the thumbv7em-none-eabihf target and qemu-system-arm if missing
 ";
 
@@ -32,6 +44,10 @@ fn main() -> ExitCode {
         "setup" => ci::setup(),
         "bench" => bench::run_bench(rest),
         "smoke" => smoke::run_smoke(rest),
+        "firmware" => firmware::run_firmware(rest),
+        "pil" => pil::run_pil(rest),
+        "wcet" => wcet::run_wcet(rest),
+        "flash" => flash::run_flash(rest),
         "help" | "-h" | "--help" => {
             print!("{USAGE}");
             Ok(())
