@@ -592,6 +592,22 @@ impl ValidParams {
     pub const fn params(&self) -> &Params {
         &self.p
     }
+
+    /// E_BAT^100 of all batteries together, J.
+    pub fn battery_energy_100_total_j(&self) -> f32 {
+        self.battery_energy_100_j * self.batteries as f32
+    }
+
+    /// λ of eq. (19) for the whole vehicle, kg of fuel per unit of (mean)
+    /// SOC: `E_BAT^100,total / (H_u · η_chrg^op)`. Use with
+    /// [`crate::corrected_fuel::fc_cor_kg`].
+    pub fn fuel_equivalent_kg_per_soc(&self) -> f32 {
+        crate::corrected_fuel::lambda_kg_per_soc(
+            self.battery_energy_100_total_j(),
+            self.p.fuel_lower_heating_value_jpkg,
+            self.p.halt_charge_efficiency,
+        )
+    }
 }
 
 impl core::ops::Deref for ValidParams {
@@ -650,6 +666,22 @@ mod tests {
         // 181 cells × 3.697 V (PyBaMM OCV at 50 %) = 669.2 V.
         let u = 181.0 * tables::cell_ocv_v(0.5);
         assert!((u - 669.157).abs() < 0.01, "{u}");
+    }
+
+    #[test]
+    fn energy_and_lambda_of_the_case_study() {
+        let v = Params::vt642().validate().unwrap();
+        // 181 cells × 324 000 A·s × 3.73445 V = 218.99 MJ per battery (60.8 kWh)
+        assert!(
+            (v.battery_energy_100_j - 218.99e6).abs() < 0.05e6,
+            "{}",
+            v.battery_energy_100_j
+        );
+        assert!((v.battery_energy_100_total_j() - 437.98e6).abs() < 0.1e6);
+        // λ = 437.98 MJ / (42.8 MJ/kg · 0.33) = 31.01 kg per unit SOC (0.31 kg/%)
+        assert!((v.fuel_equivalent_kg_per_soc() - 31.01).abs() < 0.02);
+        // pack resistance scale n_ser·6/90
+        assert!((v.battery_resistance_scale - 181.0 * 6.0 / 90.0).abs() < 1e-4);
     }
 
     #[test]
