@@ -8,7 +8,8 @@
 //! `k_v` = 1 /s and the eq. (1) resistance `R`. Guards: above the limit minus
 //! 0.05 m/s the request is capped at `R − 0.3 m` (a gentle brake); near the
 //! stop the target never drops below a 0.3 m/s creep until 0.5 m before the
-//! stop, then the driver brakes to a halt at 1 m/s². Delay recovery: when
+//! stop, then the driver brakes to a halt at 1 m/s² with the friction brake
+//! (`holding_brake_n`, the wheel-force request is 0 then). Delay recovery: when
 //! the train is behind the profile's planned time `t*(x)` by `δ`, the target
 //! is raised by the factor `1 + min(1.2 δ / T_rem, 0.1)` (`T_rem` the planned
 //! remaining time, at least 30 s), but never above the braking envelope of the
@@ -58,7 +59,9 @@ pub enum DriverPhase {
 pub struct DriverOutput {
     /// Wheel-force request, N: + traction, − braking.
     pub wheel_force_n: f64,
-    /// Holding-brake force to apply, N, `>= 0` (at stops and when finished).
+    /// Friction-brake force the driver applies directly, N, `>= 0`: the
+    /// holding brake at stops and when finished, and the final halt in the
+    /// last half metre before a stop. Always to be added to the friction brake.
     pub holding_brake_n: f64,
     /// Target speed of the profile, m/s.
     pub target_speed_mps: f64,
@@ -196,8 +199,10 @@ impl Driver {
                 }
                 return out;
             }
-            out.holding_brake_n = 0.0;
-            out.wheel_force_n = -m * COMFORT_DECEL_MPS2 + r.min(0.0);
+            // the last half metre: the driver stops the train with the friction
+            // brake (at ≤ 1 m/s, whatever the electric brake can still do)
+            out.holding_brake_n = m * COMFORT_DECEL_MPS2;
+            out.wheel_force_n = 0.0;
             out.phase = DriverPhase::Brake;
             out.sequence = self.seq;
             return out;
@@ -210,7 +215,10 @@ impl Driver {
         if delay > 0.0 {
             let remaining = (sp.scheduled_time_s - t_plan).max(DELAY_HORIZON_MIN_S);
             let scale = 1.0 + (DELAY_GAIN * delay / remaining).min(MAX_DELAY_SPEEDUP);
-            vt = (vt * scale).min(envelope).min(limit - crate::schedule::LIMIT_MARGIN_MPS).max(vt.min(envelope));
+            vt = (vt * scale)
+                .min(envelope)
+                .min(limit - crate::schedule::LIMIT_MARGIN_MPS)
+                .max(vt.min(envelope));
         }
         vt = vt.max(CREEP_MPS);
         let a_ff = if vt > CREEP_MPS { vt * slope } else { 0.0 };

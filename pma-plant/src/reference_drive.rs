@@ -36,7 +36,8 @@ impl ReferenceDrive {
 
     fn input_speed(train: &Train, gear: u8, v: f64) -> f64 {
         let c = train.config();
-        c.units[0].gearbox.ratio(gear).unwrap_or(0.0) * c.vehicle.differential_ratio * v / c.vehicle.wheel_radius_m
+        c.units[0].gearbox.ratio(gear).unwrap_or(0.0) * c.vehicle.differential_ratio * v
+            / c.vehicle.wheel_radius_m
     }
 
     /// Upshift for economy: the next gear keeps the input speed at or above
@@ -50,21 +51,31 @@ impl ReferenceDrive {
             return false;
         }
         let n = train.unit_count() as f64;
-        let eta = train.config().units[0].gearbox.efficiency * train.config().vehicle.differential_efficiency;
+        let eta = train.config().units[0].gearbox.efficiency
+            * train.config().vehicle.differential_efficiency;
         let p_unit = f * v / eta / n;
-        let Some(e) = train.config().units[0].engine.as_ref() else { return false };
+        let Some(e) = train.config().units[0].engine.as_ref() else {
+            return false;
+        };
         let pto = meas.units[0].pto_power_w;
         1.3 * p_unit < e.full_load_power_w(w_next) - pto
     }
 
     /// Fills `cmd` for the driver's request `drv` at the state `meas`.
-    pub fn command(&mut self, train: &Train, meas: &TrainMeasurements, drv: &DriverOutput, cmd: &mut TrainCommand) {
+    pub fn command(
+        &mut self,
+        train: &Train,
+        meas: &TrainMeasurements,
+        drv: &DriverOutput,
+        cmd: &mut TrainCommand,
+    ) {
         let n = train.unit_count();
         cmd.units.resize(n, UnitCommand::default());
         let v = meas.speed_mps;
         let f = drv.wheel_force_n;
         let gears = train.config().units[0].gearbox.gears();
-        let stopped = matches!(drv.phase, DriverPhase::Dwell | DriverPhase::Finished) || (v <= 0.0 && f <= 0.0);
+        let stopped = matches!(drv.phase, DriverPhase::Dwell | DriverPhase::Finished)
+            || (v <= 0.0 && f <= 0.0);
         if stopped {
             self.gear = 0;
         } else {
@@ -87,18 +98,27 @@ impl ReferenceDrive {
             }
         }
         let traction = f > 0.0 && !stopped;
-        let p_in = if traction { train.gearbox_input_power_for_wheel_force(f) } else { 0.0 };
+        let p_in = if traction {
+            train.gearbox_input_power_for_wheel_force(f)
+        } else {
+            0.0
+        };
         for (k, c) in cmd.units.iter_mut().enumerate() {
             let um = &meas.units[k];
             *c = UnitCommand {
                 engine_on: true,
-                engine_power_w: if traction { p_in / n as f64 + um.pto_power_w } else { um.pto_power_w },
+                engine_power_w: if traction {
+                    p_in / n as f64 + um.pto_power_w
+                } else {
+                    um.pto_power_w
+                },
                 mg_power_w: 0.0,
                 clutch_closed: traction,
                 gear: self.gear,
             };
         }
         cmd.friction_brake_power_w = 0.0;
-        cmd.friction_brake_force_n = drv.holding_brake_n + if traction { 0.0 } else { (-f).max(0.0) };
+        cmd.friction_brake_force_n =
+            drv.holding_brake_n + if traction { 0.0 } else { (-f).max(0.0) };
     }
 }

@@ -14,7 +14,9 @@
 //!   scheduled running time, found by bisection (40 halvings of the speed
 //!   interval) on the kinematic profile: full acceleration, cruise, braking
 //!   either at the comfort limit (conventional) or at the constant maximum MG
-//!   brake power (hybrid, capped at the comfort limit at low speed). The
+//!   brake power (hybrid, capped at the comfort limit at low speed; where even
+//!   the speed limit as cruise speed cannot keep the time with that power, the
+//!   brake power of that sequence is raised by bisection just enough). The
 //!   profile is computed on a 2 m grid of positions, forward pass (traction
 //!   limit) and backward pass (braking), and keeps [`LIMIT_MARGIN_MPS`] below
 //!   every speed limit.
@@ -58,14 +60,30 @@ impl BrakingStyle {
         }
     }
 
-    /// The hybrid style for a configuration: the MGs' total continuous
-    /// generator power (the comfort style if it has no MG).
+    /// The hybrid style for a configuration: the sum over the MGs of their
+    /// maximum (overload) generator power, each capped by what its battery can
+    /// take (charge current limit at the 50 % OCV plus the auxiliaries, divided
+    /// by an MG efficiency of 0.94); the comfort style if there is no MG.
     pub fn for_train(cfg: &TrainConfig) -> Self {
-        let p: f64 = cfg
-            .units
-            .iter()
-            .filter_map(|u| u.motor_generator.as_ref().map(|m| m.rated_power_w))
-            .sum();
+        let aux = if cfg.batteries.is_empty() {
+            0.0
+        } else {
+            cfg.auxiliaries.electric_power_w / cfg.batteries.len() as f64
+        };
+        let mut p = 0.0;
+        for u in &cfg.units {
+            if let (Some(m), Some(b)) = (&u.motor_generator, u.battery) {
+                let bat = &cfg.batteries[b];
+                let users = cfg
+                    .units
+                    .iter()
+                    .filter(|v| v.battery == Some(b))
+                    .count()
+                    .max(1) as f64;
+                let p_bat = (bat.max_charge_current_a * bat.ocv_v(0.5) + aux) / users / 0.94;
+                p += (m.rated_power_w * m.overload_factor).min(p_bat);
+            }
+        }
         if p > 0.0 {
             BrakingStyle::ConstantPower { power_w: p }
         } else {
@@ -340,6 +358,10 @@ pub struct SequenceProfile {
     pub time_s: Vec<f64>,
     /// Cruise speed chosen, m/s.
     pub cruise_mps: f64,
+    /// Braking of this sequence: the style given, or for constant power the
+    /// raised power when the given one cannot keep the schedule even at the
+    /// speed limit.
+    pub braking: BrakingStyle,
     /// Running time of the profile, s.
     pub planned_time_s: f64,
     /// Scheduled running time, s.
@@ -368,7 +390,8 @@ impl SequenceProfile {
         let s = ((position_m - self.start_m) / self.dx_m).max(0.0);
         let k = (s as usize).min(n - 1);
         let w = (s - k as f64).clamp(0.0, 1.0);
-        let b = self.brake_curve_mps[k] + (self.brake_curve_mps[k + 1] - self.brake_curve_mps[k]) * w;
+        let b =
+            self.brake_curve_mps[k] + (self.brake_curve_mps[k + 1] - self.brake_curve_mps[k]) * w;
         let t = self.time_s[k] + (self.time_s[k + 1] - self.time_s[k]) * w;
         (b, t)
     }
@@ -388,8 +411,28 @@ impl DriveProfile {
         for s in &timetable.sequences {
             buf.prepare(track, s.start_m, s.end_m);
             let vmax = buf.max_ceiling();
-            let t_fast = buf.run(cap, style, vmax);
-            let (cruise, feasible) = if t_fast > s.run_time_s {
+            let mut style = style;
+            let mut t_fast = buf.run(cap, style, vmax);
+            if t_fast > s.run_time_s {
+                if let BrakingStyle::ConstantPower { power_w } = style {
+                    // constant-power braking cannot keep this sequence's time even at
+                    // the limit: raise the brake power (bisection) just enough
+                    let (mut lo, mut hi) = (power_w, 20.0 * power_w);
+                    for _ in 0..40 {
+                        let mid = 0.5 * (lo + hi);
+                        if buf.run(cap, BrakingStyle::ConstantPower { power_w: mid }, vmax)
+                            > s.run_time_s
+                        {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    style = BrakingStyle::ConstantPower { power_w: hi };
+                    t_fast = buf.run(cap, style, vmax);
+                }
+            }
+            let (cruise, feasible) = if t_fast > s.run_time_s * (1.0 + 1e-9) {
                 (vmax, false)
             } else {
                 let (mut lo, mut hi) = (0.5_f64.min(vmax), vmax);
@@ -419,6 +462,7 @@ impl DriveProfile {
                 brake_curve_mps: buf.vb.clone(),
                 time_s: time,
                 cruise_mps: cruise,
+                braking: style,
                 planned_time_s: t,
                 scheduled_time_s: s.run_time_s,
                 feasible,

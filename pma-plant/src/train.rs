@@ -44,8 +44,10 @@ use crate::ConfigError;
 pub const CONVERTER_SUBSTEP_S: f64 = 0.002;
 
 /// Speed below which power commands are converted to torque at this speed
-/// (avoids dividing by a vanishing speed), rad/s for shafts.
-const MIN_TORQUE_SPEED_RADPS: f64 = 1.0;
+/// (avoids dividing by a vanishing speed), rad/s for shafts. The reported MG
+/// and gearbox power limits use the same floor, so a standing shaft reports
+/// its torque limit × 1 rad/s and a command within it gets the full torque.
+pub const MIN_TORQUE_SPEED_RADPS: f64 = 1.0;
 
 /// Speed below which the friction-brake *power* command is converted to a
 /// force at this speed, m/s.
@@ -954,8 +956,11 @@ impl Train {
             match (&u.cfg.motor_generator, &u.thermal) {
                 (Some(mc), Some(th)) => {
                     let ok = !u.mg_fault && u.cfg.battery.is_some_and(|b| !self.batteries[b].fault);
+                    // power ↔ torque conversion speed floor (MIN_TORQUE_SPEED_RADPS):
+                    // a standing shaft reports its torque limit × the floor
+                    let w = u.shaft_speed_radps.max(MIN_TORQUE_SPEED_RADPS);
                     let p = if ok {
-                        th.max_power_w(mc, u.shaft_speed_radps)
+                        th.max_torque_nm(mc, u.shaft_speed_radps) * w
                     } else {
                         0.0
                     };
@@ -973,7 +978,7 @@ impl Train {
                     m.mg_fault = true;
                 }
             }
-            let ws = u.shaft_speed_radps;
+            let ws = u.shaft_speed_radps.max(MIN_TORQUE_SPEED_RADPS);
             let gb = &u.cfg.gearbox;
             let base = gb.max_input_power_w.min(gb.max_input_torque_nm * ws);
             match u.gear {

@@ -67,22 +67,156 @@ fn diesel_round_trip_balance_schedule_limits_fuel() {
     for (name, j) in l.rows() {
         eprintln!("  {name:>22} {:>10.2} MJ", j / 1e6);
     }
-    assert!(l.relative_error() < 0.005, "energy balance {:e}", l.relative_error());
-    assert!((o.time_s - sched).abs() / sched < 0.02, "time {} vs {}", o.time_s, sched);
+    assert!(
+        l.relative_error() < 0.005,
+        "energy balance {:e}",
+        l.relative_error()
+    );
+    assert!(
+        (o.time_s - sched).abs() / sched < 0.02,
+        "time {} vs {}",
+        o.time_s,
+        sched
+    );
     assert_eq!(o.driver.speed_limit_violations(), 0);
     assert!((0.45..=1.0).contains(&lpkm), "{lpkm} L/km");
     // stopped at the last stop
-    assert!((o.train.position_m() - 2.0 * 26_961.0).abs() < 2.0, "{}", o.train.position_m());
+    assert!(
+        (o.train.position_m() - 2.0 * 26_961.0).abs() < 2.0,
+        "{}",
+        o.train.position_m()
+    );
 }
 
 #[test]
 #[ignore]
 fn debug_sequences() {
     let o = run("staudenbahn-oneway", "vt642-diesel");
-    for (k, (s, p)) in o.timetable.sequences.iter().zip(o.driver.profile().sequences.iter()).enumerate() {
+    for (k, (s, p)) in o
+        .timetable
+        .sequences
+        .iter()
+        .zip(o.driver.profile().sequences.iter())
+        .enumerate()
+    {
         eprintln!(
             "{k}: tmin {:.1} sched {:.1} planned {:.1} actual {:.1} cruise {:.2} feasible {}",
-            s.technical_minimum_s, s.run_time_s, p.planned_time_s, o.driver.run_times_s()[k], p.cruise_mps * 3.6, p.feasible
+            s.technical_minimum_s,
+            s.run_time_s,
+            p.planned_time_s,
+            o.driver.run_times_s()[k],
+            p.cruise_mps * 3.6,
+            p.feasible
         );
     }
+}
+
+/// A crude hybrid command (not a power management: the tests only need the
+/// battery, MG, recuperation and saturation paths exercised on a journey):
+/// the MGs take the traction up to 80 % of their reported limit while SOC > 0.35,
+/// the engines the rest; braking by the MGs up to their limit, friction for the rest.
+#[test]
+fn hybrid_round_trip_balance_with_battery_and_recuperation() {
+    let track = Track::embedded("staudenbahn").unwrap();
+    let cfg = TrainConfig::preset("vt642-hybrid").unwrap();
+    let conventional = Capability::from_config(&TrainConfig::preset("vt642-diesel").unwrap(), 0.0);
+    let timetable = Timetable::new(&track, &conventional);
+    let cap = Capability::from_config(&cfg, 1.0);
+    let style = BrakingStyle::for_train(&cfg);
+    let BrakingStyle::ConstantPower { power_w } = style else {
+        panic!()
+    };
+    eprintln!("hybrid brake power {:.1} kW", power_w / 1e3);
+    let profile = DriveProfile::new(&track, &timetable, &cap, style);
+    assert!(profile.sequences.iter().all(|s| s.feasible));
+    let mut driver = Driver::new(&track, &timetable, profile, &cap);
+    let mut train = Train::new(&cfg, 0.55).unwrap();
+    train.set_engines_running();
+    let mut reference = ReferenceDrive::new();
+    let mut cmd = TrainCommand::idle(2);
+    let mut meas = TrainMeasurements::default();
+    let dt = 0.01;
+    let (mut soc_min, mut soc_max) = (1.0_f64, 0.0_f64);
+    while !driver.finished() {
+        train.measurements_into(&mut meas);
+        let x = train.position_m();
+        let g = track.grade_rad(x);
+        let d = driver.step(dt, x, train.speed_mps(), g);
+        reference.command(&train, &meas, &d, &mut cmd);
+        let f = d.wheel_force_n;
+        let moving = !matches!(
+            d.phase,
+            pma_plant::DriverPhase::Dwell | pma_plant::DriverPhase::Finished
+        );
+        let soc = meas.batteries[0].soc;
+        soc_min = soc_min.min(soc);
+        soc_max = soc_max.max(soc);
+        if moving && f > 0.0 {
+            let p = train.gearbox_input_power_for_wheel_force(f) / 2.0;
+            for (k, c) in cmd.units.iter_mut().enumerate() {
+                let u = &meas.units[k];
+                let mg = if meas.batteries[k].soc > 0.35 {
+                    p.min(0.8 * u.mg_max_motor_power_w)
+                } else {
+                    0.0
+                };
+                let rest = p - mg;
+                c.mg_power_w = mg;
+                c.clutch_closed = rest > 1e3;
+                c.engine_power_w = if c.clutch_closed {
+                    rest + u.pto_power_w
+                } else {
+                    u.pto_power_w
+                };
+            }
+        } else if moving && f < 0.0 {
+            let p = train.gearbox_input_power_for_wheel_force(f) / 2.0;
+            let mut p_mg = 0.0;
+            for (k, c) in cmd.units.iter_mut().enumerate() {
+                let u = &meas.units[k];
+                let lim = u.mg_max_generator_power_w.min(-u.gearbox_min_power_w);
+                c.mg_power_w = p.max(-lim);
+                p_mg += c.mg_power_w;
+                c.clutch_closed = false;
+                c.engine_power_w = u.pto_power_w;
+            }
+            let f_el = train.wheel_force_for_gearbox_input_power(p_mg);
+            cmd.friction_brake_force_n = (f_el - f).max(0.0);
+        }
+        train.step(dt, &cmd, g);
+        if std::env::var("PLANT_DEBUG").is_ok() && (train.time_s() % 20.0) < dt {
+            eprintln!("t {:.0} x {:.1} v {:.2} f {:.0} {:?} seq {} gear {} cl {} ws {:.1} we {:.1} mg {:.0} eng {:.0} fb {:.0} soc {:.3}",
+                train.time_s(), x, train.speed_mps(), f, d.phase, d.sequence, meas.units[0].gear, meas.units[0].clutch_closed,
+                meas.units[0].mg_speed_radps, meas.units[0].engine_speed_radps, meas.units[0].mg_power_w, meas.units[0].engine_power_w, meas.friction_brake_force_n, soc);
+        }
+        assert!(
+            train.time_s() < 3.0 * timetable.journey_time_s(),
+            "journey does not finish"
+        );
+    }
+    let l = train.energy();
+    let sched = timetable.journey_time_s();
+    eprintln!(
+        "hybrid (crude command) staudenbahn: {:.1} s (scheduled {sched:.1} s), fuel {:.2} L, SOC {:.3}..{:.3} end {:.3}, recuperated {:.1} MJ, balance {:.2e}",
+        train.time_s(),
+        train.fuel_l(),
+        soc_min,
+        soc_max,
+        train.batteries()[0].soc,
+        l.recuperated_j / 1e6,
+        l.relative_error()
+    );
+    for (name, j) in l.rows() {
+        eprintln!("  {name:>22} {:>10.2} MJ", j / 1e6);
+    }
+    assert!(l.relative_error() < 0.005, "{}", l.relative_error());
+    assert!(l.recuperated_j > 50e6, "{}", l.recuperated_j);
+    assert!(l.battery_internal_loss_j > 0.0 && l.mg_loss_j > 0.0);
+    assert!(
+        (train.time_s() - sched).abs() / sched < 0.02,
+        "{} vs {sched}",
+        train.time_s()
+    );
+    assert_eq!(driver.speed_limit_violations(), 0);
+    assert!(soc_min > 0.05 && soc_max < 0.95);
 }

@@ -12,7 +12,15 @@ fn diesel() -> Train {
 
 /// Drives every unit in `gear` with the clutch closed and a gearbox-input
 /// power `p_in_w` (total), the engine carrying its PTO on top.
-fn drive(t: &mut Train, meas: &mut TrainMeasurements, gear: u8, p_in_w: f64, grade: f64, dt: f64, steps: usize) {
+fn drive(
+    t: &mut Train,
+    meas: &mut TrainMeasurements,
+    gear: u8,
+    p_in_w: f64,
+    grade: f64,
+    dt: f64,
+    steps: usize,
+) {
     let n = t.unit_count();
     let mut cmd = TrainCommand::idle(n);
     for _ in 0..steps {
@@ -41,7 +49,9 @@ fn steady_speed_on_a_grade_matches_eq1_by_hand() {
     let alpha = 0.005_f64.atan();
     let m = 83_000.0;
     let v = 20.0;
-    let f = 0.001 * m * GRAVITY_MPS2 * alpha.cos() + 0.5 * 0.8 * 10.8 * 1.2 * v * v + m * GRAVITY_MPS2 * alpha.sin();
+    let f = 0.001 * m * GRAVITY_MPS2 * alpha.cos()
+        + 0.5 * 0.8 * 10.8 * 1.2 * v * v
+        + m * GRAVITY_MPS2 * alpha.sin();
     assert!((f - 6958.9).abs() < 0.1, "{f}");
     let p_in = f * v / (0.97 * 0.95);
     let mut t = diesel();
@@ -78,14 +88,23 @@ fn coast_down_from_80_kmh() {
     let k = 0.5 * 0.8 * 10.8 * 1.2;
     let a0 = -(0.001 * 83_000.0 * GRAVITY_MPS2 + k * v0 * v0) / m_eq;
     assert!((a0 + 0.03764).abs() < 1e-5, "{a0}");
-    assert!((t.acceleration_mps2() - a0).abs() < 1e-6, "{} vs {a0}", t.acceleration_mps2());
+    assert!(
+        (t.acceleration_mps2() - a0).abs() < 1e-6,
+        "{} vs {a0}",
+        t.acceleration_mps2()
+    );
     let (a, b) = (0.001 * 83_000.0 * GRAVITY_MPS2 / m_eq, k / m_eq);
     let t_end = 120.0;
     for _ in 0..(t_end / 0.01) as usize {
         t.step(0.01, &cmd, 0.0);
     }
-    let hand = (a / b).sqrt() * ((v0 * (b / a).sqrt()).atan() - (a * b).sqrt() * (t_end + 1e-4)).tan();
-    assert!((t.speed_mps() - hand).abs() < 1e-3, "{} vs {hand}", t.speed_mps());
+    let hand =
+        (a / b).sqrt() * ((v0 * (b / a).sqrt()).atan() - (a * b).sqrt() * (t_end + 1e-4)).tan();
+    assert!(
+        (t.speed_mps() - hand).abs() < 1e-3,
+        "{} vs {hand}",
+        t.speed_mps()
+    );
     t.measurements_into(&mut meas);
     assert_eq!(meas.units[0].gear, 0);
     assert!(t.energy().relative_error() < 1e-9);
@@ -142,8 +161,15 @@ fn starting_tractive_effort_of_the_desiro_order() {
             f_max = f_max.max(meas.wheel_force_n);
         }
     }
-    assert!((80e3..=100e3).contains(&f_max), "hybrid electric launch {f_max} N");
-    assert!(h.energy().relative_error() < 1e-9, "{}", h.energy().relative_error());
+    assert!(
+        (80e3..=100e3).contains(&f_max),
+        "hybrid electric launch {f_max} N"
+    );
+    assert!(
+        h.energy().relative_error() < 1e-9,
+        "{}",
+        h.energy().relative_error()
+    );
     assert!(h.energy().battery_chemical_j > 0.0);
 }
 
@@ -156,7 +182,7 @@ fn converter_stall_in_the_train_matches_k_and_torque_ratio() {
     let mut meas = TrainMeasurements::default();
     let mut cmd = TrainCommand::idle(2);
     cmd.friction_brake_force_n = 125e3;
-    let p_net = 150e3; // per unit, at the gearbox input
+    let p_net = 100e3; // per unit, at the gearbox input
     for _ in 0..2000 {
         t.measurements_into(&mut meas);
         for (k, c) in cmd.units.iter_mut().enumerate() {
@@ -179,7 +205,11 @@ fn converter_stall_in_the_train_matches_k_and_torque_ratio() {
     let m_imp = (hand_w / 5.76).powi(2);
     let ratio = 4.4854 * 2.59;
     let f_hand = 2.0 * 2.02 * m_imp * ratio / 0.38 * 0.97 * 0.95;
-    assert!((meas.wheel_force_n - f_hand).abs() < 0.02 * f_hand, "{} vs {f_hand}", meas.wheel_force_n);
+    assert!(
+        (meas.wheel_force_n - f_hand).abs() < 0.02 * f_hand,
+        "{} vs {f_hand}",
+        meas.wheel_force_n
+    );
     assert!(w / RPM > 1000.0);
 }
 
