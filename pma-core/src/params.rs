@@ -180,6 +180,12 @@ pub struct Params {
     /// Implied acceleration below which acceleration falls back to cruising, m/s².
     pub acceleration_exit_mps2: f32,
 
+    /// Clutch hysteresis of the split optimisation: a candidate with the
+    /// other clutch state (pure electric ↔ coupled) replaces the best one of
+    /// the present state only when its Ω is larger by this fraction, -
+    /// (no clutch and engine-start chatter at the boundary; 0 disables).
+    pub clutch_switch_margin: f32,
+
     // ---- energy-cost-equivalent charge factor (eqs. 28-31) ----
     /// Lower bound of ϱ, η_chrg^min, -.
     pub charge_factor_min: f32,
@@ -281,6 +287,7 @@ impl Params {
             brake_exit_power_w: 1_000.0,
             acceleration_enter_mps2: 0.15,
             acceleration_exit_mps2: 0.08,
+            clutch_switch_margin: 0.02,
             charge_factor_min: 0.25,
             charge_factor_initial: 1.0,
             soc_control: true,
@@ -423,6 +430,7 @@ impl Params {
         if p.acceleration_enter_mps2 <= p.acceleration_exit_mps2 {
             return Err(E::new("acceleration_enter_mps2", R::Order));
         }
+        fraction("clutch_switch_margin", p.clutch_switch_margin)?;
         fraction_pos("charge_factor_min", p.charge_factor_min)?;
         fraction_pos("charge_factor_initial", p.charge_factor_initial)?;
         if p.charge_factor_initial < p.charge_factor_min {

@@ -34,7 +34,7 @@ use crate::signals::{
     Diagnostics, DriveEvent, FaultFlags, Inputs, Mode, Outputs, UnitOutputs, MAX_UNITS,
 };
 use crate::soc_control::SocControl;
-use crate::split::{optimise, SystemModel};
+use crate::split::{optimise_with_hysteresis, SystemModel};
 use crate::tables;
 
 /// The power management algorithm with `K` grid candidates per step (plus
@@ -69,6 +69,10 @@ struct State {
     safe_clear_s: f32,
     /// η_ICE·η_MG of the previous step when the engine charged the battery, else 0.
     charge_path_efficiency: f32,
+    /// The previous step was an optimised (acceleration/cruising) split.
+    prev_traction_split: bool,
+    /// Its clutch state.
+    prev_clutch_closed: bool,
 }
 
 impl State {
@@ -88,6 +92,8 @@ impl State {
             safe: false,
             safe_clear_s: 0.0,
             charge_path_efficiency: 0.0,
+            prev_traction_split: false,
+            prev_clutch_closed: true,
         }
     }
 }
@@ -202,7 +208,11 @@ fn aggregate(
     flags: &mut FaultFlags,
 ) -> Aggregate {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
-    let n = if p.units < MAX_UNITS { p.units } else { MAX_UNITS };
+    let n = if p.units < MAX_UNITS {
+        p.units
+    } else {
+        MAX_UNITS
+    };
     let shared = p.topology.shared_battery();
     let individual = p.topology == Topology::Individual;
     let mut shares = [UnitShare::default(); MAX_UNITS];
@@ -411,8 +421,16 @@ fn aggregate(
 
 fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Outputs {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
-    let n = if p.units < MAX_UNITS { p.units } else { MAX_UNITS };
-    let nb = if p.batteries < MAX_UNITS { p.batteries } else { MAX_UNITS };
+    let n = if p.units < MAX_UNITS {
+        p.units
+    } else {
+        MAX_UNITS
+    };
+    let nb = if p.batteries < MAX_UNITS {
+        p.batteries
+    } else {
+        MAX_UNITS
+    };
     let ts = p.ts_s;
     let n_ser = p.battery_cells_series as f32;
 
@@ -584,7 +602,18 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                 }
                 psi_range = Some(pv.psi_range());
-                let mut c = match optimise(&pv, &model, rho) {
+                let present = if s.prev_traction_split {
+                    Some(s.prev_clutch_closed)
+                } else {
+                    None
+                };
+                let mut c = match optimise_with_hysteresis(
+                    &pv,
+                    &model,
+                    rho,
+                    present,
+                    p.clutch_switch_margin,
+                ) {
                     Some(ch) => {
                         omega_max = ch.omega_max;
                         evaluated = ch.evaluated;
@@ -790,6 +819,9 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         0.0
     };
 
+    s.prev_traction_split =
+        !safe && matches!(event, DriveEvent::Acceleration | DriveEvent::Cruising);
+    s.prev_clutch_closed = cand.clutch_closed;
     if safe {
         flags.insert(FaultFlags::SAFE_MODE);
     }

@@ -148,20 +148,74 @@ pub struct Choice {
 
 /// argmax of Ω over the power vector (eq. 27). `None` when it is empty.
 pub fn optimise(pv: &PowerVector, model: &SystemModel, rho: f32) -> Option<Choice> {
+    optimise_with_hysteresis(pv, model, rho, None, 0.0)
+}
+
+/// argmax of Ω with a clutch hysteresis: when `present_clutch_closed` is
+/// given, the best candidate with the other clutch state wins only if its Ω
+/// exceeds the best of the present state by the fraction `margin`. One pass,
+/// each candidate evaluated once.
+pub fn optimise_with_hysteresis(
+    pv: &PowerVector,
+    model: &SystemModel,
+    rho: f32,
+    present_clutch_closed: Option<bool>,
+    margin: f32,
+) -> Option<Choice> {
+    let (closed, open) = argmax_by_clutch(pv, model, rho);
+    let n = pv.len() as u16;
+    let pick = |c: Option<Choice>| c.map(|b| Choice { evaluated: n, ..b });
+    let best = match (closed, open) {
+        (Some(c), Some(o)) => {
+            // ties: pure electric (open) is visited first and wins ties
+            if c.omega_max > o.omega_max {
+                Some(c)
+            } else {
+                Some(o)
+            }
+        }
+        (c, o) => c.or(o),
+    };
+    let b = best?;
+    let Some(present) = present_clutch_closed else {
+        return pick(best);
+    };
+    if b.candidate.clutch_closed == present || margin <= 0.0 {
+        return pick(best);
+    }
+    let same = if present { closed } else { open };
+    match same {
+        Some(s) if b.omega_max <= s.omega_max * (1.0 + margin) => pick(Some(s)),
+        _ => pick(best),
+    }
+}
+
+/// Best candidate with the clutch closed and best with it open (one pass).
+fn argmax_by_clutch(
+    pv: &PowerVector,
+    model: &SystemModel,
+    rho: f32,
+) -> (Option<Choice>, Option<Choice>) {
     let rho = if rho > 1e-3 { rho } else { 1e-3 };
-    let mut best: Option<Choice> = None;
+    let mut closed: Option<Choice> = None;
+    let mut open: Option<Choice> = None;
     let n = pv.len();
     let mut i = 0;
     while i < n {
         if let Some(c) = pv.candidate(i) {
             let e = model.evaluate(&c);
             let w = omega(&c, &e, model.aux_w, rho);
-            let better = match best {
+            let slot = if c.clutch_closed {
+                &mut closed
+            } else {
+                &mut open
+            };
+            let better = match slot {
                 None => true,
                 Some(b) => w > b.omega_max,
             };
             if better {
-                best = Some(Choice {
+                *slot = Some(Choice {
                     candidate: c,
                     evaluation: e,
                     omega_max: w,
@@ -171,10 +225,7 @@ pub fn optimise(pv: &PowerVector, model: &SystemModel, rho: f32) -> Option<Choic
         }
         i += 1;
     }
-    best.map(|mut b| {
-        b.evaluated = n as u16;
-        b
-    })
+    (closed, open)
 }
 
 #[cfg(test)]
@@ -273,6 +324,23 @@ mod tests {
                 assert!(omega(&c, &e, 30e3, rho) <= ch.omega_max);
             }
         }
+        // hysteresis: with the clutch open now, a coupled split must be 2 % better
+        let free = optimise(&pv, &model, 0.6).unwrap();
+        let other = !free.candidate.clutch_closed;
+        let held = optimise_with_hysteresis(&pv, &model, 0.6, Some(other), 0.02).unwrap();
+        let (c, o) = argmax_by_clutch(&pv, &model, 0.6);
+        let same_best = if other { c } else { o }.unwrap();
+        if free.omega_max <= same_best.omega_max * 1.02 {
+            assert_eq!(held.candidate.clutch_closed, other);
+        } else {
+            assert_eq!(held.candidate, free.candidate);
+        }
+        assert_eq!(
+            optimise_with_hysteresis(&pv, &model, 0.6, Some(other), 0.0)
+                .unwrap()
+                .candidate,
+            free.candidate
+        );
         // cheap battery energy: electric driving wins at moderate power;
         // expensive: the engine carries the load.
         let cheap = optimise(&pv, &model, 1.0).unwrap();
