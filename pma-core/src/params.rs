@@ -300,7 +300,7 @@ impl Params {
             halt_charge_power_w: 100_000.0,
             halt_charge_efficiency: 0.33,
             soc_plausibility_window_s: 10.0,
-            soc_plausibility_tolerance: 0.01,
+            soc_plausibility_tolerance: 0.005,
             voltage_plausibility_tolerance: 0.10,
             plausibility_debounce_s: 0.5,
             safe_mode_exit_s: 1.0,

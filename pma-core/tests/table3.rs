@@ -323,3 +323,61 @@ fn halt_charge_efficiency_matches_the_maps() {
         p.halt_charge_efficiency
     );
 }
+
+#[test]
+fn implausible_battery_signals_lead_to_safe_mode() {
+    let p = params();
+    // SOC stuck at 0.6 while 300 A flow for 10 s (0.93 % of SOC > 0.5 % tolerated): implausible after one window
+    let mut pma: Pma = Pma::new(p);
+    let b = pma_core::efficiency::BatteryAtSoc::new(0.6, 181.0, p.battery_resistance_scale, 1.0);
+    let mut x = nominal(20.0, 80e3, 0.6);
+    for bat in x.batteries.iter_mut().take(2) {
+        bat.current_a = 300.0;
+        bat.voltage_v = b.terminal_voltage_v(300.0);
+    }
+    x.batteries[1].current_a = 0.0;
+    x.batteries[1].voltage_v = b.terminal_voltage_v(0.0);
+    let mut o = pma.step(&x);
+    assert!(!o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE));
+    for _ in 0..1000 {
+        o = pma.step(&x);
+    }
+    assert!(o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE));
+    assert_eq!(o.mode, Mode::Safe);
+    assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
+
+    // current reads 0 A while the voltage sags 70 V: current sensor implausible after 0.5 s
+    let mut pma: Pma = Pma::new(p);
+    let mut x = nominal(20.0, 80e3, 0.6);
+    x.batteries[0].voltage_v -= 70.0;
+    let o = run(&mut pma, &x, 40);
+    assert!(!o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT));
+    let o = run(&mut pma, &x, 20);
+    assert!(o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT));
+    assert_eq!(o.mode, Mode::Safe);
+}
+
+#[test]
+fn gear_not_following_is_flagged_and_bad_values_are_contained() {
+    let p = params();
+    let mut pma: Pma = Pma::new(p);
+    let mut x = nominal(10.0, 200e3, 0.6);
+    x.units[0].gear = 1; // stuck in first whatever is requested
+    let mut o = pma.step(&x);
+    for _ in 0..300 {
+        o = pma.step(&x);
+    }
+    assert!(o.units[0].gear_request > 1);
+    assert!(o.faults.contains(FaultFlags::GEAR_SIGNAL_FAULT));
+    // NaN request and infinite limits: flagged, zero/clamped, never NaN
+    let mut x = nominal(10.0, f32::NAN, 0.6);
+    x.units[0].mg_max_motor_power_w = f32::INFINITY;
+    x.units[1].engine_max_power_w = f32::NAN;
+    let o = pma.step(&x);
+    assert!(o.faults.contains(FaultFlags::NON_FINITE_INPUT));
+    assert_eq!(o.units[1].engine_power_w, 0.0);
+    assert!(o
+        .units
+        .iter()
+        .all(|u| u.mg_power_w.is_finite() && u.engine_power_w.is_finite()));
+}
