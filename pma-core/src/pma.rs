@@ -239,11 +239,17 @@ fn aggregate(
         let eng = present && !u.engine_fault;
         if eng {
             let run = u.engine_running && u.engine_max_power_w > 0.0;
-            if run {
-                s.engine_plan_max_w[i] = u.engine_max_power_w;
-                running += 1;
-            } else if s.engine_plan_max_w[i] <= 0.0 {
+            if s.engine_plan_max_w[i] <= 0.0 {
                 s.engine_plan_max_w[i] = p.engine_rated_power_w;
+            }
+            if run {
+                running += 1;
+                // Plan with the full-load power the engine reports while it
+                // is coupled (at the drive's speed); declutched at idle it
+                // reports less than it will have once coupled.
+                if u.clutch_closed {
+                    s.engine_plan_max_w[i] = u.engine_max_power_w;
+                }
             }
             let plan = s.engine_plan_max_w[i];
             plan_min = fmin(plan_min, plan);
@@ -539,6 +545,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let mut psi_range: Option<(f32, f32)> = None;
     let mode: Mode;
     let cand: Candidate;
+    let mut planned_traction: Option<f32> = None;
     let electric = a.mgs > 0;
     let pto_running = if a.engines_running > 0 {
         lim.pto_w
@@ -598,6 +605,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                     },
                 };
                 let pv: PowerVector = power_vector::define(p_req, &lim, &perm, &mg, K);
+                planned_traction = Some(pv.traction_w);
                 if pv.limited {
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                 }
@@ -763,6 +771,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     }
     let p_d = sum_ice + sum_mg;
     let traction = p_d - pto_carried;
+    if let Some(t) = planned_traction {
+        // a unit limit below the planned share (e.g. an engine still
+        // declutched at idle, or starting) cut the traction: say so
+        if traction < t - 1.0 - 1e-4 * t {
+            flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+        }
+    }
     // Braking the powertrain cannot take goes to the friction brakes.
     let friction = if p_req < 0.0 {
         fmax(traction - p_req, 0.0)
