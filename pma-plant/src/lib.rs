@@ -1,11 +1,74 @@
 //! # pma-plant
 //!
 //! Std physics of the hybrid power units, the vehicle, the driver and the
-//! track that the controller is tested against. It knows nothing of
-//! `pma-core` (DESIGN §2); its sign conventions are those of
-//! `pma-core::signals` (mechanical power + drives the gearbox input; engine
-//! power is gross brake power incl. PTO, `>= 0`; MG + motor / − generator;
-//! battery current + discharging; electric auxiliaries load the DC link).
+//! track that the controller is tested against (Schalk & Aschemann 2017,
+//! §3.1 and §2.2; DESIGN §5, §6). It knows nothing of `pma-core` (DESIGN §2);
+//! its sign conventions are those of `pma-core::signals`: mechanical power +
+//! drives the gearbox input; engine power is gross brake power incl. PTO,
+//! `>= 0`; MG + motor / − generator, motor `Pe = P/η`, generator `Pe = P·η`;
+//! battery current + discharging; electric auxiliaries load the DC link. SI
+//! units, SOC a fraction.
+//!
+//! ## Modules (physical parts)
+//! [`vehicle`] (eqs. 1, 2), [`engine`] (3, 4), [`auxiliaries`] (PTO Fig. 4b,
+//! electric aux), [`clutch`], [`gearbox`] (5, 6), [`torque_converter`] (7, 8),
+//! [`motor_generator`] (9–11), [`battery`] (12–16), [`power_unit`], [`train`]
+//! (the coupled step), [`energy`] (ledger), [`track`], [`schedule`] (timetable,
+//! drive profile), [`driver`], [`config`] (presets, TOML), [`reference_drive`]
+//! (the plant's own pure-ICE command for its tests), [`table`].
+//!
+//! ## API (PLANT_API.md) and what was added
+//! * [`TrainConfig`]: `PRESETS`, `preset`, `from_toml_str(text, source)`,
+//!   `from_file`, `to_toml_string`, `validate`; [`Topology`] =
+//!   `BatteryPerUnit | SharedBattery | OneEngineRemoved | Diesel`.
+//! * [`Train`]: `new(cfg, soc0)`, `step(dt_s, &TrainCommand, grade_rad)`,
+//!   `measurements()` and the allocation-free `measurements_into(&mut _)`,
+//!   `energy()`, `speed_mps()`, `position_m()`, `time_s()`, `fuel_kg()`,
+//!   `fuel_l()`, `gearbox_input_power_for_wheel_force(force_n)` and its inverse
+//!   `wheel_force_for_gearbox_input_power(power_w)`; initial conditions
+//!   `set_engines_running()`, `set_speed_mps()`; fault injection
+//!   `set_engine_fault`, `set_mg_fault`, `set_battery_fault`.
+//! * [`TrainCommand`] has, besides `units` and `friction_brake_power_w` (at the
+//!   wheels, converted with `P / max(v, 1 m/s)`), `friction_brake_force_n`
+//!   (added; the driver's holding/halting brake goes there).
+//! * [`UnitMeasurements`] adds `turbine_speed_radps`, `engine_starting`,
+//!   `engine_max_power_at_mg_speed_w` (what the engine could give with the
+//!   clutch closed now), `aux_generator_shaft_power_w` (inside `pto_power_w`
+//!   for the diesel), `mg_electric_power_w`, `fuel_rate_kgps` and the
+//!   saturation flags `engine_saturated`, `mg_saturated`, `gearbox_saturated`,
+//!   `clutch_overridden`, `gear_invalid`; [`TrainMeasurements`] adds
+//!   `acceleration_mps2`, `wheel_force_n`, `friction_brake_force_n`,
+//!   `saturated`, `saturated_steps`; [`BatteryMeasurements`] adds the DC power
+//!   limits, `resistance_ohm`, `saturated`.
+//! * [`Track`]: `EMBEDDED`, `embedded`, `from_toml_str`, `from_file`,
+//!   `to_toml_string`, `validate`, `grade_rad`, `altitude_m`,
+//!   `speed_limit_mps`, `length_m`; errors are [`TrackError`] (file, entry, rule).
+//! * [`schedule`]: [`Capability`] (planning model), [`BrakingStyle`],
+//!   [`Timetable`] (`new(track, &conventional_capability)`,
+//!   `for_track(track, cfg)`, `journey_time_s`), [`DriveProfile`]
+//!   (`new(track, &timetable, &capability, style)`).
+//! * [`Driver`]: `new(track, &timetable, profile, &capability)`,
+//!   `step(dt_s, position_m, speed_mps, grade_rad) -> DriverOutput` (wheel
+//!   force request, holding brake, phase), `manual_wheel_force_n(notch,
+//!   speed)` (driver-controlled traction into the same wheel-force path),
+//!   `speed_limit_violations()`, `finished()`, `run_times_s()`.
+//!
+//! ```
+//! use pma_plant::{Train, TrainCommand, TrainConfig, UnitCommand};
+//! let cfg = TrainConfig::preset("vt642-hybrid").unwrap();
+//! let mut train = Train::new(&cfg, 0.55)?;
+//! train.set_engines_running();
+//! let mut cmd = TrainCommand::idle(train.unit_count());
+//! for c in cmd.units.iter_mut() {
+//!     *c = UnitCommand { engine_on: true, engine_power_w: 0.0, mg_power_w: 50e3, clutch_closed: false, gear: 1 };
+//! }
+//! for _ in 0..500 {
+//!     train.step(0.01, &cmd, 0.0);
+//! }
+//! assert!(train.speed_mps() > 0.0);
+//! assert!(train.energy().relative_error() < 1e-9);
+//! # Ok::<(), pma_plant::ConfigError>(())
+//! ```
 
 pub mod auxiliaries;
 pub mod battery;
@@ -14,6 +77,7 @@ pub mod config;
 pub mod driver;
 pub mod energy;
 pub mod engine;
+pub mod faults;
 pub mod gearbox;
 pub mod motor_generator;
 pub mod power_unit;

@@ -87,9 +87,9 @@ impl ReferenceDrive {
                 if Self::input_speed(train, 2, v) >= 1100.0 * RPM {
                     self.gear = 2;
                 }
-            } else if self.gear < gears && w >= 1750.0 * RPM {
-                self.gear += 1;
-            } else if self.gear < gears && self.economy_upshift(train, meas, f, v) {
+            } else if self.gear < gears
+                && (w >= 1750.0 * RPM || self.economy_upshift(train, meas, f, v))
+            {
                 self.gear += 1;
             } else if self.gear >= 3 && w < 1000.0 * RPM {
                 self.gear -= 1;

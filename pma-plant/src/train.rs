@@ -297,6 +297,38 @@ impl Train {
         }
     }
 
+    /// MG cooling failure ([`crate::faults`]): unit `unit`'s cooling
+    /// conductance becomes `factor` (`0 < factor <= 1`, else ignored) times
+    /// its configured value.
+    pub fn set_mg_cooling_factor(&mut self, unit: usize, factor: f64) {
+        let base = self
+            .cfg
+            .units
+            .get(unit)
+            .and_then(|u| u.motor_generator.as_ref())
+            .map(|m| m.cooling_conductance_wpk);
+        if let (Some(u), Some(g)) = (self.units.get_mut(unit), base) {
+            if let Some(mc) = u.cfg.motor_generator.as_mut() {
+                if factor.is_finite() && factor > 0.0 && factor <= 1.0 {
+                    mc.cooling_conductance_wpk = g * factor;
+                }
+            }
+        }
+    }
+
+    /// Auxiliary load step ([`crate::faults`]): the electric auxiliary load
+    /// becomes `factor` (finite, `>= 0`, else ignored) times its configured value.
+    pub fn set_aux_load_factor(&mut self, factor: f64) {
+        if !(factor.is_finite() && factor >= 0.0) {
+            return;
+        }
+        let aux = self.cfg.auxiliaries.electric_power_w * factor;
+        let nb = self.batteries.len();
+        let gens = self.cfg.units.iter().filter(|u| u.aux_generator).count();
+        self.aux_per_battery_w = if nb == 0 { 0.0 } else { aux / nb as f64 };
+        self.aux_per_generator_w = if gens == 0 { 0.0 } else { aux / gens as f64 };
+    }
+
     /// Initial condition: sets the vehicle speed (m/s, `>= 0`, finite; other
     /// values are ignored) with every locked shaft following it, and restarts
     /// the kinetic-energy reference of the ledger. For tests and for starting a
