@@ -7,11 +7,14 @@
 //!    neutral and is flagged), clutch (interlocks of [`crate::clutch`]). Shaft
 //!    speeds are synchronised instantly and the kinetic-energy difference is
 //!    booked in `shaft_events_j`.
-//! 2. **Sub-steps**: when any unit has a free input shaft (gear 1 through the
-//!    converter, or neutral) the step is split into sub-steps of at most
-//!    [`CONVERTER_SUBSTEP_S`] (2 ms) so that the explicit integration of the
-//!    converter shaft (eq. 4 with engine + MG + impeller inertia against the
-//!    stiff impeller torque of eq. 7) stays stable; otherwise one sub-step.
+//! 2. **Sub-steps**: while any unit is in gear 1 (converter) the step is split
+//!    into sub-steps of at most [`CONVERTER_SUBSTEP_S`] (10 ms, so one at the
+//!    default Ts). The converter shaft (eq. 4 with engine + MG + impeller
+//!    inertia against the stiff impeller torque of eq. 7) is integrated
+//!    semi-implicitly, the impeller torque linearised in the impeller speed
+//!    (`M(ω1) ≈ M(ω0) + ∂M/∂ω (ω1 − ω0)`, slope by a finite difference), which
+//!    is stable at any step; the sub-step bounds the linearisation error when
+//!    the host steps with a longer period.
 //!    Each sub-step: torques from the power commands at the present speeds,
 //!    saturated at the physical limits (full-load curve, MG torque/power with
 //!    overload/derating, gearbox torque/power, adhesion via traction control,
@@ -41,7 +44,7 @@ use crate::vehicle::GRAVITY_MPS2;
 use crate::ConfigError;
 
 /// Longest sub-step while a converter (or neutral) shaft is free, s.
-pub const CONVERTER_SUBSTEP_S: f64 = 0.002;
+pub const CONVERTER_SUBSTEP_S: f64 = 0.01;
 
 /// Speed below which power commands are converted to torque at this speed
 /// (avoids dividing by a vanishing speed), rad/s for shafts. The reported MG
@@ -148,6 +151,7 @@ struct Scratch {
     ratio: f64,
     force: f64,
     mg_loss_j: f64,
+    ws1: f64,
 }
 
 /// The simulated train.
@@ -170,6 +174,7 @@ pub struct Train {
     ke0: f64,
     saturated_steps: u64,
     saturated: bool,
+    identical_drivelines: bool,
 }
 
 impl Train {
@@ -214,6 +219,10 @@ impl Train {
             ke0: 0.0,
             saturated_steps: 0,
             saturated: false,
+            identical_drivelines: cfg.units.iter().all(|u| {
+                u.gearbox == cfg.units[0].gearbox
+                    && u.torque_converter == cfg.units[0].torque_converter
+            }),
         };
         t.ke0 = t.kinetic_energy_j();
         t.update_measurements();
@@ -537,9 +546,9 @@ impl Train {
         self.ledger.shaft_events_j += ke_before - self.shafts_kinetic_j();
 
         // 2. sub-steps
-        let free = self.units.iter().any(|u| u.gear <= 1);
+        let free = self.units.iter().any(|u| u.gear == 1);
         let nsub = if free {
-            ((dt_s / CONVERTER_SUBSTEP_S).ceil() as usize).clamp(1, 100)
+            ((dt_s / CONVERTER_SUBSTEP_S - 1e-9).ceil() as usize).clamp(1, 100)
         } else {
             1
         };
@@ -754,7 +763,33 @@ impl Train {
             sc.min = eng_net + sc.mm;
             let m_out = match u.gear {
                 0 => 0.0,
-                1 => sc.mturb,
+                1 => {
+                    // semi-implicit converter shaft (eq. 4 against eq. 7): the
+                    // impeller torque linearised in the impeller speed,
+                    // M(ω1) ≈ M(ω0) + s (ω1 − ω0), stable at any sub-step
+                    let j = u.shaft_inertia_kgm2()
+                        + if u.clutch_closed {
+                            u.engine_inertia_kgm2()
+                        } else {
+                            0.0
+                        };
+                    let ws0 = u.shaft_speed_radps;
+                    let wt = v0 * sc.ratio / r;
+                    let d = (0.01 * ws0).max(0.1);
+                    let (mi_d, _) = u.cfg.torque_converter.torques_nm(ws0 + d, wt);
+                    let slope = ((mi_d - sc.mimp) / d).max(0.0);
+                    let w1 = ws0 + h * (sc.min - sc.mimp) / (j + h * slope);
+                    let m_eff = sc.mimp + slope * (w1 - ws0);
+                    let tr = if sc.mimp != 0.0 {
+                        sc.mturb / sc.mimp
+                    } else {
+                        1.0
+                    };
+                    sc.mimp = m_eff;
+                    sc.mturb = tr * m_eff;
+                    sc.ws1 = w1;
+                    sc.mturb
+                }
                 _ => {
                     let j = u.shaft_inertia_kgm2()
                         + if u.clutch_closed {
@@ -836,7 +871,11 @@ impl Train {
                 (v1 * sc.ratio / r, sc.ratio * dist / (r * h))
             } else {
                 let j = js + if u.clutch_closed { je } else { 0.0 };
-                let w1 = ws0 + h * (sc.min - sc.mimp) / j;
+                let w1 = if u.gear == 1 {
+                    sc.ws1
+                } else {
+                    ws0 + h * (sc.min - sc.mimp) / j
+                };
                 if w1 < 0.0 {
                     // the shaft stops: book the imbalance of the clamp as a shaft event
                     let work = (sc.min - sc.mimp) * 0.5 * ws0 * h;
@@ -1093,55 +1132,68 @@ impl Train {
         if !force_n.is_finite() {
             return 0.0;
         }
-        let n = self.units.len() as f64;
+        let n = self.units.len();
+        let f = force_n / n as f64;
+        if self.identical_drivelines
+            && self
+                .units
+                .iter()
+                .all(|u| u.gear.max(1) == self.units[0].gear.max(1))
+        {
+            return n as f64 * self.unit_input_power_for_force(0, f);
+        }
+        (0..n).map(|k| self.unit_input_power_for_force(k, f)).sum()
+    }
+
+    /// One unit's gearbox-input power for its share `f` of the wheel force.
+    fn unit_input_power_for_force(&self, k: usize, f: f64) -> f64 {
         let r = self.cfg.vehicle.wheel_radius_m;
         let v = self.speed;
-        let mut p = 0.0;
-        for k in 0..self.units.len() {
-            let u = &self.units[k];
-            let gear = u.gear.max(1);
-            let Some(ratio) = self.total_ratio(k, gear) else {
-                continue;
-            };
-            let eta = self.driveline_efficiency(k);
-            let f = force_n / n;
-            if gear >= 2 || f < 0.0 {
-                p += if f >= 0.0 { f * v / eta } else { f * v * eta };
-                continue;
-            }
-            // converter: turbine torque needed, impeller speed by bisection
-            let mt = f * r / (ratio * eta);
-            let wt = v * ratio / r;
-            let tc = &u.cfg.torque_converter;
-            let w_hi_lim = u
-                .cfg
-                .engine
-                .as_ref()
-                .map_or(0.0, |e| e.max_speed_radps)
-                .max(
-                    u.cfg
-                        .motor_generator
-                        .as_ref()
-                        .map_or(0.0, |m| m.max_speed_radps),
-                );
-            let (mut lo, mut hi) = (wt, w_hi_lim.max(wt));
-            if tc.torques_nm(hi, wt).1 <= mt {
-                lo = hi;
-            } else {
-                for _ in 0..40 {
-                    let mid = 0.5 * (lo + hi);
-                    if tc.torques_nm(mid, wt).1 < mt {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
+        let u = &self.units[k];
+        let gear = u.gear.max(1);
+        let Some(ratio) = self.total_ratio(k, gear) else {
+            return 0.0;
+        };
+        let eta = self.driveline_efficiency(k);
+        if gear >= 2 || f < 0.0 {
+            return if f >= 0.0 { f * v / eta } else { f * v * eta };
+        }
+        // converter: turbine torque needed; the equilibrium speed ratio ν by
+        // bisection on M_Turb(ν) = TR(ν) (ω_T / (ν K(ν)))², which falls with ν
+        let mt = f * r / (ratio * eta);
+        let wt = v * ratio / r;
+        let tc = &u.cfg.torque_converter;
+        if wt <= 0.0 {
+            // stall: ω_I = K(0) √(M_T / TR(0))
+            let wi = tc.capacity_factor.eval(0.0) * (mt / tc.torque_ratio.eval(0.0)).sqrt();
+            return tc.torques_nm(wi, 0.0).0 * wi;
+        }
+        let w_max = u
+            .cfg
+            .engine
+            .as_ref()
+            .map_or(0.0, |e| e.max_speed_radps)
+            .max(
+                u.cfg
+                    .motor_generator
+                    .as_ref()
+                    .map_or(0.0, |m| m.max_speed_radps),
+            );
+        let (mut lo, mut hi) = ((wt / w_max).min(1.0), 1.0);
+        if tc.torques_nm(wt / lo, wt).1 <= mt {
+            hi = lo; // not reachable below the largest shaft speed
+        } else {
+            for _ in 0..24 {
+                let mid = 0.5 * (lo + hi);
+                if tc.torques_nm(wt / mid, wt).1 > mt {
+                    lo = mid;
+                } else {
+                    hi = mid;
                 }
             }
-            let wi = 0.5 * (lo + hi).max(lo);
-            let wi = if lo == hi { lo } else { wi };
-            p += tc.torques_nm(wi, wt).0 * wi;
         }
-        p
+        let wi = wt / hi;
+        tc.torques_nm(wi, wt).0 * wi
     }
 
     /// Wheel force (N) that a gearbox-input power `power_w` (W, summed over the

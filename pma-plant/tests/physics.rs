@@ -251,3 +251,74 @@ fn reported_limits_and_saturation_flags() {
     h.step(0.01, &cmd, f64::NAN);
     assert!(h.speed_mps().is_finite() && h.energy().residual_j().is_finite());
 }
+
+#[test]
+fn every_preset_runs_and_its_ledger_closes() {
+    for name in TrainConfig::PRESETS {
+        let cfg = TrainConfig::preset(name).unwrap();
+        let mut t = Train::new(&cfg, 0.55).unwrap();
+        t.set_engines_running();
+        let n = t.unit_count();
+        let mut meas = TrainMeasurements::default();
+        let mut cmd = TrainCommand::idle(n);
+        let phases: [(u8, f64, bool, f64); 3] = [
+            (1, 120e3, true, 20.0),
+            (3, 100e3, true, 20.0),
+            (3, -150e3, false, 10.0),
+        ];
+        for (gear, mg, clutch, secs) in phases {
+            for _ in 0..(secs / 0.01) as usize {
+                t.measurements_into(&mut meas);
+                for (k, c) in cmd.units.iter_mut().enumerate() {
+                    let u = &meas.units[k];
+                    *c = UnitCommand {
+                        engine_on: true,
+                        engine_power_w: if clutch {
+                            150e3 + u.pto_power_w
+                        } else {
+                            u.pto_power_w
+                        },
+                        mg_power_w: mg,
+                        clutch_closed: clutch,
+                        gear,
+                    };
+                }
+                t.step(0.01, &cmd, 0.004);
+            }
+        }
+        t.measurements_into(&mut meas);
+        let l = t.energy();
+        assert!(l.relative_error() < 1e-9, "{name}: {}", l.relative_error());
+        assert!(t.speed_mps() > 5.0, "{name}: {}", t.speed_mps());
+        match cfg.topology {
+            pma_plant::Topology::Diesel => {
+                assert!(meas.batteries.is_empty());
+                assert_eq!(l.battery_chemical_j, 0.0);
+                assert!(meas
+                    .units
+                    .iter()
+                    .all(|u| u.mg_fault && u.mg_max_motor_power_w == 0.0));
+                assert!(meas.units[0].aux_generator_shaft_power_w > 0.0);
+            }
+            pma_plant::Topology::OneEngineRemoved => {
+                assert_eq!(meas.batteries.len(), 1);
+                assert!(meas.units[1].engine_fault && meas.units[1].engine_max_power_w == 0.0);
+                assert!(l.recuperated_j > 0.0 && l.battery_chemical_j != 0.0);
+            }
+            pma_plant::Topology::SharedBattery => {
+                assert_eq!(meas.batteries.len(), 1);
+                assert_eq!(meas.batteries[0].max_discharge_current_a, 600.0);
+                assert!(l.recuperated_j > 0.0);
+            }
+            pma_plant::Topology::BatteryPerUnit => {
+                assert_eq!(meas.batteries.len(), 2);
+                assert!(l.recuperated_j > 0.0);
+                // the DC link balances: terminal = MG electric + aux served
+                assert!(
+                    (l.battery_terminal_j - l.mg_electric_j - l.aux_electric_j).abs()
+                        < 1e-6 * l.aux_electric_j
+                );
+            }
+        }
+    }
+}
