@@ -115,7 +115,7 @@ proptest! {
     /// and the forward pass realises it.
     #[test]
     fn dp_equals_brute_force(p in tiny_strategy(), threads in 1usize..=3) {
-        let sol = solve(&p, p.grid, DpOptions { threads, progress: false }).unwrap();
+        let sol = solve(&p, p.grid, DpOptions { threads, progress: false, infeasible_cost: None }).unwrap();
         for i0 in 0..p.grid.points() {
             let bf = brute_force(&p, i0);
             let s0 = p.grid.value(i0);
@@ -155,6 +155,7 @@ fn hand_case_end_soc_constraint() {
         DpOptions {
             threads: 2,
             progress: false,
+            infeasible_cost: None,
         },
     )
     .unwrap();
@@ -173,6 +174,7 @@ fn hand_case_end_soc_constraint() {
         DpOptions {
             threads: 1,
             progress: false,
+            infeasible_cost: None,
         },
     )
     .unwrap();
@@ -202,4 +204,67 @@ fn grid_interpolation() {
     assert!(SocGrid::new(0.5, 0.4, 3).is_err());
     assert!(SocGrid::new(0.0, 1.0, 1).is_err());
     assert!(SocGrid::new(-0.1, 1.0, 5).is_err());
+}
+
+/// The grid artefact and its remedy: with SOC steps smaller than the grid
+/// spacing, exact (+inf) infeasibility cannot propagate a feasible band
+/// (interpolating next to +inf is +inf), so a feasible problem looks
+/// infeasible; with a finite infeasible cost the DP finds the true optimum.
+/// Grid 1/8, charge +1/32 per stage for cost 1 (or hold for 0), 12 stages,
+/// end SOC >= 0.5 required, start 0.25: exactly 8 charges, cost 8.
+#[test]
+fn soft_infeasibility_recovers_sub_grid_steps() {
+    let grid = SocGrid::new(0.0, 1.0, 9).unwrap();
+    struct Climb(SocGrid);
+    impl DpProblem for Climb {
+        type Stage = ();
+        fn stages(&self) -> usize {
+            12
+        }
+        fn stage(&self, _k: usize) {}
+        fn controls(&self, _s: &()) -> usize {
+            2
+        }
+        fn transition(&self, _s: &(), u: usize, soc: f64) -> Option<(f64, f64)> {
+            Some(if u == 0 {
+                (0.0, soc)
+            } else {
+                (1.0, soc + 1.0 / 32.0)
+            })
+        }
+        fn terminal_cost(&self, soc: f64) -> f64 {
+            if soc >= 0.5 {
+                0.0
+            } else {
+                f64::INFINITY
+            }
+        }
+    }
+    let p = Climb(grid);
+    let hard = solve(
+        &p,
+        grid,
+        DpOptions {
+            threads: 1,
+            progress: false,
+            infeasible_cost: None,
+        },
+    )
+    .unwrap();
+    assert!(hard.cost_to_go(0, 0.25).is_infinite(), "the artefact");
+    let soft = solve(
+        &p,
+        grid,
+        DpOptions {
+            threads: 2,
+            progress: false,
+            infeasible_cost: Some(1e4),
+        },
+    )
+    .unwrap();
+    let tr = soft.forward(&p, 0.25).unwrap();
+    assert_eq!(tr.total_cost, 8.0);
+    assert_eq!(tr.controls.iter().filter(|&&u| u == 1).count(), 8);
+    assert_eq!(*tr.soc.last().unwrap(), 0.5);
+    let _ = p.0;
 }

@@ -26,6 +26,7 @@ fn settings(points: usize) -> DpSettings {
         options: DpOptions {
             threads: 2,
             progress: false,
+            infeasible_cost: Some(run::DP_INFEASIBLE_COST_KG),
         },
     }
 }
@@ -61,7 +62,10 @@ fn fine_dp() -> &'static (f64, f64) {
 fn dp_has_the_lowest_corrected_fuel() {
     let c = comparison();
     let names: Vec<&str> = c.rows.iter().map(|r| r.strategy.as_str()).collect();
-    assert_eq!(names, ["conventional", "rule", "pma", "ecms", "aecms", "dp"]);
+    assert_eq!(
+        names,
+        ["conventional", "rule", "pma", "ecms", "aecms", "dp"]
+    );
     let dp = c.row("dp").unwrap();
     for r in &c.rows {
         assert!(
@@ -77,7 +81,12 @@ fn dp_has_the_lowest_corrected_fuel() {
     // dp ends at its start SOC (hard end constraint up to the grid spacing
     // and the replay's deviation): within 0.5 percentage points.
     let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
-    assert!((s.soc_end - s.soc_start).abs() < 0.005, "dp end SOC {} vs {}", s.soc_end, s.soc_start);
+    assert!(
+        (s.soc_end - s.soc_start).abs() < 0.005,
+        "dp end SOC {} vs {}",
+        s.soc_end,
+        s.soc_start
+    );
     eprintln!("{}", c.table());
 }
 
@@ -86,11 +95,20 @@ fn ecms_is_charge_sustaining_and_aecms_tracks_the_target() {
     let c = comparison();
     let e = c.runs.iter().find(|s| s.strategy == "ecms").unwrap();
     // The tuning stops at 0.1 points or after its journeys: at most 0.5 points.
-    assert!((e.soc_end - e.soc_start).abs() < 0.005, "ecms {} vs {}", e.soc_end, e.soc_start);
+    assert!(
+        (e.soc_end - e.soc_start).abs() < 0.005,
+        "ecms {} vs {}",
+        e.soc_end,
+        e.soc_start
+    );
     let factor = c.ecms_factor.unwrap();
     assert!(factor > 0.5 && factor < 10.0, "{factor}");
     let a = c.runs.iter().find(|s| s.strategy == "aecms").unwrap();
-    assert!((a.soc_end - a.soc_target).abs() < 0.03, "aecms end SOC {}", a.soc_end);
+    assert!(
+        (a.soc_end - a.soc_target).abs() < 0.03,
+        "aecms end SOC {}",
+        a.soc_end
+    );
 }
 
 #[test]
@@ -98,8 +116,17 @@ fn baselines_keep_limits_and_close_the_energy_balance() {
     for s in &comparison().runs {
         assert_eq!(s.constraint_violations, 0, "{}", s.strategy);
         assert_eq!(s.speed_limit_violations, 0, "{}", s.strategy);
-        assert!(s.energy_balance_rel_error < 0.005, "{}: {}", s.strategy, s.energy_balance_rel_error);
-        assert!(s.soc_min >= 0.3 - 1e-3 && s.soc_max <= 0.8 + 1e-3, "{}", s.strategy);
+        assert!(
+            s.energy_balance_rel_error < 0.005,
+            "{}: {}",
+            s.strategy,
+            s.energy_balance_rel_error
+        );
+        assert!(
+            s.soc_min >= 0.3 - 1e-3 && s.soc_max <= 0.8 + 1e-3,
+            "{}",
+            s.strategy
+        );
     }
 }
 

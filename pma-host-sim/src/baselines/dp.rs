@@ -162,13 +162,26 @@ pub trait DpProblem: Sync {
 }
 
 /// Options of [`solve`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DpOptions {
     /// Worker threads (>= 1).
     pub threads: usize,
     /// Show an indicatif progress bar on stderr (hidden anyway when stderr is
     /// not a terminal).
     pub progress: bool,
+    /// `None`: exact semantics, a grid point with no feasible control has
+    /// cost-to-go `+inf` (what the brute-force tests check). `Some(c)`: it
+    /// gets the large finite cost `c` instead (a "soft" infeasibility). With
+    /// `+inf`, linear interpolation next to an infeasible point is `+inf`,
+    /// so where the SOC moves by less than one grid step per stage the
+    /// feasible band can only shrink, never grow back, stage after stage: a
+    /// known artefact of grid DP that makes feasible problems look
+    /// infeasible. A finite `c` lets interpolation blend into the
+    /// feasible region (costs near the edge are of order `c`, so the optimum
+    /// avoids them unless forced). Transitions that leave the grid stay
+    /// `+inf`, and the forward pass only takes real transitions, so its
+    /// trajectory always keeps SOC inside the grid.
+    pub infeasible_cost: Option<f64>,
 }
 
 impl Default for DpOptions {
@@ -178,6 +191,7 @@ impl Default for DpOptions {
                 .map(|n| n.get())
                 .unwrap_or(1),
             progress: true,
+            infeasible_cost: None,
         }
     }
 }
@@ -232,6 +246,14 @@ pub fn solve<P: DpProblem>(
         ProgressBar::hidden()
     };
     let chunk = pts.div_ceil(threads);
+    let dead = options.infeasible_cost.unwrap_or(f64::INFINITY);
+    if options.infeasible_cost.is_some() {
+        for v in j[n * pts..].iter_mut() {
+            if !v.is_finite() {
+                *v = dead;
+            }
+        }
+    }
     for k in (0..n).rev() {
         let stage = problem.stage(k);
         let (head, tail) = j.split_at_mut((k + 1) * pts);
@@ -240,7 +262,7 @@ pub fn solve<P: DpProblem>(
         let fill = |offset: usize, out: &mut [f64]| {
             for (m, v) in out.iter_mut().enumerate() {
                 let soc = grid.value(offset + m);
-                *v = best(problem, &stage, &grid, next, soc).map_or(f64::INFINITY, |b| b.1);
+                *v = best(problem, &stage, &grid, next, soc).map_or(dead, |b| b.1);
             }
         };
         if threads == 1 {

@@ -14,7 +14,8 @@
 //! else `R_ch(s)`; `P = (U_OC − R·I)·I` gives
 //! `I = (U_OC − √(U_OC² − 4·R·P)) / (2·R)` (the physical root; no real root =
 //! the battery cannot deliver `P`: infeasible). The current must respect the
-//! stage's limits `−I_ch^max ≤ I ≤ I_dis^max`, and
+//! stage's limits `−I_ch^max ≤ I ≤ I_dis^max` (within
+//! [`CURRENT_LIMIT_TOLERANCE`]), and
 //! `s' = s − I·Δt / C` (eq. 16, explicit Euler over the stage; SOC leaving
 //! `[SOC_min, SOC_max]` is infeasible through the grid).
 //!
@@ -55,6 +56,14 @@ pub fn battery_current_a<B: BatteryModel + ?Sized>(b: &B, soc: f64, p_w: f64) ->
     // Numerically stable form of (u - sqrt(disc)) / (2r) = 2p / (u + sqrt(disc)).
     Some(2.0 * p_w / (u + disc.sqrt()))
 }
+
+/// Relative tolerance of the DP's battery-current check. The candidates
+/// already respect the current limits with the controller's maps (eq. 22,
+/// pma-core's power vector); the DP re-checks them with the plant's maps,
+/// which differ by a few percent at the limits (MG efficiency, battery
+/// resistance), so a candidate the PMA may command is not thrown out by the
+/// model difference alone. 5 %.
+pub const CURRENT_LIMIT_TOLERANCE: f64 = 0.05;
 
 /// What a candidate commands (sums over the power units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,7 +123,8 @@ impl<B: BatteryModel> QsProblem<'_, B> {
     /// Stage cost (kg) and next SOC of candidate `c` of `stage` from `soc`.
     pub fn step(&self, stage: &Stage, c: &Candidate, soc: f64) -> Option<(f64, f64)> {
         let i = battery_current_a(self.battery, soc, c.battery_power_w)?;
-        if i > stage.max_discharge_a || -i > stage.max_charge_a {
+        let tol = 1.0 + CURRENT_LIMIT_TOLERANCE;
+        if i > stage.max_discharge_a * tol || -i > stage.max_charge_a * tol {
             return None;
         }
         let soc1 = soc - i * stage.dt_s / self.battery.capacity_as();
@@ -277,6 +287,7 @@ mod tests {
             DpOptions {
                 threads: 2,
                 progress: false,
+                infeasible_cost: None,
             },
         )
         .unwrap();

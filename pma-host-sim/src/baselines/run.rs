@@ -121,14 +121,23 @@ pub struct DpSettings {
     pub options: DpOptions,
 }
 
+/// Cost-to-go of a SOC grid point from which no control is feasible, kg
+/// (the soft infeasibility of [`DpOptions::infeasible_cost`]): about 500×
+/// the fuel of the default journey, so the optimum never trades fuel for it.
+pub const DP_INFEASIBLE_COST_KG: f64 = 1.0e4;
+
 impl Default for DpSettings {
     /// 1 s stages, 501 SOC points (0.1 % SOC spacing over the default
-    /// window 0.30–0.80), all cores, progress bar on a terminal.
+    /// window 0.30–0.80), all cores, progress bar on a terminal, soft
+    /// infeasibility [`DP_INFEASIBLE_COST_KG`].
     fn default() -> Self {
         DpSettings {
             stage_s: 1.0,
             soc_points: 501,
-            options: DpOptions::default(),
+            options: DpOptions {
+                infeasible_cost: Some(DP_INFEASIBLE_COST_KG),
+                ..DpOptions::default()
+            },
         }
     }
 }
@@ -195,7 +204,67 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
     let t0 = Instant::now();
     let solution = dp::solve(&problem, grid, settings.options)?;
     let backward_s = t0.elapsed().as_secs_f64();
-    let traj = solution.forward(&problem, soc0)?;
+    let traj = solution.forward(&problem, soc0).map_err(|e| {
+        // Name the latest stage from which no grid point has a feasible
+        // continuation: that is where the constraints break.
+        let k = (0..stages.len())
+            .rev()
+            .find(|&k| solution.stage_values(k).iter().all(|v| v.is_infinite()));
+        match k {
+            Some(k) => {
+                let r = &records[k];
+                let detail: Vec<String> = stages[k]
+                    .candidates
+                    .iter()
+                    .take(4)
+                    .map(|c| {
+                        format!(
+                            "P_ICE {:.0} kW P_MG {:.0} kW → battery {:.0} kW, {:.0} A at SOC {:.2} (limits {:.0}/{:.0} A)",
+                            c.split.engine_power_w / 1e3,
+                            c.split.mg_power_w / 1e3,
+                            c.battery_power_w / 1e3,
+                            super::quasi_static::battery_current_a(&pack, soc0, c.battery_power_w).unwrap_or(f64::NAN),
+                            soc0,
+                            stages[k].max_discharge_a,
+                            stages[k].max_charge_a
+                        )
+                    })
+                    .collect();
+                let detail = detail.join("; ");
+                anyhow::anyhow!(
+                    "{e}; stage {k} (t = {:.0} s, {:?}, request {:.0} kW, speed {:.1} m/s) has {} candidates and none is feasible from any SOC: {detail}",
+                    k as f64 * settings.stage_s,
+                    r.event,
+                    r.inputs.traction_power_request_w / 1e3,
+                    r.inputs.vehicle_speed_mps,
+                    stages[k].candidates.len()
+                )
+            }
+            None => {
+                if std::env::var_os("PMA_DP_DEBUG").is_some() {
+                    for k in 0..stages.len() {
+                        let v = solution.stage_values(k);
+                        let f: Vec<usize> = (0..v.len()).filter(|&i| v[i].is_finite()).collect();
+                        let r = &records[k];
+                        eprintln!(
+                            "stage {k} {:?} req {:.0} kW v {:.1} cands {} feasible grid {:?}..{:?} imax {:.0}/{:.0} pbat {:.0}..{:.0} kW",
+                            r.event,
+                            r.inputs.traction_power_request_w / 1e3,
+                            r.inputs.vehicle_speed_mps,
+                            stages[k].candidates.len(),
+                            f.first().map(|&i| grid.value(i)),
+                            f.last().map(|&i| grid.value(i)),
+                            stages[k].max_discharge_a,
+                            stages[k].max_charge_a,
+                            stages[k].candidates.iter().map(|c| c.battery_power_w).fold(f64::INFINITY, f64::min) / 1e3,
+                            stages[k].candidates.iter().map(|c| c.battery_power_w).fold(f64::NEG_INFINITY, f64::max) / 1e3
+                        );
+                    }
+                }
+                anyhow::anyhow!("{e}")
+            }
+        }
+    })?;
     let report = DpReport {
         stages: stages.len(),
         stage_s: settings.stage_s,
