@@ -12,7 +12,11 @@
 //!   negative in generator mode.
 //! * **Propelling demand** `P_D = P_ICE + P_MG` (eq. 21) is the traction power
 //!   at the gearbox input plus the mechanical auxiliaries (PTO) that the engine
-//!   shaft must carry.
+//!   shaft must carry. With the clutch open (pure electric, recuperation) the
+//!   engines idle carrying only their PTO (`P_ICE = P_PTO`) and `P_MG` is the
+//!   traction; with the engines off (start/stop) there is no PTO and
+//!   `P_D = P_MG`. Braking the MGs cannot take is
+//!   [`Outputs::friction_brake_power_w`].
 //! * **Battery** terminal power and current are positive when
 //!   **discharging**, negative when charging.
 //! * **MG electric power**: motor mode `Pe = P_mech / η_MG`; generator mode
