@@ -258,3 +258,28 @@ impl Driver {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::TrainConfig;
+    use crate::schedule::BrakingStyle;
+
+    #[test]
+    fn manual_notch_maps_into_the_same_force_path() {
+        let track = Track::embedded("staudenbahn-oneway").unwrap();
+        let cfg = TrainConfig::preset("vt642-diesel").unwrap();
+        let cap = Capability::from_config(&cfg, 0.0);
+        let tt = Timetable::new(&track, &cap);
+        let p = DriveProfile::new(&track, &tt, &cap, BrakingStyle::comfort());
+        let d = Driver::new(&track, &tt, p, &cap);
+        assert_eq!(d.manual_wheel_force_n(1.0, 0.0), cap.max_force_n);
+        assert_eq!(
+            d.manual_wheel_force_n(0.5, 20.0),
+            0.5 * cap.wheel_power_w / 20.0
+        );
+        assert_eq!(d.manual_wheel_force_n(-1.0, 20.0), -cap.mass_kg);
+        assert_eq!(d.manual_wheel_force_n(7.0, 0.0), cap.max_force_n);
+        assert_eq!(d.manual_wheel_force_n(f64::NAN, 0.0), 0.0);
+    }
+}

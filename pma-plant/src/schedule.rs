@@ -109,7 +109,10 @@ pub struct Capability {
 
 impl Capability {
     /// From a configuration, with the MGs at `mg_power_fraction` of their
-    /// continuous rating (0 for the conventional train).
+    /// continuous rating. With 0 it is the configuration's conventional
+    /// train: engines only, carrying the electric auxiliaries through a
+    /// generator (η = `generator_efficiency`), so a hybrid and the diesel with
+    /// the same engines get the same timetable.
     pub fn from_config(cfg: &TrainConfig, mg_power_fraction: f64) -> Self {
         let mut p_in = 0.0;
         let nbat_users = |b: usize| {
@@ -125,6 +128,12 @@ impl Capability {
             cfg.auxiliaries.electric_power_w / cfg.batteries.len() as f64
         };
         let gens = cfg.units.iter().filter(|u| u.aux_generator).count().max(1) as f64;
+        let engines = cfg
+            .units
+            .iter()
+            .filter(|u| u.engine.is_some())
+            .count()
+            .max(1) as f64;
         let mut eta = 1.0;
         for u in &cfg.units {
             eta = u.gearbox.efficiency * cfg.vehicle.differential_efficiency;
@@ -134,6 +143,12 @@ impl Capability {
                 if u.aux_generator {
                     p -= cfg.auxiliaries.electric_power_w
                         / gens
+                        / cfg.auxiliaries.generator_efficiency;
+                } else if mg_power_fraction <= 0.0 {
+                    // the conventional train of a hybrid: pure ICE, the MGs
+                    // generate the auxiliaries from the engines (§4.2 Pure ICE)
+                    p -= cfg.auxiliaries.electric_power_w
+                        / engines
                         / cfg.auxiliaries.generator_efficiency;
                 }
                 p_in += p.max(0.0);
@@ -244,9 +259,10 @@ impl Timetable {
         Timetable { sequences: seqs }
     }
 
-    /// The timetable for a track from the conventional reference train
-    /// (`vt642-diesel`'s capability; the `cfg` given is only used if it is a
-    /// diesel itself, otherwise its engines alone define the conventional train).
+    /// The timetable for a track from the conventional train of `cfg`
+    /// ([`Capability::from_config`] with the MGs at 0: its engines alone,
+    /// carrying PTO and auxiliaries), the same for `vt642-hybrid`,
+    /// `vt642-shared-battery` and `vt642-diesel`.
     pub fn for_track(track: &Track, cfg: &TrainConfig) -> Timetable {
         Timetable::new(track, &Capability::from_config(cfg, 0.0))
     }
@@ -475,4 +491,57 @@ impl DriveProfile {
 /// `m g`, N, of a vehicle (helper for holding forces).
 pub fn weight_n(vehicle: &VehicleConfig) -> f64 {
     vehicle.mass_kg * GRAVITY_MPS2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_timetable_for_hybrid_and_diesel() {
+        let track = Track::embedded("staudenbahn").unwrap();
+        let d = Timetable::for_track(&track, &TrainConfig::preset("vt642-diesel").unwrap());
+        let h = Timetable::for_track(&track, &TrainConfig::preset("vt642-hybrid").unwrap());
+        let s = Timetable::for_track(
+            &track,
+            &TrainConfig::preset("vt642-shared-battery").unwrap(),
+        );
+        assert_eq!(d, h);
+        assert_eq!(d, s);
+        assert_eq!(d.sequences.len(), 20);
+        // supplement 7 % on the technical minimum; dwells in the journey time
+        for q in &d.sequences {
+            assert!((q.run_time_s - 1.07 * q.technical_minimum_s).abs() < 1e-9);
+        }
+        let dwell: f64 = d.sequences.iter().map(|q| q.dwell_before_s).sum();
+        assert_eq!(dwell, 18.0 * 30.0 + 300.0);
+    }
+
+    #[test]
+    fn profile_keeps_the_schedule_and_the_limits() {
+        let track = Track::embedded("staudenbahn-oneway").unwrap();
+        let cfg = TrainConfig::preset("vt642-hybrid").unwrap();
+        let tt = Timetable::for_track(&track, &cfg);
+        let cap = Capability::from_config(&cfg, 1.0);
+        for style in [BrakingStyle::comfort(), BrakingStyle::for_train(&cfg)] {
+            let p = DriveProfile::new(&track, &tt, &cap, style);
+            for (sp, sq) in p.sequences.iter().zip(tt.sequences.iter()) {
+                assert!(sp.feasible);
+                assert!(sp.planned_time_s <= sq.run_time_s * (1.0 + 1e-9));
+                assert!(
+                    sp.planned_time_s > 0.99 * sq.run_time_s,
+                    "lowest cruise just keeps the time"
+                );
+                for (k, v) in sp.speed_mps.iter().enumerate() {
+                    let x = sp.start_m + k as f64 * sp.dx_m;
+                    assert!(*v <= track.speed_limit_mps(x) - LIMIT_MARGIN_MPS + 1e-9);
+                }
+                assert_eq!(*sp.speed_mps.last().unwrap(), 0.0);
+            }
+        }
+        // constant-power braking brakes earlier, hence cruises faster
+        let c = DriveProfile::new(&track, &tt, &cap, BrakingStyle::comfort());
+        let h = DriveProfile::new(&track, &tt, &cap, BrakingStyle::for_train(&cfg));
+        assert!(h.sequences[1].cruise_mps > c.sequences[1].cruise_mps);
+    }
 }

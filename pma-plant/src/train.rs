@@ -175,6 +175,7 @@ pub struct Train {
     saturated_steps: u64,
     saturated: bool,
     identical_drivelines: bool,
+    grade_trig: (f64, f64, f64),
 }
 
 impl Train {
@@ -219,6 +220,7 @@ impl Train {
             ke0: 0.0,
             saturated_steps: 0,
             saturated: false,
+            grade_trig: (0.0, 0.0, 1.0),
             identical_drivelines: cfg.units.iter().all(|u| {
                 u.gearbox == cfg.units[0].gearbox
                     && u.torque_converter == cfg.units[0].torque_converter
@@ -814,9 +816,16 @@ impl Train {
         }
 
         // vehicle, eq. (1)
-        let roll = veh.rolling_resistance_n(grade);
+        // sin/cos of the grade, cached: the grade is piecewise constant along a track
+        if grade != self.grade_trig.0 {
+            self.grade_trig = (grade, grade.sin(), grade.cos());
+        }
+        let (_, sin_a, cos_a) = self.grade_trig;
+        let veh = &self.cfg.vehicle;
+        let weight = veh.mass_kg * GRAVITY_MPS2;
+        let roll = veh.rolling_coefficient * weight * cos_a;
         let drag = veh.drag_n(v0);
-        let g = veh.grade_force_n(grade);
+        let g = weight * sin_a;
         let (v1, tau) = if v0 <= 0.0 {
             let push = f_drive - g;
             if push <= roll + fb_cmd {
