@@ -46,13 +46,19 @@ pub struct CaseStudy {
 pub const DEFAULT_CONVENTIONAL_VEHICLE: &str = "vt642-diesel";
 
 /// The conventional reference's scenario for a hybrid `scenario`: the same
-/// track, timetable and period with the train `vehicle` (a name or a file).
+/// track and period with the train `vehicle` (a name or a file). The
+/// timetable of both is the conventional train's (DESIGN §6: one timetable
+/// for every strategy, from the conventional technical minimum), so this
+/// replaces `scenario`'s timetable too.
 ///
 /// # Errors
 /// The vehicle cannot be loaded or calibrated.
-pub fn conventional_scenario(scenario: &Scenario, vehicle: &str) -> Result<Scenario> {
+pub fn conventional_scenario(scenario: &mut Scenario, vehicle: &str) -> Result<Scenario> {
     let train = crate::scenario::load_vehicle(vehicle)?;
-    scenario.with_train(&crate::scenario::display_name(vehicle), train)
+    let mut conv = scenario.with_train(&crate::scenario::display_name(vehicle), train)?;
+    conv.timetable = crate::plant_glue::timetable(&conv.track, &conv.train)?;
+    scenario.timetable = conv.timetable.clone();
+    Ok(conv)
 }
 
 /// Runs the four runs of the case study, in parallel (each run is
@@ -262,8 +268,8 @@ pub fn write_outputs(dir: &Path, cs: &CaseStudy) -> Result<()> {
 /// # Errors
 /// Bad input, a failed run, or outputs that cannot be written.
 pub fn cli(a: &CaseStudyArgs) -> Result<()> {
-    let scenario = Scenario::load(&a.scenario.spec())?;
-    let conventional = conventional_scenario(&scenario, &a.conventional_vehicle)?;
+    let mut scenario = Scenario::load(&a.scenario.spec())?;
+    let conventional = conventional_scenario(&mut scenario, &a.conventional_vehicle)?;
     let cs = run(&scenario, &conventional, true)?;
     let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
     if json_to_stdout {

@@ -226,7 +226,7 @@ fn bar_chart(
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d((0..n).into_segmented(), lo..hi)
+        .build_cartesian_2d((0..n - 1).into_segmented(), lo..hi)
         .map_err(&e)?;
     let labels: Vec<String> = bars.iter().map(|b| b.label.clone()).collect();
     let fmt = move |v: &SegmentValue<usize>| match v {

@@ -204,6 +204,21 @@ pub fn check_command(
     bad
 }
 
+/// Turns the strategy's friction-brake power (the share of the braking
+/// request, on the gearbox-input scale of `P_Trac`, that the electric path
+/// does not take) into a friction-brake force at the wheels: the same share of
+/// the driver's wheel-force request. A power command would vanish at low
+/// speed (the plant divides it by `max(v, 1 m/s)`), so the train could not
+/// stop; the share keeps the driver's deceleration at every speed.
+pub fn apply_friction_brake(cmd: &mut TrainCommand, request: &Request) {
+    let p = cmd.friction_brake_power_w;
+    if p > 0.0 && request.traction_power_w < 0.0 && request.wheel_force_n < 0.0 {
+        let share = (p / -request.traction_power_w).min(1.0);
+        cmd.friction_brake_force_n += share * -request.wheel_force_n;
+        cmd.friction_brake_power_w = 0.0;
+    }
+}
+
 /// Runs `strategy` over the scenario's journey.
 ///
 /// # Errors
@@ -213,6 +228,21 @@ pub fn run<S: Strategy + ?Sized>(
     sc: &Scenario,
     strategy: &mut S,
     progress: Option<&ProgressBar>,
+) -> Result<RunOutput> {
+    run_with_plant_hook(sc, strategy, progress, |_| {})
+}
+
+/// [`run`] with `plant_hook` called on the train at the start of every
+/// period, before its measurements are read (fault injection,
+/// [`crate::faults`]).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)>(
+    sc: &Scenario,
+    strategy: &mut S,
+    progress: Option<&ProgressBar>,
+    mut plant_hook: H,
 ) -> Result<RunOutput> {
     let t0 = Instant::now();
     let dt = sc.dt_s;
@@ -241,6 +271,7 @@ pub fn run<S: Strategy + ?Sized>(
 
     let mut m = TrainMeasurements::default();
     while !driver.finished() {
+        plant_hook(&mut train);
         train.measurements_into(&mut m);
         let grade = sc.track.grade_rad(m.position_m);
         let d = driver.step(dt, m.position_m, m.speed_mps, grade);
@@ -267,6 +298,8 @@ pub fn run<S: Strategy + ?Sized>(
         if check_command(&m, &cmd, request.traction_power_w, info.demand_infeasible) {
             constraint_violations += 1;
         }
+        friction_brake_j += dt * cmd.friction_brake_power_w;
+        apply_friction_brake(&mut cmd, &request);
         // The driver's holding brake at stops.
         cmd.friction_brake_force_n += d.holding_brake_n;
         if info.faults != 0 {
@@ -279,12 +312,11 @@ pub fn run<S: Strategy + ?Sized>(
         if request.traction_power_w < 0.0 {
             recuperated_j += dt * m.units.iter().map(|u| (-u.mg_power_w).max(0.0)).sum::<f64>();
         }
-        friction_brake_j += dt * cmd.friction_brake_power_w;
         engine_on_time += dt * m.units.iter().filter(|u| u.engine_running).count() as f64;
         let soc = mean_soc(&m);
         soc_min = soc_min.min(soc);
         soc_max = soc_max.max(soc);
-        if dwelling && !was_dwelling {
+        if dwelling && !was_dwelling && !m.batteries.is_empty() {
             max_dev_at_halts = max_dev_at_halts.max((soc - soc_target).abs());
         }
         was_dwelling = dwelling;
@@ -322,7 +354,7 @@ pub fn run<S: Strategy + ?Sized>(
     let m = train.measurements();
     let soc_end = mean_soc(&m);
     // The final arrival ends the last sequence: it counts as a halt.
-    if !was_dwelling {
+    if !was_dwelling && !m.batteries.is_empty() {
         max_dev_at_halts = max_dev_at_halts.max((soc_end - soc_target).abs());
     }
     let fuel_kg = train.fuel_kg();

@@ -54,7 +54,8 @@ pub struct Summary {
     /// SOC target of the SOC control, fraction.
     pub soc_target: f64,
     /// Largest |SOC − SOC_target| at the arrival at a halt (end of each drive
-    /// sequence, as in the publication's Fig. 10a), fraction.
+    /// sequence, as in the publication's Fig. 10a), fraction; 0 for a train
+    /// without battery (whose SOC figures are all 0).
     pub max_soc_dev_at_halts: f64,
     /// Fractions of the acceleration + cruising time spent in each mode
     /// (keys: [`Mode::name`]); they sum to 1 when that time is non-zero.

@@ -14,25 +14,30 @@ use pma_host_sim::strategies;
 use pma_host_sim::strategy::{StartStop, StrategySpec};
 use std::sync::OnceLock;
 
-fn scenario() -> &'static Scenario {
-    static SC: OnceLock<Scenario> = OnceLock::new();
-    SC.get_or_init(|| match Scenario::load(&ScenarioSpec::default()) {
-        Ok(s) => s,
-        Err(e) => panic!("default scenario: {e:#}"),
+/// The hybrid and the conventional scenario (same track and timetable).
+fn scenarios() -> &'static (Scenario, Scenario) {
+    static SC: OnceLock<(Scenario, Scenario)> = OnceLock::new();
+    SC.get_or_init(|| {
+        let mut hybrid = match Scenario::load(&ScenarioSpec::default()) {
+            Ok(s) => s,
+            Err(e) => panic!("default scenario: {e:#}"),
+        };
+        let conventional = match case_study::conventional_scenario(
+            &mut hybrid,
+            case_study::DEFAULT_CONVENTIONAL_VEHICLE,
+        ) {
+            Ok(s) => s,
+            Err(e) => panic!("conventional scenario: {e:#}"),
+        };
+        (hybrid, conventional)
     })
 }
 
 fn cs() -> &'static CaseStudy {
     static CS: OnceLock<CaseStudy> = OnceLock::new();
     CS.get_or_init(|| {
-        let conventional = match case_study::conventional_scenario(
-            scenario(),
-            case_study::DEFAULT_CONVENTIONAL_VEHICLE,
-        ) {
-            Ok(s) => s,
-            Err(e) => panic!("conventional scenario: {e:#}"),
-        };
-        let cs = match case_study::run(scenario(), &conventional, false) {
+        let (hybrid, conventional) = scenarios();
+        let cs = match case_study::run(hybrid, conventional, false) {
             Ok(cs) => cs,
             Err(e) => panic!("case study: {e:#}"),
         };
@@ -146,7 +151,7 @@ fn mode_shares_sum_to_one_and_the_timetable_is_kept() {
 
 #[test]
 fn repeated_runs_are_bit_identical() {
-    let sc = scenario();
+    let sc = &scenarios().0;
     let first = &cs().runs[1];
     let mut s = match strategies::build(&StrategySpec::Pma(StartStop::Off), sc, None) {
         Ok(s) => s,

@@ -80,10 +80,19 @@ impl Strategy for Conventional {
         let per_battery_units = if m.batteries.len() == 1 { n } else { 1 };
         for (i, u) in m.units.iter().enumerate() {
             let bi = if m.batteries.len() == 1 { 0 } else { i };
+            // What the engine can carry beyond its PTO (nothing while it starts).
+            let engine_limit = crate::mapping::engine_limit_w(m, u);
+            let engine_room = if u.engine_running {
+                (engine_limit - u.pto_power_w).max(0.0)
+            } else {
+                0.0
+            };
             let gen_mech = match m.batteries.get(bi) {
                 Some(b) if !u.mg_fault && u.mg_max_generator_power_w > 0.0 => {
                     let e = (b.aux_power_w + self.trim_w[bi]) / per_battery_units as f64;
-                    (e / MG_EFFICIENCY_ESTIMATE).clamp(0.0, u.mg_max_generator_power_w)
+                    (e / MG_EFFICIENCY_ESTIMATE)
+                        .clamp(0.0, u.mg_max_generator_power_w)
+                        .min(engine_room)
                 }
                 _ => 0.0,
             };
@@ -99,7 +108,7 @@ impl Strategy for Conventional {
                 event == DriveEvent::Halt,
             );
             let (gear, shaft) = if traction {
-                let room = (u.engine_max_power_w - u.pto_power_w - gen_mech).max(0.0);
+                let room = (engine_room - gen_mech).max(0.0);
                 let want = share.min(u.gearbox_max_power_w.max(0.0));
                 if want < share || room < want {
                     infeasible = true;
@@ -108,7 +117,7 @@ impl Strategy for Conventional {
             } else {
                 (0, 0.0)
             };
-            let engine = (shaft + u.pto_power_w + gen_mech).clamp(0.0, u.engine_max_power_w);
+            let engine = (shaft + u.pto_power_w + gen_mech).clamp(0.0, engine_limit.max(0.0));
             units.push(UnitCommand {
                 engine_on: true,
                 engine_power_w: engine,

@@ -125,7 +125,12 @@ impl Strategy for Rule {
                 load as f32,
                 event == DriveEvent::Halt,
             );
-            let engine_room = (u.engine_max_power_w - u.pto_power_w).max(0.0);
+            let engine_limit = if u.engine_running {
+                crate::mapping::engine_limit_w(m, u)
+            } else {
+                0.0
+            };
+            let engine_room = (engine_limit - u.pto_power_w).max(0.0);
             let cmd;
             let mode;
             match event {
@@ -171,7 +176,7 @@ impl Strategy for Rule {
                         };
                         cmd = UnitCommand {
                             engine_on: true,
-                            engine_power_w: (engine + u.pto_power_w).min(u.engine_max_power_w),
+                            engine_power_w: (engine + u.pto_power_w).min(engine_limit),
                             mg_power_w: mg,
                             clutch_closed: true,
                             gear,
@@ -192,7 +197,7 @@ impl Strategy for Rule {
                     };
                     cmd = UnitCommand {
                         engine_on: true,
-                        engine_power_w: (gen + u.pto_power_w).min(u.engine_max_power_w),
+                        engine_power_w: (gen + u.pto_power_w).min(engine_limit),
                         mg_power_w: -gen,
                         clutch_closed: true,
                         gear: 0,
