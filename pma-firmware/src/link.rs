@@ -8,7 +8,10 @@
 
 use crate::board::Board;
 use crate::stack;
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
 use embedded_io::{Read, ReadReady, Write};
+use pma_core::params::ValidParams;
 use pma_core::signals::Outputs;
 use pma_core::wire::{
     encode, link_safe_outputs, FrameDecoder, HostMsg, LinkCounters, LinkError, TargetMsg,
@@ -38,37 +41,49 @@ pub struct Link<B: Board> {
     silent_ticks: u64,
     last_now: u32,
     timed_out: bool,
+    tx: [u8; MAX_FRAME_LEN],
 }
 
 impl<B: Board> Link<B> {
     /// Timeout in board ticks.
     const TIMEOUT_TICKS: u64 = B::TICK_HZ as u64 * LINK_TIMEOUT_MS as u64 / 1000;
 
-    /// A link around `board` and `pma`.
-    pub fn new(mut board: B, pma: Pma<K>) -> Self {
+    /// Builds the link around `board` and a controller with `params` in
+    /// `slot`, field by field, so that the few KiB of state never pass
+    /// through the stack (the boot frame would stay on it for good, `main`
+    /// never returns).
+    pub fn init_in(
+        slot: &'static mut MaybeUninit<Self>,
+        mut board: B,
+        params: ValidParams,
+    ) -> &'static mut Self {
         let last_now = board.now();
-        Self {
-            board,
-            pma,
-            rx: FrameDecoder::new(),
-            counters: LinkCounters::default(),
-            expected_seq: 0,
-            steps: 0,
-            step_count_max: 0,
-            last_outputs: Outputs::default(),
-            silent_ticks: 0,
-            last_now,
-            timed_out: false,
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written exactly once before the reference is
+        // made; `slot` is 'static and exclusively ours.
+        unsafe {
+            addr_of_mut!((*p).board).write(board);
+            addr_of_mut!((*p).pma).write(Pma::new(params));
+            addr_of_mut!((*p).rx).write(FrameDecoder::new());
+            addr_of_mut!((*p).counters).write(LinkCounters::default());
+            addr_of_mut!((*p).expected_seq).write(0);
+            addr_of_mut!((*p).steps).write(0);
+            addr_of_mut!((*p).step_count_max).write(0);
+            addr_of_mut!((*p).last_outputs).write(Outputs::default());
+            addr_of_mut!((*p).silent_ticks).write(0);
+            addr_of_mut!((*p).last_now).write(last_now);
+            addr_of_mut!((*p).timed_out).write(false);
+            addr_of_mut!((*p).tx).write([0; MAX_FRAME_LEN]);
+            &mut *p
         }
     }
 
     fn send(&mut self, msg: &TargetMsg) {
-        let mut frame = [0u8; MAX_FRAME_LEN];
         // Every TargetMsg fits (tested in pma-core's wire tests); an encoding
         // failure would send nothing, and the host would time out on it.
-        if let Ok(n) = encode(msg, &mut frame) {
+        if let Ok(n) = encode(msg, &mut self.tx) {
             let serial = self.board.serial();
-            let _ = serial.write_all(frame.get(..n).unwrap_or(&[]));
+            let _ = serial.write_all(self.tx.get(..n).unwrap_or(&[]));
             let _ = serial.flush();
         }
     }
@@ -149,18 +164,7 @@ impl<B: Board> Link<B> {
                     step_count,
                 });
             }
-            HostMsg::Configure { seq, params } => {
-                let accepted = match params.validate() {
-                    Ok(valid) => {
-                        self.pma = Pma::new(valid);
-                        self.last_outputs = Outputs::default();
-                        true
-                    }
-                    Err(_) => false,
-                };
-                defmt::info!("configure: accepted = {}", accepted);
-                self.send(&TargetMsg::Configured { seq, accepted });
-            }
+            HostMsg::Configure { seq, params } => self.configure(seq, &params),
             HostMsg::Calibrate { seq, iterations } => {
                 let count = self.calibrate(iterations);
                 self.send(&TargetMsg::Calibration {
@@ -188,6 +192,23 @@ impl<B: Board> Link<B> {
                 self.board.exit(true);
             }
         }
+    }
+
+    /// Validates `params` and restarts the controller with them; answers.
+    /// Kept out of line so its temporaries do not enlarge the frame of the
+    /// step path.
+    #[inline(never)]
+    fn configure(&mut self, seq: u32, params: &pma_core::params::Params) {
+        let accepted = match params.validate() {
+            Ok(valid) => {
+                self.pma = Pma::new(valid);
+                self.last_outputs = Outputs::default();
+                true
+            }
+            Err(_) => false,
+        };
+        defmt::info!("configure: accepted = {}", accepted);
+        self.send(&TargetMsg::Configured { seq, accepted });
     }
 
     /// Runs `iterations` turns of a two-instruction loop (`subs`, `bne`)
@@ -218,7 +239,7 @@ impl<B: Board> Link<B> {
     }
 
     /// Sends the hello frame, then serves the link forever.
-    pub fn run(mut self) -> ! {
+    pub fn run(&mut self) -> ! {
         self.send(&TargetMsg::Hello {
             version: PROTOCOL_VERSION,
             candidates: K as u16,

@@ -20,9 +20,9 @@ pub mod link;
 pub mod stack;
 
 use board::Board;
+use core::mem::MaybeUninit;
 use cortex_m_rt::entry;
 use pma_core::params::Params;
-use pma_core::Pma;
 
 #[entry]
 fn main() -> ! {
@@ -42,7 +42,12 @@ fn main() -> ! {
             board.exit(false)
         }
     };
-    link::Link::new(board, Pma::<{ link::K }>::new(params)).run()
+    // The link state (controller, receiver, buffers: a few KiB) lives in
+    // static RAM, so the stack holds only call frames.
+    static mut LINK: MaybeUninit<link::Link<board::Selected>> = MaybeUninit::uninit();
+    // SAFETY: `main` runs once and never returns; this is the only reference.
+    let slot = unsafe { &mut *core::ptr::addr_of_mut!(LINK) };
+    link::Link::init_in(slot, board, params).run()
 }
 
 /// Release builds: a panic handler that cannot link. If any panic remains
