@@ -81,8 +81,8 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
         if !u.engine_fault {
             // As the PMA plans: the present full-load power of a running
             // engine, the rated power of one that is off (it can be started).
-            l.ice_max_w += if u.engine_running && u.engine_max_power_w > 0.0 {
-                u.engine_max_power_w
+            l.ice_max_w += if u.engine_running {
+                u.engine_max_power_w.max(0.0)
             } else {
                 p.engine_rated_power_w
             };
@@ -233,9 +233,20 @@ pub fn options(
             };
             let pv =
                 power_vector::define(inputs.traction_power_request_w, &lim, &perm, &model.mg, k);
+            // A coupled engine must carry its demand within the limit it
+            // reports at the gearbox input speed (at low speed in first gear
+            // that may be below its PTO: then only declutched splits remain).
+            let coupled_max_w: f32 = units
+                .iter()
+                .filter(|u| !u.engine_fault)
+                .map(|u| u.engine_max_power_w.max(0.0))
+                .sum();
+            let all_running = units.iter().all(|u| u.engine_fault || u.engine_running);
             for i in 0..pv.len() {
                 if let Some(c) = pv.candidate(i) {
-                    push(c, None);
+                    if !c.clutch_closed || !all_running || c.p_ice_w <= coupled_max_w + 1.0 {
+                        push(c, None);
+                    }
                 }
             }
         }

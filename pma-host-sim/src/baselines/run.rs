@@ -330,8 +330,16 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
         "dp" => {
             let plan = plan_dp(sc, params, &DpSettings::default())?;
             eprintln!(
-                "dp: {} stages × {} SOC points solved in {:.1} s (non-causal optimum, replayed as a feedback policy)",
-                plan.report.stages, plan.report.soc_points, plan.report.backward_s
+                "dp: {} stages × {} SOC points solved in {:.1} s (non-causal optimum, replayed as a feedback policy); \
+                 quasi-static forward pass: fuel {:.3} kg, end SOC {:.4}, cost {:.3} kg (J_0 {:.3} kg); profile run (pma): fuel {:.3} kg",
+                plan.report.stages,
+                plan.report.soc_points,
+                plan.report.backward_s,
+                plan.report.predicted_fuel_kg,
+                plan.report.predicted_soc_end,
+                plan.report.predicted_cost_kg,
+                plan.report.value_kg,
+                plan.pma_run.summary.fuel_kg
             );
             Box::new(dp_strategy(&plan, params)?)
         }
