@@ -154,9 +154,11 @@ fn journey(c: &mut Criterion) {
         Ok(o) => o.summary.duration_s,
         Err(e) => panic!("journey: {e:#}"),
     };
-    write_budget("journey/pma_staudenbahn", duration_s / 10_000.0 * 1e9, &format!(
-        "whole hybrid journey ({duration_s:.0} s simulated) ≥ 10,000× real time"
-    ));
+    write_budget(
+        "journey/pma_staudenbahn",
+        duration_s / 10_000.0 * 1e9,
+        &format!("whole hybrid journey ({duration_s:.0} s simulated) ≥ 10,000× real time"),
+    );
     let mut g = c.benchmark_group("journey");
     g.sample_size(10);
     g.measurement_time(Duration::from_secs(20));

@@ -17,8 +17,7 @@ use std::path::Path;
 /// # Errors
 /// The first rule `p` breaks.
 pub fn validate(p: &Params, source: &str) -> Result<ValidParams> {
-    p.validate()
-        .map_err(|e| anyhow::anyhow!("{source}: {e}"))
+    p.validate().map_err(|e| anyhow::anyhow!("{source}: {e}"))
 }
 
 /// Loads a controller-parameter TOML file (every field of [`Params`] optional,

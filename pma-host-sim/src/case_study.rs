@@ -76,7 +76,9 @@ pub fn run(scenario: &Scenario, conventional: &Scenario, show_progress: bool) ->
             .map(|spec| {
                 let bar = if show_progress {
                     let label = match spec {
-                        StrategySpec::Pma(ss) => format!("pma, start/stop {}", start_stop_name(*ss)),
+                        StrategySpec::Pma(ss) => {
+                            format!("pma, start/stop {}", start_stop_name(*ss))
+                        }
                         other => other.name().to_string(),
                     };
                     Some(multi.add(sim::progress_bar(
@@ -130,26 +132,38 @@ pub fn table(cs: &CaseStudySummary) -> String {
         hyb.dt_s * 1000.0
     );
     let _ = writeln!(t);
-    let _ = writeln!(t, "{:<44} {:>18} {:>18}", "", "this simulation", "publication");
     let _ = writeln!(
         t,
-        "{:<44} {:>16.2} L {:>16.1} L",
-        "conventional (pure ICE): fuel", conv.fc_cor_l, publ::CONVENTIONAL_L
+        "{:<44} {:>18} {:>18}",
+        "", "this simulation", "publication"
     );
     let _ = writeln!(
         t,
         "{:<44} {:>16.2} L {:>16.1} L",
-        "hybrid PMA: FC_Cor", hyb.fc_cor_l, publ::HYBRID_L
+        "conventional (pure ICE): fuel",
+        conv.fc_cor_l,
+        publ::CONVENTIONAL_L
+    );
+    let _ = writeln!(
+        t,
+        "{:<44} {:>16.2} L {:>16.1} L",
+        "hybrid PMA: FC_Cor",
+        hyb.fc_cor_l,
+        publ::HYBRID_L
     );
     let _ = writeln!(
         t,
         "{:<44} {:>16.2} % {:>16.1} %",
-        "  reduction vs conventional", -cs.reduction_hybrid_pct, -publ::REDUCTION_HYBRID_PCT
+        "  reduction vs conventional",
+        -cs.reduction_hybrid_pct,
+        -publ::REDUCTION_HYBRID_PCT
     );
     let _ = writeln!(
         t,
         "{:<44} {:>16.2} L {:>16.1} L",
-        "hybrid + start/stop at halt: FC_Cor", ssh.fc_cor_l, publ::START_STOP_HALT_L
+        "hybrid + start/stop at halt: FC_Cor",
+        ssh.fc_cor_l,
+        publ::START_STOP_HALT_L
     );
     let _ = writeln!(
         t,
@@ -188,7 +202,17 @@ pub fn table(cs: &CaseStudySummary) -> String {
     let _ = writeln!(
         t,
         "{:<14} {:>8} {:>8} {:>7} {:>7} {:>7} {:>9} {:>6} {:>6} {:>9} {:>8}",
-        "run", "fuel L", "FC_Cor L", "SOC0 %", "SOCend", "L/km", "E-bal", "c.v.", "s.l.v.", "steps", "×RT"
+        "run",
+        "fuel L",
+        "FC_Cor L",
+        "SOC0 %",
+        "SOCend",
+        "L/km",
+        "E-bal",
+        "c.v.",
+        "s.l.v.",
+        "steps",
+        "×RT"
     );
     for s in r {
         let _ = writeln!(
@@ -239,11 +263,17 @@ pub fn mode_bars(s: &Summary) -> Vec<Bar> {
 pub fn write_outputs(dir: &Path, cs: &CaseStudy) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     for r in &cs.runs {
-        series::write_csv(&dir.join(format!("{}.csv", run_label(&r.summary))), &r.series)?;
+        series::write_csv(
+            &dir.join(format!("{}.csv", run_label(&r.summary))),
+            &r.series,
+        )?;
     }
     let conv: &[Sample] = &cs.runs[0].series;
     let hyb: &[Sample] = &cs.runs[1].series;
-    plots::fig9(&dir.join("fig9.svg"), &[("conventional", conv), ("hybrid", hyb)])?;
+    plots::fig9(
+        &dir.join("fig9.svg"),
+        &[("conventional", conv), ("hybrid", hyb)],
+    )?;
     plots::fig10(&dir.join("fig10.svg"), hyb)?;
     let s = &cs.summary;
     let bar = |label: &str, value: f64, alternate: bool| Bar {
@@ -255,9 +285,17 @@ pub fn write_outputs(dir: &Path, cs: &CaseStudy) -> Result<()> {
         bar("hybrid", s.reduction_hybrid_pct, false),
         bar("hybrid [paper]", publ::REDUCTION_HYBRID_PCT, true),
         bar("s/s halt", s.reduction_start_stop_halt_pct, false),
-        bar("s/s halt [paper]", publ::REDUCTION_START_STOP_HALT_PCT, true),
+        bar(
+            "s/s halt [paper]",
+            publ::REDUCTION_START_STOP_HALT_PCT,
+            true,
+        ),
         bar("s/s cruise", s.reduction_start_stop_cruise_pct, false),
-        bar("s/s cruise [paper]", publ::REDUCTION_START_STOP_CRUISE_PCT, true),
+        bar(
+            "s/s cruise [paper]",
+            publ::REDUCTION_START_STOP_CRUISE_PCT,
+            true,
+        ),
     ];
     plots::fig11(&dir.join("fig11.svg"), &mode_bars(&s.runs[1]), &reductions)?;
     Ok(())

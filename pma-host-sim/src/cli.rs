@@ -134,6 +134,9 @@ pub struct RunArgs {
     /// Writes the run summary JSON (DESIGN §7) to this file (`-` for stdout).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Fault injection, repeatable (grammar: [`crate::faults`]).
+    #[arg(long = "fault", value_name = "SPEC", value_parser = crate::faults::parse_spec, help = crate::faults::FAULT_HELP)]
+    pub faults: Vec<crate::faults::FaultSpec>,
 }
 
 /// `compare` arguments.

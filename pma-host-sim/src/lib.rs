@@ -27,6 +27,7 @@ pub mod calibration;
 pub mod case_study;
 pub mod cli;
 pub mod controller;
+pub mod faults;
 pub mod mapping;
 pub mod pil;
 pub mod plant_glue;

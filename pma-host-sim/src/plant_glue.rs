@@ -161,17 +161,19 @@ pub fn scheduled_duration_s(tt: &Timetable) -> f64 {
 /// Never at present (kept fallible for profile checks).
 pub fn driver(sc: &Scenario, train: &TrainConfig, style: DriveStyle) -> Result<pma_plant::Driver> {
     let (cap, braking) = match style {
-        DriveStyle::Conventional => (
-            Capability::from_config(train, 0.0),
-            BrakingStyle::comfort(),
-        ),
+        DriveStyle::Conventional => (Capability::from_config(train, 0.0), BrakingStyle::comfort()),
         DriveStyle::Hybrid => (
             Capability::from_config(train, HYBRID_PLANNING_MG_FRACTION),
             BrakingStyle::for_train(train),
         ),
     };
     let profile = DriveProfile::new(&sc.track, &sc.timetable, &cap, braking);
-    Ok(pma_plant::Driver::new(&sc.track, &sc.timetable, profile, &cap))
+    Ok(pma_plant::Driver::new(
+        &sc.track,
+        &sc.timetable,
+        profile,
+        &cap,
+    ))
 }
 
 /// The drive event (Table 3) of a driver phase: dwell (and the final

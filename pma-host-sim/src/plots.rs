@@ -100,7 +100,10 @@ pub fn fig9(path: &Path, runs: &[(&str, &[Sample])]) -> Result<()> {
 
     let (amin, amax) = range(hybrid.iter().map(|s| s.altitude_m), 0.08);
     let mut c = ChartBuilder::on(&bottom)
-        .caption("altitude along the journey (last run's position over time)", (FONT, 18))
+        .caption(
+            "altitude along the journey (last run's position over time)",
+            (FONT, 18),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)

@@ -61,11 +61,19 @@ pub fn describe(s: &Summary) -> String {
 /// # Errors
 /// Bad input, a failed run, or outputs that cannot be written.
 pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
+    if !a.faults.is_empty() {
+        return crate::faults::cli(a, spec);
+    }
     let scenario = Scenario::load(&a.scenario.spec())?;
     let params = match &a.config {
         Some(path) => {
             let p = calibration::load_params(path)?;
-            calibration::check_fits(&p, &scenario.train, scenario.dt_s, &path.display().to_string())?;
+            calibration::check_fits(
+                &p,
+                &scenario.train,
+                scenario.dt_s,
+                &path.display().to_string(),
+            )?;
             Some(p)
         }
         None => None,
@@ -86,9 +94,15 @@ pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let label = run_label(&out.summary);
         series::write_csv(&dir.join(format!("{label}.csv")), &out.series)?;
-        plots::fig9(&dir.join(format!("{label}-speed.svg")), &[(label.as_str(), &out.series)])?;
+        plots::fig9(
+            &dir.join(format!("{label}-speed.svg")),
+            &[(label.as_str(), &out.series)],
+        )?;
         plots::fig10(&dir.join(format!("{label}-soc.svg")), &out.series)?;
-        eprintln!("wrote {label}.csv, {label}-speed.svg, {label}-soc.svg to {}", dir.display());
+        eprintln!(
+            "wrote {label}.csv, {label}-speed.svg, {label}-soc.svg to {}",
+            dir.display()
+        );
     }
     if let Some(path) = &a.json {
         let text = serde_json::to_string_pretty(&out.summary).context("cannot encode JSON")?;

@@ -87,7 +87,10 @@ pub fn display_name(name_or_path: &str) -> String {
 /// `dt_s` not in (0, 1] s, or `soc0` not a fraction in 0..=1.
 pub fn check_numbers(spec: &ScenarioSpec) -> Result<()> {
     if !(spec.dt_s.is_finite() && spec.dt_s > 0.0 && spec.dt_s <= 1.0) {
-        bail!("--dt {}: the controller period must be in (0, 1] s", spec.dt_s);
+        bail!(
+            "--dt {}: the controller period must be in (0, 1] s",
+            spec.dt_s
+        );
     }
     if let Some(s) = spec.soc0 {
         if !(0.0..=1.0).contains(&s) {

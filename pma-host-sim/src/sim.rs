@@ -108,7 +108,11 @@ impl Scenario {
     ///
     /// # Errors
     /// A train the controller cannot be calibrated for.
-    pub fn with_train(&self, vehicle_name: &str, train: pma_plant::TrainConfig) -> Result<Scenario> {
+    pub fn with_train(
+        &self,
+        vehicle_name: &str,
+        train: pma_plant::TrainConfig,
+    ) -> Result<Scenario> {
         Ok(Scenario {
             vehicle_name: vehicle_name.to_string(),
             calibration: Calibration::for_train(&train, self.dt_s)?,
@@ -129,7 +133,8 @@ pub struct RunOutput {
 
 /// A progress bar on stderr, hidden when stderr is not a terminal.
 pub fn progress_bar(len_s: f64, label: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some(len_s.max(1.0) as u64), ProgressDrawTarget::hidden());
+    let bar =
+        ProgressBar::with_draw_target(Some(len_s.max(1.0) as u64), ProgressDrawTarget::hidden());
     if std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::stderr());
         if let Ok(style) =
@@ -305,12 +310,19 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
         if info.faults != 0 {
             fault_steps += 1;
         }
-        if matches!(info.drive_event, DriveEvent::Acceleration | DriveEvent::Cruising) {
+        if matches!(
+            info.drive_event,
+            DriveEvent::Acceleration | DriveEvent::Cruising
+        ) {
             mode_time[info.mode.index()] += dt;
             traction_time += dt;
         }
         if request.traction_power_w < 0.0 {
-            recuperated_j += dt * m.units.iter().map(|u| (-u.mg_power_w).max(0.0)).sum::<f64>();
+            recuperated_j += dt
+                * m.units
+                    .iter()
+                    .map(|u| (-u.mg_power_w).max(0.0))
+                    .sum::<f64>();
         }
         engine_on_time += dt * m.units.iter().filter(|u| u.engine_running).count() as f64;
         let soc = mean_soc(&m);

@@ -51,7 +51,10 @@ fn hybrid_saves_between_15_and_30_percent_against_conventional() {
     let s = &cs().summary;
     let (conv, hyb) = (&s.runs[0], &s.runs[1]);
     assert_eq!(conv.strategy, "conventional");
-    assert_eq!((hyb.strategy.as_str(), hyb.start_stop.as_str()), ("pma", "off"));
+    assert_eq!(
+        (hyb.strategy.as_str(), hyb.start_stop.as_str()),
+        ("pma", "off")
+    );
     eprintln!(
         "FC_Cor conventional {:.3} L, hybrid {:.3} L: reduction {:.2} %",
         conv.fc_cor_l, hyb.fc_cor_l, s.reduction_hybrid_pct
@@ -119,8 +122,16 @@ fn energy_balance_closes_on_every_run() {
 #[test]
 fn no_constraint_or_speed_limit_violations() {
     for s in &cs().summary.runs {
-        assert_eq!(s.constraint_violations, 0, "{} {}", s.strategy, s.start_stop);
-        assert_eq!(s.speed_limit_violations, 0, "{} {}", s.strategy, s.start_stop);
+        assert_eq!(
+            s.constraint_violations, 0,
+            "{} {}",
+            s.strategy, s.start_stop
+        );
+        assert_eq!(
+            s.speed_limit_violations, 0,
+            "{} {}",
+            s.strategy, s.start_stop
+        );
         assert!(s.steps > 0);
     }
 }
@@ -129,7 +140,12 @@ fn no_constraint_or_speed_limit_violations() {
 fn mode_shares_sum_to_one_and_the_timetable_is_kept() {
     for s in &cs().summary.runs {
         let sum: f64 = s.mode_share.values().sum();
-        assert!((sum - 1.0).abs() < 1e-9, "{} {}: {sum}", s.strategy, s.start_stop);
+        assert!(
+            (sum - 1.0).abs() < 1e-9,
+            "{} {}: {sum}",
+            s.strategy,
+            s.start_stop
+        );
         assert!(s.mode_share.values().all(|v| (0.0..=1.0).contains(v)));
         // Every strategy drives the same timetable (within 2 %).
         assert!(

@@ -60,7 +60,10 @@ fn bad(bin: &Path, args: &[&str]) -> Result<(), String> {
 fn exists(path: &Path) -> Result<(), String> {
     match std::fs::metadata(path) {
         Ok(m) if m.len() > 0 => Ok(()),
-        _ => Err(format!("expected output {} is missing or empty", path.display())),
+        _ => Err(format!(
+            "expected output {} is missing or empty",
+            path.display()
+        )),
     }
 }
 
@@ -78,7 +81,14 @@ fn contains(path: &Path, needle: &str) -> Result<(), String> {
 pub fn run_smoke(_args: &[String]) -> Result<(), String> {
     run(
         "build pma-host-sim (release)",
-        cargo().args(["build", "--release", "-p", "pma-host-sim", "--bin", "pma-host-sim"]),
+        cargo().args([
+            "build",
+            "--release",
+            "-p",
+            "pma-host-sim",
+            "--bin",
+            "pma-host-sim",
+        ]),
     )?;
     let bin = target_dir().join("release").join("pma-host-sim");
     let tmp = target_dir().join("smoke");
@@ -143,24 +153,53 @@ pub fn run_smoke(_args: &[String]) -> Result<(), String> {
         ],
     )?;
     contains(&cs_json, "\"reduction_hybrid_pct\"")?;
-    for f in ["fig9.svg", "fig10.svg", "fig11.svg", "conventional.csv", "pma-off.csv"] {
+    for f in [
+        "fig9.svg",
+        "fig10.svg",
+        "fig11.svg",
+        "conventional.csv",
+        "pma-off.csv",
+    ] {
         exists(&s("case-study").join(f))?;
     }
     ok(
         &bin,
-        &["compare", "--track", TRACK, "--json", &sp(&s("compare.json"))],
+        &[
+            "compare",
+            "--track",
+            TRACK,
+            "--json",
+            &sp(&s("compare.json")),
+        ],
     )?;
     exists(&s("compare.json"))?;
     ok(&bin, &["pil", "--help"])?;
 
     bad(&bin, &["run", "--strategy", "fuzzy"])?;
-    bad(&bin, &["run", "--strategy", "pma", "--track", "/nonexistent/track.toml"])?;
+    bad(
+        &bin,
+        &[
+            "run",
+            "--strategy",
+            "pma",
+            "--track",
+            "/nonexistent/track.toml",
+        ],
+    )?;
     bad(&bin, &["vehicles", "--export", "no-such-train"])?;
     let broken = s("broken-params.toml");
     std::fs::write(&broken, "soc_target = 1.5\n").map_err(|e| format!("cannot write: {e}"))?;
     bad(
         &bin,
-        &["run", "--strategy", "pma", "--track", TRACK, "--config", &sp(&broken)],
+        &[
+            "run",
+            "--strategy",
+            "pma",
+            "--track",
+            TRACK,
+            "--config",
+            &sp(&broken),
+        ],
     )?;
     eprintln!("<== CLI smoke runs passed");
     Ok(())

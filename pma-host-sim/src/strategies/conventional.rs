@@ -12,8 +12,8 @@
 //! business (its alternator) and the MG commands are zero.
 
 use super::MG_EFFICIENCY_ESTIMATE;
-use pma_core::gear::GearSelector;
 use crate::strategy::{DriveStyle, Request, StepInfo, Strategy};
+use pma_core::gear::GearSelector;
 use pma_core::params::ValidParams;
 use pma_core::signals::{DriveEvent, FaultFlags, Mode};
 use pma_plant::{TrainCommand, TrainMeasurements, UnitCommand};
@@ -102,11 +102,8 @@ impl Strategy for Conventional {
                 1.0
             };
             let k = i.min(self.shift.len() - 1);
-            let gear = self.shift[k].select(
-                m.speed_mps as f32,
-                load as f32,
-                event == DriveEvent::Halt,
-            );
+            let gear =
+                self.shift[k].select(m.speed_mps as f32, load as f32, event == DriveEvent::Halt);
             let (gear, shaft) = if traction {
                 let room = (engine_room - gen_mech).max(0.0);
                 let want = share.min(u.gearbox_max_power_w.max(0.0));

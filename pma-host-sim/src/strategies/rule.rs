@@ -19,8 +19,8 @@
 //! margin.
 
 use super::MG_EFFICIENCY_ESTIMATE;
-use pma_core::gear::GearSelector;
 use crate::strategy::{DriveStyle, Request, StepInfo, Strategy};
+use pma_core::gear::GearSelector;
 use pma_core::params::ValidParams;
 use pma_core::signals::{DriveEvent, FaultFlags, Mode};
 use pma_plant::{TrainCommand, TrainMeasurements, UnitCommand};
@@ -120,11 +120,8 @@ impl Strategy for Rule {
                 1.0
             };
             let k = i.min(self.shift.len() - 1);
-            let gear = self.shift[k].select(
-                m.speed_mps as f32,
-                load as f32,
-                event == DriveEvent::Halt,
-            );
+            let gear =
+                self.shift[k].select(m.speed_mps as f32, load as f32, event == DriveEvent::Halt);
             let engine_limit = if u.engine_running {
                 crate::mapping::engine_limit_w(m, u)
             } else {
