@@ -1146,6 +1146,9 @@ pub struct PilReport {
 }
 
 struct PilOptions {
+    /// `--track`/`--json` given after a harness option (clap passes them on).
+    track: Option<String>,
+    json: Option<PathBuf>,
     firmware: Option<PathBuf>,
     qemu: Option<PathBuf>,
     vehicle: String,
@@ -1155,6 +1158,8 @@ struct PilOptions {
 
 fn parse_rest(rest: &[String]) -> Result<PilOptions> {
     let mut o = PilOptions {
+        track: None,
+        json: None,
         firmware: None,
         qemu: None,
         vehicle: crate::scenario::DEFAULT_VEHICLE.to_string(),
@@ -1170,12 +1175,14 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
         };
         match a.as_str() {
             "--firmware" => o.firmware = Some(PathBuf::from(value("--firmware")?)),
+            "--track" => o.track = Some(value("--track")?),
+            "--json" => o.json = Some(PathBuf::from(value("--json")?)),
             "--qemu" => o.qemu = Some(PathBuf::from(value("--qemu")?)),
             "--vehicle" => o.vehicle = value("--vehicle")?,
             "--adversarial" => o.adversarial = true,
             "--no-journey" => o.journey = false,
             other => bail!(
-                "pil: unknown option `{other}` (known: --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey)"
+                "pil: unknown option `{other}` (known: --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey, --track T, --json FILE)"
             ),
         }
     }
@@ -1189,6 +1196,7 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
 pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
     let t0 = Instant::now();
     let o = parse_rest(rest)?;
+    let track = o.track.as_deref().unwrap_or(track);
     let elf = firmware_elf(o.firmware.as_deref());
     let qemu = qemu_binary(o.qemu.as_deref());
     if !qemu_available(&qemu) {
@@ -1264,6 +1272,7 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
 /// As [`run_pil`]; a JSON file that cannot be written.
 pub fn cli(args: &crate::cli::PilArgs) -> Result<()> {
     let r = run_pil(&args.track, &args.rest)?;
+    let json = parse_rest(&args.rest)?.json.or_else(|| args.json.clone());
     println!(
         "pil {} / {}: {} steps, {} mismatches (max |diff| {:e}), {} link errors, {} link timeouts",
         r.track, r.vehicle, r.steps, r.mismatches, r.max_abs_diff, r.link_errors, r.link_timeouts
@@ -1296,7 +1305,7 @@ pub fn cli(args: &crate::cli::PilArgs) -> Result<()> {
         r.calibration.measured,
         r.wall_s
     );
-    if let Some(path) = &args.json {
+    if let Some(path) = &json {
         let text = serde_json::to_string_pretty(&r)?;
         crate::cli::write_output(path, &text)?;
     }
