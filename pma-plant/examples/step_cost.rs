@@ -1,6 +1,8 @@
 //! Measures the plant's cost per step on a whole journey (diesel reference with
 //! the plant's own command; driver included). Wall-clock figures are printed,
-//! never asserted: `cargo run --release -p pma-plant --example step_cost`.
+//! never asserted: `cargo run --release -p pma-plant --example step_cost [preset]`
+//! (a hybrid preset runs pure ICE with the MGs idle: the battery still carries
+//! the auxiliaries, so its path is timed too).
 
 use pma_plant::reference_drive::ReferenceDrive;
 use pma_plant::schedule::{BrakingStyle, Capability, DriveProfile, Timetable};
@@ -9,7 +11,10 @@ use std::time::Instant;
 
 fn main() {
     let track = Track::embedded("staudenbahn").expect("embedded track");
-    let cfg = TrainConfig::preset("vt642-diesel").expect("preset");
+    let name = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "vt642-diesel".to_string());
+    let cfg = TrainConfig::preset(&name).expect("a preset name");
     let cap = Capability::from_config(&cfg, 0.0);
     let tt = Timetable::new(&track, &cap);
     let t0 = Instant::now();
@@ -38,7 +43,7 @@ fn main() {
     }
     let total = t1.elapsed().as_secs_f64();
     println!(
-        "journey {:.0} s simulated in {:.3} s wall ({:.0}x real time), {} steps: {:.0} ns/step in the loop, {:.0} ns/step in Train::step (incl. timer overhead); profile {:.1} ms",
+        "{name}: journey {:.0} s simulated in {:.3} s wall ({:.0}x real time), {} steps: {:.0} ns/step in the loop, {:.0} ns/step in Train::step (incl. timer overhead); profile {:.1} ms",
         train.time_s(),
         total,
         train.time_s() / total,

@@ -186,6 +186,9 @@ pub struct Battery {
     pub voltage_v: f64,
     /// Battery management reports a failure (the contactor is open).
     pub fault: bool,
+    /// `(U_OC, R_dis, R_chg)` at the present SOC (kept current by
+    /// [`Battery::set_soc`]).
+    circuit: (f64, f64, f64),
 }
 
 /// Present current and DC-power limits of a battery.
@@ -205,26 +208,52 @@ impl Battery {
     /// A battery at `soc0`.
     pub fn new(cfg: &BatteryConfig, soc0: f64) -> Self {
         let v = cfg.ocv_v(soc0);
-        Self {
+        let mut b = Self {
             cfg: cfg.clone(),
             soc: soc0,
             current_a: 0.0,
             voltage_v: v,
             fault: false,
-        }
+            circuit: (0.0, 0.0, 0.0),
+        };
+        b.set_soc(soc0);
+        b
+    }
+
+    /// Sets the SOC (fraction, clamped to 0..=1) and updates the circuit values.
+    #[inline]
+    pub fn set_soc(&mut self, soc: f64) {
+        self.soc = soc.clamp(0.0, 1.0);
+        let c = &self.cfg;
+        self.circuit = (
+            c.ocv_v(self.soc),
+            c.resistance_ohm(self.soc, true),
+            c.resistance_ohm(self.soc, false),
+        );
     }
 
     /// Present limits (module doc): ±rated current, tightened by the voltage
     /// window and the SOC ends; zero when failed.
     pub fn limits(&self) -> BatteryLimits {
+        let (u, rd, rc) = self.circuit();
+        self.limits_with(u, rd, rc)
+    }
+
+    /// Open-circuit voltage, discharge and charge resistance at the present
+    /// SOC `(U_OC V, R_dis Ω, R_chg Ω)` (looked up when the SOC is set).
+    #[inline]
+    pub fn circuit(&self) -> (f64, f64, f64) {
+        self.circuit
+    }
+
+    /// [`Battery::limits`] from a precomputed [`Battery::circuit`].
+    #[inline]
+    pub fn limits_with(&self, u: f64, rd: f64, rc: f64) -> BatteryLimits {
         if self.fault {
             return BatteryLimits::default();
         }
         let c = &self.cfg;
-        let u = c.ocv_v(self.soc);
         let n = c.cells_in_series as f64;
-        let rd = c.resistance_ohm(self.soc, true);
-        let rc = c.resistance_ohm(self.soc, false);
         let mut imax = c
             .max_discharge_current_a
             .min(((u - n * c.min_cell_voltage_v) / rd).max(0.0));
@@ -249,11 +278,16 @@ impl Battery {
     /// SOC, A: eq. (12) solved exactly. `p_w` must lie within the limits.
     #[inline]
     pub fn current_for_power_a(&self, p_w: f64) -> f64 {
+        let (u, rd, rc) = self.circuit();
+        Self::current_with(u, if p_w > 0.0 { rd } else { rc }, p_w)
+    }
+
+    /// Current for a DC power with a given open-circuit voltage and resistance, A.
+    #[inline]
+    pub fn current_with(u: f64, r: f64, p_w: f64) -> f64 {
         if p_w == 0.0 {
             return 0.0;
         }
-        let u = self.cfg.ocv_v(self.soc);
-        let r = self.cfg.resistance_ohm(self.soc, p_w > 0.0);
         let disc = (u * u - 4.0 * r * p_w).max(0.0);
         // numerically stable form of (u − √disc)/(2r)
         2.0 * p_w / (u + disc.sqrt())

@@ -89,6 +89,7 @@ pub struct Driver {
     seq_start_s: f64,
     time_s: f64,
     run_times_s: Vec<f64>,
+    grade_trig: (f64, f64, f64),
 }
 
 impl Driver {
@@ -118,6 +119,7 @@ impl Driver {
             seq_start_s: 0.0,
             time_s: 0.0,
             run_times_s: Vec::new(),
+            grade_trig: (0.0, 0.0, 1.0),
         }
     }
 
@@ -181,7 +183,13 @@ impl Driver {
         let sp = &self.profile.sequences[self.seq];
         let m = self.cap.mass_kg;
         let to_go = sp.end_m - position_m;
-        let r = self.cap.resistance_n(speed_mps, grade_rad);
+        if grade_rad != self.grade_trig.0 {
+            self.grade_trig = crate::train::grade_trig(grade_rad);
+        }
+        let (_, sin_a, cos_a) = self.grade_trig;
+        let veh = &self.cap.vehicle;
+        let weight = veh.mass_kg * crate::vehicle::GRAVITY_MPS2;
+        let r = veh.rolling_coefficient * weight * cos_a + veh.drag_n(speed_mps) + weight * sin_a;
         if to_go <= STOP_WINDOW_M || self.halting {
             self.halting = true;
             if speed_mps <= 0.0 {

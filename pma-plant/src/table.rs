@@ -32,7 +32,7 @@ pub struct Table2 {
 
 /// Index `i` and weight `w` such that `v ≈ axis[i]·(1−w) + axis[i+1]·w`,
 /// clamped to the axis range. `axis` has at least two points.
-#[inline]
+#[inline(always)]
 fn locate(axis: &[f64], v: f64) -> (usize, f64) {
     let n = axis.len();
     if v <= axis[0] {
@@ -41,10 +41,8 @@ fn locate(axis: &[f64], v: f64) -> (usize, f64) {
     if v >= axis[n - 1] {
         return (n - 2, 1.0);
     }
-    let mut i = 0;
-    while i + 2 < n && v >= axis[i + 1] {
-        i += 1;
-    }
+    // axis[i] <= v < axis[i + 1]
+    let i = axis[1..n - 1].partition_point(|&a| a <= v);
     let w = (v - axis[i]) / (axis[i + 1] - axis[i]);
     (i, w)
 }
@@ -166,6 +164,25 @@ mod tests {
         // hand: at (1, 0.5): rows 0.5 and 3.5, mean 2.0
         assert_eq!(m.eval(1.0, 0.5), 2.0);
         assert_eq!(m.eval(5.0, 5.0), 5.0);
+    }
+
+    #[test]
+    fn locate_on_uneven_axes() {
+        let t = Table1::new(
+            &[0.0, 0.1, 0.2, 5.0, 9.0, 10.0],
+            &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0],
+        );
+        for (v, want) in [
+            (0.05, 0.5),
+            (0.15, 1.5),
+            (2.6, 2.5),
+            (7.0, 3.5),
+            (9.5, 4.5),
+            (0.1, 1.0),
+            (5.0, 3.0),
+        ] {
+            assert!((t.eval(v) - want).abs() < 1e-12, "{v}");
+        }
     }
 
     #[test]

@@ -56,6 +56,14 @@ pub const MIN_TORQUE_SPEED_RADPS: f64 = 1.0;
 /// force at this speed, m/s.
 pub const MIN_BRAKE_SPEED_MPS: f64 = 1.0;
 
+/// `(α, sin α, cos α)`; out of line so that the compiler cannot speculate the
+/// trigonometry past the cache test of the callers.
+#[inline(never)]
+pub(crate) fn grade_trig(grade_rad: f64) -> (f64, f64, f64) {
+    let (s, c) = grade_rad.sin_cos();
+    (grade_rad, s, c)
+}
+
 /// What the controller (and the driver's brake) command for one step.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrainCommand {
@@ -706,8 +714,11 @@ impl Train {
         // batteries: limits cut the MG power, auxiliaries are served first
         let nb = self.batteries.len();
         let mut aux_served = [0.0; MAX_UNITS];
+        let mut circuit = [(0.0, 0.0, 0.0); MAX_UNITS];
         for b in 0..nb {
-            let lim = self.batteries[b].limits();
+            circuit[b] = self.batteries[b].circuit();
+            let (uo, rd, rc) = circuit[b];
+            let lim = self.batteries[b].limits_with(uo, rd, rc);
             let aux = self.aux_per_battery_w;
             for _ in 0..4 {
                 let p_mg: f64 = (0..n)
@@ -818,7 +829,7 @@ impl Train {
         // vehicle, eq. (1)
         // sin/cos of the grade, cached: the grade is piecewise constant along a track
         if grade != self.grade_trig.0 {
-            self.grade_trig = (grade, grade.sin(), grade.cos());
+            self.grade_trig = grade_trig(grade);
         }
         let (_, sin_a, cos_a) = self.grade_trig;
         let veh = &self.cfg.vehicle;
@@ -974,9 +985,9 @@ impl Train {
             let aux = self.aux_per_battery_w;
             let p = p_mg + aux_served[b];
             let bat = &mut self.batteries[b];
-            let i = bat.current_for_power_a(p);
-            let rr = bat.cfg.resistance_ohm(bat.soc, i > 0.0);
-            let u_oc = bat.cfg.ocv_v(bat.soc);
+            let (u_oc, rd, rc) = circuit[b];
+            let rr = if p > 0.0 { rd } else { rc };
+            let i = Battery::current_with(u_oc, rr, p);
             let l = &mut self.ledger;
             l.battery_terminal_j += p * h;
             l.battery_internal_loss_j += rr * i * i * h;
@@ -985,7 +996,7 @@ impl Train {
             l.aux_unserved_j += (aux - aux_served[b]) * h;
             bat.current_a = i;
             bat.voltage_v = u_oc - rr * i;
-            bat.soc = (bat.soc - i * h / bat.cfg.capacity_as()).clamp(0.0, 1.0);
+            bat.set_soc(bat.soc - i * h / bat.cfg.capacity_as());
             self.bat_meas[b].resistance_ohm = rr;
             self.bat_meas[b].aux_power_w = aux_served[b];
         }
