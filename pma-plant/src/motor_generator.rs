@@ -370,6 +370,7 @@ mod tests {
             "sim {time} s vs closed form {t_hand} s"
         );
         // after the threshold: continuous rating only
+        eprintln!("MG at 1.5 x rated from 423.15 K: threshold after {t_hand:.1} s (closed form), {time:.2} s simulated; loss {loss:.0} W");
         assert!((th.max_power_w(&c, w) - 200e3).abs() < 1e-6);
         assert!((40.0..400.0).contains(&t_hand), "{t_hand}");
     }

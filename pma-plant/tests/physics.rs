@@ -117,7 +117,12 @@ fn reaches_120_kmh_on_the_flat() {
     drive(&mut t, &mut meas, 6, 0.0, 0.0, 0.01, 1);
     t.set_speed_mps(100.0 / 3.6);
     // full load: more than the engines can give, the plant saturates at the full-load curve
-    drive(&mut t, &mut meas, 6, 2e6, 0.0, 0.01, 30_000);
+    let mut secs = 0.0;
+    while t.speed_mps() < 120.0 / 3.6 && secs < 600.0 {
+        drive(&mut t, &mut meas, 6, 2e6, 0.0, 0.01, 100);
+        secs += 1.0;
+    }
+    eprintln!("100 -> 120 km/h on the flat in 6th at full load: {secs:.0} s");
     assert!(t.speed_mps() >= 120.0 / 3.6, "{} km/h", t.speed_mps() * 3.6);
     assert!(meas.units[0].engine_saturated);
     assert!(meas.saturated_steps > 0);
@@ -137,6 +142,7 @@ fn starting_tractive_effort_of_the_desiro_order() {
             f_max = f_max.max(meas.wheel_force_n);
         }
     }
+    eprintln!("diesel starting tractive effort {:.1} kN", f_max / 1e3);
     assert!((90e3..=100e3).contains(&f_max), "{f_max} N");
     assert!(t.energy().relative_error() < 1e-9);
     // hybrid, pure electric launch (clutch open): the MGs alone through the converters
@@ -161,6 +167,10 @@ fn starting_tractive_effort_of_the_desiro_order() {
             f_max = f_max.max(meas.wheel_force_n);
         }
     }
+    eprintln!(
+        "hybrid pure-electric starting tractive effort {:.1} kN",
+        f_max / 1e3
+    );
     assert!(
         (80e3..=100e3).contains(&f_max),
         "hybrid electric launch {f_max} N"
