@@ -69,6 +69,10 @@ pub fn run_ci(_args: &[String]) -> Result<(), String> {
             "serde,defmt",
         ]),
     )?;
+    crate::firmware::firmware_build()?;
+    crate::pil::pil_short()?;
+    crate::wcet::wcet_check()?;
+    crate::smoke::run_smoke(&[])?;
     eprintln!("\nxtask ci: all checks passed");
     Ok(())
 }
