@@ -162,10 +162,13 @@ impl TrainConfig {
     /// Parses and validates a TOML configuration; `source` names the file in
     /// error messages. Unknown fields are errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<TrainConfig, ConfigError> {
-        let cfg: TrainConfig = toml::from_str(text).map_err(|e| ConfigError {
-            source_name: source.to_string(),
-            entry: "toml".into(),
-            rule: e.to_string().trim().replace('\n', " "),
+        let cfg: TrainConfig = toml::from_str(text).map_err(|e| {
+            let (entry, rule) = crate::toml_error::describe(text, &e);
+            ConfigError {
+                source_name: source.to_string(),
+                entry,
+                rule,
+            }
         })?;
         cfg.validate_named(source)?;
         Ok(cfg)

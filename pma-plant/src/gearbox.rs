@@ -16,6 +16,9 @@
 //! leaves the 1280–1800 rpm band. Efficiency η_GR = 0.97 (constant, as in the
 //! publication).
 //!
+//! A shift into a locked gear that would put the input above
+//! `max_input_speed_radps` is refused (the gear stays, flagged as invalid).
+//!
 //! Limits: input torque 3,500 N·m and input power 650 kW (assumed; above the
 //! 390 kW engine plus 300 kW MG overload only at the adhesion limit the
 //! vehicle's traction control cuts in first).
@@ -36,6 +39,10 @@ pub struct GearboxConfig {
     pub max_input_power_w: f64,
     /// Inertia of the input shaft and the converter impeller, kg·m².
     pub input_inertia_kgm2: f64,
+    /// Highest input speed a shift may produce, rad/s: the transmission
+    /// control refuses a shift into a locked gear above it (2400 rpm, the MG's
+    /// maximum speed).
+    pub max_input_speed_radps: f64,
 }
 
 impl GearboxConfig {
@@ -50,6 +57,7 @@ impl GearboxConfig {
             max_input_torque_nm: 3500.0,
             max_input_power_w: 650e3,
             input_inertia_kgm2: 0.8,
+            max_input_speed_radps: 2400.0 * crate::engine::RPM,
         }
     }
 
@@ -95,6 +103,7 @@ impl GearboxConfig {
             ("max_input_torque_nm", self.max_input_torque_nm),
             ("max_input_power_w", self.max_input_power_w),
             ("input_inertia_kgm2", self.input_inertia_kgm2),
+            ("max_input_speed_radps", self.max_input_speed_radps),
         ] {
             if !v.is_finite() || v <= 0.0 {
                 return Err((k.into(), format!("must be finite and > 0 (got {v})")));

@@ -85,6 +85,7 @@ pub mod reference_drive;
 pub mod schedule;
 pub mod table;
 pub mod torque_converter;
+pub mod toml_error;
 pub mod track;
 pub mod train;
 pub mod vehicle;

@@ -87,7 +87,8 @@ pub struct UnitMeasurements {
     pub gearbox_saturated: bool,
     /// The clutch command could not be followed (engine off/starting, anti-stall).
     pub clutch_overridden: bool,
-    /// The gear command did not exist and was replaced by neutral.
+    /// The gear command did not exist (replaced by neutral) or would have
+    /// over-sped the input shaft (refused, the gear stays).
     pub gear_invalid: bool,
 }
 

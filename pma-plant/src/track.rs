@@ -181,10 +181,13 @@ impl Track {
 
     /// Parses and validates a TOML track; `source` names the file in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Track, TrackError> {
-        let t: Track = toml::from_str(text).map_err(|e| TrackError {
-            source_name: source.to_string(),
-            entry: "toml".into(),
-            rule: e.to_string().trim().replace('\n', " "),
+        let t: Track = toml::from_str(text).map_err(|e| {
+            let (entry, rule) = crate::toml_error::describe(text, &e);
+            TrackError {
+                source_name: source.to_string(),
+                entry,
+                rule,
+            }
         })?;
         t.validate_named(source)?;
         Ok(t)

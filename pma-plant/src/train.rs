@@ -481,7 +481,16 @@ impl Train {
         let r = self.cfg.vehicle.wheel_radius_m;
         for k in 0..n {
             let c = cmds[k];
-            let ratio = self.total_ratio(k, c.gear);
+            let mut ratio = self.total_ratio(k, c.gear);
+            let prev = self.units[k].gear;
+            if let Some(rt) = ratio {
+                let gb = &self.units[k].cfg.gearbox;
+                if c.gear >= 2 && c.gear != prev && v * rt / r > gb.max_input_speed_radps {
+                    // the transmission control refuses an over-speeding shift
+                    ratio = self.total_ratio(k, prev);
+                    self.units[k].meas.gear_invalid = true;
+                }
+            }
             let u = &mut self.units[k];
             // engine on/off
             match (&u.cfg.engine, u.engine_fault) {
@@ -513,7 +522,8 @@ impl Train {
             }
             // gear
             let (gear, ratio) = match ratio {
-                Some(rt) => (c.gear, rt),
+                Some(rt) if !u.meas.gear_invalid => (c.gear, rt),
+                Some(rt) => (prev, rt),
                 None => {
                     if c.gear != 0 {
                         u.meas.gear_invalid = true;

@@ -332,3 +332,20 @@ fn every_preset_runs_and_its_ledger_closes() {
         }
     }
 }
+
+#[test]
+fn an_over_speeding_downshift_is_refused() {
+    let mut t = diesel();
+    let mut meas = TrainMeasurements::default();
+    drive(&mut t, &mut meas, 6, 0.0, 0.0, 0.01, 1);
+    t.set_speed_mps(25.0);
+    // 2nd at 25 m/s: 25 · 3.199 · 2.59 / 0.38 = 545 rad/s > 2400 rpm
+    drive(&mut t, &mut meas, 2, 0.0, 0.0, 0.01, 1);
+    assert_eq!(meas.units[0].gear, 6);
+    assert!(meas.units[0].gear_invalid && meas.saturated);
+    // 5th is fine: 25 · 1.1524 · 2.59 / 0.38 = 196 rad/s
+    drive(&mut t, &mut meas, 5, 0.0, 0.0, 0.01, 1);
+    assert_eq!(meas.units[0].gear, 5);
+    assert!(!meas.units[0].gear_invalid);
+    assert!(t.energy().relative_error() < 1e-9);
+}
