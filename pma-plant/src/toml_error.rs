@@ -30,7 +30,16 @@ pub fn describe(text: &str, err: &toml::de::Error) -> (String, String) {
         }
         let line = raw.trim();
         let at_error = k + 1 == line_no;
-        if let Some(h) = line.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
+        let name_ok = |h: &str| {
+            !h.trim().is_empty()
+                && h.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-. \"".contains(c))
+        };
+        if let Some(h) = line
+            .strip_prefix("[[")
+            .and_then(|l| l.split("]]").next())
+            .filter(|h| name_ok(h))
+        {
             let name = h.trim().to_string();
             match arrays.iter_mut().find(|(n, _)| *n == name) {
                 Some((_, i)) => *i += 1,
@@ -40,7 +49,11 @@ pub fn describe(text: &str, err: &toml::de::Error) -> (String, String) {
             if at_error {
                 entry = Some(header.clone());
             }
-        } else if let Some(h) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+        } else if let Some(h) = line
+            .strip_prefix('[')
+            .and_then(|l| l.split(']').next())
+            .filter(|h| name_ok(h))
+        {
             header = resolve(h.trim(), &arrays);
             if at_error {
                 entry = Some(header.clone());
@@ -135,5 +148,7 @@ mod tests {
         assert_eq!(e, "name", "{r}");
         let (_, r) = err("name = = 1");
         assert!(r.contains("line 1") && !r.contains('\n'), "{r}");
+        let (e, _) = err("name = \"x\"\n[[[\n");
+        assert_eq!(e, "(file)");
     }
 }
