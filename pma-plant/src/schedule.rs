@@ -191,12 +191,20 @@ impl Capability {
     /// Planned deceleration magnitude at a speed on a grade, m/s².
     #[inline]
     pub fn decel_mps2(&self, style: BrakingStyle, speed_mps: f64, grade_rad: f64) -> f64 {
+        let v =
+            self.vehicle.rolling_resistance_n(grade_rad) + self.vehicle.grade_force_n(grade_rad);
+        self.decel_with_mps2(style, speed_mps, v)
+    }
+
+    /// [`Capability::decel_mps2`] with the speed-independent resistance
+    /// (rolling + grade, N) given.
+    #[inline]
+    pub fn decel_with_mps2(&self, style: BrakingStyle, speed_mps: f64, res0_n: f64) -> f64 {
         match style {
             BrakingStyle::Comfort { decel_mps2 } => decel_mps2,
             BrakingStyle::ConstantPower { power_w } => {
                 let v = speed_mps.max(0.1);
-                let f = power_w / (self.driveline_efficiency * v)
-                    + self.vehicle.resistance_n(v, grade_rad);
+                let f = power_w / (self.driveline_efficiency * v) + res0_n + self.vehicle.drag_n(v);
                 (f / self.mass_kg).clamp(MIN_PLANNED_DECEL_MPS2, COMFORT_DECEL_MPS2)
             }
         }
@@ -241,7 +249,7 @@ impl Timetable {
         let mut buf = ProfileBuf::default();
         for k in 0..track.stops.len() - 1 {
             let (a, b) = (&track.stops[k], &track.stops[k + 1]);
-            buf.prepare(track, a.position_m, b.position_m);
+            buf.prepare(track, conventional, a.position_m, b.position_m);
             let vmax = buf.max_ceiling();
             let tmin = buf.run(conventional, BrakingStyle::comfort(), vmax);
             let rt = b
@@ -287,23 +295,26 @@ impl Timetable {
 struct ProfileBuf {
     start_m: f64,
     dx: f64,
-    grade: Vec<f64>,
+    res0: Vec<f64>,
     limit: Vec<f64>,
     v: Vec<f64>,
     vb: Vec<f64>,
 }
 
 impl ProfileBuf {
-    fn prepare(&mut self, track: &Track, start_m: f64, end_m: f64) {
+    fn prepare(&mut self, track: &Track, cap: &Capability, start_m: f64, end_m: f64) {
         let len = end_m - start_m;
         let n = ((len / PROFILE_DX_M).ceil() as usize).max(2);
         self.dx = len / n as f64;
         self.start_m = start_m;
-        self.grade.clear();
+        self.res0.clear();
         self.limit.clear();
         for k in 0..=n {
             let x = start_m + k as f64 * self.dx;
-            self.grade.push(track.grade_rad(x));
+            // speed-independent resistance (rolling + grade), N, once per point
+            let g = track.grade_rad(x);
+            self.res0
+                .push(cap.vehicle.rolling_resistance_n(g) + cap.vehicle.grade_force_n(g));
             let l = track
                 .speed_limit_mps(x - self.dx)
                 .min(track.speed_limit_mps(x))
@@ -325,7 +336,7 @@ impl ProfileBuf {
         self.v[0] = 0.0;
         for k in 0..n {
             let vk = self.v[k];
-            let a = cap.max_accel_mps2(vk, self.grade[k]);
+            let a = (cap.max_force_n(vk) - self.res0[k] - cap.vehicle.drag_n(vk)) / cap.mass_kg;
             let cap_v = cruise.min(self.limit[k + 1]);
             let v2 = (vk * vk + 2.0 * a * dx).max(0.0);
             self.v[k + 1] = v2.sqrt().min(cap_v);
@@ -334,7 +345,7 @@ impl ProfileBuf {
         self.vb[n] = 0.0;
         for k in (0..n).rev() {
             let vn = self.vb[k + 1];
-            let b = cap.decel_mps2(style, vn, self.grade[k + 1]);
+            let b = cap.decel_with_mps2(style, vn, self.res0[k + 1]);
             self.vb[k] = (vn * vn + 2.0 * b * dx).sqrt().min(self.limit[k]);
             if self.vb[k] < self.v[k] {
                 self.v[k] = self.vb[k];
@@ -425,7 +436,7 @@ impl DriveProfile {
         let mut buf = ProfileBuf::default();
         let mut out = Vec::with_capacity(timetable.sequences.len());
         for s in &timetable.sequences {
-            buf.prepare(track, s.start_m, s.end_m);
+            buf.prepare(track, cap, s.start_m, s.end_m);
             let vmax = buf.max_ceiling();
             let mut style = style;
             let mut t_fast = buf.run(cap, style, vmax);

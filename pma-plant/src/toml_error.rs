@@ -137,7 +137,9 @@ mod tests {
     #[test]
     fn entries_are_named() {
         let ok = "name = \"x\"\n[[stops]]\nposition_m = 0.0\ndwell_s = 1.0\n";
-        let (e, r) = err(&format!("{ok}[[stops]]\nposition_m = \"far\"\ndwell_s = 1.0\n"));
+        let (e, r) = err(&format!(
+            "{ok}[[stops]]\nposition_m = \"far\"\ndwell_s = 1.0\n"
+        ));
         assert_eq!(e, "stops[1].position_m");
         assert!(r.contains("line 6") && r.contains("invalid type"), "{r}");
         let (e, r) = err(&format!("{ok}[[stops]]\nposition_m = 1.0\n"));

@@ -466,8 +466,10 @@ kmh = 80.0
             "t.toml",
         )
         .unwrap_err();
+        assert_eq!(e.entry, "stops[0].platform", "{e}");
         assert!(
-            e.to_string().starts_with("t.toml: toml:") && e.rule.contains("platform"),
+            e.to_string()
+                .starts_with("t.toml: stops[0].platform: unknown field"),
             "{e}"
         );
     }
