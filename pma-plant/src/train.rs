@@ -1034,12 +1034,13 @@ impl Train {
             if let (Some(e), true) = (&u.cfg.engine, running) {
                 m.engine_max_power_w = e.full_load_power_w(u.engine_speed_radps);
                 let ws = u.shaft_speed_radps;
-                m.engine_max_power_at_mg_speed_w =
-                    if ws >= crate::clutch::ANTI_STALL_FRACTION * e.idle_speed_radps {
-                        e.full_load_power_w(ws)
-                    } else {
-                        0.0
-                    };
+                m.engine_max_power_at_mg_speed_w = if ws == u.engine_speed_radps {
+                    m.engine_max_power_w
+                } else if ws >= crate::clutch::ANTI_STALL_FRACTION * e.idle_speed_radps {
+                    e.full_load_power_w(ws)
+                } else {
+                    0.0
+                };
                 m.aux_generator_shaft_power_w = if u.cfg.aux_generator {
                     self.aux_per_generator_w / self.cfg.auxiliaries.generator_efficiency
                 } else {
