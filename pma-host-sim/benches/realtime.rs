@@ -3,8 +3,9 @@
 //! time on one core, i.e. one loop period (controller + plant) within 1 µs.
 //!
 //! * `core_step/typical`, `core_step/worst`: one `Pma::<64>::step` while
-//!   cruising (typical) and while accelerating with the whole split range
-//!   feasible and the SOC control charging (every candidate evaluated);
+//!   cruising at 70 km/h (typical), and on the slowest of four situations
+//!   (accelerating with a large request, braking, charging below the SOC
+//!   target, cruising), chosen by timing each before the measurement;
 //! * `plant_step/hybrid`: one 10 ms step of the two-unit hybrid train;
 //! * `journey/pma_staudenbahn`: the whole default journey with the PMA.
 //!
@@ -98,13 +99,59 @@ fn worst_inputs() -> Inputs {
     i
 }
 
+/// Braking at 50 km/h: recuperation, the MGs at their generator limits.
+fn braking_inputs() -> Inputs {
+    let mut i = typical_inputs();
+    i.traction_power_request_w = -500_000.0;
+    i.vehicle_speed_mps = 50.0 / 3.6;
+    i
+}
+
+/// Cruising with the SOC well below target (charge trigger, Charge Mode).
+fn charging_inputs() -> Inputs {
+    let mut i = typical_inputs();
+    i.batteries[0] = battery(0.40);
+    i.batteries[1] = battery(0.40);
+    i
+}
+
+/// The slowest of the candidate input sets, timed over 20,000 steps each
+/// after settling (the core's worst case is a property of its code paths;
+/// this picks the heaviest of the journey's situations).
+fn slowest(params: pma_core::params::ValidParams) -> (&'static str, Inputs) {
+    let sets = [
+        ("accelerate", worst_inputs()),
+        ("brake", braking_inputs()),
+        ("charge", charging_inputs()),
+        ("cruise", typical_inputs()),
+    ];
+    let mut best = ("cruise", typical_inputs(), 0.0);
+    for (name, inputs) in sets {
+        let mut pma = pma_core::Pma::<64>::new(params);
+        for _ in 0..1000 {
+            black_box(pma.step(&inputs));
+        }
+        let t0 = std::time::Instant::now();
+        for _ in 0..20_000 {
+            black_box(pma.step(black_box(&inputs)));
+        }
+        let t = t0.elapsed().as_secs_f64();
+        if t > best.2 {
+            best = (name, inputs, t);
+        }
+    }
+    (best.0, best.1)
+}
+
 fn core_step(c: &mut Criterion) {
     let params = match pma_core::params::Params::vt642().validate() {
         Ok(p) => p,
         Err(e) => panic!("default parameters: {e}"),
     };
+    let (worst_name, worst) = slowest(params);
+    eprintln!("core_step/worst: the slowest input set is `{worst_name}`");
     let mut g = c.benchmark_group("core_step");
-    for (name, inputs) in [("typical", typical_inputs()), ("worst", worst_inputs())] {
+    for (name, inputs) in [("typical", typical_inputs()), ("worst", worst)] {
         let mut pma = pma_core::Pma::<64>::new(params);
         // Settle the drive-event and SOC-control state on these inputs.
         for _ in 0..1000 {

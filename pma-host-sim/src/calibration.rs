@@ -20,16 +20,44 @@ pub fn validate(p: &Params, source: &str) -> Result<ValidParams> {
     p.validate().map_err(|e| anyhow::anyhow!("{source}: {e}"))
 }
 
-/// Loads a controller-parameter TOML file (every field of [`Params`] optional,
-/// defaulting to [`Params::vt642`]; unknown fields are errors) and validates it.
+/// Loads a controller-parameter TOML file over [`Params::vt642`] (see
+/// [`load_params_over`]).
+///
+/// # Errors
+/// As [`load_params_over`].
+pub fn load_params(path: &Path) -> Result<ValidParams> {
+    load_params_over(path, &Params::vt642())
+}
+
+/// Loads a controller-parameter TOML file over `base` (every field of
+/// [`Params`] optional: a missing field keeps its value in `base`, e.g. the
+/// vehicle's calibration; unknown fields are errors) and validates it.
 ///
 /// # Errors
 /// Unreadable file, TOML syntax or type error (with line and field), or a
 /// parameter breaking its rule (named).
-pub fn load_params(path: &Path) -> Result<ValidParams> {
+pub fn load_params_over(path: &Path, base: &Params) -> Result<ValidParams> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    params_from_toml_str(&text, &path.display().to_string())
+    let source = path.display().to_string();
+    // First alone, for syntax, type and unknown-field errors with a line number.
+    params_from_toml_str(&text, &source).map(|_| ()).or_else(|e| {
+        // A rule broken by a default (not by the file) is decided after the merge.
+        if e.to_string().contains(": parameter `") {
+            Ok(())
+        } else {
+            Err(e)
+        }
+    })?;
+    let mut table = toml::Table::try_from(base).context("cannot encode the base parameters")?;
+    let user: toml::Table = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    for (k, v) in user {
+        table.insert(k, v);
+    }
+    let p: Params = table
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("{source}: {}", e.message()))?;
+    validate(&p, &source)
 }
 
 /// Parses and validates controller parameters from TOML text; `source` names
@@ -39,14 +67,8 @@ pub fn load_params(path: &Path) -> Result<ValidParams> {
 /// As [`load_params`].
 pub fn params_from_toml_str(text: &str, source: &str) -> Result<ValidParams> {
     let p: Params = toml::from_str(text).map_err(|e| {
-        let msg = e.message().to_string();
-        match e.span() {
-            Some(span) => {
-                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-                anyhow::anyhow!("{source}:{line}: {msg}")
-            }
-            None => anyhow::anyhow!("{source}: {msg}"),
-        }
+        let (entry, rule) = pma_plant::toml_error::describe(text, &e);
+        anyhow::anyhow!("{source}: {entry}: {rule}")
     })?;
     validate(&p, source)
 }
@@ -163,4 +185,50 @@ pub fn check_fits(p: &Params, train: &TrainConfig, dt_s: f64, source: &str) -> R
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str, text: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("pma-calib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn a_partial_file_keeps_the_base_values() {
+        let mut base = Params::vt642();
+        base.gear_ratios[5] = 0.82;
+        base.gear_ratios[0] = 4.4854;
+        let p = tmp("partial.toml", "soc_target = 0.6\nstart_stop = \"halt\"\n");
+        let v = load_params_over(&p, &base).unwrap();
+        assert_eq!(v.soc_target, 0.6);
+        assert_eq!(v.start_stop, StartStop::Halt);
+        assert_eq!(v.gear_ratios, base.gear_ratios);
+    }
+
+    #[test]
+    fn errors_name_file_line_and_field() {
+        let p = tmp("bad.toml", "ts_s = 0.01\nsoc_min = \"low\"\n");
+        let e = load_params(&p).unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("soc_min") && e.contains("line 2"), "{e}");
+        let p = tmp("rule.toml", "soc_min = 0.9\n");
+        let e = load_params(&p).unwrap_err().to_string();
+        assert!(e.contains("rule.toml") && e.contains("`soc_max`"), "{e}");
+    }
+
+    #[test]
+    fn lambda_by_hand() {
+        // E_100 = 181 cells × 90 A·h × 3600 s/h × mean OCV; λ = E_100 / (H_u η).
+        let v = Params::vt642().validate().unwrap();
+        let e100 = f64::from(v.battery_energy_100_j);
+        let by_hand = e100 / (42.8e6 * f64::from(v.halt_charge_efficiency));
+        assert!((lambda_kg_per_soc(&v) - by_hand).abs() < 1e-4 * by_hand);
+        // ≈ 60 kWh pack: a few kg of fuel per unit SOC.
+        assert!(e100 > 200e6 && e100 < 250e6, "{e100}");
+    }
 }

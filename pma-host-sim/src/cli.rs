@@ -125,7 +125,8 @@ pub struct RunArgs {
     /// Track and vehicle.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Controller-parameter TOML (see `params`); default: calibrated from the vehicle.
+    /// Controller-parameter TOML (see `params`); fields it leaves out keep the
+    /// values calibrated from the vehicle.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Directory for the time-series CSV and plots (created if missing).

@@ -67,7 +67,7 @@ pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
     let scenario = Scenario::load(&a.scenario.spec())?;
     let params = match &a.config {
         Some(path) => {
-            let p = calibration::load_params(path)?;
+            let p = calibration::load_params_over(path, scenario.calibration.params.params())?;
             calibration::check_fits(
                 &p,
                 &scenario.train,

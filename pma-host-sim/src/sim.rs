@@ -429,3 +429,100 @@ pub fn mean_soc(m: &TrainMeasurements) -> f64 {
         m.batteries.iter().map(|b| b.soc).sum::<f64>() / m.batteries.len() as f64
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pma_plant::{UnitCommand, UnitMeasurements};
+
+    fn meas() -> TrainMeasurements {
+        let u = UnitMeasurements {
+            engine_running: true,
+            engine_max_power_w: 300_000.0,
+            engine_max_power_at_mg_speed_w: 350_000.0,
+            pto_power_w: 10_000.0,
+            mg_max_motor_power_w: 200_000.0,
+            mg_max_generator_power_w: 150_000.0,
+            gearbox_max_power_w: 400_000.0,
+            gearbox_min_power_w: -400_000.0,
+            gear: 3,
+            clutch_closed: true,
+            ..UnitMeasurements::default()
+        };
+        TrainMeasurements {
+            speed_mps: 10.0,
+            units: vec![u, u],
+            ..TrainMeasurements::default()
+        }
+    }
+
+    fn cmd(engine: f64, mg: f64) -> TrainCommand {
+        let u = UnitCommand {
+            engine_on: true,
+            engine_power_w: engine,
+            mg_power_w: mg,
+            clutch_closed: true,
+            gear: 3,
+        };
+        TrainCommand {
+            units: vec![u, u],
+            ..TrainCommand::default()
+        }
+    }
+
+    #[test]
+    fn feasible_split_passes_the_check() {
+        // Request 500 kW: per unit 150 kW engine to the shaft (+10 kW PTO) + 100 kW MG.
+        let m = meas();
+        assert!(!check_command(&m, &cmd(160_000.0, 100_000.0), 500_000.0, false));
+        // Within the tolerance (1 W + 1e-4 × 500 kW = 51 W).
+        assert!(!check_command(&m, &cmd(160_020.0, 100_000.0), 500_000.0, false));
+    }
+
+    #[test]
+    fn each_broken_limit_is_counted() {
+        let m = meas();
+        // Engine above the limit at the MG speed (350 kW while moving).
+        assert!(check_command(&m, &cmd(351_000.0, -180_000.0), 320_000.0, true));
+        // MG above its motor limit, and below its generator limit.
+        assert!(check_command(&m, &cmd(10_000.0, 201_000.0), 402_000.0, true));
+        assert!(check_command(&m, &cmd(200_000.0, -151_000.0), 98_000.0, true));
+        // Gearbox input above its limit.
+        assert!(check_command(&m, &cmd(310_000.0, 150_000.0), 900_000.0, true));
+        // Demand not met although called feasible: 2 × 250 kW for a 600 kW request.
+        assert!(check_command(&m, &cmd(160_000.0, 100_000.0), 600_000.0, false));
+        // The same shortfall flagged infeasible is not a violation.
+        assert!(!check_command(&m, &cmd(160_000.0, 100_000.0), 600_000.0, true));
+        // Negative friction brake, non-finite demand.
+        let mut c = cmd(160_000.0, 100_000.0);
+        c.friction_brake_power_w = -10.0;
+        assert!(check_command(&m, &c, 500_000.0, false));
+        assert!(check_command(&m, &cmd(f64::NAN, 0.0), 0.0, true));
+    }
+
+    #[test]
+    fn open_clutch_ignores_the_engine_demand() {
+        let m = meas();
+        let mut c = cmd(500_000.0, 100_000.0);
+        for u in c.units.iter_mut() {
+            u.clutch_closed = false;
+        }
+        // Pure electric: the MGs deliver the 200 kW request; the engine idles.
+        assert!(!check_command(&m, &c, 200_000.0, false));
+    }
+
+    #[test]
+    fn friction_brake_becomes_a_force_share() {
+        let req = Request {
+            traction_power_w: -100_000.0,
+            wheel_force_n: -50_000.0,
+            dwelling: false,
+            drive_event: DriveEvent::Deceleration,
+        };
+        let mut c = cmd(10_000.0, -60_000.0);
+        c.friction_brake_power_w = 40_000.0;
+        apply_friction_brake(&mut c, &req);
+        assert_eq!(c.friction_brake_power_w, 0.0);
+        assert!((c.friction_brake_force_n - 20_000.0).abs() < 1e-9);
+    }
+}

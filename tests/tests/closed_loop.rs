@@ -1,0 +1,145 @@
+//! The closed loop's seams on the one-way journey: the PMA behind a
+//! recording controller (what processor-in-the-loop uses), replay
+//! determinism, the controller's limits on every recorded step, and the
+//! other strategies and topologies in the same loop.
+
+use pma_core::signals::{FaultFlags, Inputs, Outputs};
+use pma_host_sim::controller::{CoreController, Recording};
+use pma_host_sim::scenario::ScenarioSpec;
+use pma_host_sim::sim::{self, Scenario};
+use pma_host_sim::strategies::{self, pma::PmaStrategy};
+use pma_host_sim::strategy::{StartStop, StrategySpec};
+
+fn scenario(vehicle: &str) -> Scenario {
+    let spec = ScenarioSpec {
+        track: "staudenbahn-oneway".into(),
+        vehicle: vehicle.into(),
+        ..ScenarioSpec::default()
+    };
+    match Scenario::load(&spec) {
+        Ok(s) => s,
+        Err(e) => panic!("{vehicle}: {e:#}"),
+    }
+}
+
+/// Every demand inside the limits the controller was given (its own view).
+fn within_limits(i: &Inputs, o: &Outputs, units: usize) -> bool {
+    let tol = |l: f32| 1.0 + 1e-4 * l.abs();
+    (0..units).all(|k| {
+        let (u, c) = (&i.units[k], &o.units[k]);
+        c.mg_power_w <= u.mg_max_motor_power_w + tol(u.mg_max_motor_power_w)
+            && c.mg_power_w >= -u.mg_max_generator_power_w - tol(u.mg_max_generator_power_w)
+            && c.engine_power_w >= 0.0
+            && (!c.clutch_closed
+                || !c.engine_on
+                || c.engine_power_w <= u.engine_max_power_w + tol(u.engine_max_power_w))
+    }) && o.friction_brake_power_w >= 0.0
+}
+
+#[test]
+fn recorded_pma_journey_replays_bit_identically_within_limits() {
+    let sc = scenario("vt642-hybrid");
+    let mut p = *sc.calibration.params.params();
+    p.start_stop = StartStop::Halt;
+    let params = match p.validate() {
+        Ok(v) => v,
+        Err(e) => panic!("{e}"),
+    };
+    let mut st = PmaStrategy::new(Recording::new(pma_core::Pma::<64>::new(params)), &params);
+    let out = match sim::run(&sc, &mut st, None) {
+        Ok(o) => o,
+        Err(e) => panic!("{e:#}"),
+    };
+    let log = st.into_controller().log;
+    assert_eq!(log.len() as u64, out.summary.steps);
+    assert_eq!(out.summary.constraint_violations, 0);
+    assert_eq!(out.summary.start_stop, "halt");
+    // The host core is deterministic: a fresh controller fed the recorded
+    // inputs gives the recorded outputs, bit for bit.
+    let mut fresh = pma_core::Pma::<64>::new(params);
+    let mut mismatches = 0;
+    for (i, o) in &log {
+        if fresh.step(i) != *o {
+            mismatches += 1;
+        }
+    }
+    assert_eq!(mismatches, 0);
+    // Every output respects the limits in its inputs, and no step is unsafe.
+    let bad = log
+        .iter()
+        .filter(|(i, o)| !within_limits(i, o, params.units))
+        .count();
+    assert_eq!(bad, 0);
+    assert!(log
+        .iter()
+        .all(|(_, o)| !o.faults.contains(FaultFlags::SAFE_MODE)));
+    // Start/stop at halt switched the engines off at some halts.
+    assert!(log.iter().any(|(_, o)| !o.units[0].engine_on));
+}
+
+#[test]
+fn strategies_and_topologies_run_in_the_same_loop() {
+    for (vehicle, spec) in [
+        ("vt642-hybrid", StrategySpec::Rule),
+        ("vt642-hybrid", StrategySpec::Conventional),
+        ("vt642-shared-battery", StrategySpec::Pma(StartStop::Off)),
+    ] {
+        let sc = scenario(vehicle);
+        let mut st = match strategies::build(&spec, &sc, None) {
+            Ok(s) => s,
+            Err(e) => panic!("{vehicle} {spec:?}: {e:#}"),
+        };
+        let s = match sim::run(&sc, &mut st, None) {
+            Ok(o) => o.summary,
+            Err(e) => panic!("{vehicle} {spec:?}: {e:#}"),
+        };
+        eprintln!(
+            "{vehicle} {}: fuel {:.2} L, FC_Cor {:.2} L, SOC end {:.2} %, violations {}/{}, E-bal {:.1e}",
+            s.strategy,
+            s.fuel_l,
+            s.fc_cor_l,
+            s.soc_end * 100.0,
+            s.constraint_violations,
+            s.speed_limit_violations,
+            s.energy_balance_rel_error
+        );
+        assert_eq!(s.constraint_violations, 0, "{vehicle} {spec:?}");
+        assert_eq!(s.speed_limit_violations, 0, "{vehicle} {spec:?}");
+        assert!(s.energy_balance_rel_error < 0.005, "{vehicle} {spec:?}");
+        assert!(
+            s.duration_s <= 1.02 * s.scheduled_duration_s,
+            "{vehicle} {spec:?}"
+        );
+    }
+}
+
+/// Known core bug (reported in issue 4's note): with one engine removed the
+/// core checks the *sum* of the units' gearbox limits and gives the unit with
+/// the engine its MG share plus the engine's power, beyond that unit's own
+/// gearbox limit (≈ 17,600 steps on the one-way journey, while accelerating).
+#[test]
+#[ignore = "pma-core: per-unit gearbox limit in the one-engine topology"]
+fn one_engine_topology_respects_every_limit() {
+    let sc = scenario("vt642-one-engine");
+    let mut st = match strategies::build(&StrategySpec::Pma(StartStop::Off), &sc, None) {
+        Ok(s) => s,
+        Err(e) => panic!("{e:#}"),
+    };
+    let s = match sim::run(&sc, &mut st, None) {
+        Ok(o) => o.summary,
+        Err(e) => panic!("{e:#}"),
+    };
+    assert_eq!(s.constraint_violations, 0);
+    assert_eq!(s.speed_limit_violations, 0);
+    assert!(s.energy_balance_rel_error < 0.005);
+}
+
+#[test]
+fn the_pma_refuses_a_train_without_battery() {
+    let sc = scenario("vt642-diesel");
+    let e = strategies::build(&StrategySpec::Pma(StartStop::Off), &sc, None)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("needs a hybrid vehicle"), "{e}");
+}
