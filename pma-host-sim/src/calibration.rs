@@ -41,14 +41,16 @@ pub fn load_params_over(path: &Path, base: &Params) -> Result<ValidParams> {
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let source = path.display().to_string();
     // First alone, for syntax, type and unknown-field errors with a line number.
-    params_from_toml_str(&text, &source).map(|_| ()).or_else(|e| {
-        // A rule broken by a default (not by the file) is decided after the merge.
-        if e.to_string().contains(": parameter `") {
-            Ok(())
-        } else {
-            Err(e)
-        }
-    })?;
+    params_from_toml_str(&text, &source)
+        .map(|_| ())
+        .or_else(|e| {
+            // A rule broken by a default (not by the file) is decided after the merge.
+            if e.to_string().contains(": parameter `") {
+                Ok(())
+            } else {
+                Err(e)
+            }
+        })?;
     let mut table = toml::Table::try_from(base).context("cannot encode the base parameters")?;
     let user: toml::Table = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     for (k, v) in user {
@@ -215,7 +217,10 @@ mod tests {
     fn errors_name_file_line_and_field() {
         let p = tmp("bad.toml", "ts_s = 0.01\nsoc_min = \"low\"\n");
         let e = load_params(&p).unwrap_err().to_string();
-        assert!(e.contains("bad.toml") && e.contains("soc_min") && e.contains("line 2"), "{e}");
+        assert!(
+            e.contains("bad.toml") && e.contains("soc_min") && e.contains("line 2"),
+            "{e}"
+        );
         let p = tmp("rule.toml", "soc_min = 0.9\n");
         let e = load_params(&p).unwrap_err().to_string();
         assert!(e.contains("rule.toml") && e.contains("`soc_max`"), "{e}");

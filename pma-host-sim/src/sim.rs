@@ -474,25 +474,65 @@ mod tests {
     fn feasible_split_passes_the_check() {
         // Request 500 kW: per unit 150 kW engine to the shaft (+10 kW PTO) + 100 kW MG.
         let m = meas();
-        assert!(!check_command(&m, &cmd(160_000.0, 100_000.0), 500_000.0, false));
+        assert!(!check_command(
+            &m,
+            &cmd(160_000.0, 100_000.0),
+            500_000.0,
+            false
+        ));
         // Within the tolerance (1 W + 1e-4 × 500 kW = 51 W).
-        assert!(!check_command(&m, &cmd(160_020.0, 100_000.0), 500_000.0, false));
+        assert!(!check_command(
+            &m,
+            &cmd(160_020.0, 100_000.0),
+            500_000.0,
+            false
+        ));
     }
 
     #[test]
     fn each_broken_limit_is_counted() {
         let m = meas();
         // Engine above the limit at the MG speed (350 kW while moving).
-        assert!(check_command(&m, &cmd(351_000.0, -180_000.0), 320_000.0, true));
+        assert!(check_command(
+            &m,
+            &cmd(351_000.0, -180_000.0),
+            320_000.0,
+            true
+        ));
         // MG above its motor limit, and below its generator limit.
-        assert!(check_command(&m, &cmd(10_000.0, 201_000.0), 402_000.0, true));
-        assert!(check_command(&m, &cmd(200_000.0, -151_000.0), 98_000.0, true));
+        assert!(check_command(
+            &m,
+            &cmd(10_000.0, 201_000.0),
+            402_000.0,
+            true
+        ));
+        assert!(check_command(
+            &m,
+            &cmd(200_000.0, -151_000.0),
+            98_000.0,
+            true
+        ));
         // Gearbox input above its limit.
-        assert!(check_command(&m, &cmd(310_000.0, 150_000.0), 900_000.0, true));
+        assert!(check_command(
+            &m,
+            &cmd(310_000.0, 150_000.0),
+            900_000.0,
+            true
+        ));
         // Demand not met although called feasible: 2 × 250 kW for a 600 kW request.
-        assert!(check_command(&m, &cmd(160_000.0, 100_000.0), 600_000.0, false));
+        assert!(check_command(
+            &m,
+            &cmd(160_000.0, 100_000.0),
+            600_000.0,
+            false
+        ));
         // The same shortfall flagged infeasible is not a violation.
-        assert!(!check_command(&m, &cmd(160_000.0, 100_000.0), 600_000.0, true));
+        assert!(!check_command(
+            &m,
+            &cmd(160_000.0, 100_000.0),
+            600_000.0,
+            true
+        ));
         // Negative friction brake, non-finite demand.
         let mut c = cmd(160_000.0, 100_000.0);
         c.friction_brake_power_w = -10.0;
