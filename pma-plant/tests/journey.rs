@@ -88,25 +88,31 @@ fn diesel_round_trip_balance_schedule_limits_fuel() {
     );
 }
 
+/// Every sequence of the one-way trip keeps its scheduled running time
+/// within 2 % (the delay recovery of the driver at work).
 #[test]
-#[ignore]
-fn debug_sequences() {
+fn every_sequence_keeps_its_time() {
     let o = run("staudenbahn-oneway", "vt642-diesel");
-    for (k, (s, p)) in o
-        .timetable
-        .sequences
+    let seqs = &o.timetable.sequences;
+    assert_eq!(o.driver.run_times_s().len(), seqs.len());
+    for (k, (s, p)) in seqs
         .iter()
         .zip(o.driver.profile().sequences.iter())
         .enumerate()
     {
+        let actual = o.driver.run_times_s()[k];
         eprintln!(
-            "{k}: tmin {:.1} sched {:.1} planned {:.1} actual {:.1} cruise {:.2} feasible {}",
+            "{k}: tmin {:.1} s, scheduled {:.1} s, planned {:.1} s, driven {:.1} s, cruise {:.1} km/h",
             s.technical_minimum_s,
             s.run_time_s,
             p.planned_time_s,
-            o.driver.run_times_s()[k],
-            p.cruise_mps * 3.6,
-            p.feasible
+            actual,
+            p.cruise_mps * 3.6
+        );
+        assert!(
+            (actual - s.run_time_s).abs() / s.run_time_s < 0.02,
+            "sequence {k}: {actual} vs {}",
+            s.run_time_s
         );
     }
 }
@@ -184,11 +190,6 @@ fn hybrid_round_trip_balance_with_battery_and_recuperation() {
             cmd.friction_brake_force_n = (f_el - f).max(0.0);
         }
         train.step(dt, &cmd, g);
-        if std::env::var("PLANT_DEBUG").is_ok() && (train.time_s() % 20.0) < dt {
-            eprintln!("t {:.0} x {:.1} v {:.2} f {:.0} {:?} seq {} gear {} cl {} ws {:.1} we {:.1} mg {:.0} eng {:.0} fb {:.0} soc {:.3}",
-                train.time_s(), x, train.speed_mps(), f, d.phase, d.sequence, meas.units[0].gear, meas.units[0].clutch_closed,
-                meas.units[0].mg_speed_radps, meas.units[0].engine_speed_radps, meas.units[0].mg_power_w, meas.units[0].engine_power_w, meas.friction_brake_force_n, soc);
-        }
         assert!(
             train.time_s() < 3.0 * timetable.journey_time_s(),
             "journey does not finish"
