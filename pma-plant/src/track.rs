@@ -231,8 +231,11 @@ impl Track {
             return Err(err("stops".into(), "needs at least 2 stops"));
         }
         for (k, st) in self.stops.iter().enumerate() {
-            if !st.position_m.is_finite() {
-                return Err(err(format!("stops[{k}].position_m"), "must be finite"));
+            if !st.position_m.is_finite() || st.position_m.abs() > MAX_POSITION_M {
+                return Err(err(
+                    format!("stops[{k}].position_m"),
+                    "must be finite and within ±10,000 km",
+                ));
             }
             if k > 0 && st.position_m <= self.stops[k - 1].position_m {
                 return Err(err(
@@ -240,10 +243,10 @@ impl Track {
                     "stops must be in increasing position order",
                 ));
             }
-            if !st.dwell_s.is_finite() || st.dwell_s < 0.0 {
+            if !st.dwell_s.is_finite() || st.dwell_s < 0.0 || st.dwell_s > MAX_TIME_S {
                 return Err(err(
                     format!("stops[{k}].dwell_s"),
-                    "dwell must be finite and >= 0",
+                    "dwell must be finite, >= 0 and at most one day (86,400 s)",
                 ));
             }
             if let Some(rt) = st.run_time_s {
@@ -253,10 +256,10 @@ impl Track {
                         "the first stop has no previous stop to run from",
                     ));
                 }
-                if !rt.is_finite() || rt <= 0.0 {
+                if !rt.is_finite() || rt <= 0.0 || rt > MAX_TIME_S {
                     return Err(err(
                         format!("stops[{k}].run_time_s"),
-                        "must be finite and > 0",
+                        "must be finite, > 0 and at most one day (86,400 s)",
                     ));
                 }
             }
@@ -268,8 +271,11 @@ impl Track {
             ));
         }
         for (k, l) in self.speed_limits.iter().enumerate() {
-            if !l.from_m.is_finite() {
-                return Err(err(format!("speed_limits[{k}].from_m"), "must be finite"));
+            if !l.from_m.is_finite() || l.from_m.abs() > MAX_POSITION_M {
+                return Err(err(
+                    format!("speed_limits[{k}].from_m"),
+                    "must be finite and within ±10,000 km",
+                ));
             }
             if k > 0 && l.from_m <= self.speed_limits[k - 1].from_m {
                 return Err(err(
@@ -285,17 +291,35 @@ impl Track {
             }
         }
         for (k, a) in self.altitude.iter().enumerate() {
-            if !a.position_m.is_finite() {
-                return Err(err(format!("altitude[{k}].position_m"), "must be finite"));
+            if !a.position_m.is_finite() || a.position_m.abs() > MAX_POSITION_M {
+                return Err(err(
+                    format!("altitude[{k}].position_m"),
+                    "must be finite and within ±10,000 km",
+                ));
             }
-            if !a.altitude_m.is_finite() {
-                return Err(err(format!("altitude[{k}].altitude_m"), "must be finite"));
+            if !a.altitude_m.is_finite()
+                || !(MIN_ALTITUDE_M..=MAX_ALTITUDE_M).contains(&a.altitude_m)
+            {
+                return Err(err(
+                    format!("altitude[{k}].altitude_m"),
+                    "must be finite and within -1,000..=10,000 m",
+                ));
             }
             if k > 0 && a.position_m <= self.altitude[k - 1].position_m {
                 return Err(err(
                     format!("altitude[{k}].position_m"),
                     "must be increasing",
                 ));
+            }
+            if k > 0 {
+                let p = &self.altitude[k - 1];
+                let grade = (a.altitude_m - p.altitude_m) / (a.position_m - p.position_m);
+                if grade.abs() > MAX_GRADE {
+                    return Err(err(
+                        format!("altitude[{k}].altitude_m"),
+                        "the grade from the previous point must be within ±15 % (adhesion railways stay below 12 %)",
+                    ));
+                }
             }
         }
         Ok(())
@@ -351,6 +375,18 @@ impl Track {
         self.speed_limits[i.saturating_sub(1)].kmh / 3.6
     }
 }
+
+/// Largest |position| a track may use, m (10,000 km: longer than any rail
+/// journey; keeps every derived time and distance finite).
+pub const MAX_POSITION_M: f64 = 1e7;
+/// Longest dwell or scheduled running time of one stop, s (one day).
+pub const MAX_TIME_S: f64 = 86_400.0;
+/// Lowest altitude of a track point, m.
+pub const MIN_ALTITUDE_M: f64 = -1_000.0;
+/// Highest altitude of a track point, m.
+pub const MAX_ALTITUDE_M: f64 = 10_000.0;
+/// Largest |grade| between two altitude points, fraction (15 %).
+pub const MAX_GRADE: f64 = 0.15;
 
 /// Parses the Staudenbahn CSV: (name, position m, altitude m) with blank
 /// altitudes interpolated by position.
