@@ -573,7 +573,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
             _ => {
                 let want = fmax(fmin(p_req, lim.gearbox_max_w), 0.0) + lim.pto_w;
                 let p_ice = fmin(want, lim.ice_max_w);
-                if p_ice < want - 1.0 {
+                // cut by the engines or by the gearbox limit (issue 7)
+                if p_ice < want - 1.0 || p_req > lim.gearbox_max_w + 1.0 {
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                 }
                 Candidate {

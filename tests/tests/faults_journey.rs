@@ -163,14 +163,13 @@ fn mg_cooling_failure() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): Safe mode cuts traction to the engines without DEMAND_INFEASIBLE (5250 steps), and with MG torque 0 the healthy battery feeds the auxiliaries alone: its SOC falls to 0.283 < SOC_min 0.30"]
+#[ignore = "pma-core gap (issue 7): after one contactor opens, Safe mode sets every MG torque to 0, so the healthy battery feeds its share of the auxiliaries alone and nothing recharges it: its SOC falls to 0.283 < SOC_min 0.30 while connected"]
 fn battery_contactor_open() {
     let o = check("contactor-open:battery=0,at=600s", Some(&["BATTERY_FAULT"]), true);
     check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): Safe mode cuts traction to the engines (request above the gearbox limit) without DEMAND_INFEASIBLE (159 steps)"]
 fn soc_estimate_stuck() {
     let o = check("soc-stuck:battery=0,at=600s", Some(&["SOC_IMPLAUSIBLE"]), true);
     check_flag("safe mode", &["SAFE_MODE"], &o);
@@ -183,7 +182,6 @@ fn soc_estimate_biased() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): Safe mode cuts traction to the engines (request above the gearbox limit) without DEMAND_INFEASIBLE (191 steps)"]
 fn current_sensor_reads_zero() {
     let o = check("current-sensor:zero,battery=0,at=600s", Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]), true);
     check_flag("safe mode", &["SAFE_MODE"], &o);
