@@ -118,7 +118,9 @@ pub fn firmware_build() -> Result<(), String> {
 /// Builds with `deliberate-panic` and requires the link to fail on the proof's
 /// symbol: the proof is not a test that cannot fail.
 pub fn panic_proof_self_check() -> Result<(), String> {
-    eprintln!("\n==> no-panic proof self-check: a release build with a deliberate panic must not link");
+    eprintln!(
+        "\n==> no-panic proof self-check: a release build with a deliberate panic must not link"
+    );
     let out = firmware_cargo()
         .args([
             "build",
@@ -160,10 +162,15 @@ pub fn diagnose() -> Result<(), String> {
         ]),
     )?;
     let elf = firmware_dir().join("target/diagnose/thumbv7em-none-eabihf/release/pma-firmware");
-    let objdump = ["llvm-objdump", "llvm-objdump-14", "llvm-objdump-15", "llvm-objdump-16"]
-        .into_iter()
-        .find(|p| on_path(p))
-        .ok_or("llvm-objdump not found (apt-get install llvm)")?;
+    let objdump = [
+        "llvm-objdump",
+        "llvm-objdump-14",
+        "llvm-objdump-15",
+        "llvm-objdump-16",
+    ]
+    .into_iter()
+    .find(|p| on_path(p))
+    .ok_or("llvm-objdump not found (apt-get install llvm)")?;
     let out = Command::new(objdump)
         .args(["-d", "-l", "--no-show-raw-insn"])
         .arg(&elf)
@@ -179,7 +186,9 @@ pub fn diagnose() -> Result<(), String> {
         } else if let Some(src) = l.strip_prefix("; ") {
             line = src.to_string();
         } else if (l.contains("\tbl\t") || l.contains("\tb.w\t") || l.contains("\tb\t"))
-            && (l.contains("panic") || l.contains("slice_index_fail") || l.contains("unwrap_failed"))
+            && (l.contains("panic")
+                || l.contains("slice_index_fail")
+                || l.contains("unwrap_failed"))
             && !function.contains("panic")
             && !function.contains("slice_index_fail")
         {

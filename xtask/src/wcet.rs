@@ -219,7 +219,12 @@ mod tests {
         b[0x2E..0x30].copy_from_slice(&40u16.to_le_bytes());
         b[0x30..0x32].copy_from_slice(&4u16.to_le_bytes());
         b.resize(0x40, 0);
-        for (kind, flags, size) in [(0u32, 0u32, 0u32), (1, 6, 0x100), (1, 3, 0x10), (8, 3, 0x20)] {
+        for (kind, flags, size) in [
+            (0u32, 0u32, 0u32),
+            (1, 6, 0x100),
+            (1, 3, 0x10),
+            (8, 3, 0x20),
+        ] {
             let mut h = [0u8; 40];
             h[4..8].copy_from_slice(&kind.to_le_bytes());
             h[8..12].copy_from_slice(&flags.to_le_bytes());
