@@ -54,6 +54,19 @@ pub struct DpReport {
     /// difference to `predicted_cost_kg` is the a-posteriori interpolation
     /// (discretisation) error of the SOC grid.
     pub value_kg: f64,
+    /// Marginal value of charge at the start, `−dJ_0/dSOC` (central
+    /// difference over ±1 % SOC), kg per unit SOC: compare with λ of
+    /// eq. (19), which FC_Cor charges for ending below the start SOC.
+    pub marginal_kg_per_soc: f64,
+    /// λ of eq. (19) over all batteries, kg per unit SOC.
+    pub lambda_kg_per_soc: f64,
+    /// Fuel of the profile run's own (pma) commands in the quasi-static
+    /// model, kg: against the profile run's plant fuel it shows the model
+    /// error of the quasi-static model (the plant's transients, PTO at the
+    /// actual engine speed, converter slip).
+    pub profile_fuel_qs_kg: f64,
+    /// Fuel of the profile run (pma) in the plant, kg.
+    pub profile_fuel_plant_kg: f64,
     /// Wall time of the backward recursion, s.
     pub backward_s: f64,
     /// Bytes of the cost-to-go table.

@@ -8,8 +8,10 @@
 //!    limit) with the traction request replaced by the stage mean (so the
 //!    stage's traction energy is kept), and the majority drive event.
 //! 2. **Quasi-static model.** Each stage's candidates are the harness's
-//!    ([`super::harness::options`]: the PMA's power vector with the same
-//!    limits, halt options and start/stop) with the SOC window open (the DP
+//!    ([`super::harness::options_with`]: the PMA's power vector with the same
+//!    limits, halt options and start/stop, over the whole split range the
+//!    limits allow: pure electric and charging also while accelerating, which
+//!    Table 3 leaves out but other strategies use) with the SOC window open (the DP
 //!    grid enforces `[SOC_min, SOC_max]`), plus the PMA's rule-based
 //!    recuperation while braking (and the same without charging, so that a
 //!    braking stage near SOC_max stays feasible); fuel mass flow and battery
@@ -33,7 +35,7 @@ use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
 use pma_core::params::ValidParams;
-use pma_core::power_vector;
+use pma_core::power_vector::Candidate;
 use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
 use std::sync::Arc;
 
@@ -44,6 +46,12 @@ pub struct StageRecord {
     pub inputs: Inputs,
     /// Majority drive event of the stage.
     pub event: DriveEvent,
+    /// The PMA's own command in the middle period (totals over the units):
+    /// the stage's candidate when the harness has none (the harness then
+    /// keeps the PMA's command in the closed loop too).
+    pub pma: Candidate,
+    /// The PMA's mode in the middle period.
+    pub pma_mode: Mode,
 }
 
 /// Aggregates the `pma` run's `(Inputs, Outputs)` into [`StageRecord`]s
@@ -54,8 +62,8 @@ pub struct StageRecorder {
     count: usize,
     request_sum_w: f64,
     events: [usize; 4],
-    mid: Option<Inputs>,
-    last: Option<Inputs>,
+    mid: Option<(Inputs, Outputs)>,
+    last: Option<(Inputs, Outputs)>,
     /// Finished stages.
     pub stages: Vec<StageRecord>,
 }
@@ -79,16 +87,28 @@ impl StageRecorder {
         self.request_sum_w += f64::from(inputs.traction_power_request_w);
         self.events[event_index(outputs.drive_event)] += 1;
         if self.count == self.per_stage.div_ceil(2) {
-            self.mid = Some(*inputs);
+            self.mid = Some((*inputs, *outputs));
         }
-        self.last = Some(*inputs);
+        self.last = Some((*inputs, *outputs));
         if self.count == self.per_stage {
             self.close();
         }
     }
     fn close(&mut self) {
-        if let Some(mut inputs) = self.mid.take().or(self.last) {
+        if let Some((mut inputs, out)) = self.mid.take().or(self.last) {
             inputs.traction_power_request_w = (self.request_sum_w / self.count as f64) as f32;
+            let on = out.units.iter().any(|u| u.engine_on);
+            let pma = Candidate {
+                p_ice_w: out.units.iter().map(|u| u.engine_power_w).sum(),
+                p_mg_w: out.units.iter().map(|u| u.mg_power_w).sum(),
+                pto_w: if on {
+                    inputs.units.iter().map(|u| u.pto_power_w).sum()
+                } else {
+                    0.0
+                },
+                clutch_closed: out.units[0].clutch_closed,
+                engine_on: on,
+            };
             let mut best = 0;
             for i in 1..4 {
                 if self.events[i] > self.events[best] {
@@ -98,6 +118,8 @@ impl StageRecorder {
             self.stages.push(StageRecord {
                 inputs,
                 event: EVENTS[best],
+                pma,
+                pma_mode: out.mode,
             });
         }
         self.count = 0;
@@ -140,6 +162,10 @@ fn split_of(o: &harness::Evaluated) -> Split {
     }
 }
 
+/// Whether the DP re-checks the battery-current limits of each candidate with
+/// the plant's maps (off: see [`build_stages`]).
+pub const STAGE_CURRENT_CHECK: bool = false;
+
 /// The quasi-static stages of the recorded profile (module docs, step 2).
 pub fn build_stages(
     p: &ValidParams,
@@ -159,10 +185,20 @@ pub fn build_stages(
                     c + f64::from(b.max_charge_current_a.max(0.0)),
                 )
             });
-            let set = match r.event {
-                DriveEvent::Deceleration => recuperation_set(p, &r.inputs),
-                e => harness::options(p, &r.inputs, e, &open, K),
+            let mut set = match r.event {
+                DriveEvent::Deceleration => harness::braking(p, &r.inputs, &open, true),
+                e => harness::options_with(p, &r.inputs, e, &open, K, true),
             };
+            if set.list.is_empty() {
+                if let Some(model) = set.model {
+                    set.list.push(harness::Evaluated {
+                        candidate: r.pma,
+                        evaluation: model.evaluate(&r.pma),
+                        mode: r.pma_mode,
+                        friction_brake_w: 0.0,
+                    });
+                }
+            }
             quasi_static::Stage {
                 dt_s: stage_s,
                 candidates: set
@@ -177,8 +213,22 @@ pub fn build_stages(
                         }
                     })
                     .collect(),
-                max_discharge_a: max_dis,
-                max_charge_a: max_chg,
+                // The candidates already keep the battery-current limits
+                // (pma-core's power vector, eq. 22, with the controller's
+                // maps). Re-judging them with the plant's maps would throw
+                // out splits the PMA itself may command (near the limits the
+                // two maps differ by a few percent), so the DP takes them as
+                // they are; the recorded limits are kept for the report.
+                max_discharge_a: if STAGE_CURRENT_CHECK {
+                    max_dis
+                } else {
+                    f64::INFINITY
+                },
+                max_charge_a: if STAGE_CURRENT_CHECK {
+                    max_chg
+                } else {
+                    f64::INFINITY
+                },
             }
         })
         .collect()
@@ -192,38 +242,6 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
         plant.fuel_kgps(&o.candidate, w),
         plant.mg_electric_w(&o.candidate, w) + f64::from(set.aux_w),
     )
-}
-
-/// The PMA's rule-based recuperation, and the same with charging forbidden
-/// (the MGs then brake only for the auxiliaries, as the PMA does at SOC_max)
-/// so that a braking stage near SOC_max stays feasible.
-fn recuperation_set(p: &ValidParams, inputs: &Inputs) -> CandidateSet {
-    let soc = harness::mean_soc(p, inputs);
-    let lim = harness::limits(p, inputs);
-    let model = harness::system_model(p, inputs, soc);
-    let mut list = Vec::with_capacity(2);
-    for charge_ok in [true, false] {
-        let (c, friction) = power_vector::recuperation(
-            inputs.traction_power_request_w,
-            &lim,
-            charge_ok,
-            model.mg.count > 0.0,
-            true,
-            &model.mg,
-        );
-        list.push(harness::Evaluated {
-            candidate: c,
-            evaluation: model.evaluate(&c),
-            mode: Mode::Recuperation,
-            friction_brake_w: friction,
-        });
-    }
-    CandidateSet {
-        list,
-        model: Some(model),
-        mg_speed_radps: inputs.units[0].mg_speed_radps,
-        aux_w: model.aux_w,
-    }
 }
 
 /// The DP's feedback policy in the closed loop (module docs, step 4).
@@ -260,6 +278,9 @@ impl DpChooser {
 }
 
 impl Chooser for DpChooser {
+    fn full_range(&self) -> bool {
+        true
+    }
     fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, _dt_s: f64) -> usize {
         let n = self.solution.stages();
         let k = ((t_s / self.stage_s) as usize).min(n - 1);

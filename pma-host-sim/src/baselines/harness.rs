@@ -181,6 +181,28 @@ pub fn options(
     window: &SocWindow,
     k: usize,
 ) -> CandidateSet {
+    options_with(p, inputs, event, window, k, false)
+}
+
+/// [`options`], optionally over the whole split range the limits allow:
+/// with `full_range` an acceleration gets the splits of cruising (pure
+/// electric and charging are not excluded by Table 3's heuristics, only by
+/// the limits of eq. 22). The DP uses it: a yardstick for every strategy
+/// must not be narrower than any of them (the `rule` baseline, for one,
+/// drives pure electric and charges while accelerating).
+pub fn options_with(
+    p: &ValidParams,
+    inputs: &Inputs,
+    event: DriveEvent,
+    window: &SocWindow,
+    k: usize,
+    full_range: bool,
+) -> CandidateSet {
+    if matches!(event, DriveEvent::Acceleration | DriveEvent::Cruising)
+        && inputs.traction_power_request_w < 0.0
+    {
+        return braking(p, inputs, window, full_range);
+    }
     let soc = mean_soc(p, inputs);
     let lim = limits(p, inputs);
     let model = system_model(p, inputs, soc);
@@ -202,7 +224,12 @@ pub fn options(
             .all(|b| b.soc >= p.start_stop_soc_min),
         safe: false,
     };
-    let set = modes::feasible(event, &state);
+    let mode_event = if full_range && event == DriveEvent::Acceleration {
+        DriveEvent::Cruising
+    } else {
+        event
+    };
+    let set = modes::feasible(mode_event, &state);
     let mut out = CandidateSet {
         list: Vec::with_capacity(k + 3),
         model: Some(model),
@@ -282,6 +309,60 @@ pub fn options(
     out
 }
 
+/// Braking (a negative request): the PMA's rule-based recuperation
+/// ([`power_vector::recuperation`]: clutch open, engines idling, the MGs
+/// brake within their and the battery's limits, the friction brakes take
+/// the rest), with charging as the SOC window allows. With `both`, also the
+/// same with charging forbidden (the MGs brake only for the auxiliaries), so
+/// that the DP may keep SOC below SOC_max.
+///
+/// The baselines use it for every negative request, also the light braking
+/// the PMA's drive-event hysteresis still calls cruising (where the PMA
+/// sends the request to the friction brakes).
+pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool) -> CandidateSet {
+    let soc = mean_soc(p, inputs);
+    let lim = limits(p, inputs);
+    let model = system_model(p, inputs, soc);
+    let n = p.units.min(inputs.units.len());
+    let nb = p.batteries.min(inputs.batteries.len());
+    let electric = inputs.units[..n].iter().any(|u| !u.mg_fault)
+        && inputs.batteries[..nb]
+            .iter()
+            .all(|b| b.connected && !b.fault);
+    let engine_on = inputs.units[..n]
+        .iter()
+        .any(|u| !u.engine_fault && u.engine_running)
+        || p.start_stop != StartStop::Always;
+    let mut list = Vec::with_capacity(2);
+    let options: &[bool] = if both {
+        &[true, false]
+    } else {
+        &[window.charge_ok()]
+    };
+    for &charge_ok in options {
+        let (c, friction) = power_vector::recuperation(
+            inputs.traction_power_request_w,
+            &lim,
+            charge_ok,
+            electric,
+            engine_on,
+            &model.mg,
+        );
+        list.push(Evaluated {
+            candidate: c,
+            evaluation: model.evaluate(&c),
+            mode: Mode::Recuperation,
+            friction_brake_w: friction,
+        });
+    }
+    CandidateSet {
+        list,
+        model: Some(model),
+        mg_speed_radps: inputs.units.first().map_or(0.0, |u| u.mg_speed_radps),
+        aux_w: model.aux_w,
+    }
+}
+
 /// Writes the chosen option into the PMA's outputs (equal share per unit;
 /// gear, drive event and fault flags stay the PMA's).
 pub fn apply(out: &mut Outputs, o: &Evaluated, units: usize) {
@@ -312,6 +393,11 @@ pub trait Chooser {
     /// The equivalence factor in use, if the chooser has one (reports).
     fn factor(&self) -> Option<f64> {
         None
+    }
+    /// Choose over the whole split range the limits allow (see
+    /// [`options_with`]) instead of the PMA's Table 3 modes.
+    fn full_range(&self) -> bool {
+        false
     }
 }
 
@@ -381,7 +467,14 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                 DriveEvent::Acceleration | DriveEvent::Cruising | DriveEvent::Halt
             )
         {
-            let set = options(&p, inputs, out.drive_event, &self.window, K);
+            let set = options_with(
+                &p,
+                inputs,
+                out.drive_event,
+                &self.window,
+                K,
+                self.chooser.full_range(),
+            );
             if !set.list.is_empty() {
                 let i = self
                     .chooser

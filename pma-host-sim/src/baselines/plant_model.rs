@@ -5,11 +5,13 @@
 //!
 //! Quasi-static: shaft speeds are those measured (or recorded) in the period;
 //! a coupled engine runs at the gearbox input (MG) speed, at least at idle,
-//! a declutched one at its idle speed carrying its PTO; inertia, governor and
+//! a declutched one at its idle speed; either carries the plant's PTO at that
+//! speed (Fig. 4b) on top of its traction share. Inertia, governor and
 //! torque-converter dynamics are left out (the plant replay contains them).
 
 use super::quasi_static::BatteryModel;
 use pma_core::power_vector::Candidate;
+use pma_plant::auxiliaries::PtoConfig;
 use pma_plant::battery::BatteryConfig;
 use pma_plant::engine::EngineConfig;
 use pma_plant::motor_generator::MotorGeneratorConfig;
@@ -19,6 +21,7 @@ use pma_plant::TrainConfig;
 #[derive(Debug, Clone)]
 pub struct PlantModel {
     engine: Option<EngineConfig>,
+    pto: Option<PtoConfig>,
     engines: usize,
     mg: Option<MotorGeneratorConfig>,
     mgs: usize,
@@ -54,8 +57,21 @@ impl PlantModel {
                 train.name
             );
         }
+        let ptos: Vec<&PtoConfig> = train
+            .units
+            .iter()
+            .filter(|u| u.engine.is_some())
+            .map(|u| &u.pto)
+            .collect();
+        if ptos.windows(2).any(|w| w[0] != w[1]) {
+            anyhow::bail!(
+                "the DP's quasi-static model needs identical PTOs in `{}`",
+                train.name
+            );
+        }
         Ok(PlantModel {
             engine: engines.first().map(|e| (*e).clone()),
+            pto: ptos.first().map(|p| (*p).clone()),
             engines: engines.len(),
             mg: mgs.first().map(|m| (*m).clone()),
             mgs: mgs.len(),
@@ -77,7 +93,11 @@ impl PlantModel {
         } else {
             e.idle_speed_radps
         };
-        let p_each = (f64::from(c.p_ice_w) / n).max(0.0);
+        // The candidate carries the PTO measured at the present engine speed;
+        // at the speed this candidate runs the engine at, the PTO is the
+        // plant's PTO map there (the traction share stays the same).
+        let pto_actual = self.pto.as_ref().map_or(0.0, |p| p.power_w(speed));
+        let p_each = ((f64::from(c.p_ice_w) - f64::from(c.pto_w)) / n + pto_actual).max(0.0);
         n * e.fuel_rate_kgps(speed, p_each / speed)
     }
 

@@ -275,6 +275,18 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         predicted_soc_end: traj.soc.last().copied().unwrap_or(soc0),
         predicted_cost_kg: traj.total_cost,
         value_kg: solution.cost_to_go(0, soc0),
+        marginal_kg_per_soc: (solution.cost_to_go(0, soc0 - 0.01)
+            - solution.cost_to_go(0, soc0 + 0.01))
+            / 0.02,
+        lambda_kg_per_soc: problem.lambda_kg_per_soc,
+        profile_fuel_qs_kg: records
+            .iter()
+            .map(|r| {
+                let w = f64::from(r.inputs.units[0].mg_speed_radps);
+                plant.fuel_kgps(&r.pma, w) * settings.stage_s
+            })
+            .sum(),
+        profile_fuel_plant_kg: pma_run.summary.fuel_kg,
         backward_s,
         cost_to_go_bytes: solution.memory_bytes(),
     };
@@ -331,7 +343,7 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
             let plan = plan_dp(sc, params, &DpSettings::default())?;
             eprintln!(
                 "dp: {} stages × {} SOC points solved in {:.1} s (non-causal optimum, replayed as a feedback policy); \
-                 quasi-static forward pass: fuel {:.3} kg, end SOC {:.4}, cost {:.3} kg (J_0 {:.3} kg); profile run (pma): fuel {:.3} kg",
+                 quasi-static forward pass: fuel {:.3} kg, end SOC {:.4}, cost {:.3} kg (J_0 {:.3} kg); profile run (pma): fuel {:.3} kg in the plant, {:.3} kg in the quasi-static model",
                 plan.report.stages,
                 plan.report.soc_points,
                 plan.report.backward_s,
@@ -339,7 +351,8 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
                 plan.report.predicted_soc_end,
                 plan.report.predicted_cost_kg,
                 plan.report.value_kg,
-                plan.pma_run.summary.fuel_kg
+                plan.pma_run.summary.fuel_kg,
+                plan.report.profile_fuel_qs_kg
             );
             Box::new(dp_strategy(&plan, params)?)
         }
