@@ -119,9 +119,10 @@ pub struct RunArgs {
     /// Strategy: conventional, pma, rule (and the baselines where built: ecms, aecms, dp).
     #[arg(long)]
     pub strategy: String,
-    /// Start/stop variant of the PMA.
-    #[arg(long, value_enum, default_value = "off")]
-    pub start_stop: StartStopArg,
+    /// Start/stop variant of the PMA (default: the --config file's
+    /// `start_stop`, else off; when given it overrides the file).
+    #[arg(long, value_enum)]
+    pub start_stop: Option<StartStopArg>,
     /// Track and vehicle.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -203,7 +204,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::CaseStudy(a) => case_study::cli(&a),
         Command::Run(a) => {
-            let spec = StrategySpec::parse(&a.strategy, a.start_stop.into())?;
+            let ss = a.start_stop.map(StartStop::from).unwrap_or(StartStop::Off);
+            let spec = StrategySpec::parse(&a.strategy, ss)?;
             crate::run_cmd::cli(&a, spec)
         }
         Command::Compare(a) => crate::compare_cli(&a),

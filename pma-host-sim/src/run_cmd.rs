@@ -65,6 +65,7 @@ pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
         return crate::faults::cli(a, spec);
     }
     let scenario = Scenario::load(&a.scenario.spec())?;
+    let mut spec = spec;
     let params = match &a.config {
         Some(path) => {
             let p = calibration::load_params_over(path, scenario.calibration.params.params())?;
@@ -74,6 +75,10 @@ pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
                 scenario.dt_s,
                 &path.display().to_string(),
             )?;
+            // Without --start-stop, the file's variant applies.
+            if let (StrategySpec::Pma(ss), None) = (&mut spec, a.start_stop) {
+                *ss = p.start_stop;
+            }
             Some(p)
         }
         None => None,

@@ -38,16 +38,10 @@ pub fn build(
     Ok(match spec {
         StrategySpec::Conventional => Box::new(conventional::Conventional::new(&base)),
         StrategySpec::Pma(ss) => {
+            // The spec's start/stop variant decides (the command line resolves
+            // it against a --config file before building).
             let mut p: Params = *base.params();
-            if params.is_none() {
-                p.start_stop = *ss;
-            } else if p.start_stop != *ss && *ss != pma_core::params::StartStop::Off {
-                bail!(
-                    "--start-stop {} contradicts `start_stop` = {:?} in the --config file",
-                    crate::strategy::start_stop_name(*ss),
-                    p.start_stop
-                );
-            }
+            p.start_stop = *ss;
             let valid = crate::calibration::validate(&p, "controller parameters")?;
             Box::new(pma::PmaStrategy::host(valid))
         }
