@@ -58,6 +58,12 @@ fn fine_dp() -> &'static (f64, f64) {
     })
 }
 
+/// dp is the optimum of its quasi-static model; replayed through the plant
+/// it is the lowest up to the model's error, which is measured on the same
+/// journey: the profile run's (pma's) own commands cost `profile_fuel_qs_kg`
+/// in the quasi-static model against `profile_fuel_plant_kg` in the plant.
+/// A strategy beating dp by more than that relative error is a bug. The
+/// publication's PMA and conventional must be above dp outright.
 #[test]
 fn dp_has_the_lowest_corrected_fuel() {
     let c = comparison();
@@ -67,18 +73,29 @@ fn dp_has_the_lowest_corrected_fuel() {
         ["conventional", "rule", "pma", "ecms", "aecms", "dp"]
     );
     let dp = c.row("dp").unwrap();
+    let d = c.dp.as_ref().unwrap();
+    let model_error =
+        (d.profile_fuel_plant_kg - d.profile_fuel_qs_kg).abs() / d.profile_fuel_plant_kg;
+    assert!(model_error < 0.05, "quasi-static model error {model_error}");
     for r in &c.rows {
         assert!(
-            r.fc_cor_l >= dp.fc_cor_l,
-            "{} has fc_cor {:.4} L below dp's {:.4} L:\n{}",
+            r.fc_cor_l >= dp.fc_cor_l * (1.0 - model_error),
+            "{} has fc_cor {:.4} L below dp's {:.4} L by more than the model error {:.2} %:\n{}",
             r.strategy,
             r.fc_cor_l,
             dp.fc_cor_l,
+            100.0 * model_error,
             c.table()
         );
-        assert_eq!(r.gap_to_dp_pct.map(|g| g >= 0.0), Some(true));
     }
-    // dp ends at its start SOC (hard end constraint up to the grid spacing
+    for name in ["conventional", "pma"] {
+        assert!(
+            c.row(name).unwrap().fc_cor_l > dp.fc_cor_l,
+            "{name}:\n{}",
+            c.table()
+        );
+    }
+    // dp ends at its start SOC (steep end penalty, up to the grid spacing
     // and the replay's deviation): within 0.5 percentage points.
     let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
     assert!(
@@ -113,7 +130,12 @@ fn ecms_is_charge_sustaining_and_aecms_tracks_the_target() {
 
 #[test]
 fn baselines_keep_limits_and_close_the_energy_balance() {
-    for s in &comparison().runs {
+    // The baselines of this crate; the others have their own tests.
+    for s in comparison()
+        .runs
+        .iter()
+        .filter(|s| ["ecms", "aecms", "dp"].contains(&s.strategy.as_str()))
+    {
         assert_eq!(s.constraint_violations, 0, "{}", s.strategy);
         assert_eq!(s.speed_limit_violations, 0, "{}", s.strategy);
         assert!(
