@@ -50,7 +50,7 @@ pub fn battery_current_a<B: BatteryModel + ?Sized>(b: &B, soc: f64, p_w: f64) ->
         return Some(p_w / u);
     }
     let disc = u * u - 4.0 * r * p_w;
-    if !(disc >= 0.0) {
+    if disc.is_nan() || disc < 0.0 {
         return None;
     }
     // Numerically stable form of (u - sqrt(disc)) / (2r) = 2p / (u + sqrt(disc)).

@@ -165,7 +165,8 @@ pub struct DpPlan {
 pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Result<DpPlan> {
     check_topology(params)?;
     let per_stage = (settings.stage_s / sc.dt_s).round();
-    if !(per_stage >= 1.0)
+    if per_stage.is_nan()
+        || per_stage < 1.0
         || ((per_stage * sc.dt_s) - settings.stage_s).abs() > 1e-9 * settings.stage_s.max(1.0)
     {
         anyhow::bail!(
@@ -360,6 +361,9 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
     })
 }
 
+/// A run's time series with its strategy name.
+pub type NamedSeries = (String, Vec<crate::series::Sample>);
+
 /// Every strategy of `compare` on one scenario, in the table's order:
 /// conventional, rule, pma, ecms, aecms, dp. Returns the comparison and each
 /// run's time series.
@@ -370,10 +374,7 @@ pub fn compare(
     sc: &Scenario,
     settings: &DpSettings,
     show_progress: bool,
-) -> Result<(
-    super::compare::Comparison,
-    Vec<(String, Vec<crate::series::Sample>)>,
-)> {
+) -> Result<(super::compare::Comparison, Vec<NamedSeries>)> {
     use crate::strategy::StrategySpec;
     let params = sc.calibration.params;
     let bar = |label: &str| {
