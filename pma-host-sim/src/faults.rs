@@ -10,8 +10,9 @@
 //! * **sensor faults** sit between the plant's measurements and the
 //!   controller's inputs ([`FaultyStrategy`]): the SOC estimate stuck or
 //!   biased, the battery current sensor failed, the gear-selection signal
-//!   lost (the gearbox no longer receives the requested gear and holds the
-//!   one engaged when the signal was lost). The plant itself is healthy.
+//!   lost (the gearbox no longer receives the requested gear and its control
+//!   unit falls back to its own limp-home program, [`LimpHomeShift`]). The
+//!   plant itself is healthy.
 //!
 //! # Grammar of `SPEC`
 //! ```text
@@ -48,7 +49,8 @@ use std::fmt;
 use std::str::FromStr;
 
 /// `--help` text of `--fault` (kept beside the grammar it describes).
-pub const FAULT_HELP: &str = "Injects a fault (repeatable): KIND[:ITEM,...], ITEM = key=value or the main value; \
+pub const FAULT_HELP: &str =
+    "Injects a fault (repeatable): KIND[:ITEM,...], ITEM = key=value or the main value; \
 at=<n>s|<n>m|<n>km starts it at a time or position (default at=0s). Kinds: \
 engine-fail[:unit=U]; mg-overtemp[:unit=U,cooling=F] (cooling left, default 0.05); \
 contactor-open[:battery=B]; aux-step:Kx (load x K, 1..=10); soc-stuck[:battery=B]; \
@@ -120,9 +122,10 @@ pub enum SensorFault {
         /// How it fails.
         mode: CurrentFailure,
     },
-    /// The gear-selection signal to `unit`'s gearbox is lost: the gearbox
-    /// holds the gear engaged at the start (the engaged-gear feedback still
-    /// reaches the controller).
+    /// The gear-selection signal to `unit`'s gearbox is lost: its control
+    /// unit shifts by its own limp-home program ([`LimpHomeShift`]) instead
+    /// of the controller's requests (the engaged-gear feedback still reaches
+    /// the controller).
     GearSignalLoss {
         /// Power unit index, 0-based.
         unit: usize,
@@ -232,7 +235,9 @@ pub fn parse_spec(text: &str) -> Result<FaultSpec, String> {
             }
             None => {
                 if main.replace(item).is_some() {
-                    return Err(format!("{kind}: more than one value without a key (`{item}`)"));
+                    return Err(format!(
+                        "{kind}: more than one value without a key (`{item}`)"
+                    ));
                 }
             }
         }
@@ -275,7 +280,11 @@ pub fn parse_spec(text: &str) -> Result<FaultSpec, String> {
         (None, Some(k)) => keys.get(k).copied(),
         (None, None) => None,
     };
-    let unit = keys.get("unit").map(|v| index(kind, "unit", v)).transpose()?.unwrap_or(0);
+    let unit = keys
+        .get("unit")
+        .map(|v| index(kind, "unit", v))
+        .transpose()?
+        .unwrap_or(0);
     let battery = keys
         .get("battery")
         .map(|v| index(kind, "battery", v))
@@ -304,7 +313,9 @@ pub fn parse_spec(text: &str) -> Result<FaultSpec, String> {
         "contactor-open" => FaultKind::Plant(PlantFault::ContactorOpen { battery }),
         "aux-step" => {
             let Some(v) = main_value else {
-                return Err(format!("{kind}: the load factor is missing (e.g. aux-step:2x)"));
+                return Err(format!(
+                    "{kind}: the load factor is missing (e.g. aux-step:2x)"
+                ));
             };
             let f = number(kind, "factor", v.strip_suffix(['x', 'X']).unwrap_or(v))?;
             if !(1.0..=pma_plant::faults::MAX_AUX_FACTOR).contains(&f) {
@@ -318,7 +329,9 @@ pub fn parse_spec(text: &str) -> Result<FaultSpec, String> {
         "soc-stuck" => FaultKind::Sensor(SensorFault::SocStuck { battery }),
         "soc-bias" => {
             let Some(v) = main_value else {
-                return Err(format!("{kind}: the offset is missing (e.g. soc-bias:+0.1)"));
+                return Err(format!(
+                    "{kind}: the offset is missing (e.g. soc-bias:+0.1)"
+                ));
             };
             let bias = number(kind, "bias", v)?;
             if !(-1.0..=1.0).contains(&bias) || bias == 0.0 {
@@ -432,6 +445,75 @@ impl PlantFaultHook {
     }
 }
 
+/// The gearbox control unit's own shift program when the gear-selection
+/// signal is lost: speed-only, with hysteresis and a minimum time between
+/// shifts. It starts from the gear engaged when the signal was lost; first
+/// gear at standstill; up one gear when the gearbox input speed exceeds
+/// [`LimpHomeShift::UP_RADPS`], down one below [`LimpHomeShift::DOWN_RADPS`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimpHomeShift {
+    /// Overall ratios `i_GR · i_Dif / r_dyn` per gear (1-based index − 1), 1/m.
+    ratios_per_m: Vec<f64>,
+    gear: u8,
+    since_shift_s: f64,
+}
+
+impl LimpHomeShift {
+    /// Upshift above this gearbox input speed, rad/s (1700 rpm).
+    pub const UP_RADPS: f64 = 1700.0 * std::f64::consts::PI / 30.0;
+    /// Downshift below this gearbox input speed, rad/s (1000 rpm).
+    pub const DOWN_RADPS: f64 = 1000.0 * std::f64::consts::PI / 30.0;
+    /// Shortest time between two shifts, s.
+    pub const MIN_INTERVAL_S: f64 = 2.0;
+    /// Vehicle speed below which the program selects first gear, m/s.
+    pub const STANDSTILL_MPS: f64 = 0.1;
+
+    /// The program for `unit` of `cfg`, starting in `gear`.
+    pub fn new(cfg: &TrainConfig, unit: usize, gear: u8) -> Self {
+        let v = &cfg.vehicle;
+        let ratios_per_m = cfg
+            .units
+            .get(unit)
+            .map(|u| {
+                u.gearbox
+                    .ratios
+                    .iter()
+                    .map(|r| r * v.differential_ratio / v.wheel_radius_m)
+                    .collect()
+            })
+            .unwrap_or_default();
+        LimpHomeShift {
+            ratios_per_m,
+            gear,
+            since_shift_s: 0.0,
+        }
+    }
+
+    /// The gear for this step at vehicle speed `speed_mps`.
+    pub fn update(&mut self, speed_mps: f64, dt_s: f64) -> u8 {
+        let n = self.ratios_per_m.len() as u8;
+        if n == 0 {
+            return 0;
+        }
+        self.since_shift_s += dt_s;
+        let w = |g: u8| speed_mps * self.ratios_per_m[g as usize - 1];
+        let target = if speed_mps < Self::STANDSTILL_MPS || self.gear == 0 {
+            1
+        } else if self.gear < n && w(self.gear) > Self::UP_RADPS {
+            self.gear + 1
+        } else if self.gear > 1 && w(self.gear) < Self::DOWN_RADPS {
+            self.gear - 1
+        } else {
+            self.gear.min(n)
+        };
+        if target != self.gear && (self.since_shift_s >= Self::MIN_INTERVAL_S || self.gear == 0) {
+            self.gear = target;
+            self.since_shift_s = 0.0;
+        }
+        self.gear
+    }
+}
+
 /// Every flag of [`FaultFlags`] with its report name.
 pub const FLAG_NAMES: &[(u32, &str)] = &[
     (FaultFlags::NON_FINITE_INPUT, "NON_FINITE_INPUT"),
@@ -476,7 +558,7 @@ struct Active {
     on: bool,
     held_soc: f64,
     held_current: f64,
-    held_gear: u8,
+    limp_home: Option<LimpHomeShift>,
 }
 
 /// Wraps a strategy with the sensor faults of a run, and records the flags
@@ -486,12 +568,14 @@ pub struct FaultyStrategy<S> {
     faults: Vec<Active>,
     record: FaultRecord,
     seen: TrainMeasurements,
+    cfg: TrainConfig,
 }
 
 impl<S: Strategy> FaultyStrategy<S> {
-    /// `inner` with `specs` (the component faults among them are only started
-    /// and recorded here; [`PlantFaultHook`] applies them to the plant).
-    pub fn new(inner: S, specs: &[FaultSpec]) -> Self {
+    /// `inner` with `specs` on the train `cfg` (the component faults among
+    /// them are only started and recorded here; [`PlantFaultHook`] applies
+    /// them to the plant).
+    pub fn new(inner: S, specs: &[FaultSpec], cfg: &TrainConfig) -> Self {
         FaultyStrategy {
             inner,
             faults: specs
@@ -501,7 +585,7 @@ impl<S: Strategy> FaultyStrategy<S> {
                     on: false,
                     held_soc: 0.0,
                     held_current: 0.0,
-                    held_gear: 0,
+                    limp_home: None,
                 })
                 .collect(),
             record: FaultRecord {
@@ -509,6 +593,7 @@ impl<S: Strategy> FaultyStrategy<S> {
                 ..Default::default()
             },
             seen: TrainMeasurements::default(),
+            cfg: cfg.clone(),
         }
     }
 
@@ -562,7 +647,8 @@ impl<S: Strategy> Strategy for FaultyStrategy<S> {
                         a.held_current = m.batteries.get(battery).map_or(0.0, |b| b.current_a);
                     }
                     FaultKind::Sensor(SensorFault::GearSignalLoss { unit }) => {
-                        a.held_gear = m.units.get(unit).map_or(0, |u| u.gear);
+                        let gear = m.units.get(unit).map_or(0, |u| u.gear);
+                        a.limp_home = Some(LimpHomeShift::new(&self.cfg, unit, gear));
                     }
                     _ => {}
                 }
@@ -595,10 +681,13 @@ impl<S: Strategy> Strategy for FaultyStrategy<S> {
             }
         }
         let (mut cmd, info) = self.inner.command(&self.seen, request, dt_s);
-        for a in self.faults.iter().filter(|a| a.on) {
-            if let FaultKind::Sensor(SensorFault::GearSignalLoss { unit }) = a.spec.kind {
+        for a in self.faults.iter_mut().filter(|a| a.on) {
+            if let (FaultKind::Sensor(SensorFault::GearSignalLoss { unit }), Some(lh)) =
+                (a.spec.kind, a.limp_home.as_mut())
+            {
+                let gear = lh.update(m.speed_mps, dt_s);
                 if let Some(c) = cmd.units.get_mut(unit) {
-                    c.gear = a.held_gear;
+                    c.gear = gear;
                 }
             }
         }
@@ -606,7 +695,9 @@ impl<S: Strategy> Strategy for FaultyStrategy<S> {
         if new != 0 {
             for (bit, name) in FLAG_NAMES {
                 if new & bit != 0 {
-                    self.record.first_raised_s.insert((*name).to_string(), m.time_s);
+                    self.record
+                        .first_raised_s
+                        .insert((*name).to_string(), m.time_s);
                 }
             }
             self.record.flags |= new;
@@ -664,7 +755,7 @@ pub fn run<S: Strategy>(
         s.check(&sc.train)?;
     }
     let mut hook = PlantFaultHook::new(specs);
-    let mut faulty = FaultyStrategy::new(strategy, specs);
+    let mut faulty = FaultyStrategy::new(strategy, specs, &sc.train);
     let run = sim::run_with_plant_hook(sc, &mut faulty, progress, |t| hook.apply(t))?;
     let r = faulty.record().clone();
     let s = run.summary.clone();
@@ -674,8 +765,16 @@ pub fn run<S: Strategy>(
         fault_start_s: r.started_s.clone(),
         fault_flags_raised: flag_names(r.flags),
         fault_flags_first_s: r.first_raised_s.clone(),
-        soc_min_connected: r.soc_range_connected.iter().map(|x| x.map(|v| v.0)).collect(),
-        soc_max_connected: r.soc_range_connected.iter().map(|x| x.map(|v| v.1)).collect(),
+        soc_min_connected: r
+            .soc_range_connected
+            .iter()
+            .map(|x| x.map(|v| v.0))
+            .collect(),
+        soc_max_connected: r
+            .soc_range_connected
+            .iter()
+            .map(|x| x.map(|v| v.1))
+            .collect(),
         summary: s,
     };
     Ok(FaultRunOutput { run, summary })
@@ -751,16 +850,25 @@ mod tests {
     #[test]
     fn grammar_examples_parse() {
         let f = parse_spec("engine-fail:unit=1,at=600s").unwrap();
-        assert_eq!(f.kind, FaultKind::Plant(PlantFault::EngineFailure { unit: 1 }));
+        assert_eq!(
+            f.kind,
+            FaultKind::Plant(PlantFault::EngineFailure { unit: 1 })
+        );
         assert_eq!(f.start, FaultStart::Time(600.0));
         let f = parse_spec("contactor-open:at=12km").unwrap();
         assert_eq!(f.start, FaultStart::Position(12_000.0));
         let f = parse_spec("aux-step:2x").unwrap();
-        assert_eq!(f.kind, FaultKind::Plant(PlantFault::AuxLoadStep { factor: 2.0 }));
+        assert_eq!(
+            f.kind,
+            FaultKind::Plant(PlantFault::AuxLoadStep { factor: 2.0 })
+        );
         let f = parse_spec("soc-bias:+0.1,battery=1").unwrap();
         assert_eq!(
             f.kind,
-            FaultKind::Sensor(SensorFault::SocBias { battery: 1, bias: 0.1 })
+            FaultKind::Sensor(SensorFault::SocBias {
+                battery: 1,
+                bias: 0.1
+            })
         );
         let f = parse_spec("current-sensor:invert").unwrap();
         assert_eq!(
@@ -780,7 +888,10 @@ mod tests {
         let f = parse_spec("mg-overtemp:unit=0,cooling=0.1,at=100m").unwrap();
         assert_eq!(
             f.kind,
-            FaultKind::Plant(PlantFault::MgCoolingFailure { unit: 0, remaining: 0.1 })
+            FaultKind::Plant(PlantFault::MgCoolingFailure {
+                unit: 0,
+                remaining: 0.1
+            })
         );
         assert_eq!(f.start, FaultStart::Position(100.0));
         assert!(parse_spec("gear-signal-loss").is_ok());
@@ -823,20 +934,29 @@ mod tests {
     #[test]
     fn check_names_missing_units() {
         let cfg = TrainConfig::preset("vt642-hybrid").unwrap();
-        let e = parse_spec("engine-fail:unit=3").unwrap().check(&cfg).unwrap_err();
+        let e = parse_spec("engine-fail:unit=3")
+            .unwrap()
+            .check(&cfg)
+            .unwrap_err();
         assert!(e.to_string().contains("unit=3"), "{e}");
-        let e = parse_spec("soc-stuck:battery=2").unwrap().check(&cfg).unwrap_err();
+        let e = parse_spec("soc-stuck:battery=2")
+            .unwrap()
+            .check(&cfg)
+            .unwrap_err();
         assert!(e.to_string().contains("battery 2"), "{e}");
-        assert!(parse_spec("gear-signal-loss:unit=1").unwrap().check(&cfg).is_ok());
+        assert!(parse_spec("gear-signal-loss:unit=1")
+            .unwrap()
+            .check(&cfg)
+            .is_ok());
     }
 
     #[test]
     fn flag_names_cover_every_bit() {
         let all: u32 = FLAG_NAMES.iter().map(|(b, _)| b).sum();
         assert_eq!(all, (1 << 12) - 1);
-        assert_eq!(flag_names(FaultFlags::ENGINE_FAULT | FaultFlags::SAFE_MODE), [
-            "ENGINE_FAULT",
-            "SAFE_MODE"
-        ]);
+        assert_eq!(
+            flag_names(FaultFlags::ENGINE_FAULT | FaultFlags::SAFE_MODE),
+            ["ENGINE_FAULT", "SAFE_MODE"]
+        );
     }
 }

@@ -35,7 +35,10 @@ fn fails(args: &[&str], must: &[&str]) {
     assert_eq!(lines.len(), 1, "{args:?}: not one line: {stderr}");
     assert!(lines[0].starts_with("error: "), "{args:?}: {stderr}");
     for w in must {
-        assert!(lines[0].contains(w), "{args:?}: `{w}` missing from: {stderr}");
+        assert!(
+            lines[0].contains(w),
+            "{args:?}: `{w}` missing from: {stderr}"
+        );
     }
 }
 
@@ -44,23 +47,47 @@ const TRACK: &str = "name = \"x\"\n[[stops]]\nname = \"A\"\nposition_m = 0.0\ndw
 
 #[test]
 fn bad_track_files() {
-    let f = write("track-type.toml", TRACK.replace("1000.0", "\"far\"").as_bytes());
-    fails(&["--track", &f], &["track-type.toml", "stops[1].position_m", "invalid type"]);
-    let f = write("track-order.toml", TRACK.replace("1000.0", "-5.0").as_bytes());
-    fails(&["--track", &f], &["track-order.toml", "stops[1].position_m", "increasing"]);
-    let f = write("track-limit.toml", TRACK.replace("from_m = 0.0", "from_m = 50.0").as_bytes());
-    fails(&["--track", &f], &["track-limit.toml", "speed_limits[0].from_m", "0 m"]);
+    let f = write(
+        "track-type.toml",
+        TRACK.replace("1000.0", "\"far\"").as_bytes(),
+    );
+    fails(
+        &["--track", &f],
+        &["track-type.toml", "stops[1].position_m", "invalid type"],
+    );
+    let f = write(
+        "track-order.toml",
+        TRACK.replace("1000.0", "-5.0").as_bytes(),
+    );
+    fails(
+        &["--track", &f],
+        &["track-order.toml", "stops[1].position_m", "increasing"],
+    );
+    let f = write(
+        "track-limit.toml",
+        TRACK.replace("from_m = 0.0", "from_m = 50.0").as_bytes(),
+    );
+    fails(
+        &["--track", &f],
+        &["track-limit.toml", "speed_limits[0].from_m", "0 m"],
+    );
     let f = write("track-empty.toml", b"");
     fails(&["--track", &f], &["track-empty.toml", "missing field"]);
     let f = write("track-binary.toml", &[0u8, 159, 146, 150, 0, 1]);
     fails(&["--track", &f], &["track-binary.toml", "UTF-8"]);
-    fails(&["--track", "/nonexistent/track.toml"], &["/nonexistent/track.toml"]);
+    fails(
+        &["--track", "/nonexistent/track.toml"],
+        &["/nonexistent/track.toml"],
+    );
 }
 
 #[test]
 fn bad_vehicle_files() {
     let f = write("vehicle-typo.toml", b"name = \"v\"\nmass = 1\n");
-    fails(&["--vehicle", &f], &["vehicle-typo.toml", "mass", "unknown field"]);
+    fails(
+        &["--vehicle", &f],
+        &["vehicle-typo.toml", "mass", "unknown field"],
+    );
     let f = write("vehicle-binary.toml", &[0xff, 0xfe, 0x00, 0x41]);
     fails(&["--vehicle", &f], &["vehicle-binary.toml", "UTF-8"]);
 }
@@ -68,7 +95,10 @@ fn bad_vehicle_files() {
 #[test]
 fn bad_parameter_files() {
     let f = write("params-typo.toml", b"soc_mn = 0.3\n");
-    fails(&["--config", &f], &["params-typo.toml", "soc_mn", "unknown field"]);
+    fails(
+        &["--config", &f],
+        &["params-typo.toml", "soc_mn", "unknown field"],
+    );
     let f = write("params-range.toml", b"soc_max = 1.5\n");
     fails(&["--config", &f], &["params-range.toml", "soc_max"]);
     let f = write("params-nan.toml", b"soc_min = nan\n");
@@ -77,9 +107,21 @@ fn bad_parameter_files() {
 
 #[test]
 fn bad_fault_specs() {
-    fails(&["--fault", "meltdown"], &["--fault", "unknown fault `meltdown`"]);
-    fails(&["--fault", "engine-fail:at=600"], &["--fault", "at=600", "unit"]);
+    fails(
+        &["--fault", "meltdown"],
+        &["--fault", "unknown fault `meltdown`"],
+    );
+    fails(
+        &["--fault", "engine-fail:at=600"],
+        &["--fault", "at=600", "unit"],
+    );
     fails(&["--fault", "aux-step:0.5x"], &["--fault", "factor"]);
-    fails(&["--fault", "engine-fail:unit=7"], &["engine-fail:unit=7", "unit=7"]);
-    fails(&["--fault", "soc-stuck:battery=9"], &["soc-stuck:battery=9", "battery 9"]);
+    fails(
+        &["--fault", "engine-fail:unit=7"],
+        &["engine-fail:unit=7", "unit=7"],
+    );
+    fails(
+        &["--fault", "soc-stuck:battery=9"],
+        &["soc-stuck:battery=9", "battery 9"],
+    );
 }

@@ -116,29 +116,110 @@ fn all_bad(kind: Kind, cases: Vec<(&str, Vec<u8>, Vec<&str>)>) {
 
 #[test]
 fn the_base_files_are_valid() {
-    assert_eq!(load(Kind::Track, &write("good-track.toml", TRACK.as_bytes())), Ok(()));
-    assert_eq!(load(Kind::Vehicle, &write("good-vehicle.toml", vehicle_toml().as_bytes())), Ok(()));
-    assert_eq!(load(Kind::Params, &write("good-params.toml", params_toml().as_bytes())), Ok(()));
+    assert_eq!(
+        load(Kind::Track, &write("good-track.toml", TRACK.as_bytes())),
+        Ok(())
+    );
+    assert_eq!(
+        load(
+            Kind::Vehicle,
+            &write("good-vehicle.toml", vehicle_toml().as_bytes())
+        ),
+        Ok(())
+    );
+    assert_eq!(
+        load(
+            Kind::Params,
+            &write("good-params.toml", params_toml().as_bytes())
+        ),
+        Ok(())
+    );
 }
 
 #[test]
 fn bad_tracks() {
     let t = TRACK;
     let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        ("t-wrong-type.toml", Vec::from(edit(t, "position_m = 2976.0", "position_m = \"far\"")), vec!["stops[1].position_m", "invalid type", "line 11"]),
-        ("t-missing-field.toml", Vec::from(edit(t, "dwell_s = 30.0\n", "")), vec!["stops[1].dwell_s", "missing"]),
-        ("t-unknown-field.toml", Vec::from(edit(t, "dwell_s = 30.0", "dwel_s = 30.0")), vec!["stops[1].dwel_s", "unknown field"]),
-        ("t-nan.toml", Vec::from(edit(t, "position_m = 2976.0", "position_m = nan")), vec!["stops[1]", "position_m"]),
-        ("t-inf-limit.toml", Vec::from(edit(t, "kmh = 80.0", "kmh = inf")), vec!["speed_limits[0]", "kmh"]),
-        ("t-negative-dwell.toml", Vec::from(edit(t, "dwell_s = 30.0", "dwell_s = -30.0")), vec!["stops[1]", "dwell_s"]),
-        ("t-zero-speed.toml", Vec::from(edit(t, "kmh = 80.0", "kmh = 0.0")), vec!["speed_limits[0]", "kmh"]),
-        ("t-supplement.toml", Vec::from(edit(t, "running_time_supplement = 0.07", "running_time_supplement = -0.5")), vec!["running_time_supplement"]),
-        ("t-stops-not-increasing.toml", Vec::from(edit(t, "position_m = 2976.0", "position_m = -10.0")), vec!["stops[1]", "increas"]),
-        ("t-no-limit-at-0.toml", Vec::from(edit(t, "from_m = 0.0", "from_m = 100.0")), vec!["speed_limits", "0"]),
-        ("t-one-stop.toml", Vec::from(t.split("[[stops]]\nname = \"B\"").next().unwrap_or("").to_string() + "[[speed_limits]]\nfrom_m = 0.0\nkmh = 80.0\n"), vec!["stops"]),
-        ("t-empty.toml", Vec::from(String::new()), vec!["name", "missing field"]),
-        ("t-syntax.toml", Vec::from(edit(t, "kmh = 80.0", "kmh = = 80")), vec!["speed_limits[0].kmh", "line 17"]),
-        ("t-binary.toml", vec![0x00, 0xff, 0xfe, 0x13, 0x37, 0x80, 0x00], vec!["UTF-8"]),
+        (
+            "t-wrong-type.toml",
+            Vec::from(edit(t, "position_m = 2976.0", "position_m = \"far\"")),
+            vec!["stops[1].position_m", "invalid type", "line 11"],
+        ),
+        (
+            "t-missing-field.toml",
+            Vec::from(edit(t, "dwell_s = 30.0\n", "")),
+            vec!["stops[1].dwell_s", "missing"],
+        ),
+        (
+            "t-unknown-field.toml",
+            Vec::from(edit(t, "dwell_s = 30.0", "dwel_s = 30.0")),
+            vec!["stops[1].dwel_s", "unknown field"],
+        ),
+        (
+            "t-nan.toml",
+            Vec::from(edit(t, "position_m = 2976.0", "position_m = nan")),
+            vec!["stops[1]", "position_m"],
+        ),
+        (
+            "t-inf-limit.toml",
+            Vec::from(edit(t, "kmh = 80.0", "kmh = inf")),
+            vec!["speed_limits[0]", "kmh"],
+        ),
+        (
+            "t-negative-dwell.toml",
+            Vec::from(edit(t, "dwell_s = 30.0", "dwell_s = -30.0")),
+            vec!["stops[1]", "dwell_s"],
+        ),
+        (
+            "t-zero-speed.toml",
+            Vec::from(edit(t, "kmh = 80.0", "kmh = 0.0")),
+            vec!["speed_limits[0]", "kmh"],
+        ),
+        (
+            "t-supplement.toml",
+            Vec::from(edit(
+                t,
+                "running_time_supplement = 0.07",
+                "running_time_supplement = -0.5",
+            )),
+            vec!["running_time_supplement"],
+        ),
+        (
+            "t-stops-not-increasing.toml",
+            Vec::from(edit(t, "position_m = 2976.0", "position_m = -10.0")),
+            vec!["stops[1]", "increas"],
+        ),
+        (
+            "t-no-limit-at-0.toml",
+            Vec::from(edit(t, "from_m = 0.0", "from_m = 100.0")),
+            vec!["speed_limits", "0"],
+        ),
+        (
+            "t-one-stop.toml",
+            Vec::from(
+                t.split("[[stops]]\nname = \"B\"")
+                    .next()
+                    .unwrap_or("")
+                    .to_string()
+                    + "[[speed_limits]]\nfrom_m = 0.0\nkmh = 80.0\n",
+            ),
+            vec!["stops"],
+        ),
+        (
+            "t-empty.toml",
+            Vec::from(String::new()),
+            vec!["name", "missing field"],
+        ),
+        (
+            "t-syntax.toml",
+            Vec::from(edit(t, "kmh = 80.0", "kmh = = 80")),
+            vec!["speed_limits[0].kmh", "line 17"],
+        ),
+        (
+            "t-binary.toml",
+            vec![0x00, 0xff, 0xfe, 0x13, 0x37, 0x80, 0x00],
+            vec!["UTF-8"],
+        ),
     ];
     all_bad(Kind::Track, cases);
 }
@@ -146,15 +227,43 @@ fn bad_tracks() {
 #[test]
 fn bad_vehicles() {
     let v = vehicle_toml();
-    let mass = v.lines().find(|l| l.starts_with("mass_kg")).expect("mass_kg line").to_string();
+    let mass = v
+        .lines()
+        .find(|l| l.starts_with("mass_kg"))
+        .expect("mass_kg line")
+        .to_string();
     let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        ("v-wrong-type.toml", Vec::from(edit(&v, &mass, "mass_kg = \"heavy\"")), vec!["vehicle.mass_kg", "invalid type"]),
-        ("v-missing-field.toml", Vec::from(edit(&v, &format!("{mass}\n"), "")), vec!["vehicle.mass_kg", "missing"]),
-        ("v-unknown-field.toml", Vec::from(edit(&v, &mass, &mass.replace("mass_kg", "mas_kg"))), vec!["vehicle.mas_kg", "unknown field"]),
-        ("v-nan.toml", Vec::from(edit(&v, &mass, "mass_kg = nan")), vec!["vehicle.mass_kg"]),
-        ("v-negative.toml", Vec::from(edit(&v, &mass, "mass_kg = -83000.0")), vec!["vehicle.mass_kg"]),
+        (
+            "v-wrong-type.toml",
+            Vec::from(edit(&v, &mass, "mass_kg = \"heavy\"")),
+            vec!["vehicle.mass_kg", "invalid type"],
+        ),
+        (
+            "v-missing-field.toml",
+            Vec::from(edit(&v, &format!("{mass}\n"), "")),
+            vec!["vehicle.mass_kg", "missing"],
+        ),
+        (
+            "v-unknown-field.toml",
+            Vec::from(edit(&v, &mass, &mass.replace("mass_kg", "mas_kg"))),
+            vec!["vehicle.mas_kg", "unknown field"],
+        ),
+        (
+            "v-nan.toml",
+            Vec::from(edit(&v, &mass, "mass_kg = nan")),
+            vec!["vehicle.mass_kg"],
+        ),
+        (
+            "v-negative.toml",
+            Vec::from(edit(&v, &mass, "mass_kg = -83000.0")),
+            vec!["vehicle.mass_kg"],
+        ),
         ("v-empty.toml", Vec::from(String::new()), vec!["missing"]),
-        ("v-binary.toml", vec![0x7f, 0x45, 0x4c, 0x46, 0x02, 0x01, 0x00, 0xc3], vec!["UTF-8"]),
+        (
+            "v-binary.toml",
+            vec![0x7f, 0x45, 0x4c, 0x46, 0x02, 0x01, 0x00, 0xc3],
+            vec!["UTF-8"],
+        ),
     ];
     all_bad(Kind::Vehicle, cases);
 }
@@ -171,13 +280,41 @@ fn bad_params() {
     let soc_min = line("soc_min");
     let soc_max = line("soc_max");
     let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        ("p-wrong-type.toml", Vec::from(edit(&p, &soc_min, "soc_min = \"low\"")), vec!["soc_min", "invalid type"]),
-        ("p-unknown-field.toml", Vec::from(edit(&p, &soc_min, &soc_min.replace("soc_min", "soc_mn"))), vec!["soc_mn", "unknown"]),
-        ("p-nan.toml", Vec::from(edit(&p, &soc_min, "soc_min = nan")), vec!["soc_min"]),
-        ("p-out-of-range.toml", Vec::from(edit(&p, &soc_max, "soc_max = 1.5")), vec!["soc_max"]),
-        ("p-inconsistent.toml", Vec::from(edit(&p, &soc_min, "soc_min = 0.9")), vec!["soc_max", "inconsistent"]),
-        ("p-syntax.toml", Vec::from(format!("{p}\n[[[\n")), vec!["line "]),
-        ("p-binary.toml", vec![0xde, 0xad, 0xbe, 0xef, 0x00, 0x01], vec!["UTF-8"]),
+        (
+            "p-wrong-type.toml",
+            Vec::from(edit(&p, &soc_min, "soc_min = \"low\"")),
+            vec!["soc_min", "invalid type"],
+        ),
+        (
+            "p-unknown-field.toml",
+            Vec::from(edit(&p, &soc_min, &soc_min.replace("soc_min", "soc_mn"))),
+            vec!["soc_mn", "unknown"],
+        ),
+        (
+            "p-nan.toml",
+            Vec::from(edit(&p, &soc_min, "soc_min = nan")),
+            vec!["soc_min"],
+        ),
+        (
+            "p-out-of-range.toml",
+            Vec::from(edit(&p, &soc_max, "soc_max = 1.5")),
+            vec!["soc_max"],
+        ),
+        (
+            "p-inconsistent.toml",
+            Vec::from(edit(&p, &soc_min, "soc_min = 0.9")),
+            vec!["soc_max", "inconsistent"],
+        ),
+        (
+            "p-syntax.toml",
+            Vec::from(format!("{p}\n[[[\n")),
+            vec!["line "],
+        ),
+        (
+            "p-binary.toml",
+            vec![0xde, 0xad, 0xbe, 0xef, 0x00, 0x01],
+            vec!["UTF-8"],
+        ),
     ];
     all_bad(Kind::Params, cases);
 }

@@ -88,8 +88,16 @@ fn check(spec: &str, expected_flag: Option<&[&str]>, full_ice: bool) -> FaultRun
         s.delay_s, s0.delay_s, s.summary.fuel_l, s0.summary.fuel_l, s.summary.fc_cor_l,
         s.soc_min_connected, s.soc_max_connected, s.fault_flags_first_s, s.summary.constraint_violations
     );
-    assert_eq!(s.summary.constraint_violations, 0, "{spec}: demands outside the reported limits");
-    for (b, (lo, hi)) in s.soc_min_connected.iter().zip(&s.soc_max_connected).enumerate() {
+    assert_eq!(
+        s.summary.constraint_violations, 0,
+        "{spec}: demands outside the reported limits"
+    );
+    for (b, (lo, hi)) in s
+        .soc_min_connected
+        .iter()
+        .zip(&s.soc_max_connected)
+        .enumerate()
+    {
         if let (Some(lo), Some(hi)) = (lo, hi) {
             assert!(
                 *lo >= f64::from(p.soc_min) - SOC_TOL && *hi <= f64::from(p.soc_max) + SOC_TOL,
@@ -126,7 +134,11 @@ fn check_flag(spec: &str, expected: &[&str], o: &FaultRunOutput) {
         );
     };
     let start = s.fault_start_s[0].unwrap_or(f64::INFINITY);
-    let first = s.fault_flags_first_s.get(expected_flag).copied().unwrap_or(f64::NAN);
+    let first = s
+        .fault_flags_first_s
+        .get(expected_flag)
+        .copied()
+        .unwrap_or(f64::NAN);
     assert!(
         first >= start,
         "{spec}: {expected_flag} raised at {first} s, before the fault started at {start} s"
@@ -142,11 +154,25 @@ fn fault_free_reference_raises_no_fault_flag() {
     let r = reference();
     eprintln!(
         "fault-free: delay {:.1} s, fuel {:.3} L, FC_Cor {:.3} L, flags {:?}",
-        r.summary.delay_s, r.summary.summary.fuel_l, r.summary.summary.fc_cor_l, r.summary.fault_flags_raised
+        r.summary.delay_s,
+        r.summary.summary.fuel_l,
+        r.summary.summary.fc_cor_l,
+        r.summary.fault_flags_raised
     );
     assert_eq!(r.summary.summary.constraint_violations, 0);
-    for f in ["ENGINE_FAULT", "MG_FAULT", "BATTERY_FAULT", "SOC_IMPLAUSIBLE", "CURRENT_SENSOR_FAULT", "GEAR_SIGNAL_FAULT", "SAFE_MODE"] {
-        assert!(!r.summary.fault_flags_raised.iter().any(|x| x == f), "{f} without a fault");
+    for f in [
+        "ENGINE_FAULT",
+        "MG_FAULT",
+        "BATTERY_FAULT",
+        "SOC_IMPLAUSIBLE",
+        "CURRENT_SENSOR_FAULT",
+        "GEAR_SIGNAL_FAULT",
+        "SAFE_MODE",
+    ] {
+        assert!(
+            !r.summary.fault_flags_raised.iter().any(|x| x == f),
+            "{f} without a fault"
+        );
     }
 }
 
@@ -159,31 +185,51 @@ fn engine_failure() {
 #[test]
 #[ignore = "pma-core gap (issue 7): with one MG derated, equal MG shares during recuperation break the other unit's gearbox braking limit (581 steps, up to 0.4 kW)"]
 fn mg_cooling_failure() {
-    check("mg-overtemp:unit=0,cooling=0.05", Some(&["MG_DERATED"]), true);
+    check(
+        "mg-overtemp:unit=0,cooling=0.05",
+        Some(&["MG_DERATED"]),
+        true,
+    );
 }
 
 #[test]
 #[ignore = "pma-core gap (issue 7): after one contactor opens, Safe mode sets every MG torque to 0, so the healthy battery feeds its share of the auxiliaries alone and nothing recharges it: its SOC falls to 0.283 < SOC_min 0.30 while connected"]
 fn battery_contactor_open() {
-    let o = check("contactor-open:battery=0,at=600s", Some(&["BATTERY_FAULT"]), true);
+    let o = check(
+        "contactor-open:battery=0,at=600s",
+        Some(&["BATTERY_FAULT"]),
+        true,
+    );
     check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
 #[test]
 fn soc_estimate_stuck() {
-    let o = check("soc-stuck:battery=0,at=600s", Some(&["SOC_IMPLAUSIBLE"]), true);
+    let o = check(
+        "soc-stuck:battery=0,at=600s",
+        Some(&["SOC_IMPLAUSIBLE"]),
+        true,
+    );
     check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
 #[test]
 fn soc_estimate_biased() {
-    let o = check("soc-bias:+0.1,battery=0,at=600s", Some(&["SOC_IMPLAUSIBLE"]), true);
+    let o = check(
+        "soc-bias:+0.1,battery=0,at=600s",
+        Some(&["SOC_IMPLAUSIBLE"]),
+        true,
+    );
     check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
 #[test]
 fn current_sensor_reads_zero() {
-    let o = check("current-sensor:zero,battery=0,at=600s", Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]), true);
+    let o = check(
+        "current-sensor:zero,battery=0,at=600s",
+        Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]),
+        true,
+    );
     check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
@@ -195,5 +241,9 @@ fn aux_load_step() {
 #[test]
 #[ignore = "pma-core gap (issue 7): with the units in different gears the equal split breaks a unit's gearbox limits (~10k steps, up to 35 kW)"]
 fn gear_signal_loss() {
-    check("gear-signal-loss:unit=0,at=600s", Some(&["GEAR_SIGNAL_FAULT"]), true);
+    check(
+        "gear-signal-loss:unit=0,at=600s",
+        Some(&["GEAR_SIGNAL_FAULT"]),
+        true,
+    );
 }

@@ -69,8 +69,22 @@ enum Edit {
 
 fn edit() -> impl Strategy<Value = Edit> {
     let extreme = prop::sample::select(vec![
-        "nan", "inf", "-inf", "0", "-0.0", "-1", "1e308", "-1e308", "1e-320", "7", "\"x\"",
-        "[]", "{}", "true", "18446744073709551616", "0.5",
+        "nan",
+        "inf",
+        "-inf",
+        "0",
+        "-0.0",
+        "-1",
+        "1e308",
+        "-1e308",
+        "1e-320",
+        "7",
+        "\"x\"",
+        "[]",
+        "{}",
+        "true",
+        "18446744073709551616",
+        "0.5",
     ]);
     prop_oneof![
         any::<usize>().prop_map(Edit::DeleteLine),
@@ -104,7 +118,9 @@ fn apply(text: &str, e: &Edit) -> String {
         }
         Edit::Number(i, v) => {
             // the i-th `key = value` line gets the value v
-            let kv: Vec<usize> = (0..lines.len()).filter(|&k| lines[k].contains(" = ")).collect();
+            let kv: Vec<usize> = (0..lines.len())
+                .filter(|&k| lines[k].contains(" = "))
+                .collect();
             if !kv.is_empty() {
                 let k = kv[i % kv.len()];
                 let key = lines[k].split(" = ").next().unwrap_or("").to_string();
@@ -142,7 +158,11 @@ fn check_track(text: &str) -> Result<(), TestCaseError> {
         Err(e) => one_line(&e.to_string()),
         Ok(t) => {
             let back = Track::from_toml_str(&t.to_toml_string(), SOURCE);
-            prop_assert_eq!(back.as_ref().ok(), Some(&t), "accepted track does not round-trip");
+            prop_assert_eq!(
+                back.as_ref().ok(),
+                Some(&t),
+                "accepted track does not round-trip"
+            );
             let len = t.length_m();
             prop_assert!(len.is_finite() && len > 0.0);
             for k in 0..=20 {
@@ -161,7 +181,11 @@ fn check_vehicle(text: &str) -> Result<(), TestCaseError> {
         Err(e) => one_line(&e.to_string()),
         Ok(cfg) => {
             let back = TrainConfig::from_toml_str(&cfg.to_toml_string(), SOURCE);
-            prop_assert_eq!(back.as_ref().ok(), Some(&cfg), "accepted vehicle does not round-trip");
+            prop_assert_eq!(
+                back.as_ref().ok(),
+                Some(&cfg),
+                "accepted vehicle does not round-trip"
+            );
             let mut train = match Train::new(&cfg, 0.5) {
                 Ok(t) => t,
                 Err(e) => return Err(TestCaseError::fail(format!("accepted but Train::new: {e}"))),
@@ -186,7 +210,9 @@ fn check_vehicle(text: &str) -> Result<(), TestCaseError> {
             prop_assert!(m.speed_mps.is_finite() && m.position_m.is_finite());
             prop_assert!(train.fuel_kg().is_finite());
             for b in &m.batteries {
-                prop_assert!(b.soc.is_finite() && b.voltage_v.is_finite() && b.current_a.is_finite());
+                prop_assert!(
+                    b.soc.is_finite() && b.voltage_v.is_finite() && b.current_a.is_finite()
+                );
             }
             Ok(())
         }

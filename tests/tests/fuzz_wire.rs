@@ -55,13 +55,19 @@ type Decoded<T> = Vec<Result<T, pma_core::wire::LinkError>>;
 /// Feeds `bytes` to a host-message decoder, returns every result it gave.
 fn feed(bytes: &[u8]) -> Decoded<HostMsg> {
     let mut rx = FrameDecoder::new();
-    bytes.iter().filter_map(|&b| rx.push::<HostMsg>(b)).collect()
+    bytes
+        .iter()
+        .filter_map(|&b| rx.push::<HostMsg>(b))
+        .collect()
 }
 
 /// As [`feed`] for target messages.
 fn feed_target(bytes: &[u8]) -> Decoded<TargetMsg> {
     let mut rx = FrameDecoder::new();
-    bytes.iter().filter_map(|&b| rx.push::<TargetMsg>(b)).collect()
+    bytes
+        .iter()
+        .filter_map(|&b| rx.push::<TargetMsg>(b))
+        .collect()
 }
 
 fn f32_any() -> impl Strategy<Value = f32> {
@@ -113,7 +119,8 @@ fn host_msg() -> impl Strategy<Value = HostMsg> {
         (any::<u32>(), inputs()).prop_map(|(seq, inputs)| HostMsg::Step { seq, inputs }),
         any::<u32>().prop_map(|seq| HostMsg::Stats { seq }),
         any::<u32>().prop_map(|seq| HostMsg::Shutdown { seq }),
-        (any::<u32>(), any::<u32>()).prop_map(|(seq, iterations)| HostMsg::Calibrate { seq, iterations }),
+        (any::<u32>(), any::<u32>())
+            .prop_map(|(seq, iterations)| HostMsg::Calibrate { seq, iterations }),
     ]
 }
 
@@ -194,10 +201,8 @@ proptest! {
             changed |= mutate(&mut f, m);
         }
         prop_assume!(changed && f != original);
-        for r in feed(&f) {
-            if let Ok(got) = r {
-                prop_assert_eq!(frame(&got), original.clone(), "a corrupted frame decoded to another message");
-            }
+        for got in feed(&f).into_iter().flatten() {
+            prop_assert_eq!(frame(&got), original.clone(), "a corrupted frame decoded to another message");
         }
     }
 
