@@ -247,3 +247,22 @@ fn gear_signal_loss() {
         true,
     );
 }
+
+/// A SOC offset present from power-up has no jump and keeps the coulomb
+/// count consistent, and the voltage check's tolerance does not reach it:
+/// it goes undetected (no flag is expected). What must still hold is the
+/// true SOC inside its bounds on this journey.
+#[test]
+fn soc_estimate_biased_from_power_up() {
+    check("soc-bias:+0.1,battery=0", None, true);
+}
+
+#[test]
+fn current_sensor_wrong_sign() {
+    let o = check(
+        "current-sensor:invert,battery=0,at=600s",
+        Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]),
+        true,
+    );
+    check_flag("safe mode", &["SAFE_MODE"], &o);
+}
