@@ -4,7 +4,7 @@
 //! other strategies and topologies in the same loop.
 
 use pma_core::signals::{FaultFlags, Inputs, Outputs};
-use pma_host_sim::controller::{CoreController, Recording};
+use pma_host_sim::controller::Recording;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
 use pma_host_sim::strategies::{self, pma::PmaStrategy};
