@@ -165,6 +165,10 @@ fn refining_the_soc_grid_does_not_raise_dp_fuel() {
     let interp_err_kg = (d.value_kg - d.predicted_cost_kg).abs();
     let (fine, _) = *fine_dp();
     let tol = 0.005 * coarse;
+    eprintln!(
+        "dp fc_cor: {COARSE_POINTS} points {coarse:.4} L, {FINE_POINTS} points {fine:.4} L; \
+         coarse-grid interpolation error |J_0 - forward cost| = {interp_err_kg:.4} kg"
+    );
     assert!(
         fine <= coarse + tol,
         "fine grid dp {fine:.4} L > coarse {coarse:.4} L + {tol:.4} L (interpolation error {interp_err_kg:.4} kg)"
