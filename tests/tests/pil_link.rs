@@ -25,8 +25,12 @@ use pma_host_sim::pil::{
 
 /// Starts the firmware in QEMU, or explains why not and returns `None`.
 fn start_or_skip(test: &str) -> Option<Target> {
+    start_elf_or_skip(test, &firmware_elf(None))
+}
+
+/// Starts `elf` in QEMU, or explains why not and returns `None`.
+fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
     let qemu = qemu_binary(None);
-    let elf = firmware_elf(None);
     let required = std::env::var("PMA_REQUIRE_QEMU").is_ok_and(|v| v == "1");
     let missing = if !qemu_available(&qemu) {
         Some(format!("{} not available", qemu.display()))
@@ -44,7 +48,7 @@ fn start_or_skip(test: &str) -> Option<Target> {
         return None;
     }
     let log = std::env::temp_dir().join(format!("pma-{test}-{}.defmt", std::process::id()));
-    Some(Target::start(&qemu, &elf, &log).expect("firmware starts in QEMU"))
+    Some(Target::start(&qemu, elf, &log).expect("firmware starts in QEMU"))
 }
 
 /// COBS encoding (the test's own, to build malformed frames by hand).
@@ -285,4 +289,44 @@ fn the_step_counter_counts_instructions() {
         );
     }
     t.shutdown().unwrap();
+}
+
+#[test]
+fn a_panic_in_a_debug_build_commands_the_safe_state() {
+    // The debug firmware built with `deliberate-panic` indexes a 3-entry table
+    // with unit 0's gear: gear 3 panics. (Release builds cannot panic: that is
+    // the link-time proof, `cargo xtask firmware`.)
+    let elf = std::env::var_os("PMA_FIRMWARE_PANIC_ELF")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../pma-firmware/target/debug-panic/thumbv7em-none-eabihf/debug/pma-firmware")
+        });
+    let Some(mut t) = start_elf_or_skip("debug_panic", &elf) else {
+        return;
+    };
+    let params = Params::vt642();
+    assert!(t.configure(&params).unwrap());
+    let mut inputs = nominal_inputs(&params);
+    inputs.units[0].gear = 1;
+    t.step(&inputs).expect("gear 1 does not panic");
+    inputs.units[0].gear = 3;
+    let seq = t.take_seq();
+    t.send_msg(&HostMsg::Step { seq, inputs }).unwrap();
+    let msg = loop {
+        match t.recv().expect("a frame after the panic") {
+            TargetMsg::Timeout { .. } => continue,
+            m => break m,
+        }
+    };
+    let TargetMsg::Panicked { outputs } = msg else {
+        panic!("expected the panic frame, got {msg:?}");
+    };
+    assert_eq!(outputs.mode, Mode::Safe);
+    assert!(outputs.faults.contains(FaultFlags::SAFE_MODE));
+    for u in &outputs.units {
+        assert_eq!(u.mg_power_w, 0.0);
+        assert_eq!(u.engine_power_w, 0.0);
+        assert!(!u.clutch_closed);
+    }
 }

@@ -28,6 +28,12 @@ pub fn firmware_elf() -> PathBuf {
     firmware_dir().join("target/thumbv7em-none-eabihf/release/pma-firmware")
 }
 
+/// The debug ELF with the `deliberate-panic` feature (panics on a step whose
+/// unit-0 gear is 3 or more), for the panic-handler test.
+pub fn debug_panic_elf() -> PathBuf {
+    firmware_dir().join("target/debug-panic/thumbv7em-none-eabihf/debug/pma-firmware")
+}
+
 /// The release ELF for the NUCLEO-F446RE.
 pub fn stm32_elf() -> PathBuf {
     firmware_dir().join("target/stm32f4/thumbv7em-none-eabihf/release/pma-firmware")
@@ -109,8 +115,14 @@ pub fn firmware_build() -> Result<(), String> {
         ]),
     )?;
     run(
-        "pma-firmware debug build (safe-state panic handler)",
-        firmware_cargo().args(["build", "--target-dir", "target/debug-build"]),
+        "pma-firmware debug build with a deliberate panic (safe-state panic handler, tests/tests/pil_link.rs)",
+        firmware_cargo().args([
+            "build",
+            "--features",
+            "deliberate-panic",
+            "--target-dir",
+            "target/debug-panic",
+        ]),
     )?;
     panic_proof_self_check()
 }

@@ -10,7 +10,7 @@
 //!   QEMU or ELF fails instead of skipping) and the short journey, which must
 //!   have zero mismatches and zero link errors.
 
-use crate::firmware::{build_mps2, firmware_elf};
+use crate::firmware::{build_mps2, debug_panic_elf, firmware_cargo, firmware_elf};
 use crate::util::{cargo, root, run};
 use std::path::{Path, PathBuf};
 
@@ -107,11 +107,22 @@ pub fn json_number(text: &str, key: &str) -> Option<f64> {
 pub fn pil_short() -> Result<(), String> {
     build_mps2()?;
     run(
-        "PiL link tests in QEMU (corrupt frames, timeout, calibration)",
+        "pma-firmware debug build with a deliberate panic (for the panic-handler test)",
+        firmware_cargo().args([
+            "build",
+            "--features",
+            "deliberate-panic",
+            "--target-dir",
+            "target/debug-panic",
+        ]),
+    )?;
+    run(
+        "PiL link tests in QEMU (corrupt frames, timeout, calibration, debug panic)",
         cargo()
             .args(["test", "-p", "pma-tests", "--test", "pil_link"])
             .env(REQUIRE_QEMU_ENV, "1")
-            .env("PMA_FIRMWARE_ELF", firmware_elf()),
+            .env("PMA_FIRMWARE_ELF", firmware_elf())
+            .env("PMA_FIRMWARE_PANIC_ELF", debug_panic_elf()),
     )?;
     let json = root().join("target/pil-short.json");
     let text = host_sim_pil(&short_track().display().to_string(), &[], &json)?;
