@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of this protocol, reported in [`TargetMsg::Hello`]. Bump it on any
 /// change of the message types.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Largest frame on the wire, bytes, including the `0x00` delimiter. The
 /// largest messages ([`HostMsg::Configure`], [`HostMsg::Step`]) encode to fewer bytes (tested).
@@ -217,6 +217,8 @@ pub enum TargetMsg {
     Hello {
         /// [`PROTOCOL_VERSION`] of the firmware.
         version: u16,
+        /// [`schema_fingerprint`] of the firmware's `pma-core`.
+        schema: u32,
         /// Number of candidate splits `K` the firmware's core was built with.
         candidates: u16,
         /// What [`TargetMsg::Outputs::step_count`] counts.
@@ -360,6 +362,30 @@ const fn crc32_table() -> [u32; 256] {
 }
 
 static CRC32_TABLE: [u32; 256] = crc32_table();
+
+/// Fingerprint of the types on the wire, reported in [`TargetMsg::Hello`]:
+/// CRC-32 of the postcard encodings of [`Params::vt642`], `Inputs::default()`
+/// and `Outputs::default()`. Independent of the target's pointer width; any
+/// field added, removed or retyped (or a default parameter changed) changes
+/// it, so a firmware built from another `pma-core` is recognised at
+/// connection time instead of failing to decode later.
+pub fn schema_fingerprint() -> u32 {
+    let mut buf = [0u8; MAX_FRAME_LEN];
+    let mut c = 0xFFFF_FFFFu32;
+    let mut add = |bytes: Result<&mut [u8], postcard::Error>| {
+        let b: &[u8] = match bytes {
+            Ok(b) => b,
+            Err(_) => &[0xFF],
+        };
+        for &x in b.iter() {
+            c = CRC32_TABLE[usize::from((c as u8) ^ x)] ^ (c >> 8);
+        }
+    };
+    add(postcard::to_slice(&Params::vt642(), &mut buf));
+    add(postcard::to_slice(&Inputs::default(), &mut buf));
+    add(postcard::to_slice(&Outputs::default(), &mut buf));
+    !c
+}
 
 /// CRC-32/ISO-HDLC of `bytes` (reflected polynomial `0xEDB8_8320`, init and
 /// final xor `0xFFFF_FFFF`).
@@ -590,6 +616,13 @@ mod tests {
             b.fault = true;
         }
         inputs
+    }
+
+    #[test]
+    fn schema_fingerprint_is_stable_and_sensitive() {
+        assert_eq!(schema_fingerprint(), schema_fingerprint());
+        assert_ne!(schema_fingerprint(), 0);
+        assert_ne!(schema_fingerprint(), crc32(b""));
     }
 
     #[test]

@@ -242,6 +242,7 @@ impl<B: Board> Link<B> {
     pub fn run(&mut self) -> ! {
         self.send(&TargetMsg::Hello {
             version: PROTOCOL_VERSION,
+            schema: pma_core::wire::schema_fingerprint(),
             candidates: K as u16,
             counter: B::COUNTER,
             link_timeout_ms: LINK_TIMEOUT_MS,

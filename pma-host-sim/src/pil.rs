@@ -253,12 +253,20 @@ impl Target {
         match t.recv()? {
             TargetMsg::Hello {
                 version,
+                schema,
                 candidates,
                 counter,
                 link_timeout_ms,
             } => {
                 if version != PROTOCOL_VERSION {
-                    bail!("firmware speaks protocol {version}, the host {PROTOCOL_VERSION}: rebuild the firmware");
+                    bail!("firmware speaks protocol {version}, the host {PROTOCOL_VERSION}: rebuild the firmware (cargo xtask firmware)");
+                }
+                if schema != pma_core::wire::schema_fingerprint() {
+                    bail!(
+                        "firmware {} was built from another pma-core (wire schema {schema:#x}, host {:#x}): rebuild it (cargo xtask firmware)",
+                        elf.display(),
+                        pma_core::wire::schema_fingerprint()
+                    );
                 }
                 t.hello = Hello {
                     candidates,
