@@ -370,7 +370,12 @@ static CRC32_TABLE: [u32; 256] = crc32_table();
 /// it, so a firmware built from another `pma-core` is recognised at
 /// connection time instead of failing to decode later.
 pub fn schema_fingerprint() -> u32 {
-    let mut buf = [0u8; MAX_FRAME_LEN];
+    schema_fingerprint_in(&mut [0u8; MAX_FRAME_LEN])
+}
+
+/// [`schema_fingerprint`] with caller-provided scratch space (the firmware
+/// passes its transmit buffer, keeping 1 KiB off its stack).
+pub fn schema_fingerprint_in(buf: &mut [u8; MAX_FRAME_LEN]) -> u32 {
     let mut c = 0xFFFF_FFFFu32;
     let mut add = |bytes: Result<&mut [u8], postcard::Error>| {
         let b: &[u8] = match bytes {
@@ -381,9 +386,9 @@ pub fn schema_fingerprint() -> u32 {
             c = CRC32_TABLE[usize::from((c as u8) ^ x)] ^ (c >> 8);
         }
     };
-    add(postcard::to_slice(&Params::vt642(), &mut buf));
-    add(postcard::to_slice(&Inputs::default(), &mut buf));
-    add(postcard::to_slice(&Outputs::default(), &mut buf));
+    add(postcard::to_slice(&Params::vt642(), buf));
+    add(postcard::to_slice(&Inputs::default(), buf));
+    add(postcard::to_slice(&Outputs::default(), buf));
     !c
 }
 

@@ -240,9 +240,10 @@ impl<B: Board> Link<B> {
 
     /// Sends the hello frame, then serves the link forever.
     pub fn run(&mut self) -> ! {
+        let schema = pma_core::wire::schema_fingerprint_in(&mut self.tx);
         self.send(&TargetMsg::Hello {
             version: PROTOCOL_VERSION,
-            schema: pma_core::wire::schema_fingerprint(),
+            schema,
             candidates: K as u16,
             counter: B::COUNTER,
             link_timeout_ms: LINK_TIMEOUT_MS,
