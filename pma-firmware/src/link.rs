@@ -238,8 +238,10 @@ impl<B: Board> Link<B> {
         }
     }
 
-    /// Sends the hello frame, then serves the link forever.
-    pub fn run(&mut self) -> ! {
+    /// Sends the hello frame. Out of line: its temporaries (the schema
+    /// fingerprint's serialisers) must not enlarge the frame of [`Link::run`].
+    #[inline(never)]
+    fn send_hello(&mut self) {
         let schema = pma_core::wire::schema_fingerprint_in(&mut self.tx);
         self.send(&TargetMsg::Hello {
             version: PROTOCOL_VERSION,
@@ -253,6 +255,11 @@ impl<B: Board> Link<B> {
             K,
             LINK_TIMEOUT_MS
         );
+    }
+
+    /// Sends the hello frame, then serves the link forever.
+    pub fn run(&mut self) -> ! {
+        self.send_hello();
         let mut buf = [0u8; 64];
         loop {
             self.tick();
