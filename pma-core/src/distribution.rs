@@ -6,13 +6,25 @@
 //! * [`Topology::Synchronous`], [`Topology::SharedBattery`],
 //!   [`Topology::OneEngineRemoved`]: equal shares among the engines that
 //!   take part and among the MGs that take part (the case study: identical
-//!   demands in both units). The limits were aggregated as `count × the
-//!   smallest unit limit`, so every share is inside its unit's limit.
+//!   demands in both units). The engine and MG limits were aggregated as
+//!   `count × the smallest unit limit`, so every share is inside its unit's
+//!   engine and MG limit (gearbox limits: below).
 //! * [`Topology::Individual`] (the outlook): only as many engines run
 //!   coupled as the power needs ([`crate::split::SystemModel::engines_needed`]),
 //!   those with the largest available power; they share the coupled power in
 //!   proportion to their available power. The others idle declutched
 //!   carrying their own PTO. The MGs share equally.
+//!
+//! * **Per-unit gearbox limits.** When the units do not carry the same
+//!   machines (an engine removed or failed, an MG failed), equal shares can
+//!   overload one unit's gearbox although the total is inside the summed
+//!   limit. The aggregated limit is therefore the sum of per-unit
+//!   capacities (each unit's gearbox limit, at most what its machines that
+//!   take part deliver), and the shares are then rebalanced with the totals
+//!   unchanged ([`fill`]): on a common DC link (shared battery, individual
+//!   operation) the MG shares first, then the coupled engines' shares.
+//!   With a battery per unit the MG shares stay equal (each MG loads its
+//!   own battery), so only the engine shares move.
 //!
 //! A unit whose engine is absent or failed gets engine power 0, engine off,
 //! clutch open; a unit whose MG (or its battery) is not available gets MG
@@ -33,6 +45,129 @@ pub struct UnitShare {
     pub pto_w: f32,
     /// The MG takes part (healthy, with a healthy battery, not in Safe mode).
     pub mg: bool,
+    /// The unit's gearbox input limit when driving, W, `>= 0`.
+    pub gearbox_max_w: f32,
+    /// The unit's gearbox input limit when braking, W, `<= 0`.
+    pub gearbox_min_w: f32,
+    /// The unit's MG motor limit, W, `>= 0`.
+    pub mg_motor_max_w: f32,
+    /// The unit's MG generator limit magnitude, W, `>= 0`.
+    pub mg_generator_max_w: f32,
+}
+
+/// Slack on a unit's gearbox limit before the shares are redistributed, W
+/// (float rounding of equal shares of a total saturated at the summed limit).
+const GEARBOX_SLACK_W: f32 = 1.0;
+
+/// Power unit `i` puts through its gearbox input, W: the engine's brake
+/// power minus its PTO through a closed clutch, plus the MG's.
+fn unit_traction_w(o: &UnitOutputs, u: &UnitShare) -> f32 {
+    let e = if o.clutch_closed {
+        o.engine_power_w - u.pto_w
+    } else {
+        0.0
+    };
+    e + o.mg_power_w
+}
+
+fn gearbox_overloaded(
+    out: &[UnitOutputs; MAX_UNITS],
+    units: &[UnitShare; MAX_UNITS],
+    n: usize,
+) -> bool {
+    let mut i = 0;
+    while i < n {
+        let t = unit_traction_w(&out[i], &units[i]);
+        if t > units[i].gearbox_max_w + GEARBOX_SLACK_W
+            || t < units[i].gearbox_min_w - GEARBOX_SLACK_W
+        {
+            return true;
+        }
+        i += 1;
+    }
+    false
+}
+
+/// Water-filling: shares `x_i = clamp(nom_i + t, lo_i, hi_i)` of the units
+/// in `active`, with the offset `t` chosen so that `Σ x_i = total`. The
+/// shares stay as close to the nominal ones as the intervals allow (equal
+/// offsets). `None` when an interval is empty or `total` is outside
+/// `[Σ lo_i, Σ hi_i]`.
+pub fn fill(
+    total: f32,
+    nom: &[f32; MAX_UNITS],
+    lo: &[f32; MAX_UNITS],
+    hi: &[f32; MAX_UNITS],
+    active: &[bool; MAX_UNITS],
+) -> Option<[f32; MAX_UNITS]> {
+    let mut bp = [0.0f32; 2 * MAX_UNITS];
+    let mut nb = 0usize;
+    let mut i = 0;
+    while i < MAX_UNITS {
+        if active[i] {
+            if lo[i] > hi[i] || !lo[i].is_finite() || !hi[i].is_finite() {
+                return None;
+            }
+            bp[nb] = lo[i] - nom[i];
+            bp[nb + 1] = hi[i] - nom[i];
+            nb += 2;
+        }
+        i += 1;
+    }
+    if nb == 0 {
+        return None;
+    }
+    // insertion sort of at most 2·MAX_UNITS breakpoints
+    let mut a = 1;
+    while a < nb {
+        let mut b = a;
+        while b > 0 && bp[b - 1] > bp[b] {
+            bp.swap(b - 1, b);
+            b -= 1;
+        }
+        a += 1;
+    }
+    let f = |t: f32| {
+        let mut sum = 0.0f32;
+        let mut i = 0;
+        while i < MAX_UNITS {
+            if active[i] {
+                sum += (nom[i] + t).clamp(lo[i], hi[i]);
+            }
+            i += 1;
+        }
+        sum
+    };
+    let slack = 1e-6 * (total.abs() + 1.0);
+    if total < f(bp[0]) - slack || total > f(bp[nb - 1]) + slack {
+        return None;
+    }
+    let mut t = bp[nb - 1];
+    let mut k = 1;
+    while k < nb {
+        let (f0, f1) = (f(bp[k - 1]), f(bp[k]));
+        if total <= f1 {
+            t = if f1 > f0 {
+                bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
+            } else {
+                bp[k]
+            };
+            break;
+        }
+        k += 1;
+    }
+    if total <= f(bp[0]) {
+        t = bp[0];
+    }
+    let mut x = [0.0f32; MAX_UNITS];
+    i = 0;
+    while i < MAX_UNITS {
+        if active[i] {
+            x[i] = (nom[i] + t).clamp(lo[i], hi[i]);
+        }
+        i += 1;
+    }
+    Some(x)
 }
 
 /// Splits the total `c` over the first `n` units. `coupled` is the number
@@ -131,7 +266,87 @@ pub fn distribute(
         }
         i += 1;
     }
+    if gearbox_overloaded(&out, units, n) {
+        rebalance(&mut out, c, units, n, topology, &is_coupled, coupled_n);
+    }
     out
+}
+
+/// The nominal shares overload a unit's gearbox (the units do not all carry
+/// the same machines: an engine removed or failed, an MG failed): move
+/// power between the units, the totals unchanged. On a common DC link
+/// (shared battery, individual operation) the MG shares are free and are
+/// refilled first within each unit's MG and gearbox limits; then the
+/// coupled engines' shares within each unit's engine and gearbox limits.
+/// The aggregated gearbox limit ([`crate::Pma`]: per unit its gearbox limit,
+/// at most what the unit's machines deliver) makes a solution exist.
+fn rebalance(
+    out: &mut [UnitOutputs; MAX_UNITS],
+    c: &Candidate,
+    units: &[UnitShare; MAX_UNITS],
+    n: usize,
+    topology: Topology,
+    is_coupled: &[bool; MAX_UNITS],
+    coupled_n: usize,
+) {
+    let mut nom = [0.0f32; MAX_UNITS];
+    let mut lo = [0.0f32; MAX_UNITS];
+    let mut hi = [0.0f32; MAX_UNITS];
+    let mut active = [false; MAX_UNITS];
+    let common_dc = topology.shared_battery() || topology == Topology::Individual;
+    if common_dc {
+        let mut i = 0;
+        while i < n {
+            let u = &units[i];
+            if u.mg && out[i].mg_power_w.is_finite() {
+                let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
+                nom[i] = out[i].mg_power_w;
+                lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
+                hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
+                active[i] = true;
+            }
+            i += 1;
+        }
+        if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
+            let mut i = 0;
+            while i < n {
+                if active[i] {
+                    out[i].mg_power_w = x[i];
+                }
+                i += 1;
+            }
+        }
+        if !gearbox_overloaded(out, units, n) {
+            return;
+        }
+    }
+    if coupled_n > 1 {
+        let mut total = 0.0f32;
+        let mut i = 0;
+        while i < n {
+            let u = &units[i];
+            active[i] = is_coupled[i];
+            if active[i] {
+                nom[i] = out[i].engine_power_w;
+                total += nom[i];
+                lo[i] = f32::max(u.pto_w, u.gearbox_min_w - out[i].mg_power_w + u.pto_w);
+                hi[i] = f32::min(
+                    u.engine_max_w,
+                    u.gearbox_max_w - out[i].mg_power_w + u.pto_w,
+                );
+            }
+            i += 1;
+        }
+        if let Some(x) = fill(total, &nom, &lo, &hi, &active) {
+            let mut i = 0;
+            while i < n {
+                if active[i] {
+                    out[i].engine_power_w = x[i];
+                }
+                i += 1;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -144,8 +359,96 @@ mod tests {
             engine_max_w: 390e3,
             pto_w: 10e3,
             mg: true,
+            gearbox_max_w: 1e6,
+            gearbox_min_w: -1e6,
+            mg_motor_max_w: 300e3,
+            mg_generator_max_w: 300e3,
         };
         [u, u, UnitShare::default(), UnitShare::default()]
+    }
+
+    #[test]
+    fn fill_keeps_the_total_and_the_intervals() {
+        let act = [true, true, false, false];
+        // nominal 180/180, unit 0 may take at most 60: unit 1 takes 300
+        let x = fill(
+            360e3,
+            &[180e3, 180e3, 0.0, 0.0],
+            &[-200e3, -200e3, 0.0, 0.0],
+            &[60e3, 300e3, 0.0, 0.0],
+            &act,
+        )
+        .unwrap();
+        assert_eq!((x[0], x[1]), (60e3, 300e3));
+        // inside the intervals: unchanged
+        let x = fill(
+            100e3,
+            &[50e3, 50e3, 0.0, 0.0],
+            &[-200e3, -200e3, 0.0, 0.0],
+            &[60e3, 300e3, 0.0, 0.0],
+            &act,
+        )
+        .unwrap();
+        assert_eq!((x[0], x[1]), (50e3, 50e3));
+        // equal offsets from unequal nominal shares: 100/300 → 150/350 within 400
+        let x = fill(
+            500e3,
+            &[100e3, 300e3, 0.0, 0.0],
+            &[0.0, 0.0, 0.0, 0.0],
+            &[400e3, 400e3, 0.0, 0.0],
+            &act,
+        )
+        .unwrap();
+        assert_eq!((x[0], x[1]), (150e3, 350e3));
+        // infeasible total, empty interval
+        let lo = [0.0, 0.0, 0.0, 0.0];
+        let hi = [60e3, 300e3, 0.0, 0.0];
+        assert!(fill(400e3, &[0.0; MAX_UNITS], &lo, &hi, &act).is_none());
+        assert!(fill(10e3, &[0.0; MAX_UNITS], &hi, &lo, &act).is_none());
+    }
+
+    #[test]
+    fn one_engine_removed_moves_mg_power_to_the_unit_without_engine() {
+        let mut u = units();
+        for s in u.iter_mut().take(2) {
+            s.gearbox_max_w = 400e3;
+            s.gearbox_min_w = -400e3;
+            s.mg_motor_max_w = 300e3;
+            s.mg_generator_max_w = 300e3;
+        }
+        u[1].engine = false;
+        // engine 350 (340 to the shaft), MGs 300: equal shares would put
+        // 340 + 150 = 490 kW through unit 0's 400 kW gearbox
+        let c = Candidate {
+            p_ice_w: 350e3,
+            p_mg_w: 300e3,
+            pto_w: 10e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let o = distribute(&c, 1, &u, 2, Topology::OneEngineRemoved, 2);
+        assert_eq!(o[0].engine_power_w, 350e3);
+        assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (60e3, 240e3));
+        // battery per unit with unit 1's MG failed: MG shares stay, the
+        // engine shares move (unit 0: 200 MG + e0 − 10 ≤ 400)
+        let mut u2 = units();
+        for s in u2.iter_mut().take(2) {
+            s.gearbox_max_w = 400e3;
+            s.gearbox_min_w = -400e3;
+            s.mg_motor_max_w = 300e3;
+            s.mg_generator_max_w = 300e3;
+        }
+        u2[1].mg = false;
+        let c = Candidate {
+            p_ice_w: 500e3,
+            p_mg_w: 200e3,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let o = distribute(&c, 2, &u2, 2, Topology::Synchronous, 2);
+        assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (200e3, 0.0));
+        assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (210e3, 290e3));
     }
 
     #[test]

@@ -277,8 +277,10 @@ fn aggregate(
             shares[i].mg = true;
         }
         speed_all += u.mg_speed_radps;
-        gb_max += u.gearbox_max_power_w;
-        gb_min += u.gearbox_min_power_w;
+        shares[i].gearbox_max_w = u.gearbox_max_power_w;
+        shares[i].gearbox_min_w = u.gearbox_min_power_w;
+        shares[i].mg_motor_max_w = u.mg_max_motor_power_w;
+        shares[i].mg_generator_max_w = u.mg_max_generator_power_w;
         i += 1;
     }
     let mgs_f = m as f32;
@@ -377,6 +379,32 @@ fn aggregate(
         let mut k = 0;
         while k < MAX_UNITS {
             shares[k].mg = false;
+            k += 1;
+        }
+    }
+    // What each unit's gearbox can be asked to carry: its own limit, and no
+    // more than the machines of the unit that take part can put through it
+    // (a unit without engine carries only its MG's power, a unit without MG
+    // only its engine's traction). Summing the bare gearbox limits let the
+    // other machines' shares overload one gearbox (one engine removed).
+    {
+        let mut k = 0;
+        while k < n {
+            let sh = &shares[k];
+            let (cap_max, cap_min) = match (sh.engine, sh.mg) {
+                (true, true) => (sh.gearbox_max_w, sh.gearbox_min_w),
+                (false, true) => (
+                    fmin(sh.gearbox_max_w, sh.mg_motor_max_w),
+                    fmax(sh.gearbox_min_w, -sh.mg_generator_max_w),
+                ),
+                (true, false) => (
+                    fmin(sh.gearbox_max_w, fmax(sh.engine_max_w - sh.pto_w, 0.0)),
+                    sh.gearbox_min_w,
+                ),
+                (false, false) => (0.0, 0.0),
+            };
+            gb_max += cap_max;
+            gb_min += cap_min;
             k += 1;
         }
     }

@@ -381,3 +381,75 @@ fn gear_not_following_is_flagged_and_bad_values_are_contained() {
         .iter()
         .all(|u| u.mg_power_w.is_finite() && u.engine_power_w.is_finite()));
 }
+
+/// What unit `i` puts through its gearbox input, W.
+fn unit_shaft_w(o: &Outputs, x: &Inputs, i: usize) -> f32 {
+    let u = &o.units[i];
+    let e = if u.clutch_closed {
+        u.engine_power_w - x.units[i].pto_power_w
+    } else {
+        0.0
+    };
+    e + u.mg_power_w
+}
+
+/// Every per-unit demand inside that unit's own engine, MG and gearbox
+/// limits, for units that do not carry the same machines (one engine
+/// removed; an MG failed) and gearbox limits below engine + MG: the summed
+/// gearbox limit let one unit be asked for its MG share plus the engine.
+#[test]
+fn per_unit_gearbox_limits_with_unequal_units() {
+    let cases: [(Topology, Option<usize>); 5] = [
+        (Topology::OneEngineRemoved, None),
+        (Topology::SharedBattery, Some(1)),
+        (Topology::Synchronous, Some(1)),
+        (Topology::Individual, Some(0)),
+        (Topology::Synchronous, None),
+    ];
+    for (topo, mg_fault) in cases {
+        for request in [300e3f32, 500e3, 650e3, 700e3, 760e3, 2e6] {
+            for soc in [0.45f32, 0.6, 0.75] {
+                let mut p = Params::vt642();
+                p.topology = topo;
+                let mut pma: Pma = Pma::new(p.validate().unwrap());
+                let mut x = nominal(10.0, request, soc);
+                for u in x.units.iter_mut().take(2) {
+                    u.gearbox_max_power_w = 400e3;
+                    u.gearbox_min_power_w = -400e3;
+                }
+                if topo.shared_battery() {
+                    // the shared battery: twice the pack
+                    x.batteries[0].max_discharge_current_a = 600.0;
+                    x.batteries[0].max_charge_current_a = 600.0;
+                }
+                if let Some(f) = mg_fault {
+                    x.units[f].mg_fault = true;
+                }
+                let o = run(&mut pma, &x, 20);
+                let what = format!("{topo:?} MG fault {mg_fault:?} {request} W SOC {soc}: {o:?}");
+                let mut delivered = 0.0;
+                for i in 0..2 {
+                    let s = unit_shaft_w(&o, &x, i);
+                    delivered += s;
+                    assert!(
+                        (-400e3 - 2.0..=400e3 + 2.0).contains(&s),
+                        "unit {i} {s} W, {what}"
+                    );
+                    let u = &o.units[i];
+                    assert!(u.engine_power_w <= 350e3 + 1.0, "{what}");
+                    assert!(u.mg_power_w.abs() <= 300e3 + 1.0, "{what}");
+                }
+                if topo == Topology::OneEngineRemoved {
+                    assert_eq!(o.units[1].engine_power_w, 0.0, "{what}");
+                }
+                if !o.faults.contains(FaultFlags::DEMAND_INFEASIBLE) {
+                    assert!((delivered - request).abs() < 2.0, "{delivered} W, {what}");
+                }
+                // one engine removed: 650 kW < 400 kW (unit 0) + 300 kW (unit 1's MG)
+                if topo == Topology::OneEngineRemoved && request <= 650e3 && soc >= 0.6 {
+                    assert!((delivered - request).abs() < 2.0, "{delivered} W, {what}");
+                }
+            }
+        }
+    }
+}

@@ -118,7 +118,6 @@ fn strategies_and_topologies_run_in_the_same_loop() {
 /// the engine its MG share plus the engine's power, beyond that unit's own
 /// gearbox limit (≈ 17,600 steps on the one-way journey, while accelerating).
 #[test]
-#[ignore = "pma-core: per-unit gearbox limit in the one-engine topology"]
 fn one_engine_topology_respects_every_limit() {
     let sc = scenario("vt642-one-engine");
     let mut st = match strategies::build(&StrategySpec::Pma(StartStop::Off), &sc, None) {
