@@ -113,22 +113,29 @@ impl VehicleConfig {
 
     /// Checks every field: finite, positive where physical, efficiency in (0, 1].
     pub fn check(&self) -> Result<(), (String, String)> {
+        // Physical ranges (issue 7: a positive but absurd value such as a
+        // 1e-320 m wheel radius passed "> 0" and made the plant produce NaN).
         let pos = [
-            ("mass_kg", self.mass_kg),
-            ("frontal_area_m2", self.frontal_area_m2),
-            ("air_density_kgpm3", self.air_density_kgpm3),
-            ("wheel_radius_m", self.wheel_radius_m),
-            ("differential_ratio", self.differential_ratio),
-            ("max_tractive_force_n", self.max_tractive_force_n),
+            ("mass_kg", self.mass_kg, 1e3, 1e7),
+            ("frontal_area_m2", self.frontal_area_m2, 0.1, 100.0),
+            ("air_density_kgpm3", self.air_density_kgpm3, 0.1, 2.0),
+            ("wheel_radius_m", self.wheel_radius_m, 0.1, 2.0),
+            ("differential_ratio", self.differential_ratio, 0.1, 20.0),
+            ("max_tractive_force_n", self.max_tractive_force_n, 1.0, 1e7),
             (
                 "max_friction_brake_force_n",
                 self.max_friction_brake_force_n,
+                1.0,
+                1e7,
             ),
-            ("max_speed_mps", self.max_speed_mps),
+            ("max_speed_mps", self.max_speed_mps, 1.0, 200.0),
         ];
-        for (k, v) in pos {
-            if !v.is_finite() || v <= 0.0 {
-                return Err((k.into(), format!("must be finite and > 0 (got {v})")));
+        for (k, v, lo, hi) in pos {
+            if !v.is_finite() || v < lo || v > hi {
+                return Err((
+                    k.into(),
+                    format!("must be finite and within {lo}..={hi} (got {v})"),
+                ));
             }
         }
         let nonneg = [
