@@ -177,7 +177,7 @@ fn fault_free_reference_raises_no_fault_flag() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): with unit 1's engine failed the distribution gives unit 0 the engine power plus an equal MG share beyond unit 0's gearbox limit (constraint_violations ~36k steps, up to 169 kW over gearbox_max_power_w)"]
+#[ignore = "pma-core gap (issue 7, measured after c64d65a): with unit 1's engine failed, ~36.5k steps command a unit beyond its gearbox limit, mostly while starting (v < 1 m/s, first gear, converter limit rising): both units get equal MG shares computed against last step's limits (worst ~8 kW on unit 0 at 0.7 m/s)"]
 fn engine_failure() {
     check("engine-fail:unit=1,at=600s", Some(&["ENGINE_FAULT"]), false);
 }
@@ -239,7 +239,7 @@ fn aux_load_step() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): with the units in different gears the equal split breaks a unit's gearbox limits (~10k steps, up to 35 kW)"]
+#[ignore = "pma-core gap (issue 7, measured after c64d65a): with the units in different gears the equal split breaks a unit's gearbox limits (~7.6k steps: recuperation up to 35 kW below gearbox_min_power_w of the unit in the other gear, and MG demand on a unit reporting gearbox_max_power_w = 0 at standstill)"]
 fn gear_signal_loss() {
     check(
         "gear-signal-loss:unit=0,at=600s",
