@@ -48,7 +48,6 @@ impl DpProblem for Tiny {
 /// Minimum over all `controls^stages` sequences from grid index `i0`,
 /// leaving the grid = infeasible.
 fn brute_force(p: &Tiny, i0: usize) -> f64 {
-    let n = p.cost.len();
     let nu: Vec<usize> = p.cost.iter().map(|s| s.len()).collect();
     let total: usize = nu.iter().product();
     let mut best = f64::INFINITY;
@@ -56,9 +55,9 @@ fn brute_force(p: &Tiny, i0: usize) -> f64 {
         let mut i = i0 as i64;
         let mut cost = 0.0;
         let mut ok = true;
-        for k in 0..n {
-            let u = code % nu[k];
-            code /= nu[k];
+        for (k, &nk) in nu.iter().enumerate() {
+            let u = code % nk;
+            code /= nk;
             match p.cost[k][u][i as usize] {
                 Some(c) => cost += c,
                 None => {
