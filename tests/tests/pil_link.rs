@@ -44,7 +44,10 @@ fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
     };
     if let Some(why) = missing {
         assert!(!required, "{test}: PMA_REQUIRE_QEMU=1 but {why}");
-        eprintln!("SKIPPED: {test}: {why}");
+        // Written to stderr directly, past the test harness's capture, so the
+        // skip is visible in a normal `cargo test` run.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {test}: {why}");
         return None;
     }
     let log = std::env::temp_dir().join(format!("pma-{test}-{}.defmt", std::process::id()));
