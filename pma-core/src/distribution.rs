@@ -21,8 +21,8 @@
 //!   limit. The aggregated limit is therefore the sum of per-unit
 //!   capacities (each unit's gearbox limit, at most what its machines that
 //!   take part deliver), and the shares are then rebalanced with the totals
-//!   unchanged ([`fill`]): on a common DC link (shared battery, individual
-//!   operation) the MG shares first, then the coupled engines' shares.
+//!   unchanged ([`fill`]): the coupled engines' shares first, then on a
+//!   common DC link (shared battery, individual operation) the MG shares.
 //!   With a battery per unit the MG shares stay equal (each MG loads its
 //!   own battery), so only the engine shares move.
 //!
@@ -266,7 +266,8 @@ pub fn distribute(
         }
         i += 1;
     }
-    if gearbox_overloaded(&out, units, n) {
+    // In neutral (halt) the gearboxes carry nothing: no gearbox limit applies.
+    if gear != 0 && gearbox_overloaded(&out, units, n) {
         rebalance(&mut out, c, units, n, topology, &is_coupled, coupled_n);
     }
     out
@@ -275,9 +276,10 @@ pub fn distribute(
 /// The nominal shares overload a unit's gearbox (the units do not all carry
 /// the same machines: an engine removed or failed, an MG failed): move
 /// power between the units, the totals unchanged. On a common DC link
-/// (shared battery, individual operation) the MG shares are free and are
-/// refilled first within each unit's MG and gearbox limits; then the
-/// coupled engines' shares within each unit's engine and gearbox limits.
+/// first the coupled engines' shares within each unit's engine (at least its
+/// PTO) and gearbox limits; then, on a common DC link (shared battery,
+/// individual operation), where the MG shares are free, the MG shares
+/// within each unit's MG and gearbox limits.
 /// The aggregated gearbox limit ([`crate::Pma`]: per unit its gearbox limit,
 /// at most what the unit's machines deliver) makes a solution exist.
 fn rebalance(
@@ -293,33 +295,6 @@ fn rebalance(
     let mut lo = [0.0f32; MAX_UNITS];
     let mut hi = [0.0f32; MAX_UNITS];
     let mut active = [false; MAX_UNITS];
-    let common_dc = topology.shared_battery() || topology == Topology::Individual;
-    if common_dc {
-        let mut i = 0;
-        while i < n {
-            let u = &units[i];
-            if u.mg && out[i].mg_power_w.is_finite() {
-                let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
-                nom[i] = out[i].mg_power_w;
-                lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
-                hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
-                active[i] = true;
-            }
-            i += 1;
-        }
-        if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
-            let mut i = 0;
-            while i < n {
-                if active[i] {
-                    out[i].mg_power_w = x[i];
-                }
-                i += 1;
-            }
-        }
-        if !gearbox_overloaded(out, units, n) {
-            return;
-        }
-    }
     if coupled_n > 1 {
         let mut total = 0.0f32;
         let mut i = 0;
@@ -342,6 +317,34 @@ fn rebalance(
             while i < n {
                 if active[i] {
                     out[i].engine_power_w = x[i];
+                }
+                i += 1;
+            }
+        }
+    }
+    if !gearbox_overloaded(out, units, n) {
+        return;
+    }
+    let common_dc = topology.shared_battery() || topology == Topology::Individual;
+    if common_dc {
+        active = [false; MAX_UNITS];
+        let mut i = 0;
+        while i < n {
+            let u = &units[i];
+            if u.mg && out[i].mg_power_w.is_finite() {
+                let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
+                nom[i] = out[i].mg_power_w;
+                lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
+                hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
+                active[i] = true;
+            }
+            i += 1;
+        }
+        if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
+            let mut i = 0;
+            while i < n {
+                if active[i] {
+                    out[i].mg_power_w = x[i];
                 }
                 i += 1;
             }

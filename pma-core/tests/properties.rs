@@ -199,6 +199,7 @@ fn lim(x: f32) -> f32 {
 fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
     prop_assert!(outputs_finite(o), "non-finite output {o:?}");
     let mut sum = 0.0f32;
+    let mut magnitude = 0.0f32;
     for i in 0..MAX_UNITS {
         let u = &o.units[i];
         if i >= p.units {
@@ -230,9 +231,15 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
         }
         prop_assert!(u.gear_request as usize <= pma_core::params::GEARS);
         sum += u.engine_power_w + u.mg_power_w;
+        magnitude += u.engine_power_w.abs() + u.mg_power_w.abs();
     }
-    // eq. 21: P_D = P_ICE + P_MG, always
-    prop_assert!((o.propelling_demand_w - sum).abs() <= 1e-3 * sum.abs().max(1.0));
+    // eq. 21: P_D = P_ICE + P_MG, always (to f32 rounding of the terms: at
+    // halt P_D = 0 is the sum of ±145 kW shares)
+    prop_assert!(
+        (o.propelling_demand_w - sum).abs() <= 1e-3 * sum.abs().max(1.0) + 1e-6 * magnitude,
+        "P_D {} vs {sum}",
+        o.propelling_demand_w
+    );
     prop_assert!(o.friction_brake_power_w >= 0.0);
     if o.mode == Mode::Safe {
         prop_assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
