@@ -451,17 +451,30 @@ pub fn recuperation(
     (c, max(p - req, 0.0) - friction_extra)
 }
 
+/// Torque reserve the engines' idle governor keeps at halt, as a fraction
+/// of the full-load power at the present speed, -. At halt (gear in
+/// neutral, clutch closed) nothing but the governor holds the engine speed:
+/// a demand at 100 % of the full-load power leaves it no torque to correct
+/// a speed dip, the speed sags, the full-load power reported at that speed
+/// falls with it and the next demand follows it down (in the closed loop the
+/// engines were lugged from 600 to ≈ 376 rpm while charging at halt, at a
+/// fuel rate of 1100 N·m at idle for 43 kW delivered: η_chrg ≈ 0.16 instead
+/// of the η_chrg^op ≈ 0.33 of eq. 19).
+pub const HALT_GOVERNOR_RESERVE: f32 = 0.1;
+
 /// Rule-based halt candidates (Table 3). `charge_w` is the battery charging
 /// power wanted at the terminal (0 for normal halt). Clutch closed, gear in
 /// neutral: the engine drives the MGs, which supply the auxiliaries (and
-/// charge). Engine limited to `P_ICE^max`, MGs and battery to their limits.
+/// charge). Engine limited to `(1 − HALT_GOVERNOR_RESERVE)·P_ICE^max` (but
+/// never below its PTO), MGs and battery to their limits.
 pub fn halt(lim: &Limits, charge_w: f32, electric: bool, mg: &MgGroup) -> Candidate {
     let mut p = 0.0;
     if electric && mg.count > 0.0 {
         let (lo_phys, hi_phys, _) = mg_range(lim, mg);
         p = mg.mechanical_power_w(-lim.aux_w - max(charge_w, 0.0));
-        // engine limit: P_ICE = P_PTO − P_MG ≤ P_ICE^max
-        p = max(p, lim.pto_w - max(lim.ice_max_w, lim.pto_w));
+        // engine limit: P_ICE = P_PTO − P_MG ≤ (1 − reserve)·P_ICE^max
+        let ice_max = max(lim.ice_max_w * (1.0 - HALT_GOVERNOR_RESERVE), lim.pto_w);
+        p = max(p, lim.pto_w - ice_max);
         p = min(max(p, lo_phys), hi_phys);
     }
     Candidate {
@@ -592,5 +605,24 @@ mod tests {
         assert!((h.p_d_w() - 20e3).abs() < 0.01);
         let h = halt(&l, 100e3, true, &mg);
         assert!((mg.electric_power_w(h.p_mg_w) + 130e3).abs() < 1.0);
+        // halt charging beyond 90 % of the engines' full-load power: capped
+        // there (governor reserve), the MGs generate the rest of it
+        let small = Limits {
+            ice_max_w: 100e3,
+            ..l
+        };
+        let h = halt(&small, 100e3, true, &mg);
+        assert!((h.p_ice_w - 90e3).abs() < 0.01, "{h:?}");
+        assert!((h.p_mg_w + 70e3).abs() < 0.01);
+        // never below the PTO
+        let tiny = Limits {
+            ice_max_w: 21e3,
+            ..l
+        };
+        let h = halt(&tiny, 0.0, true, &mg);
+        assert!(
+            (h.p_ice_w - 20e3).abs() < 0.01 && h.p_mg_w.abs() < 0.01,
+            "{h:?}"
+        );
     }
 }
