@@ -125,7 +125,12 @@ pub fn omega(c: &Candidate, e: &Evaluation, aux_w: f32, rho: f32) -> f32 {
         0.0
     };
     let num = c.p_d_w() + aux_w + stored;
-    let den = e.fuel_power_w + drawn / rho;
+    // (no division for the charging candidates: `fuel + 0/ρ` is `fuel`)
+    let den = if drawn > 0.0 {
+        e.fuel_power_w + drawn / rho
+    } else {
+        e.fuel_power_w
+    };
     if den > 1e-3 {
         num / den
     } else {
