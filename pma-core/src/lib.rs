@@ -57,6 +57,14 @@
 //! * **ϱ while discharging** is held by drawing the stored energy at its
 //!   average fuel cost ([`charge_factor`]); **dF_Rec** of eq. 33 uses the
 //!   prediction without the correction factor ([`soc_control`]).
+//! * **The halt charging point of eq. (19)** ("a predefined ICE operation
+//!   point") is `halt_charge_power_w` into the batteries with the engines at
+//!   idle, capped at `1 − HALT_GOVERNOR_RESERVE` (90 %) of their full-load
+//!   power at that speed so that the idle governor can hold the speed
+//!   ([`power_vector::HALT_GOVERNOR_RESERVE`]).
+//! * **Per-unit gearbox limits** (§4.3 distribution): the summed limit is the
+//!   sum of per-unit capacities, and the shares are rebalanced when the units
+//!   carry different machines ([`distribution`]).
 #![no_std]
 #![forbid(unsafe_code)]
 
