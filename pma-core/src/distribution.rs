@@ -88,6 +88,12 @@ fn gearbox_overloaded(
     false
 }
 
+/// `x` limited to `[lo, hi]` without `f32::clamp`'s panic on `lo > hi` or NaN
+/// bounds (the callers check both; this keeps the firmware free of a panic path).
+fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
+    f32::min(f32::max(x, lo), hi)
+}
+
 /// Water-filling: shares `x_i = clamp(nom_i + t, lo_i, hi_i)` of the units
 /// in `active`, with the offset `t` chosen so that `Σ x_i = total`. The
 /// shares stay as close to the nominal ones as the intervals allow (equal
@@ -132,7 +138,7 @@ pub fn fill(
         let mut i = 0;
         while i < MAX_UNITS {
             if active[i] {
-                sum += (nom[i] + t).clamp(lo[i], hi[i]);
+                sum += clamp_between(nom[i] + t, lo[i], hi[i]);
             }
             i += 1;
         }
@@ -163,7 +169,7 @@ pub fn fill(
     i = 0;
     while i < MAX_UNITS {
         if active[i] {
-            x[i] = (nom[i] + t).clamp(lo[i], hi[i]);
+            x[i] = clamp_between(nom[i] + t, lo[i], hi[i]);
         }
         i += 1;
     }

@@ -267,7 +267,7 @@ fn aggregate(
             flags.insert(FaultFlags::MG_DERATED);
         }
         let bi = if shared { 0 } else { i };
-        let elec = !u.mg_fault && bat_ok[bi] && !s.safe;
+        let elec = !u.mg_fault && bat_ok.get(bi).copied().unwrap_or(false) && !s.safe;
         if elec {
             m += 1;
             motor_min = fmin(motor_min, u.mg_max_motor_power_w);
