@@ -210,7 +210,7 @@ pub fn wcet_check() -> Result<(), String> {
 pub fn wcet_check_ci() -> Result<(), String> {
     wcet_check_with(SHORT_TRACK, CI_STEP_INSTRUCTIONS_CEILING)?;
     eprintln!(
-        "xtask ci: NOTE: the worst-case step is held to the regression ceiling of          {CI_STEP_INSTRUCTIONS_CEILING:.0} instructions; the DESIGN §9 budget is          {BUDGET_STEP_INSTRUCTIONS:.0} and is not met yet (`cargo xtask wcet` fails on it)"
+        "xtask ci: NOTE: the worst-case step is held to the regression ceiling of {CI_STEP_INSTRUCTIONS_CEILING:.0} instructions; the DESIGN §9 budget is {BUDGET_STEP_INSTRUCTIONS:.0} and is not met yet (`cargo xtask wcet` fails on it)"
     );
     Ok(())
 }
