@@ -21,15 +21,27 @@
 //!   limit. The aggregated limit is therefore the sum of per-unit
 //!   capacities (each unit's gearbox limit, at most what its machines that
 //!   take part deliver), and the shares are then rebalanced with the totals
-//!   unchanged ([`fill`]): the coupled engines' shares first, then on a
-//!   common DC link (shared battery, individual operation) the MG shares.
-//!   With a battery per unit the MG shares stay equal (each MG loads its
-//!   own battery), so only the engine shares move.
+//!   unchanged ([`fill`]): the coupled engines' shares first, then the MG
+//!   shares, each within its unit's MG limits and the gearbox limit left by
+//!   its engine share. With a battery per unit each MG also stays inside
+//!   what its own battery allows (current limits after its auxiliaries, and
+//!   the SOC window: [`UnitShare::pe_min_w`], [`UnitShare::pe_max_w`]),
+//!   mapped to mechanical power through the loss map at the unit's speed.
+//!   The units' limits differ when they do not run alike: one engine failed
+//!   (the unit without engine launches with its converter's impeller nearly
+//!   standing, so its 1st-gear limit is a fraction of the other's), or the
+//!   units in different gears (a lost gear signal). Equal MG shares there
+//!   put a unit beyond its own gearbox limit although the totals fit.
+//! * **Last guard** ([`enforce_gearbox_limits`]): if no rebalancing fits
+//!   (the totals of the optimisation cannot be split inside every unit's
+//!   limits), each unit's traction is cut into its gearbox limits, MG first,
+//!   and the cut is reported (the controller flags `DEMAND_INFEASIBLE`).
 //!
 //! A unit whose engine is absent or failed gets engine power 0, engine off,
 //! clutch open; a unit whose MG (or its battery) is not available gets MG
 //! power 0.
 
+use crate::efficiency::MgAtSpeed;
 use crate::params::Topology;
 use crate::power_vector::Candidate;
 use crate::signals::{UnitOutputs, MAX_UNITS};
@@ -53,6 +65,20 @@ pub struct UnitShare {
     pub mg_motor_max_w: f32,
     /// The unit's MG generator limit magnitude, W, `>= 0`.
     pub mg_generator_max_w: f32,
+    /// The MG's electric power is bounded by its own battery (a battery per
+    /// unit): [`UnitShare::pe_min_w`], [`UnitShare::pe_max_w`] apply.
+    pub battery_bounded: bool,
+    /// Smallest MG electric power its battery allows (charge current limit,
+    /// the battery's auxiliaries and the SOC window included), W.
+    pub pe_min_w: f32,
+    /// Largest MG electric power its battery allows (discharge current
+    /// limit after the auxiliaries, SOC window included), W.
+    pub pe_max_w: f32,
+    /// MG shaft speed, rad/s (for the battery bounds' loss map).
+    pub mg_speed_radps: f32,
+    /// The MG's share is fixed and not rebalanced (Safe mode: it holds its
+    /// battery's power at zero).
+    pub mg_fixed: bool,
 }
 
 /// Slack on a unit's gearbox limit before the shares are redistributed, W
@@ -274,26 +300,23 @@ pub fn distribute(
     }
     // In neutral (halt) the gearboxes carry nothing: no gearbox limit applies.
     if gear != 0 && gearbox_overloaded(&out, units, n) {
-        rebalance(&mut out, c, units, n, topology, &is_coupled, coupled_n);
+        rebalance(&mut out, c, units, n, &is_coupled, coupled_n);
     }
     out
 }
 
-/// The nominal shares overload a unit's gearbox (the units do not all carry
-/// the same machines: an engine removed or failed, an MG failed): move
-/// power between the units, the totals unchanged. On a common DC link
-/// first the coupled engines' shares within each unit's engine (at least its
-/// PTO) and gearbox limits; then, on a common DC link (shared battery,
-/// individual operation), where the MG shares are free, the MG shares
-/// within each unit's MG and gearbox limits.
-/// The aggregated gearbox limit ([`crate::Pma`]: per unit its gearbox limit,
-/// at most what the unit's machines deliver) makes a solution exist.
+/// The nominal shares overload a unit's gearbox (the units do not run
+/// alike: an engine removed or failed, an MG failed, different gears):
+/// move power between the units, the totals unchanged. First the coupled
+/// engines' shares within each unit's engine (at least its PTO) and gearbox
+/// limits; then the MG shares within each unit's MG limits, the gearbox
+/// limit its engine share leaves, and with a battery per unit what its own
+/// battery allows. If neither fits, [`enforce_gearbox_limits`] cuts.
 fn rebalance(
     out: &mut [UnitOutputs; MAX_UNITS],
     c: &Candidate,
     units: &[UnitShare; MAX_UNITS],
     n: usize,
-    topology: Topology,
     is_coupled: &[bool; MAX_UNITS],
     coupled_n: usize,
 ) {
@@ -331,31 +354,129 @@ fn rebalance(
     if !gearbox_overloaded(out, units, n) {
         return;
     }
-    let common_dc = topology.shared_battery() || topology == Topology::Individual;
-    if common_dc {
-        active = [false; MAX_UNITS];
+    active = [false; MAX_UNITS];
+    let mut i = 0;
+    while i < n {
+        let u = &units[i];
+        if u.mg && !u.mg_fixed && out[i].mg_power_w.is_finite() {
+            let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
+            nom[i] = out[i].mg_power_w;
+            let mut l = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
+            let mut h = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
+            if u.battery_bounded {
+                // each MG loads its own battery: stay inside what it allows
+                let at = MgAtSpeed::new(u.mg_speed_radps);
+                l = f32::max(l, at.mechanical_power_w(u.pe_min_w));
+                h = f32::min(h, at.mechanical_power_w(u.pe_max_w));
+            }
+            lo[i] = l;
+            hi[i] = h;
+            active[i] = true;
+        }
+        i += 1;
+    }
+    if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
         let mut i = 0;
         while i < n {
-            let u = &units[i];
-            if u.mg && out[i].mg_power_w.is_finite() {
-                let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
-                nom[i] = out[i].mg_power_w;
-                lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
-                hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
-                active[i] = true;
+            if active[i] {
+                out[i].mg_power_w = x[i];
             }
             i += 1;
         }
-        if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
-            let mut i = 0;
-            while i < n {
-                if active[i] {
-                    out[i].mg_power_w = x[i];
+    }
+}
+
+/// Per-unit limits one unit's command must keep (the limits the unit
+/// reported this step), for [`enforce_gearbox_limits`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitLimits {
+    /// Engine power limit with the clutch closed, W, `>= 0`.
+    pub engine_max_w: f32,
+    /// PTO the engine carries, W, `>= 0`.
+    pub pto_w: f32,
+    /// MG motor limit, W, `>= 0`.
+    pub mg_motor_max_w: f32,
+    /// MG generator limit magnitude, W, `>= 0`.
+    pub mg_generator_max_w: f32,
+    /// Gearbox input limit when driving, W, `>= 0`.
+    pub gearbox_max_w: f32,
+    /// Gearbox input limit when braking, W, `<= 0`.
+    pub gearbox_min_w: f32,
+    /// A gear is engaged or requested: the gearbox limits apply.
+    pub in_gear: bool,
+    /// The MG takes part and may be moved past zero (into generation to cut
+    /// driving power, into motoring to cut braking). Otherwise its demand
+    /// is only brought towards zero.
+    pub mg_free: bool,
+}
+
+/// Last guard: cuts each unit's gearbox input power (engine share through a
+/// closed clutch minus its PTO, plus MG) into `[gearbox_min_w,
+/// gearbox_max_w]`: the MG's share towards zero first, then the engine
+/// (within `[0, engine_max_w]`), then, where [`UnitLimits::mg_free`], the MG
+/// past zero within its limits. The engine and MG demands must
+/// already be inside their own limits. Returns `true` when a demand was
+/// changed by more than the float slack (the demand is then infeasible).
+pub fn enforce_gearbox_limits(
+    out: &mut [UnitOutputs; MAX_UNITS],
+    lim: &[UnitLimits; MAX_UNITS],
+    n: usize,
+) -> bool {
+    let mut cut = false;
+    let mut i = 0;
+    while i < n && i < MAX_UNITS {
+        let l = &lim[i];
+        let o = &mut out[i];
+        if l.in_gear {
+            let e = if o.clutch_closed {
+                o.engine_power_w - l.pto_w
+            } else {
+                0.0
+            };
+            let t = e + o.mg_power_w;
+            if t > l.gearbox_max_w {
+                let over = t - l.gearbox_max_w;
+                let mut d = over;
+                // the MG's motoring first, then the engine, then MG generation
+                if o.mg_power_w > 0.0 {
+                    let r = f32::min(o.mg_power_w, d);
+                    o.mg_power_w -= r;
+                    d -= r;
                 }
-                i += 1;
+                if o.clutch_closed && d > 0.0 {
+                    let r = f32::min(f32::max(o.engine_power_w, 0.0), d);
+                    o.engine_power_w -= r;
+                    d -= r;
+                }
+                if d > 0.0 && l.mg_free {
+                    let r = f32::min(f32::max(o.mg_power_w + l.mg_generator_max_w, 0.0), d);
+                    o.mg_power_w -= r;
+                }
+                cut |= over > GEARBOX_SLACK_W;
+            } else if t < l.gearbox_min_w {
+                let under = l.gearbox_min_w - t;
+                let mut d = under;
+                // the MG's braking first, then the engine, then MG motoring
+                if o.mg_power_w < 0.0 {
+                    let r = f32::min(-o.mg_power_w, d);
+                    o.mg_power_w += r;
+                    d -= r;
+                }
+                if o.clutch_closed && d > 0.0 {
+                    let r = f32::min(f32::max(l.engine_max_w - o.engine_power_w, 0.0), d);
+                    o.engine_power_w += r;
+                    d -= r;
+                }
+                if d > 0.0 && l.mg_free {
+                    let r = f32::min(f32::max(l.mg_motor_max_w - o.mg_power_w, 0.0), d);
+                    o.mg_power_w += r;
+                }
+                cut |= under > GEARBOX_SLACK_W;
             }
         }
+        i += 1;
     }
+    cut
 }
 
 #[cfg(test)]
@@ -372,6 +493,7 @@ mod tests {
             gearbox_min_w: -1e6,
             mg_motor_max_w: 300e3,
             mg_generator_max_w: 300e3,
+            ..UnitShare::default()
         };
         [u, u, UnitShare::default(), UnitShare::default()]
     }

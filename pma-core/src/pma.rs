@@ -22,7 +22,7 @@
 //! sanitised inputs, and a last guard replaces any non-finite output by 0.
 
 use crate::charge_factor::ChargeFactor;
-use crate::distribution::{distribute, UnitShare};
+use crate::distribution::{distribute, enforce_gearbox_limits, UnitLimits, UnitShare};
 use crate::drive_event::DriveEventClassifier;
 use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::faults::{Plausibility, Sanitizer};
@@ -205,6 +205,7 @@ fn aggregate(
     s: &mut State,
     x: &Inputs,
     bat_ok: &[bool; MAX_UNITS],
+    mg_bat: &[bool; MAX_UNITS],
     flags: &mut FaultFlags,
 ) -> Aggregate {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
@@ -267,7 +268,9 @@ fn aggregate(
             flags.insert(FaultFlags::MG_DERATED);
         }
         let bi = if shared { 0 } else { i };
-        let elec = !u.mg_fault && bat_ok.get(bi).copied().unwrap_or(false) && !s.safe;
+        // `mg_bat`: the batteries an MG may load (in Safe mode every battery
+        // still on the DC link, whose MGs then hold its power at zero)
+        let elec = !u.mg_fault && mg_bat.get(bi).copied().unwrap_or(false);
         if elec {
             m += 1;
             motor_min = fmin(motor_min, u.mg_max_motor_power_w);
@@ -281,6 +284,7 @@ fn aggregate(
         shares[i].gearbox_min_w = u.gearbox_min_power_w;
         shares[i].mg_motor_max_w = u.mg_max_motor_power_w;
         shares[i].mg_generator_max_w = u.mg_max_generator_power_w;
+        shares[i].mg_speed_radps = u.mg_speed_radps;
         i += 1;
     }
     let mgs_f = m as f32;
@@ -322,6 +326,12 @@ fn aggregate(
                     -model.terminal_power_at_current_w(-b.max_charge_current_a),
                     0.0,
                 );
+                if !shared {
+                    // a battery per unit: unit j's MG alone loads battery j
+                    shares[j].battery_bounded = true;
+                    shares[j].pe_max_w = dis - b.aux_power_w;
+                    shares[j].pe_min_w = -(chg + b.aux_power_w);
+                }
                 dis_min = fmin(dis_min, dis - b.aux_power_w);
                 chg_min = fmin(chg_min, chg + b.aux_power_w);
                 dis_sum += dis - b.aux_power_w;
@@ -392,14 +402,18 @@ fn aggregate(
         while k < n {
             let sh = &shares[k];
             let (cap_max, cap_min) = match (sh.engine, sh.mg) {
-                (true, true) => (sh.gearbox_max_w, sh.gearbox_min_w),
+                // braking goes through the MG alone (an engine cannot brake)
+                (true, true) => (
+                    sh.gearbox_max_w,
+                    fmax(sh.gearbox_min_w, -sh.mg_generator_max_w),
+                ),
                 (false, true) => (
                     fmin(sh.gearbox_max_w, sh.mg_motor_max_w),
                     fmax(sh.gearbox_min_w, -sh.mg_generator_max_w),
                 ),
                 (true, false) => (
                     fmin(sh.gearbox_max_w, fmax(sh.engine_max_w - sh.pto_w, 0.0)),
-                    sh.gearbox_min_w,
+                    0.0,
                 ),
                 (false, false) => (0.0, 0.0),
             };
@@ -483,11 +497,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
 
     // 2. battery health and Safe mode
     let mut bat_ok = [false; MAX_UNITS];
+    let mut bat_on_link = [false; MAX_UNITS];
     let mut safe_cause = false;
     j = 0;
     while j < nb && j < MAX_UNITS {
         let b = &x.batteries[j];
         let hw = b.connected && !b.fault;
+        bat_on_link[j] = hw;
         if !hw {
             flags.insert(FaultFlags::BATTERY_FAULT);
         }
@@ -523,7 +539,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let safe = s.safe;
 
     // 3. aggregate
-    let a = aggregate(p, s, &x, &bat_ok, &mut flags);
+    // Safe mode degrades per unit: a lost battery takes its MGs out; the
+    // MGs of every battery still on the DC link (even one whose signals are
+    // implausible) hold its terminal power at zero by generating its
+    // auxiliaries, so no battery is charged or drained on an estimate the
+    // controller cannot trust.
+    let mg_bat = if safe { bat_on_link } else { bat_ok };
+    let mut a = aggregate(p, s, &x, &bat_ok, &mg_bat, &mut flags);
     let lim = a.lim;
     let all_running = a.engines > 0 && a.engines_running == a.engines;
 
@@ -531,6 +553,24 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let p_req = x.traction_power_request_w;
     let v = x.vehicle_speed_mps;
     s.window.update(a.soc_lowest, a.soc_highest);
+    // The SOC window per battery for the distribution: with a battery per
+    // unit, unequal MG shares must not discharge (charge) any battery the
+    // window locks.
+    i = 0;
+    while i < n && i < MAX_UNITS {
+        let sh = &mut a.shares[i];
+        sh.mg_fixed = safe;
+        if sh.battery_bounded {
+            let aux_i = x.batteries[i].aux_power_w;
+            if !s.window.discharge_ok() {
+                sh.pe_max_w = fmin(sh.pe_max_w, -aux_i);
+            }
+            if !s.window.charge_ok() {
+                sh.pe_min_w = fmax(sh.pe_min_w, -aux_i);
+            }
+        }
+        i += 1;
+    }
     let event = s.events.update(p_req, v);
     let soc_out = s.soc_ctl.update(event, v, a.soc_mean);
     let ms = ModeState {
@@ -583,31 +623,65 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     if safe {
         mode = Mode::Safe;
         let on = a.engines > 0;
+        // The MGs on the batteries still connected generate those batteries'
+        // auxiliaries (the pure-ICE point of Table 3: battery power 0); they
+        // need a running engine (or braking) to do so.
+        let hold = if electric {
+            fmax(mg.mechanical_power_w(-lim.aux_w), -lim.mg_generator_max_w)
+        } else {
+            0.0
+        };
+        let hold_coupled = if a.engines_running > 0 { hold } else { 0.0 };
         cand = match event {
-            DriveEvent::Deceleration => Candidate {
-                p_ice_w: pto_running,
-                p_mg_w: 0.0,
-                pto_w: pto_running,
-                clutch_closed: false,
-                engine_on: on,
-            },
-            DriveEvent::Halt => Candidate {
-                p_ice_w: pto_running,
-                p_mg_w: 0.0,
-                pto_w: pto_running,
-                clutch_closed: true,
-                engine_on: on,
-            },
+            DriveEvent::Deceleration => {
+                // braking recuperates the auxiliaries, never harder than
+                // requested, and only while the shaft turns above the
+                // engine's idle speed (declutched in 1st gear the MG would
+                // otherwise brake the converter's impeller below it, and the
+                // engine could not carry even its PTO when it couples again)
+                let req = fmax(fmin(p_req, 0.0), fmin(lim.gearbox_min_w, 0.0));
+                let rec = if a.mg_speed_radps >= p.engine_idle_speed_radps {
+                    fmin(fmax(hold, req), 0.0)
+                } else {
+                    0.0
+                };
+                Candidate {
+                    p_ice_w: pto_running,
+                    p_mg_w: rec,
+                    pto_w: pto_running,
+                    clutch_closed: false,
+                    engine_on: on,
+                }
+            }
+            DriveEvent::Halt => {
+                // as a normal halt: the engine carries the PTO and, through
+                // the MGs, the auxiliaries (with its governor reserve)
+                let ice = fmax(
+                    lim.ice_max_w * (1.0 - power_vector::HALT_GOVERNOR_RESERVE),
+                    pto_running,
+                );
+                let p_mg = fmax(hold_coupled, pto_running - ice);
+                Candidate {
+                    p_ice_w: pto_running - p_mg,
+                    p_mg_w: p_mg,
+                    pto_w: pto_running,
+                    clutch_closed: true,
+                    engine_on: on,
+                }
+            }
             _ => {
-                let want = fmax(fmin(p_req, lim.gearbox_max_w), 0.0) + lim.pto_w;
+                let want = fmax(fmin(p_req, lim.gearbox_max_w), 0.0) + lim.pto_w - hold_coupled;
                 let p_ice = fmin(want, lim.ice_max_w);
-                // cut by the engines or by the gearbox limit (issue 7)
-                if p_ice < want - 1.0 || p_req > lim.gearbox_max_w + 1.0 {
+                // cut by the engines or by the gearbox limit (issue 7), or
+                // engines still starting
+                if p_ice < want - 1.0 || p_req > lim.gearbox_max_w + 1.0 || !all_running {
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
                 }
+                // the auxiliaries first: traction never below 0
+                let p_mg = fmax(hold_coupled, lim.pto_w - p_ice);
                 Candidate {
                     p_ice_w: p_ice,
-                    p_mg_w: 0.0,
+                    p_mg_w: fmin(p_mg, 0.0),
                     pto_w: lim.pto_w,
                     clutch_closed: true,
                     engine_on: on,
@@ -768,9 +842,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let gear = s.gear.select(v, load, event == DriveEvent::Halt);
     let coupled = model.engines_needed(cand.p_ice_w);
     let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear);
-    let mut sum_ice = 0.0f32;
-    let mut sum_mg = 0.0f32;
-    let mut pto_carried = 0.0f32;
+    let mut unit_lim = [UnitLimits::default(); MAX_UNITS];
     i = 0;
     while i < MAX_UNITS {
         let o: &mut UnitOutputs = &mut units[i];
@@ -782,20 +854,56 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
             } else {
                 0.0
             };
-            o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
+            if o.clutch_closed
+                && o.engine_on
+                && u.engine_running
+                && e_max < u.pto_power_w
+                && o.engine_power_w <= u.pto_power_w
+            {
+                // Asked for no traction, and at this gearbox input speed the
+                // engine cannot even carry its PTO coupled (below its idle
+                // speed, e.g. creeping in 1st gear): declutched it idles on
+                // its governor with its PTO instead of dragging the shaft.
+                o.clutch_closed = false;
+                o.engine_power_w = u.pto_power_w;
+            } else {
+                o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
+            }
             o.mg_power_w = fmax(
                 fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w),
                 -u.mg_max_generator_power_w,
             );
-            if o.engine_on && o.engine_power_w > 0.0 {
-                pto_carried += fmin(u.pto_power_w, o.engine_power_w);
-            }
-            sum_ice += o.engine_power_w;
-            sum_mg += o.mg_power_w;
-            s.last_gear_request[i] = o.gear_request;
+            unit_lim[i] = UnitLimits {
+                engine_max_w: e_max,
+                pto_w: u.pto_power_w,
+                mg_motor_max_w: u.mg_max_motor_power_w,
+                mg_generator_max_w: u.mg_max_generator_power_w,
+                gearbox_max_w: u.gearbox_max_power_w,
+                gearbox_min_w: u.gearbox_min_power_w,
+                // the engaged gear's limits, whichever gear is asked for
+                in_gear: u.gear != 0 || o.gear_request != 0,
+                mg_free: a.shares[i].mg && !safe,
+            };
         } else {
             *o = UnitOutputs::default();
         }
+        i += 1;
+    }
+    if enforce_gearbox_limits(&mut units, &unit_lim, n) {
+        flags.insert(FaultFlags::DEMAND_INFEASIBLE);
+    }
+    let mut sum_ice = 0.0f32;
+    let mut sum_mg = 0.0f32;
+    let mut pto_carried = 0.0f32;
+    i = 0;
+    while i < n && i < MAX_UNITS {
+        let o = &units[i];
+        if o.engine_on && o.engine_power_w > 0.0 {
+            pto_carried += fmin(x.units[i].pto_power_w, o.engine_power_w);
+        }
+        sum_ice += o.engine_power_w;
+        sum_mg += o.mg_power_w;
+        s.last_gear_request[i] = o.gear_request;
         i += 1;
     }
     let p_d = sum_ice + sum_mg;

@@ -242,7 +242,15 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
     );
     prop_assert!(o.friction_brake_power_w >= 0.0);
     if o.mode == Mode::Safe {
-        prop_assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
+        // Safe mode per unit: no MG drives; an MG on a lost battery is off
+        // (the others generate at most their battery's auxiliaries)
+        for i in 0..p.units.min(MAX_UNITS) {
+            let b = &x.batteries[if p.topology.shared_battery() { 0 } else { i }];
+            prop_assert!(o.units[i].mg_power_w <= 0.0, "mg {i} drives in Safe mode");
+            if !b.connected || b.fault {
+                prop_assert_eq!(o.units[i].mg_power_w, 0.0);
+            }
+        }
     }
     // SOC as the controller reads it
     let nb = if p.topology.shared_battery() {

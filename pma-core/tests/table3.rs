@@ -223,13 +223,27 @@ fn battery_fault_gives_safe_mode_pure_ice() {
     assert!(
         o.faults.contains(FaultFlags::SAFE_MODE) && o.faults.contains(FaultFlags::BATTERY_FAULT)
     );
-    assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
-    assert!((sum_ice(&o) - 220e3).abs() < 1.0);
-    // braking in Safe mode: all friction
+    // Safe mode per unit: the MG on the faulty battery is off, the MG on
+    // the healthy battery 0 generates that battery's 15 kW auxiliaries
+    // (battery 0 power 0 by the loss map at the unit's speed); the engines
+    // carry 200 kW traction + 2 × 10 kW PTO + that generation
+    assert_eq!(o.units[1].mg_power_w, 0.0);
+    let mg0 = o.units[0].mg_power_w;
+    let at = pma_core::efficiency::MgAtSpeed::new(x.units[0].mg_speed_radps);
+    assert!((at.electric_power_w(mg0) + 15e3).abs() < 1.0, "{mg0}");
+    assert!(
+        mg0 < -15e3 && mg0 > -15e3 / 0.8,
+        "{mg0}: generator losses below 20 %"
+    );
+    assert!((sum_ice(&o) - (220e3 - mg0)).abs() < 1.0);
+    // braking in Safe mode: MG 0 recuperates the auxiliaries, the rest is friction
     x.traction_power_request_w = -300e3;
     let o = run(&mut pma, &x, 3);
     assert_eq!(o.mode, Mode::Safe);
-    assert!((o.friction_brake_power_w - 300e3).abs() < 1.0);
+    assert_eq!(o.units[1].mg_power_w, 0.0);
+    let mg0 = o.units[0].mg_power_w;
+    assert!((at.electric_power_w(mg0) + 15e3).abs() < 1.0, "{mg0}");
+    assert!((o.friction_brake_power_w - (300e3 + mg0)).abs() < 1.0);
     // fault gone: Safe mode is left after 1 s
     let x = nominal(20.0, 200e3, 0.6);
     let o = run(&mut pma, &x, 50);
@@ -344,7 +358,16 @@ fn implausible_battery_signals_lead_to_safe_mode() {
     }
     assert!(o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE));
     assert_eq!(o.mode, Mode::Safe);
-    assert!(o.units.iter().all(|u| u.mg_power_w == 0.0));
+    // both batteries stay on the DC link: each MG holds its battery's power
+    // at zero (generates its 15 kW auxiliaries), neither charges nor drains it
+    for i in 0..2 {
+        let at = pma_core::efficiency::MgAtSpeed::new(x.units[i].mg_speed_radps);
+        let mg = o.units[i].mg_power_w;
+        assert!(
+            (at.electric_power_w(mg) + 15e3).abs() < 1.0,
+            "unit {i}: {mg}"
+        );
+    }
 
     // current reads 0 A while the voltage sags 70 V: current sensor implausible after 0.5 s
     let mut pma: Pma = Pma::new(p);

@@ -14,7 +14,7 @@
 //! * no demand outside the limits the plant reported (the closed loop's
 //!   `constraint_violations` is 0);
 //! * the true SOC of every battery stays inside the controller's
-//!   [SOC_min, SOC_max] (with [`SOC_TOL`] for one step's overshoot) while its
+//!   [SOC_min, SOC_max] (with [`soc_tol`], one step's largest SOC change) while its
 //!   contactor is closed;
 //! * the flag that names the fault is raised, after the fault starts.
 //!
@@ -31,9 +31,13 @@ use std::sync::OnceLock;
 /// Largest extra delay against the fault-free run when the full engine power
 /// remains, s (a stop's dwell is 30–60 s; this is one of them).
 const FULL_ICE_DELAY_S: f64 = 60.0;
-/// Tolerance on the SOC bounds, fraction (one 10 ms step at 300 A moves the
-/// SOC by 1e-5; the bounds are enforced by the controller at the step level).
-const SOC_TOL: f64 = 1e-3;
+/// Tolerance on the SOC bounds, fraction: what one controller period can move
+/// the SOC at the battery's largest current, `I_max·Ts/C` (the controller
+/// sees a bound reached at the step after it was crossed; 300 A · 10 ms /
+/// 324 000 A·s = 9.3e-6).
+fn soc_tol(p: &pma_core::params::ValidParams) -> f64 {
+    f64::from(p.battery_max_current_a) * f64::from(p.ts_s) / f64::from(p.battery_capacity_as)
+}
 
 fn scenario() -> &'static Scenario {
     static SC: OnceLock<Scenario> = OnceLock::new();
@@ -100,7 +104,8 @@ fn check(spec: &str, expected_flag: Option<&[&str]>, full_ice: bool) -> FaultRun
     {
         if let (Some(lo), Some(hi)) = (lo, hi) {
             assert!(
-                *lo >= f64::from(p.soc_min) - SOC_TOL && *hi <= f64::from(p.soc_max) + SOC_TOL,
+                *lo >= f64::from(p.soc_min) - soc_tol(p)
+                    && *hi <= f64::from(p.soc_max) + soc_tol(p),
                 "{spec}: battery {b} SOC {lo:.4}..{hi:.4} left [{}, {}] while connected",
                 p.soc_min,
                 p.soc_max
@@ -177,13 +182,11 @@ fn fault_free_reference_raises_no_fault_flag() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7, measured after c64d65a): with unit 1's engine failed, ~36.5k steps command a unit beyond its gearbox limit, mostly while starting (v < 1 m/s, first gear, converter limit rising): both units get equal MG shares computed against last step's limits (worst ~8 kW on unit 0 at 0.7 m/s)"]
 fn engine_failure() {
     check("engine-fail:unit=1,at=600s", Some(&["ENGINE_FAULT"]), false);
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): with one MG derated, equal MG shares during recuperation break the other unit's gearbox braking limit (581 steps, up to 0.4 kW)"]
 fn mg_cooling_failure() {
     check(
         "mg-overtemp:unit=0,cooling=0.05",
@@ -193,7 +196,6 @@ fn mg_cooling_failure() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7): after one contactor opens, Safe mode sets every MG torque to 0, so the healthy battery feeds its share of the auxiliaries alone and nothing recharges it: its SOC falls to 0.283 < SOC_min 0.30 while connected"]
 fn battery_contactor_open() {
     let o = check(
         "contactor-open:battery=0,at=600s",
@@ -239,7 +241,6 @@ fn aux_load_step() {
 }
 
 #[test]
-#[ignore = "pma-core gap (issue 7, measured after c64d65a): with the units in different gears the equal split breaks a unit's gearbox limits (~7.6k steps: recuperation up to 35 kW below gearbox_min_power_w of the unit in the other gear, and MG demand on a unit reporting gearbox_max_power_w = 0 at standstill)"]
 fn gear_signal_loss() {
     check(
         "gear-signal-loss:unit=0,at=600s",
