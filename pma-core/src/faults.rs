@@ -12,8 +12,31 @@
 //!   integrated current (coulomb counting, eq. 16 with our sign: SOC falls
 //!   when the current is positive) over a window, and SOC jumps; the
 //!   terminal voltage against `U_OC(SOC) − R_i·I` (eq. 12), which exposes a
-//!   current sensor that is stuck, scaled or of the wrong sign; the engaged
-//!   gear following the request.
+//!   current sensor that is stuck, scaled or of the wrong sign when the
+//!   current is large; the engaged gear following the request.
+//! * **Power balance** ([`Plausibility::check_power_balance`]): the battery's
+//!   terminal power `U_BAT·I_BAT` against what the controller commanded to
+//!   the MGs on that battery in the previous period (their electric power
+//!   from the loss map) plus the electric auxiliaries it was told of. This
+//!   exposes a current sensor reading zero, frozen, inverted or scaled (a
+//!   0.5 gain halves the measured power) whenever power flows, without the
+//!   SOC window; it raises [`FaultFlags::CURRENT_SENSOR_FAULT`] (latched).
+//! * **Rest voltage** (in [`Plausibility::check_batteries`]): at low current
+//!   the terminal voltage is the open-circuit voltage up to a small `R_i·I`,
+//!   so a SOC estimate whose `U_OC(SOC)` misses the measured voltage by more
+//!   than [`REST_VOLTAGE_TOLERANCE`] for [`REST_TIME_S`] is wrong — also one
+//!   that was offset from power-up, which coulomb counting cannot see (the
+//!   count only checks changes). Raises [`FaultFlags::SOC_IMPLAUSIBLE`]
+//!   (latched).
+//!
+//! What the inputs cannot reveal: a SOC offset smaller than the rest-voltage
+//! tolerance (≈ 0.05 of SOC with these cells, whose `U_OC` rises ≈ 0.7 V per
+//! unit of SOC around 50 %; on a flat part of an OCV curve much more); a current
+//! sensor error below the power-balance tolerance (e.g. a 0.9 gain); a fault
+//! of the voltage sensor and the current sensor together that keeps eq. (12)
+//! and the balance consistent. The plant has no relaxation or hysteresis of
+//! the OCV; a real pack needs minutes of rest before its terminal voltage is
+//! its OCV within 1 %, so on a vehicle [`REST_TIME_S`] must be that rest.
 
 use crate::efficiency::BatteryAtSoc;
 use crate::params::ValidParams;
@@ -25,6 +48,30 @@ pub const MAX_SOC_STEP: f32 = 0.02;
 pub const SPEED_NOISE_MPS: f32 = 0.5;
 /// Tolerated negative shaft speed read as standstill, rad/s.
 pub const SHAFT_NOISE_RADPS: f32 = 1.0;
+/// Power balance: absolute part of the tolerated mismatch between the
+/// measured and the predicted battery terminal power, W. In the fault-free
+/// journey the mismatch is below 0.1·(15 kW + |P|) in 99.9 % of the steps
+/// (loss-map and auxiliary-step transients; largest 0.33·(15 kW + |P|) for
+/// single steps).
+pub const BALANCE_TOLERANCE_W: f32 = 3.0e3;
+/// Power balance: relative part of the tolerated mismatch, of |P_predicted|, -.
+pub const BALANCE_TOLERANCE_REL: f32 = 0.2;
+/// Power balance: net mismatch time before the current sensor is judged
+/// failed, s. The timer rises with each mismatched period and falls at a
+/// quarter of that rate with each consistent one (single-step transients do
+/// not add up; a sensor wrong in a fifth of the periods does).
+pub const BALANCE_DEBOUNCE_S: f32 = 2.0;
+/// Rest voltage check: largest battery current magnitude counted as rest, A
+/// (`R_i·I` is then a few volts and modelled).
+pub const REST_CURRENT_A: f32 = 50.0;
+/// Rest voltage check: tolerated mismatch between the measured terminal
+/// voltage and `U_OC(SOC) − R_i·I`, fraction of `U_OC` (1 %: ≈ 6.7 V at
+/// 669 V, ≈ 0.05 of SOC with these cells; the assumed accuracy of an OCV
+/// model after rest).
+pub const REST_VOLTAGE_TOLERANCE: f32 = 0.01;
+/// Rest voltage check: time at rest with the mismatch before the SOC
+/// estimate is judged wrong, s.
+pub const REST_TIME_S: f32 = 5.0;
 
 /// Input sanitiser with the last valid measurements.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -303,6 +350,14 @@ pub struct Plausibility {
     gear_mismatch_s: [f32; MAX_UNITS],
     /// Engaged gear has not followed the request in time.
     pub gear_implausible: [bool; MAX_UNITS],
+    rest_bad_s: [f32; MAX_UNITS],
+    /// The rest voltage contradicts the SOC estimate (latched).
+    pub soc_rest_implausible: [bool; MAX_UNITS],
+    predicted_w: [f32; MAX_UNITS],
+    predicted: [bool; MAX_UNITS],
+    balance_s: [f32; MAX_UNITS],
+    /// The measured battery power contradicts the commanded one (latched).
+    pub balance_implausible: [bool; MAX_UNITS],
 }
 
 impl Plausibility {
@@ -320,6 +375,73 @@ impl Plausibility {
             current_implausible: [false; MAX_UNITS],
             gear_mismatch_s: [0.0; MAX_UNITS],
             gear_implausible: [false; MAX_UNITS],
+            rest_bad_s: [0.0; MAX_UNITS],
+            soc_rest_implausible: [false; MAX_UNITS],
+            predicted_w: [0.0; MAX_UNITS],
+            predicted: [false; MAX_UNITS],
+            balance_s: [0.0; MAX_UNITS],
+            balance_implausible: [false; MAX_UNITS],
+        }
+    }
+
+    /// Battery `j`'s SOC estimate is not to be trusted (coulomb count, jump
+    /// or rest voltage).
+    pub fn soc_suspect(&self, j: usize) -> bool {
+        match (
+            self.soc_implausible.get(j),
+            self.soc_rest_implausible.get(j),
+        ) {
+            (Some(a), Some(b)) => *a || *b,
+            _ => false,
+        }
+    }
+
+    /// Battery `j`'s current signal is not to be trusted (voltage model or
+    /// power balance).
+    pub fn current_suspect(&self, j: usize) -> bool {
+        match (
+            self.current_implausible.get(j),
+            self.balance_implausible.get(j),
+        ) {
+            (Some(a), Some(b)) => *a || *b,
+            _ => false,
+        }
+    }
+
+    /// Records the terminal power battery `j` should show next period for
+    /// this period's command (`None`: no prediction, e.g. disconnected), W.
+    pub fn predict_battery_power(&mut self, j: usize, w: Option<f32>) {
+        if j < MAX_UNITS {
+            self.predicted[j] = w.is_some();
+            self.predicted_w[j] = w.unwrap_or(0.0);
+        }
+    }
+
+    /// Power balance on sanitised inputs: `U_BAT·I_BAT` of each connected
+    /// battery against the prediction of the previous period
+    /// ([`Plausibility::predict_battery_power`]).
+    pub fn check_power_balance(&mut self, x: &Inputs, batteries: usize, ts: f32) {
+        let mut j = 0;
+        while j < batteries && j < MAX_UNITS {
+            let b = &x.batteries[j];
+            if b.connected && !b.fault && self.predicted[j] {
+                let pred = self.predicted_w[j];
+                let meas = b.voltage_v * b.current_a;
+                let tol = BALANCE_TOLERANCE_W + BALANCE_TOLERANCE_REL * libm::fabsf(pred);
+                if libm::fabsf(meas - pred) > tol {
+                    self.balance_s[j] += ts;
+                } else {
+                    self.balance_s[j] = if self.balance_s[j] > 0.25 * ts {
+                        self.balance_s[j] - 0.25 * ts
+                    } else {
+                        0.0
+                    };
+                }
+                if self.balance_s[j] >= BALANCE_DEBOUNCE_S {
+                    self.balance_implausible[j] = true;
+                }
+            }
+            j += 1;
         }
     }
 
@@ -358,15 +480,28 @@ impl Plausibility {
             if b.connected && !b.fault {
                 let m = &models[j];
                 let expect = m.terminal_voltage_v(b.current_a);
-                if libm::fabsf(b.voltage_v - expect) > p.voltage_plausibility_tolerance * m.ocv_v {
+                let dev = libm::fabsf(b.voltage_v - expect);
+                if dev > p.voltage_plausibility_tolerance * m.ocv_v {
                     self.voltage_bad_s[j] += ts;
                 } else {
                     self.voltage_bad_s[j] = 0.0;
                 }
                 self.current_implausible[j] = self.voltage_bad_s[j] > p.plausibility_debounce_s;
+                // rest voltage: at low current U_BAT ≈ U_OC(SOC)
+                if libm::fabsf(b.current_a) <= REST_CURRENT_A
+                    && dev > REST_VOLTAGE_TOLERANCE * m.ocv_v
+                {
+                    self.rest_bad_s[j] += ts;
+                } else {
+                    self.rest_bad_s[j] = 0.0;
+                }
+                if self.rest_bad_s[j] >= REST_TIME_S {
+                    self.soc_rest_implausible[j] = true;
+                }
             } else {
                 self.voltage_bad_s[j] = 0.0;
                 self.current_implausible[j] = false;
+                self.rest_bad_s[j] = 0.0;
             }
             j += 1;
         }

@@ -493,6 +493,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         j += 1;
     }
     s.plaus.check_batteries(&x, &models, nb, p);
+    s.plaus.check_power_balance(&x, nb, ts);
     s.plaus.check_gears(&x, &s.last_gear_request, n, p);
 
     // 2. battery health and Safe mode
@@ -507,16 +508,15 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         if !hw {
             flags.insert(FaultFlags::BATTERY_FAULT);
         }
-        if s.plaus.soc_implausible[j] {
+        let soc_bad = s.plaus.soc_suspect(j);
+        let current_bad = s.plaus.current_suspect(j);
+        if soc_bad {
             flags.insert(FaultFlags::SOC_IMPLAUSIBLE);
         }
-        if s.plaus.current_implausible[j] {
+        if current_bad {
             flags.insert(FaultFlags::CURRENT_SENSOR_FAULT);
         }
-        bat_ok[j] = hw
-            && !s.plaus.soc_implausible[j]
-            && !s.plaus.current_implausible[j]
-            && !clean.battery_signal_bad[j];
+        bat_ok[j] = hw && !soc_bad && !current_bad && !clean.battery_signal_bad[j];
         safe_cause |= !bat_ok[j];
         j += 1;
     }
@@ -864,11 +864,11 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 // engine cannot even carry its PTO coupled (below its idle
                 // speed, e.g. creeping in 1st gear): declutched it idles on
                 // its governor with its PTO instead of dragging the shaft.
+                // (its demand stays within the reported limit: the governor
+                // carries the PTO)
                 o.clutch_closed = false;
-                o.engine_power_w = u.pto_power_w;
-            } else {
-                o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
             }
+            o.engine_power_w = fmax(fmin(finite_or_zero(o.engine_power_w), e_max), 0.0);
             o.mg_power_w = fmax(
                 fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w),
                 -u.mg_max_generator_power_w,
@@ -905,6 +905,28 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         sum_mg += o.mg_power_w;
         s.last_gear_request[i] = o.gear_request;
         i += 1;
+    }
+    // What each battery's terminal power will be for these commands (the
+    // power balance of the current plausibility check, next period).
+    j = 0;
+    while j < nb && j < MAX_UNITS {
+        let mut pe = x.batteries[j].aux_power_w;
+        i = 0;
+        while i < n && i < MAX_UNITS {
+            let on_j = if p.topology.shared_battery() {
+                j == 0
+            } else {
+                i == j
+            };
+            let m_i = units[i].mg_power_w;
+            if on_j && m_i != 0.0 {
+                pe += mg.at.electric_power_w(m_i);
+            }
+            i += 1;
+        }
+        s.plaus
+            .predict_battery_power(j, if bat_on_link[j] { Some(pe) } else { None });
+        j += 1;
     }
     let p_d = sum_ice + sum_mg;
     let traction = p_d - pto_carried;

@@ -229,7 +229,7 @@ fn soc_estimate_biased() {
 fn current_sensor_reads_zero() {
     let o = check(
         "current-sensor:zero,battery=0,at=600s",
-        Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]),
+        Some(&["CURRENT_SENSOR_FAULT"]),
         true,
     );
     check_flag("safe mode", &["SAFE_MODE"], &o);
@@ -250,19 +250,60 @@ fn gear_signal_loss() {
 }
 
 /// A SOC offset present from power-up has no jump and keeps the coulomb
-/// count consistent, and the voltage check's tolerance does not reach it:
-/// it goes undetected (no flag is expected). What must still hold is the
-/// true SOC inside its bounds on this journey.
+/// count consistent; the rest-voltage check sees it: at low current the
+/// measured voltage misses `U_OC(SOC)` by ≈ 12.8 V (0.1 of SOC, 182 cells at
+/// ≈ 0.7 V per unit of SOC) > the 1 % tolerance.
 #[test]
 fn soc_estimate_biased_from_power_up() {
-    check("soc-bias:+0.1,battery=0", None, true);
+    let o = check("soc-bias:+0.1,battery=0", Some(&["SOC_IMPLAUSIBLE"]), true);
+    check_flag("safe mode", &["SAFE_MODE"], &o);
+}
+
+/// An offset below the rest-voltage tolerance (0.05 of SOC ≈ 6.4 V < 1 % of
+/// U_OC ≈ 6.7 V) from power-up is not observable from the inputs: no flag
+/// is expected; the true SOC must still stay inside its bounds.
+#[test]
+fn small_soc_offset_from_power_up_is_unobservable() {
+    let o = check("soc-bias:-0.05,battery=1", None, true);
+    assert!(
+        !o.summary
+            .fault_flags_raised
+            .iter()
+            .any(|f| f == "SOC_IMPLAUSIBLE" || f == "SAFE_MODE"),
+        "{:?}",
+        o.summary.fault_flags_raised
+    );
+}
+
+/// A current sensor reading half the current: the measured battery power is
+/// half the commanded one (power balance).
+#[test]
+fn current_sensor_half_gain() {
+    let o = check(
+        "current-sensor:0.5,battery=0,at=600s",
+        Some(&["CURRENT_SENSOR_FAULT"]),
+        true,
+    );
+    check_flag("safe mode", &["SAFE_MODE"], &o);
+}
+
+/// A current sensor frozen at its reading: the balance fails as soon as the
+/// power changes.
+#[test]
+fn current_sensor_stuck() {
+    let o = check(
+        "current-sensor:stuck,battery=0,at=600s",
+        Some(&["CURRENT_SENSOR_FAULT"]),
+        true,
+    );
+    check_flag("safe mode", &["SAFE_MODE"], &o);
 }
 
 #[test]
 fn current_sensor_wrong_sign() {
     let o = check(
         "current-sensor:invert,battery=0,at=600s",
-        Some(&["CURRENT_SENSOR_FAULT", "SOC_IMPLAUSIBLE"]),
+        Some(&["CURRENT_SENSOR_FAULT"]),
         true,
     );
     check_flag("safe mode", &["SAFE_MODE"], &o);
