@@ -645,4 +645,155 @@ mod tests {
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (10e3, 10e3));
         assert!(!o[0].clutch_closed);
     }
+    fn unit(engine: bool, gb_max: f32, gb_min: f32, mg_max: f32) -> UnitShare {
+        UnitShare {
+            engine,
+            engine_max_w: if engine { 370e3 } else { 0.0 },
+            pto_w: if engine { 11_792.0 } else { 0.0 },
+            mg: true,
+            gearbox_max_w: gb_max,
+            gearbox_min_w: gb_min,
+            mg_motor_max_w: mg_max,
+            mg_generator_max_w: mg_max,
+            battery_bounded: true,
+            pe_min_w: -1e6,
+            pe_max_w: 1e6,
+            mg_speed_radps: 100.0,
+            mg_fixed: false,
+        }
+    }
+
+    #[test]
+    fn engine_failure_launch_keeps_each_unit_inside_its_gearbox_limit() {
+        // Measured in the closed loop (issue 7, t = 684.10 s): unit 1's engine
+        // failed; launching in 1st gear its converter impeller nearly stands,
+        // so its gearbox takes 918 W while its MG reports ±1790 W (torque
+        // limit × the speed floor). Equal MG shares (3580/2 = 1790 W) put
+        // unit 1 872 W beyond its gearbox. Water-filling: unit 1 at its
+        // 918 W, unit 0 takes 3580 − 918 = 2662 W (its traction
+        // 60 094 − 11 792 + 2662 = 50 964 W ≤ 130 659 W).
+        let mut u = [UnitShare::default(); MAX_UNITS];
+        u[0] = unit(true, 130_659.0, -223_991.0, 280_112.0);
+        u[1] = unit(false, 918.0, -1432.0, 1790.0);
+        let c = Candidate {
+            p_ice_w: 60_094.0,
+            p_mg_w: 3580.0,
+            pto_w: 11_792.0,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let o = distribute(&c, 1, &u, 2, Topology::Synchronous, 1);
+        assert_eq!(o[1].mg_power_w, 918.0);
+        assert_eq!(o[0].mg_power_w, 2662.0);
+        assert_eq!(o[0].engine_power_w, 60_094.0);
+        assert_eq!(o[1].engine_power_w, 0.0);
+        assert!(!gearbox_overloaded(&o, &u, 2));
+    }
+
+    #[test]
+    fn units_in_different_gears_share_braking_by_their_own_limits() {
+        // Unit 0 in 1st gear (braking limit −100 kW), unit 1 in 2nd
+        // (−250 kW), MGs ±200 kW; recuperating −300 kW with the clutches
+        // open. Equal shares −150/−150 break unit 0's limit; water-filling
+        // gives −100/−200 (totals unchanged).
+        let mut u = [UnitShare::default(); MAX_UNITS];
+        u[0] = unit(true, 200e3, -100e3, 200e3);
+        u[1] = unit(true, 300e3, -250e3, 200e3);
+        let c = Candidate {
+            p_ice_w: 2.0 * 11_792.0,
+            p_mg_w: -300e3,
+            pto_w: 2.0 * 11_792.0,
+            clutch_closed: false,
+            engine_on: true,
+        };
+        let o = distribute(&c, 2, &u, 2, Topology::Synchronous, 1);
+        assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (-100e3, -200e3));
+        assert_eq!(
+            (o[0].engine_power_w, o[1].engine_power_w),
+            (11_792.0, 11_792.0)
+        );
+    }
+
+    #[test]
+    fn a_battery_at_its_limit_takes_no_more_and_the_guard_cuts() {
+        // As the launch above, but battery 0 can give its MG only the
+        // electric power of 2000 W mechanical: unit 0 cannot take the 2662 W
+        // the gearbox split needs, no split fits; the shares stay equal and
+        // the last guard cuts unit 1's MG to its 918 W gearbox limit
+        // (872 W cut > 1 W slack: reported).
+        let mut u = [UnitShare::default(); MAX_UNITS];
+        u[0] = unit(true, 130_659.0, -223_991.0, 280_112.0);
+        u[1] = unit(false, 918.0, -1432.0, 1790.0);
+        u[0].pe_max_w = MgAtSpeed::new(100.0).electric_power_w(2000.0);
+        let c = Candidate {
+            p_ice_w: 60_094.0,
+            p_mg_w: 3580.0,
+            pto_w: 11_792.0,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let mut o = distribute(&c, 1, &u, 2, Topology::Synchronous, 1);
+        assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (1790.0, 1790.0));
+        let lim = |s: &UnitShare| UnitLimits {
+            engine_max_w: s.engine_max_w,
+            pto_w: s.pto_w,
+            mg_motor_max_w: s.mg_motor_max_w,
+            mg_generator_max_w: s.mg_generator_max_w,
+            gearbox_max_w: s.gearbox_max_w,
+            gearbox_min_w: s.gearbox_min_w,
+            in_gear: true,
+            mg_free: true,
+        };
+        let l = [
+            lim(&u[0]),
+            lim(&u[1]),
+            UnitLimits::default(),
+            UnitLimits::default(),
+        ];
+        assert!(enforce_gearbox_limits(&mut o, &l, 2));
+        assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (1790.0, 918.0));
+    }
+
+    #[test]
+    fn guard_cuts_mg_first_then_engine() {
+        let l = UnitLimits {
+            engine_max_w: 350e3,
+            pto_w: 10e3,
+            mg_motor_max_w: 300e3,
+            mg_generator_max_w: 300e3,
+            gearbox_max_w: 250e3,
+            gearbox_min_w: -150e3,
+            in_gear: true,
+            mg_free: false,
+        };
+        let lims = [l; MAX_UNITS];
+        // driving: 300 − 10 + 100 = 390 kW through a 250 kW gearbox: the MG's
+        // 100 kW go first, then 40 kW of the engine (260 kW)
+        let mut o = [UnitOutputs {
+            engine_power_w: 300e3,
+            mg_power_w: 100e3,
+            engine_on: true,
+            clutch_closed: true,
+            gear_request: 2,
+        }; MAX_UNITS];
+        assert!(enforce_gearbox_limits(&mut o, &lims, 1));
+        assert_eq!((o[0].engine_power_w, o[0].mg_power_w), (260e3, 0.0));
+        // braking −200 kW by the MG with the clutch open, limit −150 kW
+        o[0] = UnitOutputs {
+            engine_power_w: 10e3,
+            mg_power_w: -200e3,
+            engine_on: true,
+            clutch_closed: false,
+            gear_request: 2,
+        };
+        assert!(enforce_gearbox_limits(&mut o, &lims, 1));
+        assert_eq!((o[0].engine_power_w, o[0].mg_power_w), (10e3, -150e3));
+        // inside the limits: untouched, not reported; out of gear: no limit
+        assert!(!enforce_gearbox_limits(&mut o, &lims, 1));
+        let mut free = lims;
+        free[0].in_gear = false;
+        o[0].mg_power_w = -290e3;
+        assert!(!enforce_gearbox_limits(&mut o, &free, 1));
+        assert_eq!(o[0].mg_power_w, -290e3);
+    }
 }

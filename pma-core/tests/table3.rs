@@ -476,3 +476,136 @@ fn per_unit_gearbox_limits_with_unequal_units() {
         }
     }
 }
+
+#[test]
+fn battery_lost_at_halt_the_healthy_mg_carries_its_auxiliaries() {
+    // Battery 0's contactor opens at a halt: its MG is off; Safe mode does
+    // not switch off MG 1, which keeps generating battery 1's 15 kW
+    // auxiliaries (battery 1 neither charged nor drained), driven by the
+    // engines, which carry 2 × 10 kW PTO + that generation.
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(0.0, 0.0, 0.55);
+    x.batteries[0].connected = false;
+    x.batteries[0].aux_power_w = 0.0;
+    let o = run(&mut pma, &x, 3);
+    assert_eq!(o.mode, Mode::Safe);
+    assert!(o.faults.contains(FaultFlags::BATTERY_FAULT));
+    assert_eq!(o.units[0].mg_power_w, 0.0);
+    let mg1 = o.units[1].mg_power_w;
+    let at = pma_core::efficiency::MgAtSpeed::new(x.units[1].mg_speed_radps);
+    assert!((at.electric_power_w(mg1) + 15e3).abs() < 1.0, "{mg1}");
+    assert!(mg1 <= -15e3, "generates at least its auxiliaries: {mg1}");
+    assert!((sum_ice(&o) - (20e3 - mg1)).abs() < 1.0);
+    assert!(o
+        .units
+        .iter()
+        .take(2)
+        .all(|u| u.clutch_closed && u.engine_on));
+}
+
+#[test]
+fn units_in_different_gears_brake_within_their_own_limits() {
+    // A lost gear signal leaves unit 0 in a lower gear: its gearbox takes
+    // at most −100 kW of braking, unit 1's −250 kW; MGs ±200 kW. What the
+    // powertrain can brake is Σ max(P_GR,i^min, −P_MG,i^max) = −100 − 200
+    // = −300 kW, split −100/−200 (equal shares −150/−150 would break unit
+    // 0's limit); the friction brakes take the other 100 kW of −400 kW.
+    let mut pma: Pma = Pma::new(params());
+    let mut x = nominal(10.0, -400e3, 0.6);
+    for u in x.units.iter_mut().take(2) {
+        u.mg_max_generator_power_w = 200e3;
+    }
+    x.units[0].gearbox_min_power_w = -100e3;
+    x.units[1].gearbox_min_power_w = -250e3;
+    let o = run(&mut pma, &x, 5);
+    assert_eq!(o.mode, Mode::Recuperation);
+    assert!((o.units[0].mg_power_w + 100e3).abs() < 1.0, "{:?}", o.units);
+    assert!((o.units[1].mg_power_w + 200e3).abs() < 1.0, "{:?}", o.units);
+    assert!((o.friction_brake_power_w - 100e3).abs() < 1.0);
+    assert!(!o.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
+}
+
+/// Battery currents consistent with the controller's last command: battery
+/// `j` carries its 15 kW auxiliaries plus unit `j`'s MG electric power
+/// (loss map), at its terminal voltage (eq. 12), and its SOC follows.
+fn consistent_batteries(x: &mut Inputs, o: &Outputs, soc: &mut [f32; 2]) {
+    let p = params();
+    for j in 0..2 {
+        let at = pma_core::efficiency::MgAtSpeed::new(x.units[j].mg_speed_radps);
+        let m = o.units[j].mg_power_w;
+        let pe = 15e3
+            + if m == 0.0 {
+                0.0
+            } else {
+                at.electric_power_w(m)
+            };
+        let b =
+            pma_core::efficiency::BatteryAtSoc::new(soc[j], 181.0, p.battery_resistance_scale, 1.0);
+        let mut i = pe / b.ocv_v;
+        for _ in 0..4 {
+            i = pe / b.terminal_voltage_v(i);
+        }
+        soc[j] -= i * p.ts_s / p.battery_capacity_as;
+        x.batteries[j].soc = soc[j];
+        x.batteries[j].current_a = i;
+        x.batteries[j].voltage_v = b.terminal_voltage_v(i);
+    }
+}
+
+#[test]
+fn current_sensor_half_gain_is_caught_by_the_power_balance() {
+    // Pure electric cruising, 80 kW: battery 0 delivers ≈ 15 kW + 40 kW/η.
+    // With its current sensor at 0.5 gain the measured U·I is half of that:
+    // |ΔP| ≈ 28 kW > 3 kW + 0.2·56 kW, every period; after 2 s of net
+    // mismatch the sensor is judged failed (latched): Safe mode.
+    let p = params();
+    let mut pma: Pma = Pma::new(p);
+    let mut x = nominal(20.0, 80e3, 0.6);
+    let mut soc = [0.6f32; 2];
+    let mut o = pma.step(&x);
+    for _ in 0..300 {
+        follow_gears(&mut x, &o);
+        consistent_batteries(&mut x, &o, &mut soc);
+        o = pma.step(&x);
+        assert!(!o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT));
+    }
+    assert_eq!(o.mode, Mode::PureElectric);
+    let mut first = None;
+    for k in 1..=300 {
+        follow_gears(&mut x, &o);
+        consistent_batteries(&mut x, &o, &mut soc);
+        x.batteries[0].current_a *= 0.5;
+        o = pma.step(&x);
+        if first.is_none() && o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT) {
+            first = Some(k);
+        }
+    }
+    let k = first.expect("half gain not detected");
+    assert!((199..=201).contains(&k), "after {k} periods (2 s = 200)");
+    assert_eq!(o.mode, Mode::Safe);
+    assert!(!o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE));
+}
+
+#[test]
+fn soc_offset_from_power_up_is_seen_in_the_rest_voltage() {
+    // Standing, no current: the terminal voltage is U_OC of the true SOC
+    // 0.50 while the estimate reads 0.60. The difference 181·(U_cell(0.6) −
+    // U_cell(0.5)) exceeds 1 % of U_OC: after 5 s at rest SOC_IMPLAUSIBLE.
+    // An offset of 0.02 stays inside the tolerance: not observable.
+    use pma_core::tables::cell_ocv_v;
+    let p = params();
+    for (true_soc, flagged) in [(0.50f32, true), (0.58, false)] {
+        let du = 181.0 * (cell_ocv_v(0.6) - cell_ocv_v(true_soc));
+        assert_eq!(du > 0.01 * 181.0 * cell_ocv_v(0.6), flagged, "{du} V");
+        let mut pma: Pma = Pma::new(p);
+        let mut x = nominal(0.0, 0.0, 0.6);
+        for b in x.batteries.iter_mut().take(2) {
+            b.voltage_v = 181.0 * cell_ocv_v(true_soc);
+        }
+        let o = run(&mut pma, &x, 490);
+        assert!(!o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE));
+        let o = run(&mut pma, &x, 20);
+        assert_eq!(o.faults.contains(FaultFlags::SOC_IMPLAUSIBLE), flagged);
+        assert!(!o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT));
+    }
+}
