@@ -44,7 +44,7 @@
 use crate::efficiency::MgAtSpeed;
 use crate::params::Topology;
 use crate::power_vector::Candidate;
-use crate::signals::{UnitOutputs, MAX_UNITS};
+use crate::signals::{UnitInputs, UnitOutputs, MAX_UNITS};
 
 /// What the distribution needs to know about one unit.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -74,8 +74,6 @@ pub struct UnitShare {
     /// Largest MG electric power its battery allows (discharge current
     /// limit after the auxiliaries, SOC window included), W.
     pub pe_max_w: f32,
-    /// MG shaft speed, rad/s (for the battery bounds' loss map).
-    pub mg_speed_radps: f32,
     /// The MG's share is fixed and not rebalanced (Safe mode: it holds its
     /// battery's power at zero).
     pub mg_fixed: bool,
@@ -203,7 +201,8 @@ pub fn fill(
 }
 
 /// Splits the total `c` over the first `n` units. `coupled` is the number
-/// of engines that run coupled (individual operation; otherwise all).
+/// of engines that run coupled (individual operation; otherwise all);
+/// `at` is one MG's loss map at the MGs' speed (for the battery bounds).
 pub fn distribute(
     c: &Candidate,
     coupled: usize,
@@ -211,6 +210,7 @@ pub fn distribute(
     n: usize,
     topology: Topology,
     gear: u8,
+    at: &MgAtSpeed,
 ) -> [UnitOutputs; MAX_UNITS] {
     let n = if n > MAX_UNITS { MAX_UNITS } else { n };
     let mut out = [UnitOutputs::default(); MAX_UNITS];
@@ -300,7 +300,7 @@ pub fn distribute(
     }
     // In neutral (halt) the gearboxes carry nothing: no gearbox limit applies.
     if gear != 0 && gearbox_overloaded(&out, units, n) {
-        rebalance(&mut out, c, units, n, &is_coupled, coupled_n);
+        rebalance(&mut out, c, units, n, &is_coupled, at, coupled_n);
     }
     out
 }
@@ -318,6 +318,7 @@ fn rebalance(
     units: &[UnitShare; MAX_UNITS],
     n: usize,
     is_coupled: &[bool; MAX_UNITS],
+    at: &MgAtSpeed,
     coupled_n: usize,
 ) {
     let mut nom = [0.0f32; MAX_UNITS];
@@ -361,21 +362,41 @@ fn rebalance(
         if u.mg && !u.mg_fixed && out[i].mg_power_w.is_finite() {
             let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
             nom[i] = out[i].mg_power_w;
-            let mut l = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
-            let mut h = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
-            if u.battery_bounded {
-                // each MG loads its own battery: stay inside what it allows
-                let at = MgAtSpeed::new(u.mg_speed_radps);
-                l = f32::max(l, at.mechanical_power_w(u.pe_min_w));
-                h = f32::min(h, at.mechanical_power_w(u.pe_max_w));
-            }
-            lo[i] = l;
-            hi[i] = h;
+            lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
+            hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
             active[i] = true;
         }
         i += 1;
     }
-    if let Some(x) = fill(c.p_mg_w, &nom, &lo, &hi, &active) {
+    let mut x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
+    // With a battery per unit each MG loads its own battery: if a share
+    // leaves what that battery allows (checked on the loss map, cheap),
+    // its interval is cut to the battery's bounds (the exact inverse of the
+    // loss map, a bounded scan) and the shares are filled again.
+    let mut over = false;
+    if let Some(xs) = &x {
+        let mut i = 0;
+        while i < n {
+            if active[i] && units[i].battery_bounded && xs[i] != 0.0 {
+                let pe = at.electric_power_w(xs[i]);
+                over |= pe > units[i].pe_max_w || pe < units[i].pe_min_w;
+            }
+            i += 1;
+        }
+    }
+    if over {
+        let mut i = 0;
+        while i < n {
+            let u = &units[i];
+            if active[i] && u.battery_bounded {
+                lo[i] = f32::max(lo[i], at.mechanical_power_w(u.pe_min_w));
+                hi[i] = f32::min(hi[i], at.mechanical_power_w(u.pe_max_w));
+            }
+            i += 1;
+        }
+        x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
+    }
+    if let Some(x) = x {
         let mut i = 0;
         while i < n {
             if active[i] {
@@ -386,56 +407,36 @@ fn rebalance(
     }
 }
 
-/// Per-unit limits one unit's command must keep (the limits the unit
-/// reported this step), for [`enforce_gearbox_limits`].
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct UnitLimits {
-    /// Engine power limit with the clutch closed, W, `>= 0`.
-    pub engine_max_w: f32,
-    /// PTO the engine carries, W, `>= 0`.
-    pub pto_w: f32,
-    /// MG motor limit, W, `>= 0`.
-    pub mg_motor_max_w: f32,
-    /// MG generator limit magnitude, W, `>= 0`.
-    pub mg_generator_max_w: f32,
-    /// Gearbox input limit when driving, W, `>= 0`.
-    pub gearbox_max_w: f32,
-    /// Gearbox input limit when braking, W, `<= 0`.
-    pub gearbox_min_w: f32,
-    /// A gear is engaged or requested: the gearbox limits apply.
-    pub in_gear: bool,
-    /// The MG takes part and may be moved past zero (into generation to cut
-    /// driving power, into motoring to cut braking). Otherwise its demand
-    /// is only brought towards zero.
-    pub mg_free: bool,
-}
-
 /// Last guard: cuts each unit's gearbox input power (engine share through a
-/// closed clutch minus its PTO, plus MG) into `[gearbox_min_w,
-/// gearbox_max_w]`: the MG's share towards zero first, then the engine
-/// (within `[0, engine_max_w]`), then, where [`UnitLimits::mg_free`], the MG
-/// past zero within its limits. The engine and MG demands must
-/// already be inside their own limits. Returns `true` when a demand was
-/// changed by more than the float slack (the demand is then infeasible).
+/// closed clutch minus its PTO, plus MG) into the gearbox limits the unit
+/// reported (`units`, sanitised inputs; they apply when a gear is engaged
+/// or requested): the MG's share towards zero first, then the engine
+/// (within `[0, engine_max_power_w]`, 0 when not running), then, where
+/// `mg_free[i]` (the MG takes part), the MG past zero within its limits.
+/// The engine and MG demands must already be inside their own limits.
+/// Returns `true` when a demand was changed by more than the float slack
+/// (the demand is then infeasible).
 pub fn enforce_gearbox_limits(
     out: &mut [UnitOutputs; MAX_UNITS],
-    lim: &[UnitLimits; MAX_UNITS],
+    units: &[UnitInputs; MAX_UNITS],
+    mg_free: &[bool; MAX_UNITS],
     n: usize,
 ) -> bool {
     let mut cut = false;
     let mut i = 0;
     while i < n && i < MAX_UNITS {
-        let l = &lim[i];
+        let u = &units[i];
+        let free = mg_free[i];
         let o = &mut out[i];
-        if l.in_gear {
+        if u.gear != 0 || o.gear_request != 0 {
             let e = if o.clutch_closed {
-                o.engine_power_w - l.pto_w
+                o.engine_power_w - u.pto_power_w
             } else {
                 0.0
             };
             let t = e + o.mg_power_w;
-            if t > l.gearbox_max_w {
-                let over = t - l.gearbox_max_w;
+            if t > u.gearbox_max_power_w {
+                let over = t - u.gearbox_max_power_w;
                 let mut d = over;
                 // the MG's motoring first, then the engine, then MG generation
                 if o.mg_power_w > 0.0 {
@@ -448,13 +449,13 @@ pub fn enforce_gearbox_limits(
                     o.engine_power_w -= r;
                     d -= r;
                 }
-                if d > 0.0 && l.mg_free {
-                    let r = f32::min(f32::max(o.mg_power_w + l.mg_generator_max_w, 0.0), d);
+                if d > 0.0 && free {
+                    let r = f32::min(f32::max(o.mg_power_w + u.mg_max_generator_power_w, 0.0), d);
                     o.mg_power_w -= r;
                 }
                 cut |= over > GEARBOX_SLACK_W;
-            } else if t < l.gearbox_min_w {
-                let under = l.gearbox_min_w - t;
+            } else if t < u.gearbox_min_power_w {
+                let under = u.gearbox_min_power_w - t;
                 let mut d = under;
                 // the MG's braking first, then the engine, then MG motoring
                 if o.mg_power_w < 0.0 {
@@ -463,12 +464,17 @@ pub fn enforce_gearbox_limits(
                     d -= r;
                 }
                 if o.clutch_closed && d > 0.0 {
-                    let r = f32::min(f32::max(l.engine_max_w - o.engine_power_w, 0.0), d);
+                    let e_max = if u.engine_running {
+                        u.engine_max_power_w
+                    } else {
+                        0.0
+                    };
+                    let r = f32::min(f32::max(e_max - o.engine_power_w, 0.0), d);
                     o.engine_power_w += r;
                     d -= r;
                 }
-                if d > 0.0 && l.mg_free {
-                    let r = f32::min(f32::max(l.mg_motor_max_w - o.mg_power_w, 0.0), d);
+                if d > 0.0 && free {
+                    let r = f32::min(f32::max(u.mg_max_motor_power_w - o.mg_power_w, 0.0), d);
                     o.mg_power_w += r;
                 }
                 cut |= under > GEARBOX_SLACK_W;
@@ -557,7 +563,15 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let o = distribute(&c, 1, &u, 2, Topology::OneEngineRemoved, 2);
+        let o = distribute(
+            &c,
+            1,
+            &u,
+            2,
+            Topology::OneEngineRemoved,
+            2,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!(o[0].engine_power_w, 350e3);
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (60e3, 240e3));
         // battery per unit with unit 1's MG failed: MG shares stay, the
@@ -577,7 +591,15 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let o = distribute(&c, 2, &u2, 2, Topology::Synchronous, 2);
+        let o = distribute(
+            &c,
+            2,
+            &u2,
+            2,
+            Topology::Synchronous,
+            2,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (200e3, 0.0));
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (210e3, 290e3));
     }
@@ -591,7 +613,15 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let o = distribute(&c, 2, &units(), 2, Topology::Synchronous, 3);
+        let o = distribute(
+            &c,
+            2,
+            &units(),
+            2,
+            Topology::Synchronous,
+            3,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (150e3, 150e3));
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (50e3, 50e3));
         assert!(o[0].clutch_closed && o[1].clutch_closed && o[0].engine_on);
@@ -610,7 +640,15 @@ mod tests {
         };
         let mut u = units();
         u[1].engine_max_w = 380e3;
-        let o = distribute(&c, 1, &u, 2, Topology::Individual, 2);
+        let o = distribute(
+            &c,
+            1,
+            &u,
+            2,
+            Topology::Individual,
+            2,
+            &MgAtSpeed::new(100.0),
+        );
         // unit 0 has more power: coupled with 200 − 10 (idle PTO of unit 1)
         assert_eq!(o[0].engine_power_w, 190e3);
         assert!(o[0].clutch_closed && !o[1].clutch_closed);
@@ -629,7 +667,15 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let o = distribute(&c, 1, &u, 2, Topology::OneEngineRemoved, 2);
+        let o = distribute(
+            &c,
+            1,
+            &u,
+            2,
+            Topology::OneEngineRemoved,
+            2,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (200e3, 0.0));
         assert!(!o[1].engine_on && !o[1].clutch_closed);
         assert_eq!(o[0].mg_power_w + o[1].mg_power_w, 300e3);
@@ -641,7 +687,15 @@ mod tests {
             clutch_closed: false,
             engine_on: true,
         };
-        let o = distribute(&c, 2, &units(), 2, Topology::Synchronous, 2);
+        let o = distribute(
+            &c,
+            2,
+            &units(),
+            2,
+            Topology::Synchronous,
+            2,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].engine_power_w, o[1].engine_power_w), (10e3, 10e3));
         assert!(!o[0].clutch_closed);
     }
@@ -658,7 +712,6 @@ mod tests {
             battery_bounded: true,
             pe_min_w: -1e6,
             pe_max_w: 1e6,
-            mg_speed_radps: 100.0,
             mg_fixed: false,
         }
     }
@@ -682,7 +735,15 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let o = distribute(&c, 1, &u, 2, Topology::Synchronous, 1);
+        let o = distribute(
+            &c,
+            1,
+            &u,
+            2,
+            Topology::Synchronous,
+            1,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!(o[1].mg_power_w, 918.0);
         assert_eq!(o[0].mg_power_w, 2662.0);
         assert_eq!(o[0].engine_power_w, 60_094.0);
@@ -706,7 +767,15 @@ mod tests {
             clutch_closed: false,
             engine_on: true,
         };
-        let o = distribute(&c, 2, &u, 2, Topology::Synchronous, 1);
+        let o = distribute(
+            &c,
+            2,
+            &u,
+            2,
+            Topology::Synchronous,
+            1,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (-100e3, -200e3));
         assert_eq!(
             (o[0].engine_power_w, o[1].engine_power_w),
@@ -732,40 +801,51 @@ mod tests {
             clutch_closed: true,
             engine_on: true,
         };
-        let mut o = distribute(&c, 1, &u, 2, Topology::Synchronous, 1);
+        let mut o = distribute(
+            &c,
+            1,
+            &u,
+            2,
+            Topology::Synchronous,
+            1,
+            &MgAtSpeed::new(100.0),
+        );
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (1790.0, 1790.0));
-        let lim = |s: &UnitShare| UnitLimits {
-            engine_max_w: s.engine_max_w,
-            pto_w: s.pto_w,
-            mg_motor_max_w: s.mg_motor_max_w,
-            mg_generator_max_w: s.mg_generator_max_w,
-            gearbox_max_w: s.gearbox_max_w,
-            gearbox_min_w: s.gearbox_min_w,
-            in_gear: true,
-            mg_free: true,
+        let lim = |s: &UnitShare| UnitInputs {
+            engine_running: s.engine,
+            engine_max_power_w: s.engine_max_w,
+            pto_power_w: s.pto_w,
+            mg_max_motor_power_w: s.mg_motor_max_w,
+            mg_max_generator_power_w: s.mg_generator_max_w,
+            gearbox_max_power_w: s.gearbox_max_w,
+            gearbox_min_power_w: s.gearbox_min_w,
+            gear: 1,
+            ..UnitInputs::default()
         };
         let l = [
             lim(&u[0]),
             lim(&u[1]),
-            UnitLimits::default(),
-            UnitLimits::default(),
+            UnitInputs::default(),
+            UnitInputs::default(),
         ];
-        assert!(enforce_gearbox_limits(&mut o, &l, 2));
+        assert!(enforce_gearbox_limits(&mut o, &l, &[true; MAX_UNITS], 2));
         assert_eq!((o[0].mg_power_w, o[1].mg_power_w), (1790.0, 918.0));
     }
 
     #[test]
     fn guard_cuts_mg_first_then_engine() {
-        let l = UnitLimits {
-            engine_max_w: 350e3,
-            pto_w: 10e3,
-            mg_motor_max_w: 300e3,
-            mg_generator_max_w: 300e3,
-            gearbox_max_w: 250e3,
-            gearbox_min_w: -150e3,
-            in_gear: true,
-            mg_free: false,
+        let l = UnitInputs {
+            engine_running: true,
+            engine_max_power_w: 350e3,
+            pto_power_w: 10e3,
+            mg_max_motor_power_w: 300e3,
+            mg_max_generator_power_w: 300e3,
+            gearbox_max_power_w: 250e3,
+            gearbox_min_power_w: -150e3,
+            gear: 2,
+            ..UnitInputs::default()
         };
+        let fixed = [false; MAX_UNITS];
         let lims = [l; MAX_UNITS];
         // driving: 300 − 10 + 100 = 390 kW through a 250 kW gearbox: the MG's
         // 100 kW go first, then 40 kW of the engine (260 kW)
@@ -776,7 +856,7 @@ mod tests {
             clutch_closed: true,
             gear_request: 2,
         }; MAX_UNITS];
-        assert!(enforce_gearbox_limits(&mut o, &lims, 1));
+        assert!(enforce_gearbox_limits(&mut o, &lims, &fixed, 1));
         assert_eq!((o[0].engine_power_w, o[0].mg_power_w), (260e3, 0.0));
         // braking −200 kW by the MG with the clutch open, limit −150 kW
         o[0] = UnitOutputs {
@@ -786,14 +866,15 @@ mod tests {
             clutch_closed: false,
             gear_request: 2,
         };
-        assert!(enforce_gearbox_limits(&mut o, &lims, 1));
+        assert!(enforce_gearbox_limits(&mut o, &lims, &fixed, 1));
         assert_eq!((o[0].engine_power_w, o[0].mg_power_w), (10e3, -150e3));
         // inside the limits: untouched, not reported; out of gear: no limit
-        assert!(!enforce_gearbox_limits(&mut o, &lims, 1));
-        let mut free = lims;
-        free[0].in_gear = false;
+        assert!(!enforce_gearbox_limits(&mut o, &lims, &fixed, 1));
+        let mut neutral = lims;
+        neutral[0].gear = 0;
+        o[0].gear_request = 0;
         o[0].mg_power_w = -290e3;
-        assert!(!enforce_gearbox_limits(&mut o, &free, 1));
+        assert!(!enforce_gearbox_limits(&mut o, &neutral, &fixed, 1));
         assert_eq!(o[0].mg_power_w, -290e3);
     }
 }

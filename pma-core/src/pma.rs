@@ -22,7 +22,7 @@
 //! sanitised inputs, and a last guard replaces any non-finite output by 0.
 
 use crate::charge_factor::ChargeFactor;
-use crate::distribution::{distribute, enforce_gearbox_limits, UnitLimits, UnitShare};
+use crate::distribution::{distribute, enforce_gearbox_limits, UnitShare};
 use crate::drive_event::DriveEventClassifier;
 use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::faults::{Plausibility, Sanitizer};
@@ -284,7 +284,6 @@ fn aggregate(
         shares[i].gearbox_min_w = u.gearbox_min_power_w;
         shares[i].mg_motor_max_w = u.mg_max_motor_power_w;
         shares[i].mg_generator_max_w = u.mg_max_generator_power_w;
-        shares[i].mg_speed_radps = u.mg_speed_radps;
         i += 1;
     }
     let mgs_f = m as f32;
@@ -557,7 +556,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     // unit, unequal MG shares must not discharge (charge) any battery the
     // window locks.
     i = 0;
-    while i < n && i < MAX_UNITS {
+    let locked = safe || !s.window.discharge_ok() || !s.window.charge_ok();
+    while locked && i < n && i < MAX_UNITS {
         let sh = &mut a.shares[i];
         sh.mg_fixed = safe;
         if sh.battery_bounded {
@@ -841,8 +841,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     };
     let gear = s.gear.select(v, load, event == DriveEvent::Halt);
     let coupled = model.engines_needed(cand.p_ice_w);
-    let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear);
-    let mut unit_lim = [UnitLimits::default(); MAX_UNITS];
+    let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear, &mg.at);
+    let mut mg_free = [false; MAX_UNITS];
     i = 0;
     while i < MAX_UNITS {
         let o: &mut UnitOutputs = &mut units[i];
@@ -873,23 +873,13 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 fmin(finite_or_zero(o.mg_power_w), u.mg_max_motor_power_w),
                 -u.mg_max_generator_power_w,
             );
-            unit_lim[i] = UnitLimits {
-                engine_max_w: e_max,
-                pto_w: u.pto_power_w,
-                mg_motor_max_w: u.mg_max_motor_power_w,
-                mg_generator_max_w: u.mg_max_generator_power_w,
-                gearbox_max_w: u.gearbox_max_power_w,
-                gearbox_min_w: u.gearbox_min_power_w,
-                // the engaged gear's limits, whichever gear is asked for
-                in_gear: u.gear != 0 || o.gear_request != 0,
-                mg_free: a.shares[i].mg && !safe,
-            };
+            mg_free[i] = a.shares[i].mg && !safe;
         } else {
             *o = UnitOutputs::default();
         }
         i += 1;
     }
-    if enforce_gearbox_limits(&mut units, &unit_lim, n) {
+    if enforce_gearbox_limits(&mut units, &x.units, &mg_free, n) {
         flags.insert(FaultFlags::DEMAND_INFEASIBLE);
     }
     let mut sum_ice = 0.0f32;
@@ -905,28 +895,6 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         sum_mg += o.mg_power_w;
         s.last_gear_request[i] = o.gear_request;
         i += 1;
-    }
-    // What each battery's terminal power will be for these commands (the
-    // power balance of the current plausibility check, next period).
-    j = 0;
-    while j < nb && j < MAX_UNITS {
-        let mut pe = x.batteries[j].aux_power_w;
-        i = 0;
-        while i < n && i < MAX_UNITS {
-            let on_j = if p.topology.shared_battery() {
-                j == 0
-            } else {
-                i == j
-            };
-            let m_i = units[i].mg_power_w;
-            if on_j && m_i != 0.0 {
-                pe += mg.at.electric_power_w(m_i);
-            }
-            i += 1;
-        }
-        s.plaus
-            .predict_battery_power(j, if bat_on_link[j] { Some(pe) } else { None });
-        j += 1;
     }
     let p_d = sum_ice + sum_mg;
     let traction = p_d - pto_carried;
@@ -950,6 +918,24 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         clutch_closed: cand.clutch_closed,
         engine_on: cand.engine_on && sum_ice > 0.0,
     });
+
+    // What each battery's terminal power will be for these commands (the
+    // power balance of the current plausibility check, next period): its
+    // auxiliaries plus its MGs' share of the model's MG electric power.
+    let inv_mg = if sum_mg != 0.0 { 1.0 / sum_mg } else { 0.0 };
+    j = 0;
+    while j < nb && j < MAX_UNITS {
+        let mut share = 0.0f32;
+        if p.topology.shared_battery() {
+            share = sum_mg;
+        } else if j < n {
+            share = units[j].mg_power_w;
+        }
+        let pe = x.batteries[j].aux_power_w + eval.mg_electric_w * share * inv_mg;
+        s.plaus
+            .predict_battery_power(j, if bat_on_link[j] { Some(pe) } else { None });
+        j += 1;
+    }
 
     // ϱ (eqs. 28–31) from the measured battery currents.
     let mut internal_charge = 0.0f32;
