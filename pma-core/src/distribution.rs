@@ -23,10 +23,11 @@
 //!   take part deliver), and the shares are then rebalanced with the totals
 //!   unchanged ([`fill`]): the coupled engines' shares first, then the MG
 //!   shares, each within its unit's MG limits and the gearbox limit left by
-//!   its engine share. With a battery per unit each MG also stays inside
-//!   what its own battery allows (current limits after its auxiliaries, and
-//!   the SOC window: [`UnitShare::pe_min_w`], [`UnitShare::pe_max_w`]),
-//!   mapped to mechanical power through the loss map at the unit's speed.
+//!   its engine share. With a battery per unit a rebalanced share must also
+//!   stay inside what the MG's own battery allows (current limits after its
+//!   auxiliaries, and the SOC window: [`UnitShare::pe_min_w`],
+//!   [`UnitShare::pe_max_w`], checked on the loss map at the MGs' speed);
+//!   if it does not, the shares stay and the last guard cuts.
 //!   The units' limits differ when they do not run alike: one engine failed
 //!   (the unit without engine launches with its converter's impeller nearly
 //!   standing, so its 1st-gear limit is a fraction of the other's), or the
@@ -169,25 +170,30 @@ pub fn fill(
         sum
     };
     let slack = 1e-6 * (total.abs() + 1.0);
-    if total < f(bp[0]) - slack || total > f(bp[nb - 1]) + slack {
+    let f_first = f(bp[0]);
+    if total < f_first - slack || total > f(bp[nb - 1]) + slack {
         return None;
     }
     let mut t = bp[nb - 1];
-    let mut k = 1;
-    while k < nb {
-        let (f0, f1) = (f(bp[k - 1]), f(bp[k]));
-        if total <= f1 {
-            t = if f1 > f0 {
-                bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
-            } else {
-                bp[k]
-            };
-            break;
-        }
-        k += 1;
-    }
-    if total <= f(bp[0]) {
+    if total <= f_first {
         t = bp[0];
+    } else {
+        // f is piecewise linear and non-decreasing between the breakpoints
+        let mut f0 = f_first;
+        let mut k = 1;
+        while k < nb {
+            let f1 = f(bp[k]);
+            if total <= f1 {
+                t = if f1 > f0 {
+                    bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
+                } else {
+                    bp[k]
+                };
+                break;
+            }
+            f0 = f1;
+            k += 1;
+        }
     }
     let mut x = [0.0f32; MAX_UNITS];
     i = 0;
@@ -368,35 +374,22 @@ fn rebalance(
         }
         i += 1;
     }
-    let mut x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
-    // With a battery per unit each MG loads its own battery: if a share
-    // leaves what that battery allows (checked on the loss map, cheap),
-    // its interval is cut to the battery's bounds (the exact inverse of the
-    // loss map, a bounded scan) and the shares are filled again.
-    let mut over = false;
-    if let Some(xs) = &x {
-        let mut i = 0;
-        while i < n {
-            if active[i] && units[i].battery_bounded && xs[i] != 0.0 {
-                let pe = at.electric_power_w(xs[i]);
-                over |= pe > units[i].pe_max_w || pe < units[i].pe_min_w;
-            }
-            i += 1;
-        }
-    }
-    if over {
-        let mut i = 0;
-        while i < n {
-            let u = &units[i];
-            if active[i] && u.battery_bounded {
-                lo[i] = f32::max(lo[i], at.mechanical_power_w(u.pe_min_w));
-                hi[i] = f32::min(hi[i], at.mechanical_power_w(u.pe_max_w));
-            }
-            i += 1;
-        }
-        x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
-    }
+    let x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
+    // With a battery per unit each MG loads its own battery: a share that
+    // leaves what that battery allows (checked on the loss map) is not
+    // taken; the shares stay and the last guard cuts the overloaded unit
+    // (no battery is pushed past its limit to keep the traction).
     if let Some(x) = x {
+        let mut i = 0;
+        while i < n {
+            if active[i] && units[i].battery_bounded && x[i] != nom[i] {
+                let pe = at.electric_power_w(x[i]);
+                if pe > units[i].pe_max_w || pe < units[i].pe_min_w {
+                    return;
+                }
+            }
+            i += 1;
+        }
         let mut i = 0;
         while i < n {
             if active[i] {
@@ -787,9 +780,9 @@ mod tests {
     fn a_battery_at_its_limit_takes_no_more_and_the_guard_cuts() {
         // As the launch above, but battery 0 can give its MG only the
         // electric power of 2000 W mechanical: unit 0 cannot take the 2662 W
-        // the gearbox split needs, no split fits; the shares stay equal and
-        // the last guard cuts unit 1's MG to its 918 W gearbox limit
-        // (872 W cut > 1 W slack: reported).
+        // the gearbox split needs without overloading battery 0; the shares
+        // stay equal and the last guard cuts unit 1's MG to its 918 W
+        // gearbox limit (872 W cut > 1 W slack: reported).
         let mut u = [UnitShare::default(); MAX_UNITS];
         u[0] = unit(true, 130_659.0, -223_991.0, 280_112.0);
         u[1] = unit(false, 918.0, -1432.0, 1790.0);
