@@ -30,7 +30,7 @@ use pma_core::wire::{
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::net::{TcpListener, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -144,14 +144,91 @@ impl From<LinkCounters> for LinkCountersJson {
     }
 }
 
+/// The byte pipe between the host and the firmware. Both carry the same
+/// COBS/CRC frames of [`pma_core::wire`]; only the pipe differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkKind {
+    /// UART0 (CMSDK APB UART) on a loopback TCP socket: DESIGN §8's link.
+    /// QEMU's UART has a one-byte receive register, so each byte costs a
+    /// turn of QEMU's main loop (≈ 7–15 ms per `Step` round trip here).
+    Uart,
+    /// The board's LAN9118 Ethernet controller on a loopback UDP socket
+    /// (QEMU `-nic socket,udp=…`): one packet per frame each way, the same
+    /// frames inside (`pma-firmware/src/board/lan9118.rs` has the format).
+    Ethernet,
+}
+
+impl LinkKind {
+    /// `uart` or `ethernet`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LinkKind::Uart => "uart",
+            LinkKind::Ethernet => "ethernet",
+        }
+    }
+}
+
+impl std::str::FromStr for LinkKind {
+    type Err = anyhow::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "uart" => Ok(LinkKind::Uart),
+            "ethernet" | "eth" => Ok(LinkKind::Ethernet),
+            other => bail!("pil: unknown link `{other}` (known: uart, ethernet)"),
+        }
+    }
+}
+
+/// EtherType of the link's Ethernet packets (as the firmware's LAN9118 pipe).
+pub const LINK_ETHERTYPE: u16 = 0x88B5;
+/// Bytes before the payload of a link packet: MAC header and length field.
+pub const LINK_PACKET_HEADER_LEN: usize = 16;
+/// Largest payload of one link packet, bytes (1514-byte Ethernet frame).
+pub const LINK_PACKET_MAX_PAYLOAD: usize = 1514 - LINK_PACKET_HEADER_LEN;
+
+/// Wraps `payload` (at most [`LINK_PACKET_MAX_PAYLOAD`] bytes) into one link
+/// packet: broadcast destination, host source address, [`LINK_ETHERTYPE`],
+/// little-endian payload length, payload.
+pub fn link_packet(payload: &[u8]) -> Vec<u8> {
+    let mut p = Vec::with_capacity(LINK_PACKET_HEADER_LEN + payload.len());
+    p.extend_from_slice(&[0xFF; 6]);
+    p.extend_from_slice(&[0x02, 0, 0, 0, 0, 0x02]);
+    p.extend_from_slice(&LINK_ETHERTYPE.to_be_bytes());
+    p.extend_from_slice(&(payload.len() as u16).to_le_bytes());
+    p.extend_from_slice(payload);
+    p
+}
+
+/// The payload of a link packet; `None` for a packet of another EtherType
+/// or shorter than the header. A length field beyond the packet yields what
+/// the packet holds.
+pub fn link_packet_payload(packet: &[u8]) -> Option<&[u8]> {
+    if packet.len() < LINK_PACKET_HEADER_LEN
+        || u16::from_be_bytes([packet[12], packet[13]]) != LINK_ETHERTYPE
+    {
+        return None;
+    }
+    let n = usize::from(u16::from_le_bytes([packet[14], packet[15]]));
+    let body = &packet[LINK_PACKET_HEADER_LEN..];
+    Some(&body[..n.min(body.len())])
+}
+
+enum Pipe {
+    Uart(TcpStream),
+    Ethernet(UdpSocket),
+}
+
 /// The firmware in QEMU, at the other end of the link.
 pub struct Target {
     child: Child,
-    stream: TcpStream,
+    pipe: Pipe,
     rx: FrameDecoder,
     queue: VecDeque<TargetMsg>,
     next_seq: u32,
     stderr_path: PathBuf,
+    /// The pipe in use.
+    pub link: LinkKind,
     /// What the firmware said at boot.
     pub hello: Hello,
     /// Frames the host's receiver rejected.
@@ -160,6 +237,11 @@ pub struct Target {
     pub timeouts: u64,
     /// Last [`TargetMsg::Timeout`] received.
     pub last_timeout: Option<TargetMsg>,
+    /// Bytes sent to and received from the firmware (frames, delimiters
+    /// included; Ethernet headers not).
+    pub bytes_sent: u64,
+    /// See [`Target::bytes_sent`].
+    pub bytes_received: u64,
 }
 
 impl Drop for Target {
@@ -170,23 +252,30 @@ impl Drop for Target {
 }
 
 impl Target {
-    /// Starts `qemu` with `elf` and waits for the firmware's hello frame.
-    /// The defmt stream of the firmware (semihosting stdout) is written to
-    /// `defmt_log` (decode it with `defmt-print -e <elf> < <log>`).
+    /// Starts `qemu` with `elf` on the UART link and waits for the
+    /// firmware's hello frame: [`Target::start_on`] with [`LinkKind::Uart`].
+    ///
+    /// # Errors
+    /// As [`Target::start_on`].
+    pub fn start(qemu: &Path, elf: &Path, defmt_log: &Path) -> Result<Target> {
+        Target::start_on(qemu, elf, defmt_log, LinkKind::Uart)
+    }
+
+    /// Starts `qemu` with `elf`, the host link on `link`, and waits for the
+    /// firmware's hello frame. The defmt stream of the firmware (semihosting
+    /// stdout) is written to `defmt_log` (decode it with `defmt-print -e
+    /// <elf> < <log>`).
     ///
     /// # Errors
     /// QEMU or the ELF missing, QEMU exiting, no connection or hello in
     /// [`REPLY_WAIT_S`], a protocol version other than ours.
-    pub fn start(qemu: &Path, elf: &Path, defmt_log: &Path) -> Result<Target> {
+    pub fn start_on(qemu: &Path, elf: &Path, defmt_log: &Path, link: LinkKind) -> Result<Target> {
         if !elf.is_file() {
             bail!(
                 "firmware ELF {} not found (build it with `cargo xtask firmware`)",
                 elf.display()
             );
         }
-        let listener =
-            TcpListener::bind("127.0.0.1:0").context("cannot listen on a loopback port")?;
-        let port = listener.local_addr()?.port();
         let stdout = std::fs::File::create(defmt_log)
             .with_context(|| format!("cannot create {}", defmt_log.display()))?;
         let stderr_path = defmt_log.with_extension("qemu-stderr.txt");
@@ -195,13 +284,26 @@ impl Target {
         let extra: Vec<String> = std::env::var(QEMU_EXTRA_ARGS_ENV)
             .map(|v| v.split_whitespace().map(String::from).collect())
             .unwrap_or_default();
-        let mut args = qemu_args(port);
+        let (listener, udp, mut args) = match link {
+            LinkKind::Uart => {
+                let l =
+                    TcpListener::bind("127.0.0.1:0").context("cannot listen on a loopback port")?;
+                let port = l.local_addr()?.port();
+                (Some(l), None, qemu_args(port))
+            }
+            LinkKind::Ethernet => {
+                let u =
+                    UdpSocket::bind("127.0.0.1:0").context("cannot bind a loopback UDP port")?;
+                let port = u.local_addr()?.port();
+                (None, Some(u), qemu_args_ethernet(port))
+            }
+        };
         if extra.iter().any(|a| a == "-monitor") {
             if let Some(k) = args.iter().position(|a| a == "-monitor") {
                 args.drain(k..k + 2);
             }
         }
-        let child = Command::new(qemu)
+        let mut child = Command::new(qemu)
             .args(&extra)
             .args(args)
             .arg(elf)
@@ -210,37 +312,75 @@ impl Target {
             .stderr(stderr)
             .spawn()
             .with_context(|| format!("cannot start {}", qemu.display()))?;
-        let mut child = child;
-        listener.set_nonblocking(true)?;
         let t0 = Instant::now();
-        let stream = loop {
-            match listener.accept() {
-                Ok((s, _)) => break s,
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
-                Err(e) => return Err(e).context("accepting QEMU's connection"),
-            }
-            if let Some(status) = child.try_wait()? {
-                bail!(
-                    "QEMU exited ({status}) before connecting: {}",
-                    tail(&stderr_path)
-                );
-            }
-            if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
-                let _ = child.kill();
-                bail!("QEMU did not connect within {REPLY_WAIT_S} s");
-            }
-            std::thread::sleep(Duration::from_millis(5));
+        let mut first_packet = Vec::new();
+        let pipe = if let Some(listener) = listener {
+            listener.set_nonblocking(true)?;
+            let stream = loop {
+                match listener.accept() {
+                    Ok((s, _)) => break s,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                    Err(e) => return Err(e).context("accepting QEMU's connection"),
+                }
+                if let Some(status) = child.try_wait()? {
+                    bail!(
+                        "QEMU exited ({status}) before connecting: {}",
+                        tail(&stderr_path)
+                    );
+                }
+                if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                    let _ = child.kill();
+                    bail!("QEMU did not connect within {REPLY_WAIT_S} s");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            };
+            stream.set_nonblocking(false)?;
+            stream.set_nodelay(true)?;
+            stream.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
+            Pipe::Uart(stream)
+        } else {
+            let sock = udp.context("UDP socket")?;
+            // QEMU binds an ephemeral port: learn it from the first packet
+            // (the firmware's hello), then talk to that address only.
+            sock.set_read_timeout(Some(Duration::from_millis(50)))?;
+            let mut buf = [0u8; 2048];
+            let from = loop {
+                match sock.recv_from(&mut buf) {
+                    Ok((n, from)) => {
+                        first_packet.extend_from_slice(&buf[..n]);
+                        break from;
+                    }
+                    Err(e)
+                        if matches!(
+                            e.kind(),
+                            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                        ) => {}
+                    Err(e) => return Err(e).context("receiving from QEMU's network"),
+                }
+                if let Some(status) = child.try_wait()? {
+                    bail!(
+                        "QEMU exited ({status}) before the firmware sent a packet: {}",
+                        tail(&stderr_path)
+                    );
+                }
+                if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                    let _ = child.kill();
+                    bail!("no packet from the firmware within {REPLY_WAIT_S} s");
+                }
+            };
+            sock.connect(from)
+                .context("connecting the UDP socket to QEMU")?;
+            sock.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
+            Pipe::Ethernet(sock)
         };
-        stream.set_nonblocking(false)?;
-        stream.set_nodelay(true)?;
-        stream.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
         let mut t = Target {
             child,
-            stream,
+            pipe,
             rx: FrameDecoder::new(),
             queue: VecDeque::new(),
             next_seq: 0,
             stderr_path,
+            link,
             hello: Hello {
                 candidates: 0,
                 counter: StepCounter::CpuCycles { core_hz: 0 },
@@ -249,7 +389,12 @@ impl Target {
             host_counters: LinkCounters::default(),
             timeouts: 0,
             last_timeout: None,
+            bytes_sent: 0,
+            bytes_received: 0,
         };
+        if !first_packet.is_empty() {
+            t.take_packet(&first_packet);
+        }
         match t.recv()? {
             TargetMsg::Hello {
                 version,
@@ -284,9 +429,43 @@ impl Target {
     /// # Errors
     /// The socket is closed.
     pub fn send_raw(&mut self, bytes: &[u8]) -> Result<()> {
-        self.stream
-            .write_all(bytes)
-            .context("writing to the firmware link")
+        self.bytes_sent += bytes.len() as u64;
+        match &mut self.pipe {
+            Pipe::Uart(stream) => stream
+                .write_all(bytes)
+                .context("writing to the firmware link"),
+            Pipe::Ethernet(sock) => {
+                for chunk in bytes.chunks(LINK_PACKET_MAX_PAYLOAD) {
+                    sock.send(&link_packet(chunk))
+                        .context("sending to the firmware link")?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Feeds the bytes of one received link packet to the receiver.
+    fn take_packet(&mut self, packet: &[u8]) {
+        if let Some(payload) = link_packet_payload(packet) {
+            let payload = payload.to_vec();
+            self.take_bytes(&payload);
+        }
+    }
+
+    fn take_bytes(&mut self, bytes: &[u8]) {
+        self.bytes_received += bytes.len() as u64;
+        for &b in bytes {
+            match self.rx.push::<TargetMsg>(b) {
+                Some(Ok(m)) => {
+                    if std::env::var_os("PMA_PIL_TRACE").is_some() {
+                        eprintln!("{:?} <- {m:?}", Instant::now());
+                    }
+                    self.queue.push_back(m)
+                }
+                Some(Err(e)) => self.host_counters.count(e),
+                None => {}
+            }
+        }
     }
 
     /// Sends one message as a frame, as it is (its sequence number included).
@@ -321,8 +500,14 @@ impl Target {
             if let Some(m) = self.queue.pop_front() {
                 return Ok(m);
             }
-            let n = match self.stream.read(&mut buf) {
-                Ok(0) => bail!("QEMU closed the link: {}", tail(&self.stderr_path)),
+            let r = match &mut self.pipe {
+                Pipe::Uart(stream) => stream.read(&mut buf),
+                Pipe::Ethernet(sock) => sock.recv(&mut buf),
+            };
+            let n = match r {
+                Ok(0) if self.link == LinkKind::Uart => {
+                    bail!("QEMU closed the link: {}", tail(&self.stderr_path))
+                }
                 Ok(n) => n,
                 Err(e) => {
                     return Err(e).context(format!(
@@ -331,17 +516,10 @@ impl Target {
                     ))
                 }
             };
-            for &b in &buf[..n] {
-                match self.rx.push::<TargetMsg>(b) {
-                    Some(Ok(m)) => {
-                        if std::env::var_os("PMA_PIL_TRACE").is_some() {
-                            eprintln!("{:?} <- {m:?}", Instant::now());
-                        }
-                        self.queue.push_back(m)
-                    }
-                    Some(Err(e)) => self.host_counters.count(e),
-                    None => {}
-                }
+            let data = buf[..n].to_vec();
+            match self.link {
+                LinkKind::Uart => self.take_bytes(&data),
+                LinkKind::Ethernet => self.take_packet(&data),
             }
         }
     }
@@ -479,11 +657,8 @@ impl Target {
     }
 }
 
-/// QEMU arguments for the firmware: mps2-an386, instruction counting
-/// (`-icount shift=0`: 1 ns of virtual time per instruction), semihosting for
-/// defmt and exit, UART0 connected to `127.0.0.1:port` (this process listens).
-pub fn qemu_args(port: u16) -> Vec<String> {
-    [
+fn qemu_common_args(link_args: [String; 4]) -> Vec<String> {
+    let mut v: Vec<String> = [
         "-machine",
         "mps2-an386",
         "-cpu",
@@ -494,17 +669,43 @@ pub fn qemu_args(port: u16) -> Vec<String> {
         "none",
         "-semihosting-config",
         "enable=on,target=native",
-        "-icount",
-        "shift=0",
-        "-chardev",
-        &format!("socket,id=link,host=127.0.0.1,port={port},nodelay=on"),
-        "-serial",
-        "chardev:link",
-        "-kernel",
     ]
     .iter()
     .map(|s| s.to_string())
-    .collect()
+    .collect();
+    v.extend(link_args);
+    v.extend(["-icount".to_string(), "shift=0".to_string()]);
+    v.push("-kernel".to_string());
+    v
+}
+
+/// QEMU arguments for the firmware on the UART link: mps2-an386,
+/// instruction counting (`-icount shift=0`: 1 ns of virtual time per
+/// instruction), semihosting for defmt and exit, UART0 connected to
+/// `127.0.0.1:port` (this process listens), no network. Ends with
+/// `-kernel`: the ELF comes next.
+pub fn qemu_args(port: u16) -> Vec<String> {
+    let mut v = qemu_common_args([
+        "-chardev".into(),
+        format!("socket,id=link,host=127.0.0.1,port={port},nodelay=on"),
+        "-serial".into(),
+        "chardev:link".into(),
+    ]);
+    let k = v.len() - 1;
+    v.splice(k..k, ["-nic".to_string(), "none".to_string()]);
+    v
+}
+
+/// QEMU arguments for the firmware on the Ethernet link: as [`qemu_args`],
+/// but UART0 unconnected and the LAN9118 on a UDP socket that sends to
+/// `127.0.0.1:port` (this process) from an ephemeral port of QEMU's.
+pub fn qemu_args_ethernet(port: u16) -> Vec<String> {
+    qemu_common_args([
+        "-serial".into(),
+        "null".into(),
+        "-nic".into(),
+        format!("socket,model=lan9118,udp=127.0.0.1:{port},localaddr=127.0.0.1:0"),
+    ])
 }
 
 fn tail(path: &Path) -> String {

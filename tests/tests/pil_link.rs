@@ -20,7 +20,7 @@ use pma_core::wire::{
 use pma_core::Pma;
 use pma_host_sim::pil::{
     adversarial_inputs, compare_outputs, firmware_elf, nominal_inputs, qemu_available, qemu_binary,
-    Target,
+    LinkKind, Target,
 };
 
 /// Starts the firmware in QEMU, or explains why not and returns `None`.
@@ -30,6 +30,12 @@ fn start_or_skip(test: &str) -> Option<Target> {
 
 /// Starts `elf` in QEMU, or explains why not and returns `None`.
 fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
+    start_link_or_skip(test, elf, LinkKind::Uart)
+}
+
+/// Starts `elf` in QEMU with the host link on `link`, or explains why not
+/// and returns `None`.
+fn start_link_or_skip(test: &str, elf: &std::path::Path, link: LinkKind) -> Option<Target> {
     let qemu = qemu_binary(None);
     let required = std::env::var("PMA_REQUIRE_QEMU").is_ok_and(|v| v == "1");
     let missing = if !qemu_available(&qemu) {
@@ -51,7 +57,7 @@ fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
         return None;
     }
     let log = std::env::temp_dir().join(format!("pma-{test}-{}.defmt", std::process::id()));
-    Some(Target::start(&qemu, elf, &log).expect("firmware starts in QEMU"))
+    Some(Target::start_on(&qemu, elf, &log, link).expect("firmware starts in QEMU"))
 }
 
 /// COBS encoding (the test's own, to build malformed frames by hand).
@@ -331,5 +337,66 @@ fn a_panic_in_a_debug_build_commands_the_safe_state() {
         assert_eq!(u.mg_power_w, 0.0);
         assert_eq!(u.engine_power_w, 0.0);
         assert!(!u.clutch_closed);
+    }
+}
+
+/// Where the wall time of a PiL step goes (a measurement, nothing asserted
+/// on time): frame sizes both ways, round trips of a small frame (Stats) and
+/// of Step frames, on each link. `cargo test --release -p pma-tests --test
+/// pil_link -- --ignored --nocapture link_timing`.
+#[test]
+#[ignore = "a measurement: run with --ignored --nocapture"]
+fn link_timing() {
+    for link in [LinkKind::Ethernet, LinkKind::Uart] {
+        let Some(mut t) = start_link_or_skip("link_timing", &firmware_elf(None), link) else {
+            return;
+        };
+        let params = Params::vt642();
+        assert!(t.configure(&params).unwrap());
+        let base = nominal_inputs(&params);
+        let mut f = [0u8; MAX_FRAME_LEN];
+        let step_len = encode(
+            &HostMsg::Step {
+                seq: 1,
+                inputs: base,
+            },
+            &mut f,
+        )
+        .unwrap();
+        let stats_len = encode(&HostMsg::Stats { seq: 1 }, &mut f).unwrap();
+        let n = 500;
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            t.stats().unwrap();
+        }
+        let stats_s = t0.elapsed().as_secs_f64() / f64::from(n);
+        let mut out_len = 0;
+        let t0 = std::time::Instant::now();
+        for k in 0..n {
+            let mut i = base;
+            i.traction_power_request_w = 1.0e5 + 10.0 * k as f32;
+            let (o, count) = t.step(&i).unwrap();
+            out_len = encode(
+                &TargetMsg::Outputs {
+                    seq: 1,
+                    outputs: o,
+                    step_count: count,
+                },
+                &mut f,
+            )
+            .unwrap();
+        }
+        let step_s = t0.elapsed().as_secs_f64() / f64::from(n);
+        let t0 = std::time::Instant::now();
+        t.calibrate(50_000_000).unwrap();
+        let mips = 100.0 / t0.elapsed().as_secs_f64();
+        eprintln!(
+            "{}: frames Step {step_len} B, Outputs {out_len} B, Stats request {stats_len} B; \
+             wall per round trip: Stats {:.1} us, Step {:.1} us; TCG {mips:.0} M instructions/s",
+            link.name(),
+            stats_s * 1e6,
+            step_s * 1e6
+        );
+        t.shutdown().unwrap();
     }
 }

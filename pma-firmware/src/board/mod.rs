@@ -1,7 +1,8 @@
 //! Board glue: what the link and the controller need from a board, behind
 //! embedded-io traits, so another board is a new module, not a new firmware.
 //!
-//! * [`mps2`]: QEMU `mps2-an386` (CMSDK UART0, SysTick counting instructions
+//! * [`mps2`]: QEMU `mps2-an386` (CMSDK UART0 or the [`lan9118`] Ethernet
+//!   controller for the host link, SysTick counting instructions
 //!   under `-icount shift=0`, defmt over semihosting).
 //! * [`stm32f4`]: NUCLEO-F446RE (USART2 on the ST-LINK virtual COM port,
 //!   DWT CYCCNT, defmt over RTT).
@@ -9,6 +10,8 @@
 use embedded_io::{Read, ReadReady, Write};
 use pma_core::wire::StepCounter;
 
+#[cfg(feature = "board-mps2")]
+pub mod lan9118;
 #[cfg(feature = "board-mps2")]
 pub mod mps2;
 #[cfg(feature = "board-mps2")]

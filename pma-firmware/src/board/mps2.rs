@@ -7,12 +7,19 @@
 //!   an up-counter. Under `-icount shift=0` virtual time advances 1 ns per
 //!   instruction, so one tick is 40 instructions (checked by the calibration
 //!   frame, see `tests/tests/pil_link.rs`).
+//! * Host link: UART0, or the LAN9118 Ethernet controller ([`super::lan9118`])
+//!   when QEMU connects a network backend to it. [`HostLink`] serves both;
+//!   the first byte that arrives picks the pipe for the rest of the session
+//!   (until then, what the firmware sends goes out on both). QEMU with UART0
+//!   only: `-nic none`; with the network only: `-serial null`.
 //! * defmt: a panic-free global logger over semihosting `SYS_WRITE` to the
 //!   host's stdout (QEMU `-semihosting-config enable=on,target=native`).
 
+use super::lan9118::{Lan9118, LAN9118_BASE};
 use super::Board;
 use core::convert::Infallible;
 use core::ptr::{read_volatile, write_volatile};
+use core::sync::atomic::{AtomicU8, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use pma_core::wire::StepCounter;
@@ -36,8 +43,9 @@ const CTRL_RX_EN: u32 = 1 << 1;
 /// 115 200 Bd at 25 MHz (QEMU does not pace the UART; real FPGA boards would).
 const BAUD_DIVISOR: u32 = CORE_HZ / 115_200;
 
-/// Iterations of the idle spin between UART polls (2 instructions each).
-const IDLE_SPIN: u32 = 5000;
+/// Iterations of the idle spin between polls of the link (2 instructions
+/// each: 1,000 instructions, 1 µs of virtual time under `-icount shift=0`).
+const IDLE_SPIN: u32 = 500;
 
 /// The CMSDK APB UART, polled.
 pub struct CmsdkUart {
@@ -111,9 +119,98 @@ impl embedded_io::Write for CmsdkUart {
     }
 }
 
+/// Which pipe the host link uses (0: not chosen yet, 1: UART0, 2: LAN9118).
+/// A static, so that the debug panic handler's handle answers on it too.
+static ACTIVE: AtomicU8 = AtomicU8::new(NOT_CHOSEN);
+const NOT_CHOSEN: u8 = 0;
+const UART: u8 = 1;
+const ETHERNET: u8 = 2;
+
+/// The host link of the mps2 board: UART0 or the LAN9118 (see the module
+/// documentation), behind the same embedded-io traits.
+pub struct HostLink {
+    uart: CmsdkUart,
+    eth: Lan9118,
+}
+
+impl HostLink {
+    /// Which pipe the link uses; chooses one when bytes arrive first on it.
+    fn active(&mut self) -> u8 {
+        match ACTIVE.load(Ordering::Relaxed) {
+            NOT_CHOSEN => {
+                let chosen = if self.uart.rx_full() {
+                    UART
+                } else if self.eth.rx_ready() {
+                    ETHERNET
+                } else {
+                    NOT_CHOSEN
+                };
+                if chosen != NOT_CHOSEN {
+                    ACTIVE.store(chosen, Ordering::Relaxed);
+                    defmt::info!(
+                        "host link on {}",
+                        if chosen == UART { "UART0" } else { "LAN9118" }
+                    );
+                }
+                chosen
+            }
+            a => a,
+        }
+    }
+}
+
+impl embedded_io::ErrorType for HostLink {
+    type Error = Infallible;
+}
+
+impl embedded_io::ReadReady for HostLink {
+    fn read_ready(&mut self) -> Result<bool, Infallible> {
+        Ok(match self.active() {
+            UART => self.uart.rx_full(),
+            ETHERNET => self.eth.rx_ready(),
+            _ => false,
+        })
+    }
+}
+
+impl embedded_io::Read for HostLink {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
+        loop {
+            match self.active() {
+                UART => return self.uart.read(buf),
+                ETHERNET => return self.eth.read(buf),
+                _ => {}
+            }
+        }
+    }
+}
+
+impl embedded_io::Write for HostLink {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        match ACTIVE.load(Ordering::Relaxed) {
+            UART => self.uart.write(buf),
+            ETHERNET => self.eth.write(buf),
+            _ => {
+                let _ = self.uart.write(buf);
+                self.eth.write(buf)
+            }
+        }
+    }
+    fn flush(&mut self) -> Result<(), Infallible> {
+        match ACTIVE.load(Ordering::Relaxed) {
+            UART => self.uart.flush(),
+            ETHERNET => self.eth.flush(),
+            _ => {
+                let _ = self.uart.flush();
+                self.eth.flush()
+            }
+        }
+    }
+}
+
 /// The mps2-an386 board.
 pub struct Mps2 {
-    uart: CmsdkUart,
+    link: HostLink,
     syst: SYST,
 }
 
@@ -129,12 +226,18 @@ impl Mps2 {
         // SAFETY: UART0 of the AN386 image; this is its only handle.
         let mut uart = unsafe { CmsdkUart::at(UART0_BASE) };
         uart.init();
-        Self { uart, syst }
+        // SAFETY: the LAN9118 of the AN386 image; this is its only handle.
+        let mut eth = unsafe { Lan9118::at(LAN9118_BASE) };
+        eth.init();
+        Self {
+            link: HostLink { uart, eth },
+            syst,
+        }
     }
 }
 
 impl Board for Mps2 {
-    type Serial = CmsdkUart;
+    type Serial = HostLink;
     const COUNTER: StepCounter = StepCounter::QemuInstructions {
         instructions_per_tick: INSTRUCTIONS_PER_TICK,
     };
@@ -156,8 +259,8 @@ impl Board for Mps2 {
         }
     }
 
-    fn serial(&mut self) -> &mut CmsdkUart {
-        &mut self.uart
+    fn serial(&mut self) -> &mut HostLink {
+        &mut self.link
     }
 
     #[inline(always)]
@@ -177,9 +280,14 @@ impl Board for Mps2 {
         }
     }
 
-    unsafe fn steal_serial() -> CmsdkUart {
+    unsafe fn steal_serial() -> HostLink {
         // SAFETY: the caller guarantees the first handle never runs again.
-        unsafe { CmsdkUart::at(UART0_BASE) }
+        unsafe {
+            HostLink {
+                uart: CmsdkUart::at(UART0_BASE),
+                eth: Lan9118::at(LAN9118_BASE),
+            }
+        }
     }
 }
 
