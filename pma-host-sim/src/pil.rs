@@ -1329,6 +1329,14 @@ pub struct PilReport {
     pub max_abs_diff: f64,
     /// Rejected frames on either side of the link (firmware and host receivers).
     pub link_errors: u64,
+    /// The rejected frames per reason, on each side.
+    pub link_error_counters: LinkErrorCounters,
+    /// The pipe of the host link.
+    pub link: LinkKind,
+    /// Bytes sent to the firmware (frames and delimiters).
+    pub bytes_to_firmware: u64,
+    /// Bytes received from the firmware (frames and delimiters).
+    pub bytes_from_firmware: u64,
     /// Link timeouts the firmware reported (host too slow; outputs went safe
     /// for that silence, the controllers' states were not touched).
     pub link_timeouts: u64,
@@ -1352,6 +1360,18 @@ pub struct PilReport {
     pub duration_s: f64,
     /// Wall-clock duration of the whole PiL run, s (information, never asserted).
     pub wall_s: f64,
+    /// Wall-clock time of the journey per step, µs (information).
+    pub journey_wall_per_step_us: f64,
+}
+
+/// Rejected frames per reason: the firmware's receiver (frames from the
+/// host) and the host's receiver (frames from the firmware).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct LinkErrorCounters {
+    /// The firmware's receiver, at the end of the run.
+    pub firmware: LinkCountersJson,
+    /// The host's receiver.
+    pub host: LinkCountersJson,
 }
 
 struct PilOptions {
@@ -1363,6 +1383,7 @@ struct PilOptions {
     vehicle: String,
     adversarial: bool,
     journey: bool,
+    link: LinkKind,
 }
 
 fn parse_rest(rest: &[String]) -> Result<PilOptions> {
@@ -1374,6 +1395,7 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
         vehicle: crate::scenario::DEFAULT_VEHICLE.to_string(),
         adversarial: false,
         journey: true,
+        link: LinkKind::Ethernet,
     };
     let mut it = rest.iter();
     while let Some(a) = it.next() {
@@ -1389,9 +1411,10 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
             "--qemu" => o.qemu = Some(PathBuf::from(value("--qemu")?)),
             "--vehicle" => o.vehicle = value("--vehicle")?,
             "--adversarial" => o.adversarial = true,
+            "--link" => o.link = value("--link")?.parse()?,
             "--no-journey" => o.journey = false,
             other => bail!(
-                "pil: unknown option `{other}` (known: --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey, --track T, --json FILE)"
+                "pil: unknown option `{other}` (known: --link uart|ethernet, --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey, --track T, --json FILE)"
             ),
         }
     }
@@ -1423,14 +1446,20 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
     let sc = crate::sim::Scenario::load(&spec)?;
     let params = sc.calibration.params;
     let log = std::env::temp_dir().join(format!("pma-pil-{}.defmt", std::process::id()));
-    let mut target = Target::start(&qemu, &elf, &log)?;
+    let mut target = Target::start_on(&qemu, &elf, &log, o.link)?;
     let candidates = target.hello.candidates;
     let calibration = calibrate(&mut target, 100_000)?;
     let mut ctl = PilController::new(target, params)?;
-    let (mut distance_m, mut duration_s) = (0.0, 0.0);
+    let (mut distance_m, mut duration_s, mut journey_wall_s) = (0.0, 0.0, 0.0);
     if o.journey {
+        let bar = crate::sim::progress_bar(
+            crate::plant_glue::scheduled_duration_s(&sc.timetable),
+            &format!("pil ({})", o.link.name()),
+        );
+        let tj = Instant::now();
         let mut strategy = crate::strategies::pma::PmaStrategy::new(&mut ctl, &params);
-        let out = crate::sim::run(&sc, &mut strategy, None)?;
+        let out = crate::sim::run(&sc, &mut strategy, Some(&bar))?;
+        journey_wall_s = tj.elapsed().as_secs_f64();
         distance_m = out.summary.distance_m;
         duration_s = out.summary.duration_s;
     }
@@ -1438,6 +1467,11 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         return Err(e.context("PiL journey: the link failed"));
     }
     let journey = ctl.reset_figures();
+    let journey_wall_per_step_us = if journey.steps > 0 {
+        journey_wall_s * 1e6 / journey.steps as f64
+    } else {
+        0.0
+    };
     let adversarial = if o.adversarial {
         Some(run_adversarial(&mut ctl).context("PiL adversarial set")?)
     } else {
@@ -1451,6 +1485,11 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         u64::from(c.cobs + c.truncated + c.crc + c.decode + c.oversized + c.out_of_sequence)
             + u64::from(target.host_counters.rejected());
     let resolution = target.resolution();
+    let link_error_counters = LinkErrorCounters {
+        firmware: c,
+        host: target.host_counters.into(),
+    };
+    let (bytes_to_firmware, bytes_from_firmware) = (target.bytes_sent, target.bytes_received);
     target.shutdown()?;
     Ok(PilReport {
         track: sc.track_name.clone(),
@@ -1461,6 +1500,10 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         mismatches: journey.mismatches,
         max_abs_diff: journey.max_abs_diff,
         link_errors,
+        link_error_counters,
+        link: o.link,
+        bytes_to_firmware,
+        bytes_from_firmware,
         link_timeouts,
         wcet_instructions_max: journey.wcet_instructions_max,
         wcet_instructions_mean: journey.wcet_instructions_mean,
@@ -1472,48 +1515,116 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         distance_m,
         duration_s,
         wall_s: t0.elapsed().as_secs_f64(),
+        journey_wall_per_step_us,
     })
 }
 
-/// `pma-host-sim pil`: runs [`run_pil`], prints a summary, writes `--json`.
+/// The result table that `pma-host-sim pil` prints.
+pub fn result_table(r: &PilReport) -> String {
+    use std::fmt::Write as _;
+    let counters = |c: &LinkCountersJson| {
+        format!(
+            "cobs {} · truncated {} · crc {} · decode {} · oversized {} · out of sequence {}",
+            c.cobs, c.truncated, c.crc, c.decode, c.oversized, c.out_of_sequence
+        )
+    };
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "PiL {} / {}: firmware K = {} in QEMU mps2-an386 (-icount shift=0), link {}",
+        r.track,
+        r.vehicle,
+        r.candidates,
+        r.link.name()
+    );
+    let mut row = |k: &str, v: String| {
+        let _ = writeln!(t, "  {k:<34} {v}");
+    };
+    row(
+        "journey steps",
+        format!(
+            "{} ({:.0} s simulated, {:.1} km)",
+            r.steps,
+            r.duration_s,
+            r.distance_m / 1000.0
+        ),
+    );
+    row("mismatches (bit-exact outputs)", r.mismatches.to_string());
+    row("largest |difference|", format!("{:e}", r.max_abs_diff));
+    row(
+        "link errors (both receivers)",
+        format!("{} ({} timeouts)", r.link_errors, r.link_timeouts),
+    );
+    row(
+        "  firmware receiver",
+        format!(
+            "{} accepted · {}",
+            r.link_error_counters.firmware.accepted,
+            counters(&r.link_error_counters.firmware)
+        ),
+    );
+    row("  host receiver", counters(&r.link_error_counters.host));
+    row(
+        "bytes to / from the firmware",
+        format!("{} / {}", r.bytes_to_firmware, r.bytes_from_firmware),
+    );
+    row(
+        "step instructions max / mean",
+        format!(
+            "{} (step {}, mode {}) / {:.0} (resolution {})",
+            r.wcet_instructions_max,
+            r.journey.wcet_step,
+            r.journey.wcet_mode,
+            r.wcet_instructions_mean,
+            r.wcet_resolution_instructions
+        ),
+    );
+    if let Some(a) = &r.adversarial {
+        row(
+            "adversarial set",
+            format!(
+                "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
+                a.steps,
+                a.mismatches,
+                a.max_abs_diff,
+                a.wcet_instructions_max,
+                a.wcet_mode,
+                a.wcet_instructions_mean
+            ),
+        );
+    }
+    row(
+        "stack high-water",
+        format!(
+            "{} B (of {} painted)",
+            r.firmware_stats.stack_high_water_bytes, r.firmware_stats.stack_painted_bytes
+        ),
+    );
+    row(
+        "calibration loop",
+        format!(
+            "{} instructions measured as {}",
+            r.calibration.loop_instructions, r.calibration.measured
+        ),
+    );
+    row(
+        "wall time",
+        format!(
+            "{:.1} s ({:.0} µs per journey step)",
+            r.wall_s, r.journey_wall_per_step_us
+        ),
+    );
+    t
+}
+
+/// `pma-host-sim pil`: runs [`run_pil`], prints [`result_table`], writes `--json`.
 ///
 /// # Errors
 /// As [`run_pil`]; a JSON file that cannot be written.
 pub fn cli(args: &crate::cli::PilArgs) -> Result<()> {
     let r = run_pil(&args.track, &args.rest)?;
     let json = parse_rest(&args.rest)?.json.or_else(|| args.json.clone());
-    println!(
-        "pil {} / {}: {} steps, {} mismatches (max |diff| {:e}), {} link errors, {} link timeouts",
-        r.track, r.vehicle, r.steps, r.mismatches, r.max_abs_diff, r.link_errors, r.link_timeouts
-    );
-    println!(
-        "  step: max {} instructions (at step {}, mode {}), mean {:.0} (resolution {})",
-        r.wcet_instructions_max,
-        r.journey.wcet_step,
-        r.journey.wcet_mode,
-        r.wcet_instructions_mean,
-        r.wcet_resolution_instructions
-    );
-    if let Some(a) = &r.adversarial {
-        println!(
-            "  adversarial: {} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}; modes {:?}",
-            a.steps,
-            a.mismatches,
-            a.max_abs_diff,
-            a.wcet_instructions_max,
-            a.wcet_mode,
-            a.wcet_instructions_mean,
-            a.modes
-        );
-    }
-    println!(
-        "  stack high-water {} B (of {} painted); calibration: {} loop instructions measured as {}; {:.1} s wall",
-        r.firmware_stats.stack_high_water_bytes,
-        r.firmware_stats.stack_painted_bytes,
-        r.calibration.loop_instructions,
-        r.calibration.measured,
-        r.wall_s
-    );
+    print!("{}", result_table(&r));
     if let Some(path) = &json {
         let text = serde_json::to_string_pretty(&r)?;
         crate::cli::write_output(path, &text)?;
