@@ -444,6 +444,20 @@ impl Target {
         }
     }
 
+    /// Sends one raw Ethernet packet (for fault injection on the Ethernet link).
+    ///
+    /// # Errors
+    /// The link is not Ethernet, or the socket is closed.
+    pub fn send_packet(&mut self, packet: &[u8]) -> Result<()> {
+        match &mut self.pipe {
+            Pipe::Ethernet(sock) => {
+                sock.send(packet).context("sending to the firmware link")?;
+                Ok(())
+            }
+            Pipe::Uart(_) => bail!("send_packet needs the Ethernet link"),
+        }
+    }
+
     /// Feeds the bytes of one received link packet to the receiver.
     fn take_packet(&mut self, packet: &[u8]) {
         if let Some(payload) = link_packet_payload(packet) {
@@ -1689,6 +1703,29 @@ mod tests {
         assert!(parse_rest(&["--firmware".into()]).is_err());
         let o = parse_rest(&["--adversarial".into(), "--no-journey".into()]).unwrap();
         assert!(o.adversarial && !o.journey);
+    }
+
+    #[test]
+    fn link_packets_carry_their_payload() {
+        let p = link_packet(&[1, 2, 0, 3]);
+        assert_eq!(p.len(), LINK_PACKET_HEADER_LEN + 4);
+        assert_eq!(&p[12..14], &[0x88, 0xB5]);
+        assert_eq!(link_packet_payload(&p), Some(&[1u8, 2, 0, 3][..]));
+        // Padding after the payload (a real Ethernet minimum frame) is dropped.
+        let mut padded = p.clone();
+        padded.resize(60, 0);
+        assert_eq!(link_packet_payload(&padded), Some(&[1u8, 2, 0, 3][..]));
+        // A length beyond the packet yields what the packet holds.
+        let mut short = p.clone();
+        short[14] = 200;
+        assert_eq!(link_packet_payload(&short), Some(&[1u8, 2, 0, 3][..]));
+        // Another EtherType, or a runt, is not ours.
+        let mut other = p;
+        other[13] = 0x00;
+        assert_eq!(link_packet_payload(&other), None);
+        assert_eq!(link_packet_payload(&[0; 10]), None);
+        assert!("serial".parse::<LinkKind>().is_err());
+        assert_eq!("ethernet".parse::<LinkKind>().unwrap(), LinkKind::Ethernet);
     }
 
     #[test]

@@ -9,6 +9,10 @@
 //! unless `PMA_REQUIRE_QEMU=1` (set by `cargo xtask ci` / `cargo xtask pil
 //! --ci`), where a missing QEMU or ELF fails.
 //!
+//! The link tests run on both pipes of the firmware's host link: UART0 (on a
+//! loopback TCP socket) and the LAN9118 Ethernet controller (on a loopback
+//! UDP socket); the frames and the link layer are the same.
+//!
 //! Times asserted are QEMU virtual time (`-icount shift=0`: 1 ns per
 //! instruction), which is deterministic; wall-clock time is never asserted.
 
@@ -112,7 +116,17 @@ fn expect_error(t: &mut Target, want: &[LinkError], expected_seq: u32) -> LinkEr
 
 #[test]
 fn corrupt_frames_are_rejected_counted_and_never_reach_the_controller() {
-    let Some(mut t) = start_or_skip("corrupt_frames") else {
+    corrupt_frames(LinkKind::Uart);
+}
+
+#[test]
+fn corrupt_frames_are_rejected_on_the_ethernet_link_too() {
+    corrupt_frames(LinkKind::Ethernet);
+}
+
+fn corrupt_frames(link: LinkKind) {
+    let test = format!("corrupt_frames_{}", link.name());
+    let Some(mut t) = start_link_or_skip(&test, &firmware_elf(None), link) else {
         return;
     };
     let params = Params::vt642();
@@ -191,6 +205,19 @@ fn corrupt_frames_are_rejected_counted_and_never_reach_the_controller() {
             }
         }
     }
+    if link == LinkKind::Ethernet {
+        // A packet of another EtherType carrying a perfect frame: not ours,
+        // dropped unanswered and uncounted by the firmware's pipe.
+        let seq = t.next_seq();
+        let f = frame(&HostMsg::Step {
+            seq,
+            inputs: poison(&base),
+        });
+        let mut p = pma_host_sim::pil::link_packet(&f);
+        p[12] = 0x08;
+        p[13] = 0x00;
+        t.send_packet(&p).unwrap();
+    }
     // The controller state was untouched: the next steps still match.
     for inputs in adversarial_inputs(&params).iter().step_by(97).take(20) {
         let (out, _) = t.step(inputs).unwrap();
@@ -227,7 +254,17 @@ fn expect_error_after(t: &mut Target, bytes: &[u8], want: &[LinkError], seq: u32
 
 #[test]
 fn a_silent_link_commands_the_safe_state_within_the_timeout() {
-    let Some(mut t) = start_or_skip("silent_link") else {
+    silent_link(LinkKind::Uart);
+}
+
+#[test]
+fn a_silent_ethernet_link_commands_the_safe_state_within_the_timeout() {
+    silent_link(LinkKind::Ethernet);
+}
+
+fn silent_link(link: LinkKind) {
+    let test = format!("silent_link_{}", link.name());
+    let Some(mut t) = start_link_or_skip(&test, &firmware_elf(None), link) else {
         return;
     };
     let params = Params::vt642();
@@ -252,8 +289,8 @@ fn a_silent_link_commands_the_safe_state_within_the_timeout() {
         panic!("expected a timeout frame, got {msg:?}");
     };
     assert_eq!(expected_seq, t.next_seq());
-    // Fired at the timeout, not before, and within one idle poll (10,000
-    // instructions = 10 µs of virtual time) plus one frame's handling after it.
+    // Fired at the timeout, not before, and within one idle poll (1,000
+    // instructions = 1 µs of virtual time) plus one frame's handling after it.
     let silent_us = u64::from(silent_us);
     assert!(silent_us >= timeout_us, "fired early: {silent_us} µs");
     assert!(

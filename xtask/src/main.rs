@@ -23,9 +23,10 @@ tasks:
   smoke     build pma-host-sim and smoke-run every CLI subcommand
   firmware  build pma-firmware for QEMU mps2-an386 and the NUCLEO-F446RE (release,
             no-panic proof and its self-check, fmt, clippy); --diagnose lists panic paths
-  pil       build the firmware and run it in QEMU as the controller of a journey,
-            compared with the host core (--short: CI line; --track T;
-            --ci: the QEMU link tests and the short line, as CI runs them)
+  pil       build the firmware and run it in QEMU as the controller of the default
+            journey (~2 min), every output compared with the host core (--short: CI
+            line; --track T; --link uart|ethernet, default ethernet;
+            --ci: the QEMU link tests and the short line on both links, as CI runs them)
   wcet      step instructions (journey + adversarial), stack, flash, RAM of the
             firmware against the DESIGN §9 budgets, as a table (--track T)
   flash     build for the NUCLEO-F446RE and flash/run it with probe-rs

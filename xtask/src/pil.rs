@@ -2,13 +2,17 @@
 //! (the firmware in QEMU as the closed loop's controller, every output
 //! compared with the host core).
 //!
-//! * `cargo xtask pil` runs the default journey (the Staudenbahn round trip);
+//! * `cargo xtask pil` runs the default journey (the Staudenbahn round trip,
+//!   ≈ 406,000 steps, about 2 minutes) on the Ethernet link (the firmware's
+//!   LAN9118 on a loopback UDP socket); `--link uart` uses UART0 instead
+//!   (≈ 7–15 ms per step: the default journey then takes 1–2 hours);
 //!   `--short` the CI line [`SHORT_TRACK`]; `--track T` any track; further
-//!   arguments go to `pma-host-sim pil`.
-//! * [`pil_short`] (for `cargo xtask ci`): the QEMU link tests
-//!   (`tests/tests/pil_link.rs`, with [`REQUIRE_QEMU_ENV`] set so that a missing
-//!   QEMU or ELF fails instead of skipping) and the short journey, which must
-//!   have zero mismatches and zero link errors.
+//!   arguments go to `pma-host-sim pil`. The run must have zero mismatches
+//!   and zero link errors.
+//! * [`pil_short`] (`cargo xtask pil --ci`, for `cargo xtask ci`): the QEMU
+//!   link tests (`tests/tests/pil_link.rs`, with [`REQUIRE_QEMU_ENV`] set so
+//!   that a missing QEMU or ELF fails instead of skipping) and the short
+//!   journey on both links, each with zero mismatches and zero link errors.
 
 use crate::firmware::{build_mps2, debug_panic_elf, firmware_cargo, firmware_elf};
 use crate::util::{cargo, root, run};
@@ -124,9 +128,16 @@ pub fn pil_short() -> Result<(), String> {
             .env("PMA_FIRMWARE_ELF", firmware_elf())
             .env("PMA_FIRMWARE_PANIC_ELF", debug_panic_elf()),
     )?;
-    let json = root().join("target/pil-short.json");
-    let text = host_sim_pil(&short_track().display().to_string(), &[], &json)?;
-    check_clean(&text)
+    for link in ["uart", "ethernet"] {
+        let json = root().join(format!("target/pil-short-{link}.json"));
+        let text = host_sim_pil(
+            &short_track().display().to_string(),
+            &["--link", link],
+            &json,
+        )?;
+        check_clean(&text)?;
+    }
+    Ok(())
 }
 
 /// Zero mismatches and zero link errors, at least one step.
@@ -141,12 +152,13 @@ fn check_clean(text: &str) -> Result<(), String> {
             "PiL: {mismatches} mismatching steps and {errors} link errors in {steps} steps (both must be 0)"
         ));
     }
-    eprintln!("PiL: {steps} steps, 0 mismatches, 0 link errors");
+    let timeouts = json_number(text, "link_timeouts").unwrap_or(0.0);
+    eprintln!("PiL: {steps} steps, 0 mismatches, 0 link errors ({timeouts} link timeouts)");
     Ok(())
 }
 
-/// `cargo xtask pil [--ci | --short | --track T] [pma-host-sim pil options…]`
-/// (`--ci`: [`pil_short`]).
+/// `cargo xtask pil [--ci | --short | --track T] [--link uart|ethernet]
+/// [pma-host-sim pil options…]` (`--ci`: [`pil_short`]).
 pub fn run_pil(args: &[String]) -> Result<(), String> {
     if args.first().map(String::as_str) == Some("--ci") {
         return pil_short();
