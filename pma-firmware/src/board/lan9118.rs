@@ -63,13 +63,16 @@ const SOURCE_MAC: [u8; 6] = [0x02, 0x00, 0x00, 0x00, 0x00, 0x01];
 /// Receive and transmit buffers: in static RAM, not in the handle, so the
 /// board value that `main` builds on the stack stays small. Words, because
 /// the FIFOs are 32 bits wide.
+/// Words of the RX buffer: a largest packet and its frame check sequence.
+const RX_WORDS: usize = (MAX_PACKET_LEN + 4).div_ceil(4);
+
 struct Buffers {
-    rx: [u32; (MAX_PACKET_LEN + 4 + 3) / 4],
+    rx: [u32; RX_WORDS],
     tx: [u8; MAX_PACKET_LEN],
 }
 
 static mut BUFFERS: Buffers = Buffers {
-    rx: [0; (MAX_PACKET_LEN + 4 + 3) / 4],
+    rx: [0; RX_WORDS],
     tx: [0; MAX_PACKET_LEN],
 };
 
