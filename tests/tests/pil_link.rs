@@ -289,8 +289,9 @@ fn silent_link(link: LinkKind) {
         panic!("expected a timeout frame, got {msg:?}");
     };
     assert_eq!(expected_seq, t.next_seq());
-    // Fired at the timeout, not before, and within one idle poll (1,000
-    // instructions = 1 µs of virtual time) plus one frame's handling after it.
+    // Fired at the timeout, not before, and within one idle poll (at most
+    // 10,000 instructions = 10 µs of virtual time) plus one frame's handling
+    // after it.
     let silent_us = u64::from(silent_us);
     assert!(silent_us >= timeout_us, "fired early: {silent_us} µs");
     assert!(

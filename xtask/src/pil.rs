@@ -38,6 +38,10 @@ pub fn host_sim_pil(track: &str, extra: &[&str], json: &Path) -> Result<String, 
         track.to_string()
     };
     let json_arg = json.display().to_string();
+    if let Some(dir) = json.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
     let mut cmd = cargo();
     cmd.args(["run", "--release", "-q", "-p", "pma-host-sim", "--", "pil"])
         .args(["--track", &track_arg, "--json", &json_arg])

@@ -43,9 +43,17 @@ const CTRL_RX_EN: u32 = 1 << 1;
 /// 115 200 Bd at 25 MHz (QEMU does not pace the UART; real FPGA boards would).
 const BAUD_DIVISOR: u32 = CORE_HZ / 115_200;
 
-/// Iterations of the idle spin between polls of the link (2 instructions
-/// each: 1,000 instructions, 1 µs of virtual time under `-icount shift=0`).
-const IDLE_SPIN: u32 = 500;
+/// Iterations of the idle spin between polls of the UART (2 instructions
+/// each: 10,000 instructions, 10 µs of virtual time under `-icount shift=0`).
+/// Every poll takes QEMU's big lock, which QEMU's I/O thread needs for each
+/// byte it moves into the one-byte receive register: with a spin of 500,
+/// one short-line run on the loaded machine saw 6 link timeouts; with 5000
+/// none were seen.
+const IDLE_SPIN_UART: u32 = 5000;
+/// Iterations of the idle spin between polls of the Ethernet controller (or
+/// of both pipes before one is chosen): 1,000 instructions. One poll per
+/// packet is all QEMU's I/O thread needs, so a short spin only cuts latency.
+const IDLE_SPIN_ETHERNET: u32 = 500;
 
 /// The CMSDK APB UART, polled.
 pub struct CmsdkUart {
@@ -246,14 +254,19 @@ impl Board for Mps2 {
 
     #[inline(always)]
     fn idle() {
-        // 2 · IDLE_SPIN instructions of virtual time without touching a device.
+        let spin = if ACTIVE.load(Ordering::Relaxed) == UART {
+            IDLE_SPIN_UART
+        } else {
+            IDLE_SPIN_ETHERNET
+        };
+        // 2 · spin instructions of virtual time without touching a device.
         // SAFETY: register-only loop.
         unsafe {
             core::arch::asm!(
                 "3:",
                 "subs {0}, {0}, #1",
                 "bne 3b",
-                inout(reg) IDLE_SPIN => _,
+                inout(reg) spin => _,
                 options(nomem, nostack),
             );
         }
