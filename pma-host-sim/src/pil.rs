@@ -3,17 +3,22 @@
 //! of its outputs is compared with the host build of the core fed the same
 //! inputs.
 //!
-//! * [`Target`]: starts QEMU with the firmware ELF (`-icount shift=0`, UART0 on
-//!   a loopback TCP socket that this process listens on), and speaks the
-//!   frames of [`pma_core::wire`].
+//! * [`Target`]: starts QEMU with the firmware ELF (`-icount shift=0`) and
+//!   speaks the frames of [`pma_core::wire`] over one of two pipes
+//!   ([`LinkKind`]): UART0 on a loopback TCP socket that this process listens
+//!   on, or the board's LAN9118 Ethernet controller on a loopback UDP socket
+//!   (one packet per frame; the default for journeys, ≈ 50× faster: QEMU's
+//!   CMSDK UART moves one byte per turn of its main loop).
 //! * [`PilController`]: a [`CoreController`] that steps the firmware over the
 //!   link and the host core side by side, counting mismatches (bit-exact
 //!   comparison of the whole [`Outputs`]) and the largest difference.
 //! * [`adversarial_inputs`]: every drive event and mode, every limit at its
 //!   edge, non-finite inputs, random bit patterns, for the WCET.
-//! * [`cli`]: `pma-host-sim pil [--track T] [--json FILE] [--firmware ELF]
-//!   [--vehicle V] [--adversarial] [--no-journey] [--qemu PATH]`. It builds
-//!   nothing (`cargo xtask pil` builds the firmware first).
+//! * [`cli`]: `pma-host-sim pil [--track T] [--json FILE] [--link
+//!   uart|ethernet] [--firmware ELF] [--vehicle V] [--adversarial]
+//!   [--no-journey] [--qemu PATH]`, a progress bar on a terminal and the
+//!   [`result_table`]. It builds nothing (`cargo xtask pil` builds the
+//!   firmware first).
 //!
 //! The firmware ELF is `--firmware`, else `$PMA_FIRMWARE_ELF`, else
 //! [`default_firmware_elf`]; QEMU is `--qemu`, else `$PMA_QEMU`, else
