@@ -92,6 +92,16 @@ pub struct ConfigError {
     pub rule: String,
 }
 
+impl crate::toml_error::SourceError for ConfigError {
+    fn at(source_name: &str, entry: String, rule: String) -> Self {
+        ConfigError {
+            source_name: source_name.to_string(),
+            entry,
+            rule,
+        }
+    }
+}
+
 /// Largest number of power units (same bound as the controller's).
 pub const MAX_UNITS: usize = 4;
 
@@ -162,26 +172,14 @@ impl TrainConfig {
     /// Parses and validates a TOML configuration; `source` names the file in
     /// error messages. Unknown fields are errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<TrainConfig, ConfigError> {
-        let cfg: TrainConfig = toml::from_str(text).map_err(|e| {
-            let (entry, rule) = crate::toml_error::describe(text, &e);
-            ConfigError {
-                source_name: source.to_string(),
-                entry,
-                rule,
-            }
-        })?;
+        let cfg: TrainConfig = crate::toml_error::parse(text, source)?;
         cfg.validate_named(source)?;
         Ok(cfg)
     }
 
     /// Reads, parses and validates a TOML file.
     pub fn from_file(path: &Path) -> Result<TrainConfig, ConfigError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            source_name: name.clone(),
-            entry: "file".into(),
-            rule: format!("cannot be read: {e}"),
-        })?;
+        let (text, name) = crate::toml_error::read_file(path)?;
         Self::from_toml_str(&text, &name)
     }
 

@@ -9,6 +9,42 @@
 //! before the span: the last table header (`[a.b]`, `[[a]]` counted per
 //! array) and the key on the error's line.
 
+use std::path::Path;
+
+/// An error of a loader that names the file, the entry and the rule
+/// (`TrainConfig`'s and `Track`'s loaders share [`parse`] and [`read_file`]).
+pub trait SourceError: Sized {
+    /// The error for `entry` of the file or embedded source `source_name`.
+    fn at(source_name: &str, entry: String, rule: String) -> Self;
+}
+
+/// Deserialises `text` (unknown fields are errors where the type says so);
+/// a syntax or type error names `source`, the entry and the rule.
+///
+/// # Errors
+/// The first TOML syntax or type error, described by [`describe`].
+pub fn parse<T: serde::de::DeserializeOwned, E: SourceError>(
+    text: &str,
+    source: &str,
+) -> Result<T, E> {
+    toml::from_str(text).map_err(|e| {
+        let (entry, rule) = describe(text, &e);
+        E::at(source, entry, rule)
+    })
+}
+
+/// Reads a UTF-8 text file; returns its text and its name for messages.
+///
+/// # Errors
+/// The file cannot be read (missing, not UTF-8, …), entry `file`.
+pub fn read_file<E: SourceError>(path: &Path) -> Result<(String, String), E> {
+    let name = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((text, name)),
+        Err(e) => Err(E::at(&name, "file".into(), format!("cannot be read: {e}"))),
+    }
+}
+
 /// `(entry, rule)` for a TOML error in `text`: the dotted path of the entry
 /// at the error (or `(file)` when none applies) and the parser's message with
 /// its line and column, all on one line.

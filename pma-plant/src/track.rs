@@ -104,6 +104,16 @@ pub struct TrackError {
     pub rule: String,
 }
 
+impl crate::toml_error::SourceError for TrackError {
+    fn at(source_name: &str, entry: String, rule: String) -> Self {
+        TrackError {
+            source_name: source_name.to_string(),
+            entry,
+            rule,
+        }
+    }
+}
+
 const STAUDENBAHN_CSV: &str = include_str!("../data/staudenbahn.csv");
 
 /// Intermediate-stop dwell of the embedded tracks, s.
@@ -181,26 +191,14 @@ impl Track {
 
     /// Parses and validates a TOML track; `source` names the file in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Track, TrackError> {
-        let t: Track = toml::from_str(text).map_err(|e| {
-            let (entry, rule) = crate::toml_error::describe(text, &e);
-            TrackError {
-                source_name: source.to_string(),
-                entry,
-                rule,
-            }
-        })?;
+        let t: Track = crate::toml_error::parse(text, source)?;
         t.validate_named(source)?;
         Ok(t)
     }
 
     /// Reads, parses and validates a TOML track file.
     pub fn from_file(path: &Path) -> Result<Track, TrackError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TrackError {
-            source_name: name.clone(),
-            entry: "file".into(),
-            rule: format!("cannot be read: {e}"),
-        })?;
+        let (text, name) = crate::toml_error::read_file(path)?;
         Self::from_toml_str(&text, &name)
     }
 
