@@ -530,7 +530,7 @@ fn units_in_different_gears_brake_within_their_own_limits() {
 /// (loss map), at its terminal voltage (eq. 12), and its SOC follows.
 fn consistent_batteries(x: &mut Inputs, o: &Outputs, soc: &mut [f32; 2]) {
     let p = params();
-    for j in 0..2 {
+    for (j, soc_j) in soc.iter_mut().enumerate() {
         let at = pma_core::efficiency::MgAtSpeed::new(x.units[j].mg_speed_radps);
         let m = o.units[j].mg_power_w;
         let pe = 15e3
@@ -540,13 +540,13 @@ fn consistent_batteries(x: &mut Inputs, o: &Outputs, soc: &mut [f32; 2]) {
                 at.electric_power_w(m)
             };
         let b =
-            pma_core::efficiency::BatteryAtSoc::new(soc[j], 181.0, p.battery_resistance_scale, 1.0);
+            pma_core::efficiency::BatteryAtSoc::new(*soc_j, 181.0, p.battery_resistance_scale, 1.0);
         let mut i = pe / b.ocv_v;
         for _ in 0..4 {
             i = pe / b.terminal_voltage_v(i);
         }
-        soc[j] -= i * p.ts_s / p.battery_capacity_as;
-        x.batteries[j].soc = soc[j];
+        *soc_j -= i * p.ts_s / p.battery_capacity_as;
+        x.batteries[j].soc = *soc_j;
         x.batteries[j].current_a = i;
         x.batteries[j].voltage_v = b.terminal_voltage_v(i);
     }
