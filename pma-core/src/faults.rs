@@ -14,7 +14,7 @@
 //!   terminal voltage against `U_OC(SOC) − R_i·I` (eq. 12), which exposes a
 //!   current sensor that is stuck, scaled or of the wrong sign when the
 //!   current is large; the engaged gear following the request.
-//! * **Power balance** ([`Plausibility::check_power_balance`]): the battery's
+//! * **Power balance** (in [`Plausibility::check_batteries`]): the battery's
 //!   terminal power `U_BAT·I_BAT` against what the controller commanded to
 //!   the MGs on that battery in the previous period (their electric power
 //!   from the loss map) plus the electric auxiliaries it was told of. This
@@ -409,44 +409,21 @@ impl Plausibility {
     }
 
     /// Records the terminal power battery `j` should show next period for
-    /// this period's command (`None`: no prediction, e.g. disconnected), W.
-    pub fn predict_battery_power(&mut self, j: usize, w: Option<f32>) {
+    /// this period's command, W (`valid` false: no prediction, e.g.
+    /// disconnected). Checked by the power balance of the next
+    /// [`Plausibility::check_batteries`].
+    #[inline]
+    pub fn predict_battery_power(&mut self, j: usize, w: f32, valid: bool) {
         if j < MAX_UNITS {
-            self.predicted[j] = w.is_some();
-            self.predicted_w[j] = w.unwrap_or(0.0);
+            self.predicted[j] = valid;
+            self.predicted_w[j] = w;
         }
     }
 
-    /// Power balance on sanitised inputs: `U_BAT·I_BAT` of each connected
-    /// battery against the prediction of the previous period
-    /// ([`Plausibility::predict_battery_power`]).
-    pub fn check_power_balance(&mut self, x: &Inputs, batteries: usize, ts: f32) {
-        let mut j = 0;
-        while j < batteries && j < MAX_UNITS {
-            let b = &x.batteries[j];
-            if b.connected && !b.fault && self.predicted[j] {
-                let pred = self.predicted_w[j];
-                let meas = b.voltage_v * b.current_a;
-                let tol = BALANCE_TOLERANCE_W + BALANCE_TOLERANCE_REL * libm::fabsf(pred);
-                if libm::fabsf(meas - pred) > tol {
-                    self.balance_s[j] += ts;
-                } else {
-                    self.balance_s[j] = if self.balance_s[j] > 0.25 * ts {
-                        self.balance_s[j] - 0.25 * ts
-                    } else {
-                        0.0
-                    };
-                }
-                if self.balance_s[j] >= BALANCE_DEBOUNCE_S {
-                    self.balance_implausible[j] = true;
-                }
-            }
-            j += 1;
-        }
-    }
-
-    /// Battery checks on sanitised inputs; `models[j]` is battery `j`'s
-    /// circuit at its reported SOC.
+    /// Battery checks on sanitised inputs (coulomb count, SOC jumps, voltage
+    /// model, rest voltage, and the power balance against the prediction of
+    /// the previous period, [`Plausibility::predict_battery_power`]);
+    /// `models[j]` is battery `j`'s circuit at its reported SOC.
     pub fn check_batteries(
         &mut self,
         x: &Inputs,
@@ -478,6 +455,21 @@ impl Plausibility {
             }
             // voltage model, eq. (12)
             if b.connected && !b.fault {
+                // power balance: U·I against last period's command
+                if self.predicted[j] {
+                    let pred = self.predicted_w[j];
+                    let tol = BALANCE_TOLERANCE_W + BALANCE_TOLERANCE_REL * libm::fabsf(pred);
+                    if libm::fabsf(b.voltage_v * b.current_a - pred) > tol {
+                        self.balance_s[j] += ts;
+                        if self.balance_s[j] >= BALANCE_DEBOUNCE_S {
+                            self.balance_implausible[j] = true;
+                        }
+                    } else if self.balance_s[j] > 0.25 * ts {
+                        self.balance_s[j] -= 0.25 * ts;
+                    } else {
+                        self.balance_s[j] = 0.0;
+                    }
+                }
                 let m = &models[j];
                 let expect = m.terminal_voltage_v(b.current_a);
                 let dev = libm::fabsf(b.voltage_v - expect);

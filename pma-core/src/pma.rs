@@ -492,7 +492,6 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         j += 1;
     }
     s.plaus.check_batteries(&x, &models, nb, p);
-    s.plaus.check_power_balance(&x, nb, ts);
     s.plaus.check_gears(&x, &s.last_gear_request, n, p);
 
     // 2. battery health and Safe mode
@@ -922,18 +921,17 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     // What each battery's terminal power will be for these commands (the
     // power balance of the current plausibility check, next period): its
     // auxiliaries plus its MGs' share of the model's MG electric power.
-    let inv_mg = if sum_mg != 0.0 { 1.0 / sum_mg } else { 0.0 };
+    let k_e = if sum_mg != 0.0 {
+        eval.mg_electric_w / sum_mg
+    } else {
+        0.0
+    };
+    let shared = p.topology.shared_battery();
     j = 0;
     while j < nb && j < MAX_UNITS {
-        let mut share = 0.0f32;
-        if p.topology.shared_battery() {
-            share = sum_mg;
-        } else if j < n {
-            share = units[j].mg_power_w;
-        }
-        let pe = x.batteries[j].aux_power_w + eval.mg_electric_w * share * inv_mg;
+        let m_j = if shared { sum_mg } else { units[j].mg_power_w };
         s.plaus
-            .predict_battery_power(j, if bat_on_link[j] { Some(pe) } else { None });
+            .predict_battery_power(j, x.batteries[j].aux_power_w + k_e * m_j, bat_on_link[j]);
         j += 1;
     }
 
