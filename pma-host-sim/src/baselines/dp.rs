@@ -212,6 +212,8 @@ pub struct DpTrajectory {
     pub controls: Vec<usize>,
     /// SOC at the start of each stage and at the end (`stages + 1` values).
     pub soc: Vec<f64>,
+    /// Cost of each stage's chosen control, kg.
+    pub costs: Vec<f64>,
     /// Sum of the stage costs, kg.
     pub stage_cost: f64,
     /// Stage costs plus the terminal cost, kg.
@@ -363,6 +365,7 @@ impl DpSolution {
         let mut traj = DpTrajectory {
             controls: Vec::with_capacity(self.stages),
             soc: Vec::with_capacity(self.stages + 1),
+            costs: Vec::with_capacity(self.stages),
             stage_cost: 0.0,
             total_cost: 0.0,
         };
@@ -373,6 +376,7 @@ impl DpSolution {
                 .decide(problem, &stage, k, soc)
                 .ok_or(DpError::Infeasible { stage: k, soc })?;
             traj.controls.push(u);
+            traj.costs.push(c);
             traj.stage_cost += c;
             soc = s1;
             traj.soc.push(soc);

@@ -36,7 +36,7 @@ use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
 use pma_core::params::ValidParams;
 use pma_core::power_vector::Candidate;
-use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs, MAX_UNITS};
 use std::sync::Arc;
 
 /// One recorded stage of the profile.
@@ -61,6 +61,7 @@ pub struct StageRecorder {
     per_stage: usize,
     count: usize,
     request_sum_w: f64,
+    sums: InputSums,
     events: [usize; 4],
     mid: Option<(Inputs, Outputs)>,
     last: Option<(Inputs, Outputs)>,
@@ -75,6 +76,7 @@ impl StageRecorder {
             per_stage: per_stage.max(1),
             count: 0,
             request_sum_w: 0.0,
+            sums: InputSums::default(),
             events: [0; 4],
             mid: None,
             last: None,
@@ -84,7 +86,8 @@ impl StageRecorder {
     /// Adds one controller period.
     pub fn push(&mut self, inputs: &Inputs, outputs: &Outputs) {
         self.count += 1;
-        self.request_sum_w += f64::from(inputs.traction_power_request_w);
+        self.request_sum_w += delivered_w(inputs, outputs);
+        self.sums.add(inputs);
         self.events[event_index(outputs.drive_event)] += 1;
         if self.count == self.per_stage.div_ceil(2) {
             self.mid = Some((*inputs, *outputs));
@@ -97,6 +100,7 @@ impl StageRecorder {
     fn close(&mut self) {
         if let Some((mut inputs, out)) = self.mid.take().or(self.last) {
             inputs.traction_power_request_w = (self.request_sum_w / self.count as f64) as f32;
+            self.sums.mean_into(&mut inputs, self.count);
             let on = out.units.iter().any(|u| u.engine_on);
             let pma = Candidate {
                 p_ice_w: out.units.iter().map(|u| u.engine_power_w).sum(),
@@ -124,6 +128,7 @@ impl StageRecorder {
         }
         self.count = 0;
         self.request_sum_w = 0.0;
+        self.sums = InputSums::default();
         self.events = [0; 4];
     }
     /// Closes a partial last stage and returns the records.
@@ -133,6 +138,95 @@ impl StageRecorder {
         }
         self.stages
     }
+}
+
+/// The traction power the period actually put into the gearbox inputs (W,
+/// summed over the units): the engine share through a closed clutch minus
+/// its PTO plus the MG power, for a traction request; the request itself
+/// for braking and halt (recuperation is planned from the request).
+///
+/// At launch the request exceeds what the converter and the adhesion let
+/// through (demand infeasible: the limits, not the request, decide what is
+/// delivered), so a stage mean of the *request* would ask the quasi-static
+/// model for energy no strategy can deliver and the DP would plan on it.
+fn delivered_w(inputs: &Inputs, outputs: &Outputs) -> f64 {
+    let req = f64::from(inputs.traction_power_request_w);
+    if req <= 0.0 {
+        return req;
+    }
+    inputs
+        .units
+        .iter()
+        .zip(outputs.units.iter())
+        .map(|(i, o)| {
+            let engine = if o.clutch_closed {
+                f64::from(o.engine_power_w) - f64::from(i.pto_power_w)
+            } else {
+                0.0
+            };
+            engine + f64::from(o.mg_power_w)
+        })
+        .sum::<f64>()
+        .min(req)
+}
+
+/// Sums over a stage of the continuous controller inputs (speeds, limits,
+/// PTO, auxiliaries), so that a stage stands for its mean, not for one
+/// period: at launch the limits change by a factor of two within a second.
+#[derive(Debug, Clone, Copy, Default)]
+struct InputSums {
+    speed: f64,
+    units: [[f64; 8]; MAX_UNITS],
+    batteries: [[f64; 3]; MAX_UNITS],
+}
+
+impl InputSums {
+    fn add(&mut self, i: &Inputs) {
+        self.speed += f64::from(i.vehicle_speed_mps);
+        for (s, u) in self.units.iter_mut().zip(i.units.iter()) {
+            for (a, v) in s.iter_mut().zip(unit_fields(u)) {
+                *a += f64::from(v);
+            }
+        }
+        for (s, b) in self.batteries.iter_mut().zip(i.batteries.iter()) {
+            s[0] += f64::from(b.max_discharge_current_a);
+            s[1] += f64::from(b.max_charge_current_a);
+            s[2] += f64::from(b.aux_power_w);
+        }
+    }
+    fn mean_into(&self, i: &mut Inputs, n: usize) {
+        let d = n.max(1) as f64;
+        let m = |x: f64| (x / d) as f32;
+        i.vehicle_speed_mps = m(self.speed);
+        for (s, u) in self.units.iter().zip(i.units.iter_mut()) {
+            u.engine_speed_radps = m(s[0]);
+            u.mg_speed_radps = m(s[1]);
+            u.engine_max_power_w = m(s[2]);
+            u.pto_power_w = m(s[3]);
+            u.mg_max_motor_power_w = m(s[4]);
+            u.mg_max_generator_power_w = m(s[5]);
+            u.gearbox_max_power_w = m(s[6]);
+            u.gearbox_min_power_w = m(s[7]);
+        }
+        for (s, b) in self.batteries.iter().zip(i.batteries.iter_mut()) {
+            b.max_discharge_current_a = m(s[0]);
+            b.max_charge_current_a = m(s[1]);
+            b.aux_power_w = m(s[2]);
+        }
+    }
+}
+
+fn unit_fields(u: &pma_core::signals::UnitInputs) -> [f32; 8] {
+    [
+        u.engine_speed_radps,
+        u.mg_speed_radps,
+        u.engine_max_power_w,
+        u.pto_power_w,
+        u.mg_max_motor_power_w,
+        u.mg_max_generator_power_w,
+        u.gearbox_max_power_w,
+        u.gearbox_min_power_w,
+    ]
 }
 
 const EVENTS: [DriveEvent; 4] = [

@@ -27,7 +27,7 @@ use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
 use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::{self, Candidate, Limits, Permissions};
-use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs};
 use pma_core::split::{Evaluation, SystemModel};
 
 /// Grid points of the baselines' power vector: the PMA's default `K`.
@@ -460,7 +460,13 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         self.window.update(lo, hi);
         let soc = f64::from(mean_soc(&p, inputs));
         self.chooser.observe(self.t_s, soc, dt);
-        let safe = out.mode == Mode::Safe || out.faults.0 != 0;
+        // Faults hand the period to the PMA's fallback. Two flags are not
+        // faults: a demand above the limits (at every launch the converter
+        // and the adhesion cap the gearbox input; the candidates are cut to
+        // the same limits, so the choice stays the chooser's) and a derated
+        // MG (its limits already say so; Table 3 rules out pure electric).
+        let benign = FaultFlags::DEMAND_INFEASIBLE | FaultFlags::MG_DERATED;
+        let safe = out.mode == Mode::Safe || out.faults.0 & !benign != 0;
         if !safe
             && matches!(
                 out.drive_event,

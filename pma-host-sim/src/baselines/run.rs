@@ -155,6 +155,10 @@ pub struct DpPlan {
     pub pma_run: RunOutput,
     /// The plant maps of the quasi-static model.
     pub plant: PlantModel,
+    /// The DP's own forward pass in the quasi-static model.
+    pub trajectory: dp::DpTrajectory,
+    /// The candidate the forward pass chose in each stage.
+    pub chosen: Vec<super::quasi_static::Candidate>,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -297,6 +301,13 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         report,
         pma_run,
         plant,
+        chosen: traj
+            .controls
+            .iter()
+            .zip(&stages)
+            .map(|(&u, st)| st.candidates[u])
+            .collect(),
+        trajectory: traj,
     })
 }
 
