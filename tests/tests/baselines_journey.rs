@@ -58,12 +58,14 @@ fn fine_dp() -> &'static (f64, f64) {
     })
 }
 
-/// dp is the optimum of its quasi-static model; replayed through the plant
-/// it is the lowest up to the model's error, which is measured on the same
-/// journey: the profile run's (pma's) own commands cost `profile_fuel_qs_kg`
-/// in the quasi-static model against `profile_fuel_plant_kg` in the plant.
-/// A strategy beating dp by more than that relative error is a bug. The
-/// publication's PMA and conventional must be above dp outright.
+/// dp is the optimum of its quasi-static model, replayed through the plant
+/// as a feedback policy: its corrected fuel is strictly the lowest of all
+/// strategies (no tolerance: a causal strategy beating it is a bug), and the
+/// replay realises what the DP planned: the plant's corrected fuel of the
+/// replay is within 1 % of the forward pass's fuel plus the FC_Cor
+/// correction of its end SOC (a harness that does not carry out the DP's
+/// splits, as one that kept the PMA's split whenever the demand exceeded the
+/// limits at a launch, fails here by 1.6 %).
 #[test]
 fn dp_has_the_lowest_corrected_fuel() {
     let c = comparison();
@@ -73,31 +75,27 @@ fn dp_has_the_lowest_corrected_fuel() {
         ["conventional", "rule", "pma", "ecms", "aecms", "dp"]
     );
     let dp = c.row("dp").unwrap();
-    let d = c.dp.as_ref().unwrap();
-    let model_error =
-        (d.profile_fuel_plant_kg - d.profile_fuel_qs_kg).abs() / d.profile_fuel_plant_kg;
-    assert!(model_error < 0.05, "quasi-static model error {model_error}");
-    for r in &c.rows {
+    for r in c.rows.iter().filter(|r| r.strategy != "dp") {
         assert!(
-            r.fc_cor_l >= dp.fc_cor_l * (1.0 - model_error),
-            "{} has fc_cor {:.4} L below dp's {:.4} L by more than the model error {:.2} %:\n{}",
+            r.fc_cor_l > dp.fc_cor_l,
+            "{} has fc_cor {:.4} L, not above dp's {:.4} L:\n{}",
             r.strategy,
             r.fc_cor_l,
             dp.fc_cor_l,
-            100.0 * model_error,
             c.table()
         );
     }
-    for name in ["conventional", "pma"] {
-        assert!(
-            c.row(name).unwrap().fc_cor_l > dp.fc_cor_l,
-            "{name}:\n{}",
-            c.table()
-        );
-    }
+    let d = c.dp.as_ref().unwrap();
+    let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
+    let planned_kg =
+        d.predicted_fuel_kg + d.lambda_kg_per_soc * (s.soc_start - d.predicted_soc_end);
+    let replay_kg = s.fc_cor_l * (s.fuel_kg / s.fuel_l);
+    assert!(
+        (replay_kg - planned_kg).abs() < 0.01 * planned_kg,
+        "dp replay FC_Cor {replay_kg:.3} kg vs planned {planned_kg:.3} kg"
+    );
     // dp ends at its start SOC (steep end penalty, up to the grid spacing
     // and the replay's deviation): within 0.5 percentage points.
-    let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
     assert!(
         (s.soc_end - s.soc_start).abs() < 0.005,
         "dp end SOC {} vs {}",
