@@ -153,6 +153,10 @@ pub struct CompareArgs {
     /// Writes the comparison JSON to this file (`-` for stdout).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Start/stop variant of the strategies that have one (pma, ecms,
+    /// aecms, dp); conventional and rule run without.
+    #[arg(long, value_enum, default_value = "off")]
+    pub start_stop: StartStopArg,
 }
 
 /// `pil` arguments.

@@ -76,7 +76,9 @@ pub fn cli(a: &RunArgs, spec: StrategySpec) -> Result<()> {
                 &path.display().to_string(),
             )?;
             // Without --start-stop, the file's variant applies.
-            if let (StrategySpec::Pma(ss), None) = (&mut spec, a.start_stop) {
+            if let (StrategySpec::Pma(ss) | StrategySpec::Baseline(_, ss), None) =
+                (&mut spec, a.start_stop)
+            {
                 *ss = p.start_stop;
             }
             Some(p)

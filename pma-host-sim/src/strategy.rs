@@ -122,16 +122,18 @@ pub enum StrategySpec {
     Pma(StartStop),
     /// Rule-based SOC-window power follower.
     Rule,
-    /// A baseline by name (`ecms`, `aecms`, `dp`), built by
+    /// A baseline by name (`ecms`, `aecms`, `dp`) with the start/stop
+    /// variant its candidate splits allow (as the PMA's), built by
     /// [`crate::strategies::build`] where available.
-    Baseline(String),
+    Baseline(String, StartStop),
 }
 
 /// Strategy names the command line accepts.
 pub const STRATEGY_NAMES: &[&str] = &["conventional", "pma", "rule", "ecms", "aecms", "dp"];
 
 impl StrategySpec {
-    /// Parses a strategy name; `start_stop` applies to `pma` only.
+    /// Parses a strategy name; `start_stop` applies to `pma` and the
+    /// baselines `ecms`, `aecms`, `dp`.
     ///
     /// # Errors
     /// Unknown name, or a start/stop variant other than `off` for a strategy
@@ -141,15 +143,17 @@ impl StrategySpec {
             "conventional" => StrategySpec::Conventional,
             "pma" => StrategySpec::Pma(start_stop),
             "rule" => StrategySpec::Rule,
-            "ecms" | "aecms" | "dp" => StrategySpec::Baseline(name.to_string()),
+            "ecms" | "aecms" | "dp" => StrategySpec::Baseline(name.to_string(), start_stop),
             other => bail!(
                 "unknown strategy `{other}` (known: {})",
                 STRATEGY_NAMES.join(", ")
             ),
         };
-        if start_stop != StartStop::Off && !matches!(spec, StrategySpec::Pma(_)) {
+        if start_stop != StartStop::Off
+            && !matches!(spec, StrategySpec::Pma(_) | StrategySpec::Baseline(..))
+        {
             bail!(
-                "--start-stop {} applies to the pma strategy only, not `{name}`",
+                "--start-stop {} applies to pma, ecms, aecms and dp only, not `{name}`",
                 start_stop_name(start_stop)
             );
         }
@@ -162,7 +166,7 @@ impl StrategySpec {
             StrategySpec::Conventional => "conventional",
             StrategySpec::Pma(_) => "pma",
             StrategySpec::Rule => "rule",
-            StrategySpec::Baseline(n) => n,
+            StrategySpec::Baseline(n, _) => n,
         }
     }
 }
@@ -184,5 +188,9 @@ mod tests {
         let e = StrategySpec::parse("fuzzy", StartStop::Off).unwrap_err();
         assert!(e.to_string().contains("unknown strategy `fuzzy`"));
         assert!(StrategySpec::parse("rule", StartStop::Always).is_err());
+        assert_eq!(
+            StrategySpec::parse("dp", StartStop::Halt).unwrap(),
+            StrategySpec::Baseline("dp".into(), StartStop::Halt)
+        );
     }
 }

@@ -12,6 +12,7 @@ use pma_host_sim::baselines::dp::DpOptions;
 use pma_host_sim::baselines::run::{self, DpSettings};
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
+use pma_host_sim::strategy::StartStop;
 use std::sync::OnceLock;
 
 /// SOC grid of the tests: 0.2 % SOC spacing over 0.30–0.80.
@@ -39,7 +40,7 @@ fn scenario() -> &'static Scenario {
 fn comparison() -> &'static Comparison {
     static CMP: OnceLock<Comparison> = OnceLock::new();
     CMP.get_or_init(|| {
-        run::compare(scenario(), &settings(COARSE_POINTS), false)
+        run::compare(scenario(), &settings(COARSE_POINTS), StartStop::Off, false)
             .expect("compare on the default journey")
             .0
     })

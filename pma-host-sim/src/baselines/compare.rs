@@ -20,6 +20,8 @@ use std::path::Path;
 pub struct CompareRow {
     /// Strategy name.
     pub strategy: String,
+    /// Start/stop variant of the run (`off` for strategies without one).
+    pub start_stop: String,
     /// Fuel burnt, L.
     pub fuel_l: f64,
     /// Corrected fuel FC_Cor (eqs. 17–19), L.
@@ -106,6 +108,7 @@ impl Comparison {
             .iter()
             .map(|r| CompareRow {
                 strategy: r.strategy.clone(),
+                start_stop: r.start_stop.clone(),
                 fuel_l: r.fuel_l,
                 fc_cor_l: r.fc_cor_l,
                 soc_end: r.soc_end,
@@ -141,8 +144,8 @@ impl Comparison {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<14} {:>9} {:>9} {:>8} {:>11}",
-            "strategy", "fuel_l", "fc_cor_l", "soc_end", "gap_to_dp_%"
+            "{:<14} {:>10} {:>9} {:>9} {:>8} {:>11}",
+            "strategy", "start_stop", "fuel_l", "fc_cor_l", "soc_end", "gap_to_dp_%"
         );
         for r in &self.rows {
             let gap = r
@@ -150,8 +153,8 @@ impl Comparison {
                 .map_or_else(|| "-".to_string(), |g| format!("{g:+.2}"));
             let _ = writeln!(
                 s,
-                "{:<14} {:>9.3} {:>9.3} {:>8.4} {:>11}",
-                r.strategy, r.fuel_l, r.fc_cor_l, r.soc_end, gap
+                "{:<14} {:>10} {:>9.3} {:>9.3} {:>8.4} {:>11}",
+                r.strategy, r.start_stop, r.fuel_l, r.fc_cor_l, r.soc_end, gap
             );
         }
         if let Some(sf) = self.ecms_factor {

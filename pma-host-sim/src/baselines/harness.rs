@@ -424,8 +424,13 @@ pub struct BaselineController<C> {
     chooser: C,
     t_s: f64,
     /// Periods in which the PMA's command was kept because the chosen split
-    /// needs an engine that is still starting.
+    /// needs an engine that is still starting and no split without it was
+    /// feasible.
     pub pma_kept: u64,
+    /// Periods in which the chosen split needed an engine that was off or
+    /// starting: the start was requested and a split without the engine
+    /// chosen meanwhile.
+    pub starting: u64,
 }
 
 impl<C: Chooser> BaselineController<C> {
@@ -438,6 +443,7 @@ impl<C: Chooser> BaselineController<C> {
             chooser,
             t_s: 0.0,
             pma_kept: 0,
+            starting: 0,
         }
     }
     /// The chooser.
@@ -492,10 +498,26 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                     .iter()
                     .all(|u| u.engine_fault || u.engine_running);
                 if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
-                    // As the PMA: start the engines and meanwhile keep the
-                    // PMA's own command (it drives electrically / runs the
-                    // auxiliaries from the battery until they run).
-                    self.pma_kept += 1;
+                    // The chosen split needs the engines coupled, but they
+                    // are off or still cranking (start/stop): request the
+                    // start and meanwhile choose among the splits that need
+                    // no coupled engine (the MGs drive, the battery carries
+                    // the auxiliaries). Without one, keep the PMA's own
+                    // command (it starts the engines as well).
+                    let mut now = set.clone();
+                    now.list.retain(|o| !o.candidate.clutch_closed);
+                    if now.list.is_empty() {
+                        self.pma_kept += 1;
+                    } else {
+                        let j = self
+                            .chooser
+                            .choose(&now, self.t_s, soc, dt)
+                            .min(now.list.len() - 1);
+                        let mut o = now.list[j];
+                        o.candidate.engine_on = true;
+                        apply(&mut out, &o, p.units);
+                        self.starting += 1;
+                    }
                 } else {
                     apply(&mut out, &chosen, p.units);
                 }

@@ -376,18 +376,25 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
 pub type NamedSeries = (String, Vec<crate::series::Sample>);
 
 /// Every strategy of `compare` on one scenario, in the table's order:
-/// conventional, rule, pma, ecms, aecms, dp. Returns the comparison and each
-/// run's time series.
+/// conventional, rule, pma, ecms, aecms, dp, the strategies that have a
+/// start/stop variant (pma, ecms, aecms, dp: their candidate splits at halt
+/// and, with `always`, in pure electric) with `start_stop`. Returns the
+/// comparison and each run's time series.
 ///
 /// # Errors
 /// Any failing run, tuning or DP.
 pub fn compare(
     sc: &Scenario,
     settings: &DpSettings,
+    start_stop: StartStop,
     show_progress: bool,
 ) -> Result<(super::compare::Comparison, Vec<NamedSeries>)> {
     use crate::strategy::StrategySpec;
-    let params = sc.calibration.params;
+    let params = {
+        let mut p = *sc.calibration.params.params();
+        p.start_stop = start_stop;
+        crate::calibration::validate(&p, "controller parameters")?
+    };
     let bar = |label: &str| {
         show_progress.then(|| {
             sim::progress_bar(
@@ -435,7 +442,12 @@ pub fn compare(
 pub fn cli(a: &crate::cli::CompareArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario.spec())?;
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let (cmp, series) = compare(&sc, &DpSettings::default(), terminal)?;
+    let (cmp, series) = compare(
+        &sc,
+        &DpSettings::default(),
+        a.start_stop.into(),
+        terminal,
+    )?;
     let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
     if json_to_stdout {
         eprint!("{}", cmp.table());

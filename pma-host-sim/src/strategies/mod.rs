@@ -46,7 +46,12 @@ pub fn build(
             Box::new(pma::PmaStrategy::host(valid))
         }
         StrategySpec::Rule => Box::new(rule::Rule::new(&base)),
-        StrategySpec::Baseline(name) => crate::baselines::run::build(name, scenario, &base)?,
+        StrategySpec::Baseline(name, ss) => {
+            let mut p: Params = *base.params();
+            p.start_stop = *ss;
+            let valid = crate::calibration::validate(&p, "controller parameters")?;
+            crate::baselines::run::build(name, scenario, &valid)?
+        }
     })
 }
 
