@@ -52,6 +52,9 @@ pub struct StageRecord {
     pub pma: Candidate,
     /// The PMA's mode in the middle period.
     pub pma_mode: Mode,
+    /// Distance travelled at the start of the stage, m: the measured speed
+    /// integrated over the periods (the odometer the replay keeps too).
+    pub odometer_m: f64,
 }
 
 /// Aggregates the `pma` run's `(Inputs, Outputs)` into [`StageRecord`]s
@@ -59,7 +62,10 @@ pub struct StageRecord {
 #[derive(Debug, Clone)]
 pub struct StageRecorder {
     per_stage: usize,
+    dt_s: f64,
     count: usize,
+    odometer_m: f64,
+    stage_start_m: f64,
     request_sum_w: f64,
     sums: InputSums,
     events: [usize; 4],
@@ -70,11 +76,14 @@ pub struct StageRecorder {
 }
 
 impl StageRecorder {
-    /// A recorder for stages of `per_stage >= 1` controller periods.
-    pub fn new(per_stage: usize) -> Self {
+    /// A recorder for stages of `per_stage >= 1` controller periods of `dt_s`.
+    pub fn new(per_stage: usize, dt_s: f64) -> Self {
         StageRecorder {
             per_stage: per_stage.max(1),
+            dt_s,
             count: 0,
+            odometer_m: 0.0,
+            stage_start_m: 0.0,
             request_sum_w: 0.0,
             sums: InputSums::default(),
             events: [0; 4],
@@ -86,6 +95,7 @@ impl StageRecorder {
     /// Adds one controller period.
     pub fn push(&mut self, inputs: &Inputs, outputs: &Outputs) {
         self.count += 1;
+        self.odometer_m += f64::from(inputs.vehicle_speed_mps) * self.dt_s;
         self.request_sum_w += delivered_w(inputs, outputs);
         self.sums.add(inputs);
         self.events[event_index(outputs.drive_event)] += 1;
@@ -124,8 +134,10 @@ impl StageRecorder {
                 event: EVENTS[best],
                 pma,
                 pma_mode: out.mode,
+                odometer_m: self.stage_start_m,
             });
         }
+        self.stage_start_m = self.odometer_m;
         self.count = 0;
         self.request_sum_w = 0.0;
         self.sums = InputSums::default();
@@ -338,13 +350,31 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
     )
 }
 
+/// Below this speed the train counts as standing for the stage
+/// synchronisation of [`DpChooser`], m/s.
+pub const MOVING_MPS: f64 = 0.1;
+
 /// The DP's feedback policy in the closed loop (module docs, step 4).
+///
+/// The stages are the profile run's seconds; the replay may run ahead of or
+/// behind that profile (another split gives another launch, the driver
+/// recovers delays), so the stage of a period is found by distance, not by
+/// time: while the train moves, the profile time at which the profile run
+/// had travelled the replay's distance gives the offset `shift` between the
+/// two clocks; standing (at a halt), the offset is held, so a halt lasts its
+/// stages. Stage `k = ⌊(t − shift) / stage_s⌋`. Both odometers integrate the
+/// measured speed over the periods.
 #[derive(Debug, Clone)]
 pub struct DpChooser {
     solution: Arc<DpSolution>,
     stage_s: f64,
     plant: PlantModel,
     pack: PlantPack,
+    /// Profile odometer at the start of every stage, m (non-decreasing).
+    profile_m: Arc<Vec<f64>>,
+    odometer_m: f64,
+    pointer: usize,
+    shift_s: f64,
     fallback_s: f64,
     /// Periods in which no candidate had a finite cost-to-go (SOC off the
     /// grid): the chooser then used ECMS with `fallback_s`.
@@ -352,19 +382,37 @@ pub struct DpChooser {
 }
 
 impl DpChooser {
-    /// The policy of `solution` (stages of `stage_s`) with the plant maps `plant`.
+    /// The policy of `solution` (stages of `stage_s`, profile odometer
+    /// `profile_m` at each stage's start) with the plant maps `plant`.
     ///
     /// # Errors
-    /// A train without a battery.
-    pub fn new(solution: Arc<DpSolution>, stage_s: f64, plant: PlantModel) -> anyhow::Result<Self> {
+    /// A train without a battery, or an odometer that is not one
+    /// non-decreasing value per stage.
+    pub fn new(
+        solution: Arc<DpSolution>,
+        stage_s: f64,
+        plant: PlantModel,
+        profile_m: Arc<Vec<f64>>,
+    ) -> anyhow::Result<Self> {
         let pack = plant
             .pack()
             .ok_or_else(|| anyhow::anyhow!("dp needs a train with a battery"))?;
+        if profile_m.len() != solution.stages() || profile_m.windows(2).any(|w| w[1] < w[0]) {
+            anyhow::bail!(
+                "dp: the profile odometer needs one non-decreasing value per stage ({} stages, {} values)",
+                solution.stages(),
+                profile_m.len()
+            );
+        }
         Ok(DpChooser {
             solution,
             stage_s,
             plant,
             pack,
+            profile_m,
+            odometer_m: 0.0,
+            pointer: 0,
+            shift_s: 0.0,
             fallback_s: 2.5,
             fallbacks: 0,
         })
@@ -375,9 +423,26 @@ impl Chooser for DpChooser {
     fn full_range(&self) -> bool {
         true
     }
+    fn observe_speed(&mut self, t_s: f64, speed_mps: f64, dt_s: f64) {
+        if speed_mps > MOVING_MPS {
+            let p = &self.profile_m;
+            while self.pointer + 1 < p.len() && p[self.pointer + 1] <= self.odometer_m {
+                self.pointer += 1;
+            }
+            let a = p[self.pointer];
+            let b = p.get(self.pointer + 1).copied().unwrap_or(a);
+            let frac = if b > a {
+                ((self.odometer_m - a) / (b - a)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            self.shift_s = t_s - (self.pointer as f64 + frac) * self.stage_s;
+        }
+        self.odometer_m += speed_mps.max(0.0) * dt_s;
+    }
     fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, _dt_s: f64) -> usize {
         let n = self.solution.stages();
-        let k = ((t_s / self.stage_s) as usize).min(n - 1);
+        let k = (((t_s - self.shift_s) / self.stage_s).max(0.0) as usize).min(n - 1);
         let d = self.stage_s;
         let cap = self.pack.capacity_as();
         let sol = &self.solution;

@@ -390,6 +390,9 @@ pub trait Chooser {
     /// Called every period, also when no choice is made (e.g. to adapt a
     /// factor on the SOC).
     fn observe(&mut self, _t_s: f64, _soc: f64, _dt_s: f64) {}
+    /// Called every period at time `t_s` with the measured vehicle speed
+    /// (m/s), before [`Chooser::choose`] (e.g. to keep an odometer).
+    fn observe_speed(&mut self, _t_s: f64, _speed_mps: f64, _dt_s: f64) {}
     /// The equivalence factor in use, if the chooser has one (reports).
     fn factor(&self) -> Option<f64> {
         None
@@ -466,6 +469,8 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         self.window.update(lo, hi);
         let soc = f64::from(mean_soc(&p, inputs));
         self.chooser.observe(self.t_s, soc, dt);
+        self.chooser
+            .observe_speed(self.t_s, f64::from(inputs.vehicle_speed_mps), dt);
         // Faults hand the period to the PMA's fallback. Two flags are not
         // faults: a demand above the limits (at every launch the converter
         // and the adhesion cap the gearbox input; the candidates are cut to

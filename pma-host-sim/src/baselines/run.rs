@@ -159,6 +159,8 @@ pub struct DpPlan {
     pub trajectory: dp::DpTrajectory,
     /// The candidate the forward pass chose in each stage.
     pub chosen: Vec<super::quasi_static::Candidate>,
+    /// The profile run's odometer at the start of every stage, m.
+    pub profile_m: Arc<Vec<f64>>,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -179,7 +181,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
             sc.dt_s
         );
     }
-    let mut rec = StageRecorder::new(per_stage as usize);
+    let mut rec = StageRecorder::new(per_stage as usize, sc.dt_s);
     let pma_run = {
         let ctrl = Hooked {
             inner: pma_core::Pma::<K>::new(*params),
@@ -301,6 +303,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         report,
         pma_run,
         plant,
+        profile_m: Arc::new(records.iter().map(|r| r.odometer_m).collect()),
         chosen: traj
             .controls
             .iter()
@@ -319,7 +322,12 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
     Ok(BaselineStrategy::new(
         "dp",
         params,
-        DpChooser::new(plan.solution.clone(), plan.stage_s, plan.plant.clone())?,
+        DpChooser::new(
+            plan.solution.clone(),
+            plan.stage_s,
+            plan.plant.clone(),
+            plan.profile_m.clone(),
+        )?,
     ))
 }
 
