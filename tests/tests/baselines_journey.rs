@@ -173,3 +173,38 @@ fn refining_the_soc_grid_does_not_raise_dp_fuel() {
         "fine grid dp {fine:.4} L > coarse {coarse:.4} L + {tol:.4} L (interpolation error {interp_err_kg:.4} kg)"
     );
 }
+
+/// Start/stop is honoured: the dp of `run --strategy dp --start-stop halt`
+/// plans on the halt start/stop option (its profile run is the PMA with the
+/// same option), reports it, switches the engines off at halts, and is below
+/// that PMA run.
+#[test]
+fn dp_honours_start_stop_at_halts() {
+    let sc = scenario();
+    let mut p = *sc.calibration.params.params();
+    p.start_stop = StartStop::Halt;
+    let params = p.validate().expect("halt params");
+    let plan = run::plan_dp(sc, &params, &settings(COARSE_POINTS)).expect("DP with start/stop");
+    let pma = &plan.pma_run.summary;
+    assert_eq!(pma.start_stop, "halt");
+    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+    let out = sim::run(sc, &mut st, None).expect("dp replay");
+    let s = &out.summary;
+    assert_eq!(s.start_stop, "halt");
+    // Engines off at halts: two engines, ~840 s of dwells in the ~4060 s
+    // journey; without start/stop the engine-on time is twice the journey
+    // time, with it at least 1000 s less.
+    assert!(
+        s.engine_on_time_s < 2.0 * s.duration_s - 1000.0,
+        "engine on {:.0} s of {:.0} s",
+        s.engine_on_time_s,
+        s.duration_s
+    );
+    assert!(
+        s.fc_cor_l < pma.fc_cor_l,
+        "dp {:.3} L vs pma (halt) {:.3} L",
+        s.fc_cor_l,
+        pma.fc_cor_l
+    );
+    assert_eq!(s.constraint_violations, 0);
+}

@@ -450,12 +450,7 @@ pub fn compare(
 pub fn cli(a: &crate::cli::CompareArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario.spec())?;
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let (cmp, series) = compare(
-        &sc,
-        &DpSettings::default(),
-        a.start_stop.into(),
-        terminal,
-    )?;
+    let (cmp, series) = compare(&sc, &DpSettings::default(), a.start_stop.into(), terminal)?;
     let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
     if json_to_stdout {
         eprint!("{}", cmp.table());
