@@ -41,7 +41,7 @@ fn bad_input_gives_one_line_errors() {
     fails_with(&["run", "--strategy", "fuzzy"], "unknown strategy `fuzzy`");
     fails_with(
         &["run", "--strategy", "rule", "--start-stop", "halt"],
-        "pma strategy only",
+        "applies to pma, ecms, aecms and dp only",
     );
     fails_with(
         &["run", "--strategy", "pma", "--track", "/no/such/track.toml"],
