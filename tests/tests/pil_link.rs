@@ -9,6 +9,10 @@
 //! unless `PMA_REQUIRE_QEMU=1` (set by `cargo xtask ci` / `cargo xtask pil
 //! --ci`), where a missing QEMU or ELF fails.
 //!
+//! The link tests run on both pipes of the firmware's host link: UART0 (on a
+//! loopback TCP socket) and the LAN9118 Ethernet controller (on a loopback
+//! UDP socket); the frames and the link layer are the same.
+//!
 //! Times asserted are QEMU virtual time (`-icount shift=0`: 1 ns per
 //! instruction), which is deterministic; wall-clock time is never asserted.
 
@@ -20,7 +24,7 @@ use pma_core::wire::{
 use pma_core::Pma;
 use pma_host_sim::pil::{
     adversarial_inputs, compare_outputs, firmware_elf, nominal_inputs, qemu_available, qemu_binary,
-    Target,
+    LinkKind, Target,
 };
 
 /// Starts the firmware in QEMU, or explains why not and returns `None`.
@@ -30,6 +34,12 @@ fn start_or_skip(test: &str) -> Option<Target> {
 
 /// Starts `elf` in QEMU, or explains why not and returns `None`.
 fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
+    start_link_or_skip(test, elf, LinkKind::Uart)
+}
+
+/// Starts `elf` in QEMU with the host link on `link`, or explains why not
+/// and returns `None`.
+fn start_link_or_skip(test: &str, elf: &std::path::Path, link: LinkKind) -> Option<Target> {
     let qemu = qemu_binary(None);
     let required = std::env::var("PMA_REQUIRE_QEMU").is_ok_and(|v| v == "1");
     let missing = if !qemu_available(&qemu) {
@@ -51,7 +61,7 @@ fn start_elf_or_skip(test: &str, elf: &std::path::Path) -> Option<Target> {
         return None;
     }
     let log = std::env::temp_dir().join(format!("pma-{test}-{}.defmt", std::process::id()));
-    Some(Target::start(&qemu, elf, &log).expect("firmware starts in QEMU"))
+    Some(Target::start_on(&qemu, elf, &log, link).expect("firmware starts in QEMU"))
 }
 
 /// COBS encoding (the test's own, to build malformed frames by hand).
@@ -106,7 +116,17 @@ fn expect_error(t: &mut Target, want: &[LinkError], expected_seq: u32) -> LinkEr
 
 #[test]
 fn corrupt_frames_are_rejected_counted_and_never_reach_the_controller() {
-    let Some(mut t) = start_or_skip("corrupt_frames") else {
+    corrupt_frames(LinkKind::Uart);
+}
+
+#[test]
+fn corrupt_frames_are_rejected_on_the_ethernet_link_too() {
+    corrupt_frames(LinkKind::Ethernet);
+}
+
+fn corrupt_frames(link: LinkKind) {
+    let test = format!("corrupt_frames_{}", link.name());
+    let Some(mut t) = start_link_or_skip(&test, &firmware_elf(None), link) else {
         return;
     };
     let params = Params::vt642();
@@ -185,6 +205,19 @@ fn corrupt_frames_are_rejected_counted_and_never_reach_the_controller() {
             }
         }
     }
+    if link == LinkKind::Ethernet {
+        // A packet of another EtherType carrying a perfect frame: not ours,
+        // dropped unanswered and uncounted by the firmware's pipe.
+        let seq = t.next_seq();
+        let f = frame(&HostMsg::Step {
+            seq,
+            inputs: poison(&base),
+        });
+        let mut p = pma_host_sim::pil::link_packet(&f);
+        p[12] = 0x08;
+        p[13] = 0x00;
+        t.send_packet(&p).unwrap();
+    }
     // The controller state was untouched: the next steps still match.
     for inputs in adversarial_inputs(&params).iter().step_by(97).take(20) {
         let (out, _) = t.step(inputs).unwrap();
@@ -221,7 +254,17 @@ fn expect_error_after(t: &mut Target, bytes: &[u8], want: &[LinkError], seq: u32
 
 #[test]
 fn a_silent_link_commands_the_safe_state_within_the_timeout() {
-    let Some(mut t) = start_or_skip("silent_link") else {
+    silent_link(LinkKind::Uart);
+}
+
+#[test]
+fn a_silent_ethernet_link_commands_the_safe_state_within_the_timeout() {
+    silent_link(LinkKind::Ethernet);
+}
+
+fn silent_link(link: LinkKind) {
+    let test = format!("silent_link_{}", link.name());
+    let Some(mut t) = start_link_or_skip(&test, &firmware_elf(None), link) else {
         return;
     };
     let params = Params::vt642();
@@ -246,8 +289,9 @@ fn a_silent_link_commands_the_safe_state_within_the_timeout() {
         panic!("expected a timeout frame, got {msg:?}");
     };
     assert_eq!(expected_seq, t.next_seq());
-    // Fired at the timeout, not before, and within one idle poll (10,000
-    // instructions = 10 µs of virtual time) plus one frame's handling after it.
+    // Fired at the timeout, not before, and within one idle poll (at most
+    // 10,000 instructions = 10 µs of virtual time) plus one frame's handling
+    // after it.
     let silent_us = u64::from(silent_us);
     assert!(silent_us >= timeout_us, "fired early: {silent_us} µs");
     assert!(
@@ -331,5 +375,66 @@ fn a_panic_in_a_debug_build_commands_the_safe_state() {
         assert_eq!(u.mg_power_w, 0.0);
         assert_eq!(u.engine_power_w, 0.0);
         assert!(!u.clutch_closed);
+    }
+}
+
+/// Where the wall time of a PiL step goes (a measurement, nothing asserted
+/// on time): frame sizes both ways, round trips of a small frame (Stats) and
+/// of Step frames, on each link. `cargo test --release -p pma-tests --test
+/// pil_link -- --ignored --nocapture link_timing`.
+#[test]
+#[ignore = "a measurement: run with --ignored --nocapture"]
+fn link_timing() {
+    for link in [LinkKind::Ethernet, LinkKind::Uart] {
+        let Some(mut t) = start_link_or_skip("link_timing", &firmware_elf(None), link) else {
+            return;
+        };
+        let params = Params::vt642();
+        assert!(t.configure(&params).unwrap());
+        let base = nominal_inputs(&params);
+        let mut f = [0u8; MAX_FRAME_LEN];
+        let step_len = encode(
+            &HostMsg::Step {
+                seq: 1,
+                inputs: base,
+            },
+            &mut f,
+        )
+        .unwrap();
+        let stats_len = encode(&HostMsg::Stats { seq: 1 }, &mut f).unwrap();
+        let n = 500;
+        let t0 = std::time::Instant::now();
+        for _ in 0..n {
+            t.stats().unwrap();
+        }
+        let stats_s = t0.elapsed().as_secs_f64() / f64::from(n);
+        let mut out_len = 0;
+        let t0 = std::time::Instant::now();
+        for k in 0..n {
+            let mut i = base;
+            i.traction_power_request_w = 1.0e5 + 10.0 * k as f32;
+            let (o, count) = t.step(&i).unwrap();
+            out_len = encode(
+                &TargetMsg::Outputs {
+                    seq: 1,
+                    outputs: o,
+                    step_count: count,
+                },
+                &mut f,
+            )
+            .unwrap();
+        }
+        let step_s = t0.elapsed().as_secs_f64() / f64::from(n);
+        let t0 = std::time::Instant::now();
+        t.calibrate(50_000_000).unwrap();
+        let mips = 100.0 / t0.elapsed().as_secs_f64();
+        eprintln!(
+            "{}: frames Step {step_len} B, Outputs {out_len} B, Stats request {stats_len} B; \
+             wall per round trip: Stats {:.1} us, Step {:.1} us; TCG {mips:.0} M instructions/s",
+            link.name(),
+            stats_s * 1e6,
+            step_s * 1e6
+        );
+        t.shutdown().unwrap();
     }
 }
