@@ -4,9 +4,12 @@
 //! 1. **Profile.** The `pma` strategy is run once on the journey; a hook on
 //!    its controller ([`StageRecorder`]) keeps, per DP stage of `stage_s`
 //!    (default 1 s = 100 controller periods), the controller inputs of the
-//!    stage's middle period (speeds, gear, PTO, auxiliaries, every present
-//!    limit) with the traction request replaced by the stage mean (so the
-//!    stage's traction energy is kept), and the majority drive event.
+//!    stage's middle period (gear, clutch, engine state, faults) with the
+//!    continuous inputs (speeds, PTO, auxiliaries, every present limit)
+//!    replaced by their stage means, the traction request by the stage mean
+//!    of the traction actually delivered (at a launch the converter and the
+//!    adhesion cap it below the request), the majority drive event and the
+//!    odometer at the stage's start.
 //! 2. **Quasi-static model.** Each stage's candidates are the harness's
 //!    ([`super::harness::options_with`]: the PMA's power vector with the same
 //!    limits, halt options and start/stop, over the whole split range the
@@ -21,7 +24,7 @@
 //!    batteries as one pack ([`super::quasi_static`]).
 //! 3. **DP** ([`super::dp`]): backward recursion, end SOC = start SOC.
 //! 4. **Replay** ([`DpChooser`]): in the closed loop, every controller period
-//!    in stage `k` the harness builds the live candidate set from the
+//!    in stage `k` (found by distance, see [`DpChooser`]) the harness builds the live candidate set from the
 //!    measured state and the DP's decision rule is applied at the *measured*
 //!    SOC: `argmin_u fuel_u·Δ + J_{k+1}(SOC − I_u·Δ/C)` with `Δ = stage_s`.
 //!    This is the optimal feedback policy of the DP (not an open-loop replay
@@ -42,7 +45,8 @@ use std::sync::Arc;
 /// One recorded stage of the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StageRecord {
-    /// Inputs of the middle period, traction request = stage mean.
+    /// Inputs of the middle period; continuous inputs are stage means, the
+    /// traction request the stage mean of the delivered traction.
     pub inputs: Inputs,
     /// Majority drive event of the stage.
     pub event: DriveEvent,

@@ -20,8 +20,14 @@
 //!
 //! evaluates each with [`SystemModel::evaluate`] and lets the chooser pick.
 //! Deceleration and safe mode are the PMA's (rule-based in the publication
-//! too). Units share the demand equally (synchronous units or a shared
-//! battery); other topologies are refused by [`check_topology`].
+//! too); a fault flag hands the period to the PMA's fallback, except
+//! `DEMAND_INFEASIBLE` (every launch: the request is above the converter and
+//! adhesion limits, to which the candidates are cut) and `MG_DERATED` (the
+//! limits say so). A chosen split that needs an engine still off or
+//! cranking requests the start and meanwhile the chooser picks among the
+//! splits without a coupled engine. Units share the demand equally
+//! (synchronous units or a shared battery); other topologies are refused by
+//! [`check_topology`].
 
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
