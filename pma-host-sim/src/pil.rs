@@ -800,7 +800,7 @@ pub struct PilFigures {
     pub wcet_step: u64,
     /// Mode of the firmware's outputs at that step.
     pub wcet_mode: String,
-    /// Steps per mode of the firmware's outputs (keys: [`Mode::name`]).
+    /// Steps per mode of the firmware's outputs (keys: [`pma_core::signals::Mode::name`]).
     pub modes: BTreeMap<String, u64>,
     /// Steps per drive event.
     pub drive_events: BTreeMap<String, u64>,
