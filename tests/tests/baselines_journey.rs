@@ -12,6 +12,7 @@ use pma_host_sim::baselines::dp::DpOptions;
 use pma_host_sim::baselines::run::{self, DpSettings};
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
+use pma_host_sim::strategy::StartStop;
 use std::sync::OnceLock;
 
 /// SOC grid of the tests: 0.2 % SOC spacing over 0.30–0.80.
@@ -39,7 +40,7 @@ fn scenario() -> &'static Scenario {
 fn comparison() -> &'static Comparison {
     static CMP: OnceLock<Comparison> = OnceLock::new();
     CMP.get_or_init(|| {
-        run::compare(scenario(), &settings(COARSE_POINTS), false)
+        run::compare(scenario(), &settings(COARSE_POINTS), StartStop::Off, false)
             .expect("compare on the default journey")
             .0
     })
@@ -58,12 +59,14 @@ fn fine_dp() -> &'static (f64, f64) {
     })
 }
 
-/// dp is the optimum of its quasi-static model; replayed through the plant
-/// it is the lowest up to the model's error, which is measured on the same
-/// journey: the profile run's (pma's) own commands cost `profile_fuel_qs_kg`
-/// in the quasi-static model against `profile_fuel_plant_kg` in the plant.
-/// A strategy beating dp by more than that relative error is a bug. The
-/// publication's PMA and conventional must be above dp outright.
+/// dp is the optimum of its quasi-static model, replayed through the plant
+/// as a feedback policy: its corrected fuel is strictly the lowest of all
+/// strategies (no tolerance: a causal strategy beating it is a bug), and the
+/// replay realises what the DP planned: the plant's corrected fuel of the
+/// replay is within 1 % of the forward pass's fuel plus the FC_Cor
+/// correction of its end SOC (a harness that does not carry out the DP's
+/// splits, as one that kept the PMA's split whenever the demand exceeded the
+/// limits at a launch, fails here by 1.6 %).
 #[test]
 fn dp_has_the_lowest_corrected_fuel() {
     let c = comparison();
@@ -73,31 +76,27 @@ fn dp_has_the_lowest_corrected_fuel() {
         ["conventional", "rule", "pma", "ecms", "aecms", "dp"]
     );
     let dp = c.row("dp").unwrap();
-    let d = c.dp.as_ref().unwrap();
-    let model_error =
-        (d.profile_fuel_plant_kg - d.profile_fuel_qs_kg).abs() / d.profile_fuel_plant_kg;
-    assert!(model_error < 0.05, "quasi-static model error {model_error}");
-    for r in &c.rows {
+    for r in c.rows.iter().filter(|r| r.strategy != "dp") {
         assert!(
-            r.fc_cor_l >= dp.fc_cor_l * (1.0 - model_error),
-            "{} has fc_cor {:.4} L below dp's {:.4} L by more than the model error {:.2} %:\n{}",
+            r.fc_cor_l > dp.fc_cor_l,
+            "{} has fc_cor {:.4} L, not above dp's {:.4} L:\n{}",
             r.strategy,
             r.fc_cor_l,
             dp.fc_cor_l,
-            100.0 * model_error,
             c.table()
         );
     }
-    for name in ["conventional", "pma"] {
-        assert!(
-            c.row(name).unwrap().fc_cor_l > dp.fc_cor_l,
-            "{name}:\n{}",
-            c.table()
-        );
-    }
+    let d = c.dp.as_ref().unwrap();
+    let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
+    let planned_kg =
+        d.predicted_fuel_kg + d.lambda_kg_per_soc * (s.soc_start - d.predicted_soc_end);
+    let replay_kg = s.fc_cor_l * (s.fuel_kg / s.fuel_l);
+    assert!(
+        (replay_kg - planned_kg).abs() < 0.01 * planned_kg,
+        "dp replay FC_Cor {replay_kg:.3} kg vs planned {planned_kg:.3} kg"
+    );
     // dp ends at its start SOC (steep end penalty, up to the grid spacing
     // and the replay's deviation): within 0.5 percentage points.
-    let s = c.runs.iter().find(|s| s.strategy == "dp").unwrap();
     assert!(
         (s.soc_end - s.soc_start).abs() < 0.005,
         "dp end SOC {} vs {}",
@@ -173,4 +172,39 @@ fn refining_the_soc_grid_does_not_raise_dp_fuel() {
         fine <= coarse + tol,
         "fine grid dp {fine:.4} L > coarse {coarse:.4} L + {tol:.4} L (interpolation error {interp_err_kg:.4} kg)"
     );
+}
+
+/// Start/stop is honoured: the dp of `run --strategy dp --start-stop halt`
+/// plans on the halt start/stop option (its profile run is the PMA with the
+/// same option), reports it, switches the engines off at halts, and is below
+/// that PMA run.
+#[test]
+fn dp_honours_start_stop_at_halts() {
+    let sc = scenario();
+    let mut p = *sc.calibration.params.params();
+    p.start_stop = StartStop::Halt;
+    let params = p.validate().expect("halt params");
+    let plan = run::plan_dp(sc, &params, &settings(COARSE_POINTS)).expect("DP with start/stop");
+    let pma = &plan.pma_run.summary;
+    assert_eq!(pma.start_stop, "halt");
+    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+    let out = sim::run(sc, &mut st, None).expect("dp replay");
+    let s = &out.summary;
+    assert_eq!(s.start_stop, "halt");
+    // Engines off at halts: two engines, ~840 s of dwells in the ~4060 s
+    // journey; without start/stop the engine-on time is twice the journey
+    // time, with it at least 1000 s less.
+    assert!(
+        s.engine_on_time_s < 2.0 * s.duration_s - 1000.0,
+        "engine on {:.0} s of {:.0} s",
+        s.engine_on_time_s,
+        s.duration_s
+    );
+    assert!(
+        s.fc_cor_l < pma.fc_cor_l,
+        "dp {:.3} L vs pma (halt) {:.3} L",
+        s.fc_cor_l,
+        pma.fc_cor_l
+    );
+    assert_eq!(s.constraint_violations, 0);
 }

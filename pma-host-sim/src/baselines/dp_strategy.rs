@@ -4,9 +4,12 @@
 //! 1. **Profile.** The `pma` strategy is run once on the journey; a hook on
 //!    its controller ([`StageRecorder`]) keeps, per DP stage of `stage_s`
 //!    (default 1 s = 100 controller periods), the controller inputs of the
-//!    stage's middle period (speeds, gear, PTO, auxiliaries, every present
-//!    limit) with the traction request replaced by the stage mean (so the
-//!    stage's traction energy is kept), and the majority drive event.
+//!    stage's middle period (gear, clutch, engine state, faults) with the
+//!    continuous inputs (speeds, PTO, auxiliaries, every present limit)
+//!    replaced by their stage means, the traction request by the stage mean
+//!    of the traction actually delivered (at a launch the converter and the
+//!    adhesion cap it below the request), the majority drive event and the
+//!    odometer at the stage's start.
 //! 2. **Quasi-static model.** Each stage's candidates are the harness's
 //!    ([`super::harness::options_with`]: the PMA's power vector with the same
 //!    limits, halt options and start/stop, over the whole split range the
@@ -21,7 +24,7 @@
 //!    batteries as one pack ([`super::quasi_static`]).
 //! 3. **DP** ([`super::dp`]): backward recursion, end SOC = start SOC.
 //! 4. **Replay** ([`DpChooser`]): in the closed loop, every controller period
-//!    in stage `k` the harness builds the live candidate set from the
+//!    in stage `k` (found by distance, see [`DpChooser`]) the harness builds the live candidate set from the
 //!    measured state and the DP's decision rule is applied at the *measured*
 //!    SOC: `argmin_u fuel_u·Δ + J_{k+1}(SOC − I_u·Δ/C)` with `Δ = stage_s`.
 //!    This is the optimal feedback policy of the DP (not an open-loop replay
@@ -36,13 +39,14 @@ use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
 use pma_core::params::ValidParams;
 use pma_core::power_vector::Candidate;
-use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs, MAX_UNITS};
 use std::sync::Arc;
 
 /// One recorded stage of the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StageRecord {
-    /// Inputs of the middle period, traction request = stage mean.
+    /// Inputs of the middle period; continuous inputs are stage means, the
+    /// traction request the stage mean of the delivered traction.
     pub inputs: Inputs,
     /// Majority drive event of the stage.
     pub event: DriveEvent,
@@ -52,6 +56,9 @@ pub struct StageRecord {
     pub pma: Candidate,
     /// The PMA's mode in the middle period.
     pub pma_mode: Mode,
+    /// Distance travelled at the start of the stage, m: the measured speed
+    /// integrated over the periods (the odometer the replay keeps too).
+    pub odometer_m: f64,
 }
 
 /// Aggregates the `pma` run's `(Inputs, Outputs)` into [`StageRecord`]s
@@ -59,8 +66,12 @@ pub struct StageRecord {
 #[derive(Debug, Clone)]
 pub struct StageRecorder {
     per_stage: usize,
+    dt_s: f64,
     count: usize,
+    odometer_m: f64,
+    stage_start_m: f64,
     request_sum_w: f64,
+    sums: InputSums,
     events: [usize; 4],
     mid: Option<(Inputs, Outputs)>,
     last: Option<(Inputs, Outputs)>,
@@ -69,12 +80,16 @@ pub struct StageRecorder {
 }
 
 impl StageRecorder {
-    /// A recorder for stages of `per_stage >= 1` controller periods.
-    pub fn new(per_stage: usize) -> Self {
+    /// A recorder for stages of `per_stage >= 1` controller periods of `dt_s`.
+    pub fn new(per_stage: usize, dt_s: f64) -> Self {
         StageRecorder {
             per_stage: per_stage.max(1),
+            dt_s,
             count: 0,
+            odometer_m: 0.0,
+            stage_start_m: 0.0,
             request_sum_w: 0.0,
+            sums: InputSums::default(),
             events: [0; 4],
             mid: None,
             last: None,
@@ -84,7 +99,9 @@ impl StageRecorder {
     /// Adds one controller period.
     pub fn push(&mut self, inputs: &Inputs, outputs: &Outputs) {
         self.count += 1;
-        self.request_sum_w += f64::from(inputs.traction_power_request_w);
+        self.odometer_m += f64::from(inputs.vehicle_speed_mps) * self.dt_s;
+        self.request_sum_w += delivered_w(inputs, outputs);
+        self.sums.add(inputs);
         self.events[event_index(outputs.drive_event)] += 1;
         if self.count == self.per_stage.div_ceil(2) {
             self.mid = Some((*inputs, *outputs));
@@ -97,6 +114,7 @@ impl StageRecorder {
     fn close(&mut self) {
         if let Some((mut inputs, out)) = self.mid.take().or(self.last) {
             inputs.traction_power_request_w = (self.request_sum_w / self.count as f64) as f32;
+            self.sums.mean_into(&mut inputs, self.count);
             let on = out.units.iter().any(|u| u.engine_on);
             let pma = Candidate {
                 p_ice_w: out.units.iter().map(|u| u.engine_power_w).sum(),
@@ -120,10 +138,13 @@ impl StageRecorder {
                 event: EVENTS[best],
                 pma,
                 pma_mode: out.mode,
+                odometer_m: self.stage_start_m,
             });
         }
+        self.stage_start_m = self.odometer_m;
         self.count = 0;
         self.request_sum_w = 0.0;
+        self.sums = InputSums::default();
         self.events = [0; 4];
     }
     /// Closes a partial last stage and returns the records.
@@ -133,6 +154,95 @@ impl StageRecorder {
         }
         self.stages
     }
+}
+
+/// The traction power the period actually put into the gearbox inputs (W,
+/// summed over the units): the engine share through a closed clutch minus
+/// its PTO plus the MG power, for a traction request; the request itself
+/// for braking and halt (recuperation is planned from the request).
+///
+/// At launch the request exceeds what the converter and the adhesion let
+/// through (demand infeasible: the limits, not the request, decide what is
+/// delivered), so a stage mean of the *request* would ask the quasi-static
+/// model for energy no strategy can deliver and the DP would plan on it.
+fn delivered_w(inputs: &Inputs, outputs: &Outputs) -> f64 {
+    let req = f64::from(inputs.traction_power_request_w);
+    if req <= 0.0 {
+        return req;
+    }
+    inputs
+        .units
+        .iter()
+        .zip(outputs.units.iter())
+        .map(|(i, o)| {
+            let engine = if o.clutch_closed {
+                f64::from(o.engine_power_w) - f64::from(i.pto_power_w)
+            } else {
+                0.0
+            };
+            engine + f64::from(o.mg_power_w)
+        })
+        .sum::<f64>()
+        .min(req)
+}
+
+/// Sums over a stage of the continuous controller inputs (speeds, limits,
+/// PTO, auxiliaries), so that a stage stands for its mean, not for one
+/// period: at launch the limits change by a factor of two within a second.
+#[derive(Debug, Clone, Copy, Default)]
+struct InputSums {
+    speed: f64,
+    units: [[f64; 8]; MAX_UNITS],
+    batteries: [[f64; 3]; MAX_UNITS],
+}
+
+impl InputSums {
+    fn add(&mut self, i: &Inputs) {
+        self.speed += f64::from(i.vehicle_speed_mps);
+        for (s, u) in self.units.iter_mut().zip(i.units.iter()) {
+            for (a, v) in s.iter_mut().zip(unit_fields(u)) {
+                *a += f64::from(v);
+            }
+        }
+        for (s, b) in self.batteries.iter_mut().zip(i.batteries.iter()) {
+            s[0] += f64::from(b.max_discharge_current_a);
+            s[1] += f64::from(b.max_charge_current_a);
+            s[2] += f64::from(b.aux_power_w);
+        }
+    }
+    fn mean_into(&self, i: &mut Inputs, n: usize) {
+        let d = n.max(1) as f64;
+        let m = |x: f64| (x / d) as f32;
+        i.vehicle_speed_mps = m(self.speed);
+        for (s, u) in self.units.iter().zip(i.units.iter_mut()) {
+            u.engine_speed_radps = m(s[0]);
+            u.mg_speed_radps = m(s[1]);
+            u.engine_max_power_w = m(s[2]);
+            u.pto_power_w = m(s[3]);
+            u.mg_max_motor_power_w = m(s[4]);
+            u.mg_max_generator_power_w = m(s[5]);
+            u.gearbox_max_power_w = m(s[6]);
+            u.gearbox_min_power_w = m(s[7]);
+        }
+        for (s, b) in self.batteries.iter().zip(i.batteries.iter_mut()) {
+            b.max_discharge_current_a = m(s[0]);
+            b.max_charge_current_a = m(s[1]);
+            b.aux_power_w = m(s[2]);
+        }
+    }
+}
+
+fn unit_fields(u: &pma_core::signals::UnitInputs) -> [f32; 8] {
+    [
+        u.engine_speed_radps,
+        u.mg_speed_radps,
+        u.engine_max_power_w,
+        u.pto_power_w,
+        u.mg_max_motor_power_w,
+        u.mg_max_generator_power_w,
+        u.gearbox_max_power_w,
+        u.gearbox_min_power_w,
+    ]
 }
 
 const EVENTS: [DriveEvent; 4] = [
@@ -244,13 +354,31 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
     )
 }
 
+/// Below this speed the train counts as standing for the stage
+/// synchronisation of [`DpChooser`], m/s.
+pub const MOVING_MPS: f64 = 0.1;
+
 /// The DP's feedback policy in the closed loop (module docs, step 4).
+///
+/// The stages are the profile run's seconds; the replay may run ahead of or
+/// behind that profile (another split gives another launch, the driver
+/// recovers delays), so the stage of a period is found by distance, not by
+/// time: while the train moves, the profile time at which the profile run
+/// had travelled the replay's distance gives the offset `shift` between the
+/// two clocks; standing (at a halt), the offset is held, so a halt lasts its
+/// stages. Stage `k = ⌊(t − shift) / stage_s⌋`. Both odometers integrate the
+/// measured speed over the periods.
 #[derive(Debug, Clone)]
 pub struct DpChooser {
     solution: Arc<DpSolution>,
     stage_s: f64,
     plant: PlantModel,
     pack: PlantPack,
+    /// Profile odometer at the start of every stage, m (non-decreasing).
+    profile_m: Arc<Vec<f64>>,
+    odometer_m: f64,
+    pointer: usize,
+    shift_s: f64,
     fallback_s: f64,
     /// Periods in which no candidate had a finite cost-to-go (SOC off the
     /// grid): the chooser then used ECMS with `fallback_s`.
@@ -258,19 +386,37 @@ pub struct DpChooser {
 }
 
 impl DpChooser {
-    /// The policy of `solution` (stages of `stage_s`) with the plant maps `plant`.
+    /// The policy of `solution` (stages of `stage_s`, profile odometer
+    /// `profile_m` at each stage's start) with the plant maps `plant`.
     ///
     /// # Errors
-    /// A train without a battery.
-    pub fn new(solution: Arc<DpSolution>, stage_s: f64, plant: PlantModel) -> anyhow::Result<Self> {
+    /// A train without a battery, or an odometer that is not one
+    /// non-decreasing value per stage.
+    pub fn new(
+        solution: Arc<DpSolution>,
+        stage_s: f64,
+        plant: PlantModel,
+        profile_m: Arc<Vec<f64>>,
+    ) -> anyhow::Result<Self> {
         let pack = plant
             .pack()
             .ok_or_else(|| anyhow::anyhow!("dp needs a train with a battery"))?;
+        if profile_m.len() != solution.stages() || profile_m.windows(2).any(|w| w[1] < w[0]) {
+            anyhow::bail!(
+                "dp: the profile odometer needs one non-decreasing value per stage ({} stages, {} values)",
+                solution.stages(),
+                profile_m.len()
+            );
+        }
         Ok(DpChooser {
             solution,
             stage_s,
             plant,
             pack,
+            profile_m,
+            odometer_m: 0.0,
+            pointer: 0,
+            shift_s: 0.0,
             fallback_s: 2.5,
             fallbacks: 0,
         })
@@ -281,9 +427,26 @@ impl Chooser for DpChooser {
     fn full_range(&self) -> bool {
         true
     }
+    fn observe_speed(&mut self, t_s: f64, speed_mps: f64, dt_s: f64) {
+        if speed_mps > MOVING_MPS {
+            let p = &self.profile_m;
+            while self.pointer + 1 < p.len() && p[self.pointer + 1] <= self.odometer_m {
+                self.pointer += 1;
+            }
+            let a = p[self.pointer];
+            let b = p.get(self.pointer + 1).copied().unwrap_or(a);
+            let frac = if b > a {
+                ((self.odometer_m - a) / (b - a)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            self.shift_s = t_s - (self.pointer as f64 + frac) * self.stage_s;
+        }
+        self.odometer_m += speed_mps.max(0.0) * dt_s;
+    }
     fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, _dt_s: f64) -> usize {
         let n = self.solution.stages();
-        let k = ((t_s / self.stage_s) as usize).min(n - 1);
+        let k = (((t_s - self.shift_s) / self.stage_s).max(0.0) as usize).min(n - 1);
         let d = self.stage_s;
         let cap = self.pack.capacity_as();
         let sol = &self.solution;

@@ -155,6 +155,12 @@ pub struct DpPlan {
     pub pma_run: RunOutput,
     /// The plant maps of the quasi-static model.
     pub plant: PlantModel,
+    /// The DP's own forward pass in the quasi-static model.
+    pub trajectory: dp::DpTrajectory,
+    /// The candidate the forward pass chose in each stage.
+    pub chosen: Vec<super::quasi_static::Candidate>,
+    /// The profile run's odometer at the start of every stage, m.
+    pub profile_m: Arc<Vec<f64>>,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -175,7 +181,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
             sc.dt_s
         );
     }
-    let mut rec = StageRecorder::new(per_stage as usize);
+    let mut rec = StageRecorder::new(per_stage as usize, sc.dt_s);
     let pma_run = {
         let ctrl = Hooked {
             inner: pma_core::Pma::<K>::new(*params),
@@ -297,6 +303,14 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         report,
         pma_run,
         plant,
+        profile_m: Arc::new(records.iter().map(|r| r.odometer_m).collect()),
+        chosen: traj
+            .controls
+            .iter()
+            .zip(&stages)
+            .map(|(&u, st)| st.candidates[u])
+            .collect(),
+        trajectory: traj,
     })
 }
 
@@ -308,7 +322,12 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
     Ok(BaselineStrategy::new(
         "dp",
         params,
-        DpChooser::new(plan.solution.clone(), plan.stage_s, plan.plant.clone())?,
+        DpChooser::new(
+            plan.solution.clone(),
+            plan.stage_s,
+            plan.plant.clone(),
+            plan.profile_m.clone(),
+        )?,
     ))
 }
 
@@ -365,18 +384,25 @@ pub fn build(name: &str, sc: &Scenario, params: &ValidParams) -> Result<Box<dyn 
 pub type NamedSeries = (String, Vec<crate::series::Sample>);
 
 /// Every strategy of `compare` on one scenario, in the table's order:
-/// conventional, rule, pma, ecms, aecms, dp. Returns the comparison and each
-/// run's time series.
+/// conventional, rule, pma, ecms, aecms, dp, the strategies that have a
+/// start/stop variant (pma, ecms, aecms, dp: their candidate splits at halt
+/// and, with `always`, in pure electric) with `start_stop`. Returns the
+/// comparison and each run's time series.
 ///
 /// # Errors
 /// Any failing run, tuning or DP.
 pub fn compare(
     sc: &Scenario,
     settings: &DpSettings,
+    start_stop: StartStop,
     show_progress: bool,
 ) -> Result<(super::compare::Comparison, Vec<NamedSeries>)> {
     use crate::strategy::StrategySpec;
-    let params = sc.calibration.params;
+    let params = {
+        let mut p = *sc.calibration.params.params();
+        p.start_stop = start_stop;
+        crate::calibration::validate(&p, "controller parameters")?
+    };
     let bar = |label: &str| {
         show_progress.then(|| {
             sim::progress_bar(
@@ -424,7 +450,7 @@ pub fn compare(
 pub fn cli(a: &crate::cli::CompareArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario.spec())?;
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let (cmp, series) = compare(&sc, &DpSettings::default(), terminal)?;
+    let (cmp, series) = compare(&sc, &DpSettings::default(), a.start_stop.into(), terminal)?;
     let json_to_stdout = a.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
     if json_to_stdout {
         eprint!("{}", cmp.table());
