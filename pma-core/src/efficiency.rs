@@ -22,7 +22,6 @@
 //! case study, where |q| ≈ 0.027; tested against the exact solution).
 //! η_BAT = P_t/P_int when discharging, P_int/P_t when charging.
 
-use crate::interp::Uniform1;
 use crate::tables::{
     CELL_OCV_V, CELL_R_CHARGE_OHM, CELL_R_DISCHARGE_OHM, ENGINE_WILLANS_OFFSET_W,
     ENGINE_WILLANS_SLOPE, MG_LOSS_W,
@@ -90,40 +89,164 @@ pub fn bsfc_g_per_kwh(p_w: f32, speed_radps: f32, lhv_jpkg: f32) -> f32 {
     }
 }
 
-/// The MG + inverter loss map at one speed (the row over torque).
+/// Torque points of the MG loss map's rows ([`MG_LOSS_W`]).
+pub const MG_LOSS_POINTS: usize = 9;
+
+/// A loss row over shaft power held as one affine piece per torque
+/// interval: on interval `k` (`|P| ∈ [k, k+1)·seg_w`) the loss is
+/// `a_k + b_k·|P|`; beyond the last torque point it is the last value (the
+/// map clamps). This is the row's linear interpolation, rearranged once per
+/// step so that a candidate costs one index, two loads and one
+/// multiply-add (DESIGN §9 budget).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LossPieces {
+    /// `[a_k (W), b_k (W of loss per W of shaft power)]` of interval `k`.
+    ab: [[f32; 2]; MG_LOSS_POINTS],
+    /// Shaft power of one torque interval, W.
+    seg_w: f32,
+    /// `1 / seg_w`, 1/W.
+    inv_seg_w: f32,
+}
+
+impl LossPieces {
+    /// The pieces of loss row `y` (W at torque `0, Δ, 2Δ, …`) at shaft
+    /// speed `w` (rad/s, `> 0`) with torque step `dt` (N·m).
+    fn new(y: &[f32; MG_LOSS_POINTS], dt: f32, w: f32) -> Self {
+        let seg_w = dt * w;
+        let inv_seg_w = 1.0 / seg_w;
+        let mut ab = [[0.0f32; 2]; MG_LOSS_POINTS];
+        let mut k = 0;
+        while k + 1 < MG_LOSS_POINTS {
+            // y_k + (y_{k+1} − y_k)·(|P|/seg_w − k)
+            let slope = (y[k + 1] - y[k]) * inv_seg_w;
+            ab[k] = [y[k] - slope * (k as f32 * seg_w), slope];
+            k += 1;
+        }
+        ab[MG_LOSS_POINTS - 1] = [y[MG_LOSS_POINTS - 1], 0.0];
+        LossPieces {
+            ab,
+            seg_w,
+            inv_seg_w,
+        }
+    }
+
+    /// The same row for `n > 0` machines sharing the shaft power equally:
+    /// `n·loss(P/n)`.
+    fn shared(&self, n: f32) -> Self {
+        let mut ab = self.ab;
+        let mut k = 0;
+        while k < MG_LOSS_POINTS {
+            ab[k][0] *= n;
+            k += 1;
+        }
+        LossPieces {
+            ab,
+            seg_w: self.seg_w * n,
+            inv_seg_w: self.inv_seg_w / n,
+        }
+    }
+
+    /// Loss at shaft power `p_w` (either sign), W. NaN → the first piece.
+    #[inline(always)]
+    fn loss_w(&self, p_w: f32) -> f32 {
+        let x = libm::fabsf(p_w);
+        // `as` saturates (NaN → 0), never panics
+        let k = (x * self.inv_seg_w) as usize;
+        let k = if k < MG_LOSS_POINTS - 1 {
+            k
+        } else {
+            MG_LOSS_POINTS - 1
+        };
+        let [a, b] = self.ab[k];
+        a + b * x
+    }
+
+    /// Shaft power whose electric power `P + loss(P)` is `pe_w`, W (exact
+    /// inverse on the pieces, bounded scan). Below the no-load loss the
+    /// machine generates; where it cannot deliver that much (losses growing
+    /// faster than the power) the point of largest generation is returned.
+    fn mechanical_power_w(&self, pe_w: f32) -> f32 {
+        const LAST: usize = MG_LOSS_POINTS - 1;
+        if !pe_w.is_finite() {
+            return 0.0;
+        }
+        let mut k = 0;
+        // end of interval k, W
+        let mut end = self.seg_w;
+        if pe_w >= self.ab[0][0] {
+            // motor: pe = x + a_k + b_k·x on interval k
+            while k < LAST {
+                let [a, b] = self.ab[k];
+                let x = (pe_w - a) / (1.0 + b);
+                if x <= end {
+                    return x;
+                }
+                end += self.seg_w;
+                k += 1;
+            }
+            pe_w - self.ab[LAST][0]
+        } else {
+            // generator: pe = −x + a_k + b_k·x
+            while k < LAST {
+                let [a, b] = self.ab[k];
+                let d = b - 1.0;
+                if d >= 0.0 {
+                    // no more generation possible beyond this torque
+                    return -(end - self.seg_w);
+                }
+                let x = (pe_w - a) / d;
+                if x <= end {
+                    return -x;
+                }
+                end += self.seg_w;
+                k += 1;
+            }
+            pe_w - self.ab[LAST][0]
+        }
+    }
+}
+
+/// Shaft speed used for the loss map: magnitude, at least
+/// [`MG_MIN_SPEED_RADPS`], non-finite → the minimum.
+fn loss_map_speed(speed_radps: f32) -> f32 {
+    let w = if speed_radps.is_finite() {
+        libm::fabsf(speed_radps)
+    } else {
+        0.0
+    };
+    if w > MG_MIN_SPEED_RADPS {
+        w
+    } else {
+        MG_MIN_SPEED_RADPS
+    }
+}
+
+/// The pieces of the loss map's row at `speed_radps` for one MG.
+fn loss_pieces(speed_radps: f32) -> LossPieces {
+    let w = loss_map_speed(speed_radps);
+    let row = MG_LOSS_W.row_at(w);
+    LossPieces::new(&row.y, row.dx, w)
+}
+
+/// The MG + inverter loss map at one speed (the row over torque, as affine
+/// pieces over shaft power).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MgAtSpeed {
-    row: Uniform1<9>,
-    inv_speed: f32,
-    inv_dt: f32,
+    pieces: LossPieces,
 }
 
 impl MgAtSpeed {
     /// The loss row at `speed_radps` (magnitude used; clamped to the map).
     pub fn new(speed_radps: f32) -> Self {
-        let w = if speed_radps.is_finite() {
-            libm::fabsf(speed_radps)
-        } else {
-            0.0
-        };
-        let w = if w > MG_MIN_SPEED_RADPS {
-            w
-        } else {
-            MG_MIN_SPEED_RADPS
-        };
-        let row = MG_LOSS_W.row_at(w);
         MgAtSpeed {
-            row,
-            inv_speed: 1.0 / w,
-            inv_dt: 1.0 / row.dx,
+            pieces: loss_pieces(speed_radps),
         }
     }
 
     /// Electric loss power at mechanical power `p_w` (either sign), W, `> 0`.
     #[inline]
     pub fn loss_w(&self, p_w: f32) -> f32 {
-        let t = libm::fabsf(p_w) * self.inv_speed;
-        crate::interp::lerp_uniform(&self.row.y, self.row.x0, self.inv_dt, t)
+        self.pieces.loss_w(p_w)
     }
 
     /// Electric power drawn from the DC link at mechanical power `p_w`, W:
@@ -141,45 +264,7 @@ impl MgAtSpeed {
     /// generator cannot deliver that much (losses growing faster than the
     /// power, at very low speed) the point of largest generation is returned.
     pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
-        let y = &self.row.y;
-        let dt = self.row.dx;
-        let w = 1.0 / self.inv_speed;
-        let n = y.len();
-        if !pe_w.is_finite() {
-            return 0.0;
-        }
-        if pe_w >= y[0] {
-            // motor: pe = x + L_k + s_k·(x/ω − T_k) on segment k
-            let mut k = 0;
-            while k + 1 < n {
-                let sk = (y[k + 1] - y[k]) / dt;
-                let tk = k as f32 * dt;
-                let x = (pe_w - y[k] + sk * tk) / (1.0 + sk * self.inv_speed);
-                if x <= (tk + dt) * w {
-                    return x;
-                }
-                k += 1;
-            }
-            pe_w - y[n - 1]
-        } else {
-            // generator: pe = −x + L_k + s_k·(x/ω − T_k)
-            let mut k = 0;
-            while k + 1 < n {
-                let sk = (y[k + 1] - y[k]) / dt;
-                let tk = k as f32 * dt;
-                let d = sk * self.inv_speed - 1.0;
-                if d >= 0.0 {
-                    // no more generation possible beyond this torque
-                    return -(tk * w);
-                }
-                let x = (pe_w - y[k] + sk * tk) / d;
-                if x <= (tk + dt) * w {
-                    return -x;
-                }
-                k += 1;
-            }
-            -(y[n - 1] - pe_w)
-        }
+        self.pieces.mechanical_power_w(pe_w)
     }
 
     /// η_MG at mechanical power `p_w`: motor `P/(P + P_loss)`, generator
@@ -210,31 +295,30 @@ pub fn eta_mg(p_w: f32, speed_radps: f32) -> f32 {
 /// `n` identical MGs sharing a mechanical power equally.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MgGroup {
-    /// The loss map of one MG at the present speed.
-    pub at: MgAtSpeed,
     /// Number of MGs sharing the power (0: no MG available, electric power 0).
     pub count: f32,
-    inv_count: f32,
+    /// The loss of all of them over their total shaft power, `n·loss(P/n)`.
+    pieces: LossPieces,
 }
 
 impl MgGroup {
     /// `count` MGs at `speed_radps`.
     pub fn new(speed_radps: f32, count: usize) -> Self {
         let n = count as f32;
+        let one = loss_pieces(speed_radps);
         MgGroup {
-            at: MgAtSpeed::new(speed_radps),
             count: n,
-            inv_count: if count > 0 { 1.0 / n } else { 0.0 },
+            pieces: if count > 0 { one.shared(n) } else { one },
         }
     }
 
     /// Total electric power for total mechanical power `p_w`, W. Zero torque
     /// (and no MG) means the inverters are off: 0 W (the no-load iron losses
     /// are then a drag on the shaft, not a load on the DC link).
-    #[inline]
+    #[inline(always)]
     pub fn electric_power_w(&self, p_w: f32) -> f32 {
         if self.count > 0.0 && p_w != 0.0 {
-            p_w + self.count * self.at.loss_w(p_w * self.inv_count)
+            p_w + self.pieces.loss_w(p_w)
         } else {
             0.0
         }
@@ -244,14 +328,10 @@ impl MgGroup {
     /// Between 0 and the no-load loss the answer is 0 (inverters off): that
     /// is the largest power not exceeding an upper electric bound there.
     pub fn mechanical_power_w(&self, pe_w: f32) -> f32 {
-        if pe_w >= 0.0 && pe_w < self.count * self.at.loss_w(0.0) {
+        if self.count <= 0.0 || (pe_w >= 0.0 && pe_w < self.pieces.ab[0][0]) {
             return 0.0;
         }
-        if self.count > 0.0 {
-            self.count * self.at.mechanical_power_w(pe_w * self.inv_count)
-        } else {
-            0.0
-        }
+        self.pieces.mechanical_power_w(pe_w)
     }
 }
 
@@ -264,7 +344,12 @@ pub struct BatteryAtSoc {
     pub r_discharge_ohm: f32,
     /// Internal resistance when charging, Ω.
     pub r_charge_ohm: f32,
-    inv_ocv2: f32,
+    /// `(R_dis + R_chg) / (2·U_OC²)`, 1/W, and
+    q_mean_per_w: f32,
+    /// `(R_dis − R_chg) / (2·U_OC²)`, 1/W: `q = R·P_t/U_OC² =
+    /// q_mean·P_t + q_half_diff·|P_t|` with the resistance of the sign of
+    /// `P_t` (no branch per candidate).
+    q_half_diff_per_w: f32,
 }
 
 impl BatteryAtSoc {
@@ -289,7 +374,8 @@ impl BatteryAtSoc {
             ocv_v: u,
             r_discharge_ohm,
             r_charge_ohm,
-            inv_ocv2: 1.0 / (u * u),
+            q_mean_per_w: 0.5 * (r_discharge_ohm + r_charge_ohm) / (u * u),
+            q_half_diff_per_w: 0.5 * (r_discharge_ohm - r_charge_ohm) / (u * u),
         }
     }
 
@@ -304,9 +390,9 @@ impl BatteryAtSoc {
 
     /// Internal (chemical) power `U_OC·I` for terminal power `p_t_w`, W, by
     /// the third-order expansion (module docs).
-    #[inline]
+    #[inline(always)]
     pub fn internal_power_w(&self, p_t_w: f32) -> f32 {
-        let q = self.r(p_t_w) * p_t_w * self.inv_ocv2;
+        let q = self.q_mean_per_w * p_t_w + self.q_half_diff_per_w * libm::fabsf(p_t_w);
         p_t_w * (1.0 + q * (1.0 + q * (2.0 + 5.0 * q)))
     }
 

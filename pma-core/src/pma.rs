@@ -73,6 +73,8 @@ struct State {
     prev_traction_split: bool,
     /// Its clutch state.
     prev_clutch_closed: bool,
+    /// Willans line at idle speed (a parameter: built once).
+    engine_idle: EngineAtSpeed,
 }
 
 impl State {
@@ -94,6 +96,7 @@ impl State {
             charge_path_efficiency: 0.0,
             prev_traction_split: false,
             prev_clutch_closed: true,
+            engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
         }
     }
 }
@@ -205,6 +208,7 @@ fn aggregate(
     s: &mut State,
     x: &Inputs,
     bat_ok: &[bool; MAX_UNITS],
+    models: &[BatteryAtSoc; MAX_UNITS],
     flags: &mut FaultFlags,
 ) -> Aggregate {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
@@ -292,8 +296,6 @@ fn aggregate(
         0.0
     };
     // Batteries: terminal power limits at the current limits (eq. 12).
-    let n_ser = p.battery_cells_series as f32;
-    let scale = p.battery_resistance_scale;
     let mut aux = 0.0f32;
     let mut aux_hi = 0.0f32;
     let mut aux_lo = f32::INFINITY;
@@ -313,7 +315,8 @@ fn aggregate(
             };
             if used {
                 let b = &x.batteries[j];
-                let model = BatteryAtSoc::new(b.soc, n_ser, scale, 1.0);
+                // (a used battery is a healthy one: its model is built)
+                let model = &models[j];
                 let dis = fmax(
                     model.terminal_power_at_current_w(b.max_discharge_current_a),
                     0.0,
@@ -523,7 +526,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let safe = s.safe;
 
     // 3. aggregate
-    let a = aggregate(p, s, &x, &bat_ok, &mut flags);
+    let a = aggregate(p, s, &x, &bat_ok, &models, &mut flags);
     let lim = a.lim;
     let all_running = a.engines > 0 && a.engines_running == a.engines;
 
@@ -544,13 +547,12 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         safe,
     };
     let set = feasible(event, &ms);
-    let mg = MgGroup::new(a.mg_speed_radps, a.mgs);
     let coupled_speed = fmax(a.mg_speed_radps, p.engine_idle_speed_radps);
     let model = SystemModel {
         engine: EngineAtSpeed::new(coupled_speed),
-        engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
+        engine_idle: s.engine_idle,
         engines: a.engines,
-        mg,
+        mg: MgGroup::new(a.mg_speed_radps, a.mgs),
         battery: BatteryAtSoc::new(
             a.soc_mean,
             n_ser,
@@ -561,8 +563,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         individual: p.topology == Topology::Individual,
         engine_single_max_w: a.ice_single_min_w,
     };
+    let mg = &model.mg;
     let rho = s.rho.rho;
-    if a.mgs > 0 && !power_vector::mg_range(&lim, &mg).2 {
+    let mg_range = power_vector::mg_range(&lim, mg);
+    if a.mgs > 0 && !mg_range.2 {
         // battery limits and MG limits contradict: the battery limit cannot be kept
         flags.insert(FaultFlags::DEMAND_INFEASIBLE);
     }
@@ -633,7 +637,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                         0.0
                     },
                 };
-                let pv: PowerVector = power_vector::define(p_req, &lim, &perm, &mg, K);
+                let pv: PowerVector =
+                    power_vector::define_with_range(p_req, &lim, &perm, mg, mg_range, K);
                 planned_traction = Some(pv.traction_w);
                 if pv.limited {
                     flags.insert(FaultFlags::DEMAND_INFEASIBLE);
@@ -713,14 +718,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 let keep_off = p.start_stop == StartStop::Always && a.engines_running == 0;
                 let on = a.engines > 0 && !keep_off;
                 // (the friction share is recomputed below from the clamped outputs)
-                let (c, _friction) = power_vector::recuperation(
-                    p_req,
-                    &lim,
-                    s.window.charge_ok(),
-                    electric,
-                    on,
-                    &mg,
-                );
+                let (c, _friction) =
+                    power_vector::recuperation(p_req, &lim, s.window.charge_ok(), electric, on, mg);
                 cand = c;
             }
             DriveEvent::Halt => {
@@ -734,7 +733,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                             0.0
                         };
                         if all_running {
-                            power_vector::halt(&lim, charge, electric, &mg)
+                            power_vector::halt(&lim, charge, electric, mg)
                         } else {
                             // starting the engines; auxiliaries from the battery meanwhile
                             Candidate {

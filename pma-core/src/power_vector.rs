@@ -147,16 +147,32 @@ pub struct PowerVector {
 }
 
 impl PowerVector {
-    /// Grid candidate `j` of `grid_points` (exact end points).
-    pub fn grid(&self, j: usize) -> Candidate {
+    /// Spacing of the grid in P_MG, W: `(P_MG^hi − P_MG^lo)/(K − 1)` (0 for
+    /// fewer than two points).
+    #[inline]
+    pub fn grid_step_w(&self) -> f32 {
         let n = self.grid_points;
-        let p_mg = if n <= 1 || j == 0 {
-            self.mg_lo_w
-        } else if j + 1 >= n {
+        if n >= 2 {
+            (self.mg_hi_w - self.mg_lo_w) / (n - 1) as f32
+        } else {
+            0.0
+        }
+    }
+
+    /// P_MG of grid point `j`, W: `P_MG^lo + j·step`, the last point exactly
+    /// `P_MG^hi` (and the first exactly `P_MG^lo`).
+    #[inline]
+    pub fn grid_mg_w(&self, j: usize) -> f32 {
+        if self.grid_points >= 2 && j + 1 >= self.grid_points {
             self.mg_hi_w
         } else {
-            self.mg_lo_w + (self.mg_hi_w - self.mg_lo_w) * (j as f32 / (n - 1) as f32)
-        };
+            self.mg_lo_w + self.grid_step_w() * j as f32
+        }
+    }
+
+    /// Grid candidate `j` of `grid_points` (exact end points).
+    pub fn grid(&self, j: usize) -> Candidate {
+        let p_mg = self.grid_mg_w(j);
         Candidate {
             p_ice_w: self.p_d_w - p_mg,
             p_mg_w: p_mg,
@@ -279,13 +295,27 @@ pub fn define(
     mg: &MgGroup,
     k: usize,
 ) -> PowerVector {
+    define_with_range(traction_request_w, lim, perm, mg, mg_range(lim, mg), k)
+}
+
+/// [`define`] with the MGs' range already computed: `range` must be
+/// [`mg_range`]`(lim, mg)` (the controller needs it for its fault flags
+/// anyway and computes it once per step).
+pub fn define_with_range(
+    traction_request_w: f32,
+    lim: &Limits,
+    perm: &Permissions,
+    mg: &MgGroup,
+    range: (f32, f32, bool),
+    k: usize,
+) -> PowerVector {
     let mut limited = false;
     let mut p_trac = max(traction_request_w, 0.0);
     if p_trac > lim.gearbox_max_w {
         p_trac = max(lim.gearbox_max_w, 0.0);
         limited = true;
     }
-    let (mg_lo_phys, mg_hi_phys, consistent) = mg_range(lim, mg);
+    let (mg_lo_phys, mg_hi_phys, consistent) = range;
     if !consistent {
         limited = true;
     }
@@ -336,17 +366,22 @@ pub fn define(
     // Soft (mode) limits on P_MG.
     let mut lo = mg_lo_phys;
     let mut hi = mg_hi_phys;
+    // (with equal auxiliary loads the SOC limits are the pure-ICE point)
     if !perm.charge {
-        lo = max(
-            lo,
-            mg.mechanical_power_w(-lim.aux_w + max(lim.aux_deficit_w, 0.0)),
-        );
+        let p = if lim.aux_deficit_w > 0.0 {
+            mg.mechanical_power_w(-lim.aux_w + lim.aux_deficit_w)
+        } else {
+            p_mg_ice
+        };
+        lo = max(lo, p);
     }
     if !perm.discharge {
-        hi = min(
-            hi,
-            mg.mechanical_power_w(-lim.aux_w - max(lim.aux_excess_w, 0.0)),
-        );
+        let p = if lim.aux_excess_w > 0.0 {
+            mg.mechanical_power_w(-lim.aux_w - lim.aux_excess_w)
+        } else {
+            p_mg_ice
+        };
+        hi = min(hi, p);
     }
     if perm.charge && perm.forced_charge_w > 0.0 {
         hi = min(hi, mg.mechanical_power_w(-lim.aux_w - perm.forced_charge_w));

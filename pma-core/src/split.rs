@@ -80,23 +80,29 @@ impl SystemModel {
     }
 
     /// Energy flows of candidate `c`.
-    #[inline]
+    #[inline(always)]
     pub fn evaluate(&self, c: &Candidate) -> Evaluation {
-        let n = self.engines as f32;
         let mut coupled = 0usize;
         let fuel = if !c.engine_on || self.engines == 0 {
             0.0
         } else if c.clutch_closed {
-            let k = self.engines_needed(c.p_ice_w);
-            coupled = k;
-            let idle = (self.engines - k) as f32;
-            let pto_each = c.pto_w / n;
-            let p_run = c.p_ice_w - idle * pto_each;
-            self.engine.slope * p_run
-                + k as f32 * self.engine.offset_w
-                + idle * (self.engine_idle.slope * pto_each + self.engine_idle.offset_w)
+            if self.individual {
+                let n = self.engines as f32;
+                let k = self.engines_needed(c.p_ice_w);
+                coupled = k;
+                let idle = (self.engines - k) as f32;
+                let pto_each = c.pto_w / n;
+                let p_run = c.p_ice_w - idle * pto_each;
+                self.engine.slope * p_run
+                    + k as f32 * self.engine.offset_w
+                    + idle * (self.engine_idle.slope * pto_each + self.engine_idle.offset_w)
+            } else {
+                // every engine coupled, each at P_ICE/n: Σ (a·P_ICE/n + b)
+                coupled = self.engines;
+                self.engine.slope * c.p_ice_w + self.engines as f32 * self.engine.offset_w
+            }
         } else {
-            self.engine_idle.slope * c.p_ice_w + n * self.engine_idle.offset_w
+            self.engine_idle.slope * c.p_ice_w + self.engines as f32 * self.engine_idle.offset_w
         };
         let pe = self.mg.electric_power_w(c.p_mg_w);
         let pt = pe + self.aux_w;
@@ -110,32 +116,58 @@ impl SystemModel {
     }
 }
 
-/// Ω of eq. (23) for candidate `c` with flows `e`, auxiliaries `aux_w` and
-/// charge factor `rho` (`> 0`). 0 when nothing is consumed.
-#[inline]
-pub fn omega(c: &Candidate, e: &Evaluation, aux_w: f32, rho: f32) -> f32 {
-    let stored = if e.battery_internal_w < 0.0 {
-        -e.battery_internal_w
-    } else {
-        0.0
-    };
-    let drawn = if e.battery_internal_w > 0.0 {
-        e.battery_internal_w
-    } else {
-        0.0
-    };
-    let num = c.p_d_w() + aux_w + stored;
-    // (no division for the charging candidates: `fuel + 0/ρ` is `fuel`)
-    let den = if drawn > 0.0 {
-        e.fuel_power_w + drawn / rho
-    } else {
-        e.fuel_power_w
-    };
+/// Numerator and denominator of Ω (eq. 23) for propelling demand `p_d_w`,
+/// battery internal power `internal_w` (+ discharging), fuel power
+/// `fuel_w`, auxiliaries `aux_w` and the inverse charge factor `inv_rho`
+/// (`1/ϱ`, finite, `> 0`), W: `(P_D + Pe_AUX + Pe_BAT+, P_Fuel + Pe_BAT−/ϱ)`.
+///
+/// `Pe_BAT+ = max(−P_int, 0) = (|P_int| − P_int)/2` and `Pe_BAT− =
+/// max(P_int, 0) = (|P_int| + P_int)/2`, both exact in floating point (a
+/// doubling and a halving): no branch per candidate.
+#[inline(always)]
+pub fn omega_terms(
+    p_d_w: f32,
+    internal_w: f32,
+    fuel_w: f32,
+    aux_w: f32,
+    inv_rho: f32,
+) -> (f32, f32) {
+    let a = libm::fabsf(internal_w);
+    (
+        p_d_w + aux_w + 0.5 * (a - internal_w),
+        fuel_w + (0.5 * inv_rho) * (a + internal_w),
+    )
+}
+
+/// Ω from its terms: `num/den`, 0 when nothing is consumed (`den ≤ 1 mW`).
+#[inline(always)]
+fn ratio(num: f32, den: f32) -> f32 {
     if den > 1e-3 {
         num / den
     } else {
         0.0
     }
+}
+
+/// Ω of eq. (23) for candidate `c` with flows `e`, auxiliaries `aux_w` and
+/// charge factor `rho` (`> 0`). 0 when nothing is consumed.
+#[inline]
+pub fn omega(c: &Candidate, e: &Evaluation, aux_w: f32, rho: f32) -> f32 {
+    omega_inv(c, e, aux_w, 1.0 / rho)
+}
+
+/// [`omega`] with the inverse charge factor `inv_rho = 1/ϱ` (the optimiser
+/// divides once per step).
+#[inline(always)]
+fn omega_inv(c: &Candidate, e: &Evaluation, aux_w: f32, inv_rho: f32) -> f32 {
+    let (num, den) = omega_terms(
+        c.p_d_w(),
+        e.battery_internal_w,
+        e.fuel_power_w,
+        aux_w,
+        inv_rho,
+    );
+    ratio(num, den)
 }
 
 /// The chosen split.
@@ -195,40 +227,192 @@ pub fn optimise_with_hysteresis(
     }
 }
 
-/// Best candidate with the clutch closed and best with it open (one pass).
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Keeps `c` in `slot` when its Ω is strictly larger (or the slot is empty).
+#[inline(always)]
+fn consider(slot: &mut Option<Choice>, model: &SystemModel, c: Candidate, inv_rho: f32) {
+    let e = model.evaluate(&c);
+    let w = omega_inv(&c, &e, model.aux_w, inv_rho);
+    let better = match slot {
+        None => true,
+        Some(b) => w > b.omega_max,
+    };
+    if better {
+        *slot = Some(Choice {
+            candidate: c,
+            evaluation: e,
+            omega_max: w,
+            evaluated: 0,
+        });
+    }
+}
+
+/// The per-step invariants of [`SystemModel::evaluate`] and Ω for the grid
+/// when every engine is coupled (not individual operation): the same
+/// arithmetic, in the same order, as `evaluate` followed by [`omega`], with
+/// the loop invariants computed once (the fuel line's `n·b`, `1/ϱ`).
+struct CoupledGrid<'a> {
+    p_d_w: f32,
+    slope: f32,
+    offset_all_w: f32,
+    aux_w: f32,
+    inv_rho: f32,
+    model: &'a SystemModel,
+}
+
+impl CoupledGrid<'_> {
+    /// Fuel power of every engine coupled at `P_ICE = p_ice_w`, before the
+    /// clamp at 0, W.
+    #[inline(always)]
+    fn fuel_w(&self, p_ice_w: f32) -> f32 {
+        self.slope * p_ice_w + self.offset_all_w
+    }
+
+    /// Ω of the grid candidate with MG power `p_mg` (W). `GUARDED = false`
+    /// leaves out the clamp of the fuel power at 0 and the zero-consumption
+    /// guard of Ω: only for a grid whose every fuel power is above 1 mW
+    /// (then both are identities, see [`scan_grid`]).
+    #[inline(always)]
+    fn omega<const GUARDED: bool>(&self, p_mg: f32) -> f32 {
+        let p_ice = self.p_d_w - p_mg;
+        let mut fuel = self.fuel_w(p_ice);
+        if GUARDED {
+            fuel = if fuel > 0.0 { fuel } else { 0.0 };
+        }
+        let pt = self.model.mg.electric_power_w(p_mg) + self.aux_w;
+        let internal = self.model.battery.internal_power_w(pt);
+        let (num, den) = omega_terms(p_ice + p_mg, internal, fuel, self.aux_w, self.inv_rho);
+        if GUARDED {
+            ratio(num, den)
+        } else {
+            num / den
+        }
+    }
+}
+
+/// First largest of `omega(p_mg)` over the grid of `pv` (`n ≥ 1` points):
+/// index and Ω. The points are [`PowerVector::grid_mg_w`]`(j)`.
+#[inline(always)]
+fn first_max(pv: &PowerVector, n: usize, omega: impl Fn(f32) -> f32) -> (usize, f32) {
+    let last = n - 1;
+    let lo = pv.mg_lo_w;
+    let step = pv.grid_step_w();
+    let mut best_j = 0;
+    let mut best = omega(pv.grid_mg_w(0));
+    let mut j = 1;
+    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
+    while j < last {
+        let w = omega(lo + step * jf);
+        if w > best {
+            best = w;
+            best_j = j;
+        }
+        j += 1;
+        jf += 1.0;
+    }
+    if last > 0 {
+        let w = omega(pv.mg_hi_w);
+        if w > best {
+            best = w;
+            best_j = last;
+        }
+    }
+    (best_j, best)
+}
+
+/// The grid of the power vector (clutch closed): index and Ω of its first
+/// largest Ω, `None` when it is empty. Every candidate
+/// [`PowerVector::grid`]`(j)` is evaluated with the numbers of
+/// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
+/// are hoisted out of the loop (DESIGN §9 budget).
+fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
+    let n = pv.grid_points;
+    if n == 0 {
+        return None;
+    }
+    if !model.individual && model.engines > 0 {
+        let g = CoupledGrid {
+            p_d_w: pv.p_d_w,
+            slope: model.engine.slope,
+            offset_all_w: model.engines as f32 * model.engine.offset_w,
+            aux_w: model.aux_w,
+            inv_rho,
+            model,
+        };
+        // The fuel power falls with P_MG (slope ≥ 0; every float operation
+        // on the way is monotone), so its value at the largest P_MG of the
+        // grid bounds every candidate's from below, and Ω's denominator is
+        // at least the fuel power. When that bound is above 1 mW the clamp
+        // and the guard are identities and are left out of the loop: the
+        // same numbers, fewer instructions. The largest P_MG is one of the
+        // first point, the first and last inner points and the last point
+        // (the inner points are monotone in j).
+        let step = pv.grid_step_w();
+        let inner_last = if n >= 3 { n - 2 } else { 0 };
+        let p_max = max(
+            max(pv.grid_mg_w(0), pv.mg_lo_w + step),
+            max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
+        );
+        if g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3 {
+            Some(first_max(pv, n, |p| g.omega::<false>(p)))
+        } else {
+            Some(first_max(pv, n, |p| g.omega::<true>(p)))
+        }
+    } else {
+        Some(first_max(pv, n, |p_mg| {
+            let c = Candidate {
+                p_ice_w: pv.p_d_w - p_mg,
+                p_mg_w: p_mg,
+                pto_w: pv.pto_w,
+                clutch_closed: true,
+                engine_on: true,
+            };
+            omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
+        }))
+    }
+}
+
+/// Best candidate with the clutch closed and best with it open (one pass,
+/// in the order of [`PowerVector::candidate`]).
 fn argmax_by_clutch(
     pv: &PowerVector,
     model: &SystemModel,
     rho: f32,
 ) -> (Option<Choice>, Option<Choice>) {
     let rho = if rho > 1e-3 { rho } else { 1e-3 };
+    let inv_rho = 1.0 / rho;
     let mut closed: Option<Choice> = None;
     let mut open: Option<Choice> = None;
-    let n = pv.len();
-    let mut i = 0;
-    while i < n {
-        if let Some(c) = pv.candidate(i) {
-            let e = model.evaluate(&c);
-            let w = omega(&c, &e, model.aux_w, rho);
-            let slot = if c.clutch_closed {
-                &mut closed
-            } else {
-                &mut open
-            };
-            let better = match slot {
-                None => true,
-                Some(b) => w > b.omega_max,
-            };
-            if better {
-                *slot = Some(Choice {
-                    candidate: c,
-                    evaluation: e,
-                    omega_max: w,
-                    evaluated: 0,
-                });
-            }
+    for c in [pv.pure_electric, pv.pure_ice].into_iter().flatten() {
+        let slot = if c.clutch_closed {
+            &mut closed
+        } else {
+            &mut open
+        };
+        consider(slot, model, c, inv_rho);
+    }
+    if let Some((j, w)) = scan_grid(pv, model, inv_rho) {
+        let better = match &closed {
+            None => true,
+            Some(b) => w > b.omega_max,
+        };
+        if better {
+            let c = pv.grid(j);
+            closed = Some(Choice {
+                candidate: c,
+                evaluation: model.evaluate(&c),
+                omega_max: w,
+                evaluated: 0,
+            });
         }
-        i += 1;
     }
     (closed, open)
 }

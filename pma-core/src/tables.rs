@@ -158,35 +158,28 @@ pub fn cell_ocv_mean_v() -> f32 {
     cell_ocv_integral_v(1.0)
 }
 
-/// `∫_0^soc U_cell(s) ds`, V (fraction of charge × volt), exact for the
-/// piecewise-linear table; `soc` clamped to 0..=1. Bounded loop over the grid.
-pub fn cell_ocv_integral_v(soc: f32) -> f32 {
-    let s = if soc > 0.0 {
-        if soc < 1.0 {
-            soc
-        } else {
-            1.0
-        }
-    } else {
-        0.0
-    };
+/// `∫_0^(i·ΔSOC) U_cell(s) ds` at the grid points of [`CELL_OCV_V`], V
+/// (trapezoids of the piecewise-linear table, summed at compile time).
+pub const CELL_OCV_INTEGRAL_V: [f32; 11] = {
     let y = &CELL_OCV_V.y;
-    let dx = CELL_OCV_V.dx;
-    let mut acc = 0.0f32;
-    let mut i = 0;
-    while i + 1 < y.len() {
-        let a = i as f32 * dx;
-        let b = a + dx;
-        if s <= a {
-            break;
-        }
-        let hi = if s < b { s } else { b };
-        let ya = y[i];
-        let yh = ya + (y[i + 1] - ya) * (hi - a) / dx;
-        acc += 0.5 * (ya + yh) * (hi - a);
+    let mut acc = [0.0f32; 11];
+    let mut i = 1;
+    while i < acc.len() {
+        acc[i] = acc[i - 1] + 0.5 * (y[i - 1] + y[i]) * CELL_OCV_V.dx;
         i += 1;
     }
     acc
+};
+
+/// `∫_0^soc U_cell(s) ds`, V (fraction of charge × volt), exact for the
+/// piecewise-linear table; `soc` clamped to 0..=1: the whole intervals
+/// below `soc` from [`CELL_OCV_INTEGRAL_V`], the trapezoid of the last one.
+pub fn cell_ocv_integral_v(soc: f32) -> f32 {
+    let (i, t) = crate::interp::cell(CELL_OCV_V.x0, 1.0 / CELL_OCV_V.dx, 11, soc);
+    let y = &CELL_OCV_V.y;
+    let ya = y[i];
+    let yh = ya + (y[i + 1] - ya) * t;
+    CELL_OCV_INTEGRAL_V[i] + 0.5 * (ya + yh) * (t * CELL_OCV_V.dx)
 }
 
 #[cfg(test)]
