@@ -27,6 +27,10 @@ use crate::tables::{
     ENGINE_WILLANS_SLOPE, MG_LOSS_W,
 };
 
+/// Points of the cell tables over SOC ([`CELL_OCV_V`], [`CELL_R_DISCHARGE_OHM`],
+/// [`CELL_R_CHARGE_OHM`]: one axis).
+const CELL_POINTS: usize = 11;
+
 /// Lowest shaft speed used to convert MG power into torque, rad/s (avoids
 /// dividing by zero at standstill; the torque then clamps at the map edge).
 pub const MG_MIN_SPEED_RADPS: f32 = 1.0;
@@ -359,23 +363,27 @@ impl BatteryAtSoc {
     /// identical packs in parallel (equal share).
     pub fn new(soc: f32, cells_series: f32, resistance_scale: f32, parallel: f32) -> Self {
         let n = if parallel >= 1.0 { parallel } else { 1.0 };
-        let u = cells_series * CELL_OCV_V.eval(soc);
+        // the three cell tables share one SOC axis: one cell lookup
+        let (i, t) = crate::interp::cell(CELL_OCV_V.x0, 1.0 / CELL_OCV_V.dx, CELL_POINTS, soc);
+        let at = |y: &[f32; CELL_POINTS]| y[i] + (y[i + 1] - y[i]) * t;
+        let u = cells_series * at(&CELL_OCV_V.y);
         Self::from_circuit(
             u,
-            resistance_scale * CELL_R_DISCHARGE_OHM.eval(soc) / n,
-            resistance_scale * CELL_R_CHARGE_OHM.eval(soc) / n,
+            resistance_scale * at(&CELL_R_DISCHARGE_OHM.y) / n,
+            resistance_scale * at(&CELL_R_CHARGE_OHM.y) / n,
         )
     }
 
     /// From explicit circuit values (U_OC > 0 V, R ≥ 0 Ω).
     pub fn from_circuit(ocv_v: f32, r_discharge_ohm: f32, r_charge_ohm: f32) -> Self {
         let u = if ocv_v > 1.0 { ocv_v } else { 1.0 };
+        let inv_u2 = 1.0 / (u * u);
         BatteryAtSoc {
             ocv_v: u,
             r_discharge_ohm,
             r_charge_ohm,
-            q_mean_per_w: 0.5 * (r_discharge_ohm + r_charge_ohm) / (u * u),
-            q_half_diff_per_w: 0.5 * (r_discharge_ohm - r_charge_ohm) / (u * u),
+            q_mean_per_w: 0.5 * (r_discharge_ohm + r_charge_ohm) * inv_u2,
+            q_half_diff_per_w: 0.5 * (r_discharge_ohm - r_charge_ohm) * inv_u2,
         }
     }
 
@@ -456,6 +464,7 @@ impl BatteryAtSoc {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tables::MG_LOSS_W;
     const RPM: f32 = core::f32::consts::PI / 30.0;
 
     #[test]
@@ -507,6 +516,66 @@ mod tests {
         assert!(m50.electric_power_w(p) > -250e3 && p < 0.0);
         assert_eq!(m.efficiency(0.0), 0.0);
         assert!(eta_mg(50e3, f32::NAN).is_finite());
+    }
+
+    /// The per-step affine pieces are the map's bilinear interpolation
+    /// (clamped beyond the last torque point), for one MG and for a group
+    /// sharing the power, and the group's inverse undoes its forward map.
+    #[test]
+    fn loss_pieces_are_the_map_interpolation() {
+        for rpm in [0.0f32, 50.0, 400.0, 1234.5, 1600.0, 3000.0, 3500.0] {
+            let w = (rpm * RPM).max(MG_MIN_SPEED_RADPS);
+            let one = MgAtSpeed::new(rpm * RPM);
+            let mut t = 0.0f32;
+            while t <= 2200.0 {
+                let map = MG_LOSS_W.eval(w, t);
+                for p in [t * w, -t * w] {
+                    let l = one.loss_w(p);
+                    assert!(
+                        (l - map).abs() <= 2e-3 * map,
+                        "{rpm} rpm, {t} N·m: {l} vs {map}"
+                    );
+                }
+                t += 37.5;
+            }
+            for n in 1..=4usize {
+                let g = MgGroup::new(rpm * RPM, n);
+                let nf = n as f32;
+                for p in [-900e3f32, -250e3, -1e3, 1e3, 60e3, 250e3, 900e3] {
+                    let want = p + nf * one.loss_w(p / nf);
+                    let got = g.electric_power_w(p);
+                    assert!((got - want).abs() <= 1e-5 * want.abs() + 0.05, "{n} × {p}");
+                    let back = g.mechanical_power_w(got);
+                    // (inverters off between 0 and the no-load loss; no
+                    // generation at crawling speed)
+                    let off = got >= 0.0 && got < nf * one.loss_w(0.0);
+                    if !off && (rpm >= 300.0 || p > 0.0) {
+                        assert!(
+                            (back - p).abs() <= 1e-5 * p.abs() + 0.05,
+                            "{n} × {p}: {back}"
+                        );
+                    }
+                }
+                assert_eq!(g.electric_power_w(0.0), 0.0);
+            }
+        }
+        let none = MgGroup::new(150.0, 0);
+        assert_eq!(none.electric_power_w(1e5), 0.0);
+        assert_eq!(none.mechanical_power_w(1e5), 0.0);
+    }
+
+    /// `BatteryAtSoc::new` looks the SOC cell up once for all three tables.
+    #[test]
+    fn cell_tables_share_one_axis() {
+        for t in [&CELL_R_DISCHARGE_OHM, &CELL_R_CHARGE_OHM] {
+            assert_eq!(
+                (t.x0, t.dx, t.y.len()),
+                (CELL_OCV_V.x0, CELL_OCV_V.dx, CELL_POINTS)
+            );
+        }
+        let b = BatteryAtSoc::new(0.37, 181.0, 12.0, 2.0);
+        assert_eq!(b.ocv_v, 181.0 * CELL_OCV_V.eval(0.37));
+        assert_eq!(b.r_charge_ohm, 12.0 * CELL_R_CHARGE_OHM.eval(0.37) / 2.0);
     }
 
     #[test]

@@ -203,6 +203,8 @@ struct Aggregate {
     derated: bool,
 }
 
+// (inlined: built in place, not copied out; called once per step)
+#[inline(always)]
 fn aggregate(
     p: &ValidParams,
     s: &mut State,

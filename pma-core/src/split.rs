@@ -536,4 +536,167 @@ mod tests {
         let dear = optimise(&pv, &model, 0.25).unwrap();
         assert!(cheap.candidate.p_mg_w > dear.candidate.p_mg_w);
     }
+
+    /// Deterministic pseudo-random numbers in `[lo, hi)` (xorshift).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self, lo: f32, hi: f32) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+        }
+        fn below(&mut self, n: usize) -> usize {
+            (self.next(0.0, n as f32) as usize).min(n - 1)
+        }
+    }
+
+    /// The optimiser's grid scan (hoisted invariants, guards left out when
+    /// provably redundant) picks exactly what the plain definition picks:
+    /// every candidate of `PowerVector::candidate` through
+    /// `SystemModel::evaluate` and `omega`, first strictly largest Ω per
+    /// clutch state. Same candidate, bit-identical Ω, over random models
+    /// (individual and coupled engines, no MG, zero fuel offsets that make
+    /// the guards matter) and grid sizes.
+    #[test]
+    fn grid_scan_is_the_plain_argmax() {
+        use crate::power_vector::{define, Limits, Permissions};
+        let mut r = Rng(0x2545_F491_4F6C_DD1D);
+        let mut guarded = 0;
+        for case in 0..3000 {
+            let w = r.next(1.0, 260.0);
+            let engines = 1 + r.below(4);
+            let mgs = r.below(5);
+            let zero_offset = case % 5 == 0;
+            let mut engine = EngineAtSpeed::new(w.max(62.8));
+            if zero_offset {
+                engine.offset_w = 0.0;
+            }
+            let mg = MgGroup::new(w, mgs);
+            let model = SystemModel {
+                engine,
+                engine_idle: EngineAtSpeed::new(62.83),
+                engines,
+                mg,
+                battery: BatteryAtSoc::new(r.next(0.0, 1.0), 181.0, 12.07, 1.0 + r.below(2) as f32),
+                // nothing consumed at zero traction: the guards decide
+                aux_w: if case % 10 == 0 {
+                    0.0
+                } else {
+                    r.next(0.0, 60e3)
+                },
+                individual: case % 3 == 0,
+                engine_single_max_w: 390e3,
+            };
+            let m = mgs as f32;
+            let pto = if case % 4 == 0 {
+                0.0
+            } else {
+                r.next(0.0, 40e3)
+            };
+            if model.engine.slope * 0.0 + engines as f32 * model.engine.offset_w <= 1e-3
+                && pto == 0.0
+            {
+                guarded += 1;
+            }
+            let lim = Limits {
+                ice_max_w: engines as f32 * r.next(0.0, 390e3),
+                pto_w: pto,
+                aux_w: model.aux_w,
+                mg_motor_max_w: m * r.next(0.0, 300e3),
+                mg_generator_max_w: m * r.next(0.0, 300e3),
+                mg_electric_max_w: r.next(-50e3, 400e3),
+                mg_electric_min_w: r.next(-450e3, 0.0),
+                gearbox_max_w: r.next(0.0, 1.5e6),
+                gearbox_min_w: -1.2e6,
+                ..Limits::default()
+            };
+            let perm = Permissions {
+                engine: true,
+                discharge: case % 7 != 0,
+                charge: case % 2 == 0,
+                pure_electric: case % 11 != 0,
+                engine_off_in_pure_electric: case % 13 == 0,
+                forced_charge_w: if case % 17 == 0 { 50e3 } else { 0.0 },
+            };
+            let k = [1usize, 2, 3, 8, 64][r.below(5)];
+            let request = if case % 10 == 0 {
+                0.0
+            } else {
+                r.next(-10e3, 1.2e6)
+            };
+            let pv = define(request, &lim, &perm, &mg, k);
+            let rho = r.next(0.0, 1.0);
+            let rho_used = if rho > 1e-3 { rho } else { 1e-3 };
+            // the plain definition
+            let mut best: [Option<(Candidate, f32)>; 2] = [None, None];
+            for i in 0..pv.len() {
+                let c = pv.candidate(i).unwrap();
+                let w = omega(&c, &model.evaluate(&c), model.aux_w, rho_used);
+                let slot = &mut best[c.clutch_closed as usize];
+                if slot.map_or(true, |(_, b)| w > b) {
+                    *slot = Some((c, w));
+                }
+            }
+            let (closed, open) = argmax_by_clutch(&pv, &model, rho);
+            for (got, want) in [(open, best[0]), (closed, best[1])] {
+                match (got, want) {
+                    (None, None) => {}
+                    (Some(g), Some((c, w))) => {
+                        assert_eq!(g.candidate, c, "case {case}");
+                        assert_eq!(g.omega_max.to_bits(), w.to_bits(), "case {case}");
+                        assert_eq!(g.evaluation, model.evaluate(&c));
+                    }
+                    _ => panic!("case {case}: {got:?} vs {want:?}"),
+                }
+            }
+        }
+        assert!(guarded > 50, "the guarded loop is exercised ({guarded})");
+        // Nothing consumed anywhere on the grid (no fuel offset, no PTO, no
+        // auxiliaries, P_D = 0): Ω = 0 by the guard, the first point wins.
+        let mut engine = EngineAtSpeed::new(150.0);
+        engine.offset_w = 0.0;
+        let model = SystemModel {
+            engine,
+            engine_idle: engine,
+            engines: 2,
+            mg: MgGroup::new(150.0, 2),
+            battery: BatteryAtSoc::new(0.5, 181.0, 12.07, 2.0),
+            aux_w: 0.0,
+            individual: false,
+            engine_single_max_w: 390e3,
+        };
+        for k in 1..4 {
+            let pv = PowerVector {
+                grid_points: k,
+                ..PowerVector::default()
+            };
+            let (closed, open) = argmax_by_clutch(&pv, &model, 0.5);
+            assert!(open.is_none());
+            let c = closed.unwrap();
+            assert_eq!((c.omega_max.to_bits(), c.candidate), (0, pv.grid(0)));
+        }
+    }
+
+    /// The branch-free terms of Ω equal the definition with `max(·, 0)`.
+    #[test]
+    fn omega_terms_equal_the_definition() {
+        let mut r = Rng(7);
+        for _ in 0..10_000 {
+            let internal = r.next(-5e5, 5e5);
+            let (fuel, aux, pd, inv_rho) = (
+                r.next(0.0, 1e6),
+                r.next(0.0, 5e4),
+                r.next(0.0, 1e6),
+                1.0 / r.next(1e-3, 1.0),
+            );
+            let stored = if internal < 0.0 { -internal } else { 0.0 };
+            let drawn = if internal > 0.0 { internal } else { 0.0 };
+            let (num, den) = omega_terms(pd, internal, fuel, aux, inv_rho);
+            assert_eq!(num.to_bits(), (pd + aux + stored).to_bits());
+            assert_eq!(den.to_bits(), (fuel + drawn * inv_rho).to_bits());
+        }
+        let (num, den) = omega_terms(1e5, 0.0, 2e5, 0.0, 4.0);
+        assert_eq!((num, den), (1e5, 2e5));
+    }
 }

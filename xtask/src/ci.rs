@@ -71,7 +71,7 @@ pub fn run_ci(_args: &[String]) -> Result<(), String> {
     )?;
     crate::firmware::firmware_build()?;
     crate::pil::pil_short()?;
-    crate::wcet::wcet_check_ci()?;
+    crate::wcet::wcet_check()?;
     crate::smoke::run_smoke(&[])?;
     eprintln!("\nxtask ci: all checks passed");
     Ok(())

@@ -79,22 +79,14 @@ fn num(obj: &str, key: &str) -> Result<f64, String> {
 
 /// Runs the measurement and checks every budget; prints the table.
 pub fn wcet_check_on(track: &str) -> Result<(), String> {
-    wcet_check_with(track, BUDGET_STEP_INSTRUCTIONS)
-}
-
-/// Regression ceiling on the worst-case step that `cargo xtask ci` enforces
-/// while the DESIGN §9 budget ([`BUDGET_STEP_INSTRUCTIONS`]) is not met: the
-/// measured worst case at K = 64 is 14,640 instructions (2026-12-13, issue 6
-/// open). Instruction counts under `-icount shift=0` are deterministic, so a
-/// change that makes the step slower fails CI; `cargo xtask wcet` itself
-/// still fails against the 10,000-instruction budget.
-pub const CI_STEP_INSTRUCTIONS_CEILING: f64 = 15_000.0;
-
-/// As [`wcet_check_on`], with `step_limit` as the step-instruction limit
-/// (every other budget unchanged).
-pub fn wcet_check_with(track: &str, step_limit: f64) -> Result<(), String> {
     build_mps2()?;
-    let json_path = root().join("target/pil-wcet.json");
+    // under the cargo target dir (which need not be `./target`)
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root().join("target"));
+    std::fs::create_dir_all(&target)
+        .map_err(|e| format!("cannot create {}: {e}", target.display()))?;
+    let json_path = target.join("pil-wcet.json");
     let text = host_sim_pil(track, &["--adversarial"], &json_path)?;
     let journey = json_object(&text, "journey").ok_or("PiL JSON: no `journey` object")?;
     let adversarial =
@@ -135,12 +127,8 @@ pub fn wcet_check_with(track: &str, step_limit: f64) -> Result<(), String> {
     row(
         "PMA step, worst case (QEMU instructions)",
         format!("{worst:.0} (journey {j_max:.0}, adversarial {a_max:.0}; ±{resolution:.0})"),
-        if step_limit == BUDGET_STEP_INSTRUCTIONS {
-            format!("≤ {BUDGET_STEP_INSTRUCTIONS:.0}")
-        } else {
-            format!("≤ {BUDGET_STEP_INSTRUCTIONS:.0} (CI regression ceiling {step_limit:.0})")
-        },
-        worst <= step_limit,
+        format!("≤ {BUDGET_STEP_INSTRUCTIONS:.0}"),
+        worst <= BUDGET_STEP_INSTRUCTIONS,
     );
     row(
         "PMA step, mean (QEMU instructions)",
@@ -198,21 +186,9 @@ pub fn wcet_check_with(track: &str, step_limit: f64) -> Result<(), String> {
     }
 }
 
-/// `cargo xtask wcet` for CI: the short journey and the adversarial set.
+/// `cargo xtask wcet` and CI: the short journey and the adversarial set.
 pub fn wcet_check() -> Result<(), String> {
     wcet_check_on(SHORT_TRACK)
-}
-
-/// `cargo xtask ci`'s check: every budget of DESIGN §9, except that the
-/// step instructions are held to [`CI_STEP_INSTRUCTIONS_CEILING`] (a
-/// regression guard) while the 10,000-instruction budget is not met; the
-/// shortfall is printed, not hidden.
-pub fn wcet_check_ci() -> Result<(), String> {
-    wcet_check_with(SHORT_TRACK, CI_STEP_INSTRUCTIONS_CEILING)?;
-    eprintln!(
-        "xtask ci: NOTE: the worst-case step is held to the regression ceiling of {CI_STEP_INSTRUCTIONS_CEILING:.0} instructions; the DESIGN §9 budget is {BUDGET_STEP_INSTRUCTIONS:.0} and is not met yet (`cargo xtask wcet` fails on it)"
-    );
-    Ok(())
 }
 
 /// `cargo xtask wcet [--track T]`.
