@@ -22,6 +22,16 @@
 //! Ties are resolved deterministically: candidates are visited in the order
 //! of [`PowerVector::candidate`] (pure electric, pure ICE, then the grid
 //! from ψ_max to ψ_min) and only a strictly larger Ω replaces the best.
+//!
+//! # Cost (DESIGN §9: ≤ 10,000 instructions per step at K = 64)
+//! Every candidate is evaluated, but the grid (all of them but the two
+//! special splits) goes through a loop with the per-step invariants hoisted:
+//! the MG loss row as affine pieces over shaft power
+//! ([`crate::efficiency::MgGroup`]), the fuel line's `n·b`, `1/ϱ`, and,
+//! when the fuel power of the whole grid is provably above 1 mW, without
+//! the clamp and the zero-consumption guard (identities there). The numbers
+//! are those of [`SystemModel::evaluate`] and [`omega`], operation for
+//! operation (tested bit for bit against the plain argmax).
 
 use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::power_vector::{Candidate, PowerVector};
