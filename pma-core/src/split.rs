@@ -644,7 +644,7 @@ mod tests {
                 let c = pv.candidate(i).unwrap();
                 let w = omega(&c, &model.evaluate(&c), model.aux_w, rho_used);
                 let slot = &mut best[c.clutch_closed as usize];
-                if slot.map_or(true, |(_, b)| w > b) {
+                if slot.is_none_or(|(_, b)| w > b) {
                     *slot = Some((c, w));
                 }
             }
