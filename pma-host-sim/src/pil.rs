@@ -3,17 +3,22 @@
 //! of its outputs is compared with the host build of the core fed the same
 //! inputs.
 //!
-//! * [`Target`]: starts QEMU with the firmware ELF (`-icount shift=0`, UART0 on
-//!   a loopback TCP socket that this process listens on), and speaks the
-//!   frames of [`pma_core::wire`].
+//! * [`Target`]: starts QEMU with the firmware ELF (`-icount shift=0`) and
+//!   speaks the frames of [`pma_core::wire`] over one of two pipes
+//!   ([`LinkKind`]): UART0 on a loopback TCP socket that this process listens
+//!   on, or the board's LAN9118 Ethernet controller on a loopback UDP socket
+//!   (one packet per frame; the default for journeys, ≈ 50× faster: QEMU's
+//!   CMSDK UART moves one byte per turn of its main loop).
 //! * [`PilController`]: a [`CoreController`] that steps the firmware over the
 //!   link and the host core side by side, counting mismatches (bit-exact
 //!   comparison of the whole [`Outputs`]) and the largest difference.
 //! * [`adversarial_inputs`]: every drive event and mode, every limit at its
 //!   edge, non-finite inputs, random bit patterns, for the WCET.
-//! * [`cli`]: `pma-host-sim pil [--track T] [--json FILE] [--firmware ELF]
-//!   [--vehicle V] [--adversarial] [--no-journey] [--qemu PATH]`. It builds
-//!   nothing (`cargo xtask pil` builds the firmware first).
+//! * [`cli`]: `pma-host-sim pil [--track T] [--json FILE] [--link
+//!   uart|ethernet] [--firmware ELF] [--vehicle V] [--adversarial]
+//!   [--no-journey] [--qemu PATH]`, a progress bar on a terminal and the
+//!   [`result_table`]. It builds nothing (`cargo xtask pil` builds the
+//!   firmware first).
 //!
 //! The firmware ELF is `--firmware`, else `$PMA_FIRMWARE_ELF`, else
 //! [`default_firmware_elf`]; QEMU is `--qemu`, else `$PMA_QEMU`, else
@@ -30,7 +35,7 @@ use pma_core::wire::{
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::net::{TcpListener, TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -144,14 +149,91 @@ impl From<LinkCounters> for LinkCountersJson {
     }
 }
 
+/// The byte pipe between the host and the firmware. Both carry the same
+/// COBS/CRC frames of [`pma_core::wire`]; only the pipe differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkKind {
+    /// UART0 (CMSDK APB UART) on a loopback TCP socket: DESIGN §8's link.
+    /// QEMU's UART has a one-byte receive register, so each byte costs a
+    /// turn of QEMU's main loop (≈ 7–15 ms per `Step` round trip here).
+    Uart,
+    /// The board's LAN9118 Ethernet controller on a loopback UDP socket
+    /// (QEMU `-nic socket,udp=…`): one packet per frame each way, the same
+    /// frames inside (`pma-firmware/src/board/lan9118.rs` has the format).
+    Ethernet,
+}
+
+impl LinkKind {
+    /// `uart` or `ethernet`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LinkKind::Uart => "uart",
+            LinkKind::Ethernet => "ethernet",
+        }
+    }
+}
+
+impl std::str::FromStr for LinkKind {
+    type Err = anyhow::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "uart" => Ok(LinkKind::Uart),
+            "ethernet" | "eth" => Ok(LinkKind::Ethernet),
+            other => bail!("pil: unknown link `{other}` (known: uart, ethernet)"),
+        }
+    }
+}
+
+/// EtherType of the link's Ethernet packets (as the firmware's LAN9118 pipe).
+pub const LINK_ETHERTYPE: u16 = 0x88B5;
+/// Bytes before the payload of a link packet: MAC header and length field.
+pub const LINK_PACKET_HEADER_LEN: usize = 16;
+/// Largest payload of one link packet, bytes (1514-byte Ethernet frame).
+pub const LINK_PACKET_MAX_PAYLOAD: usize = 1514 - LINK_PACKET_HEADER_LEN;
+
+/// Wraps `payload` (at most [`LINK_PACKET_MAX_PAYLOAD`] bytes) into one link
+/// packet: broadcast destination, host source address, [`LINK_ETHERTYPE`],
+/// little-endian payload length, payload.
+pub fn link_packet(payload: &[u8]) -> Vec<u8> {
+    let mut p = Vec::with_capacity(LINK_PACKET_HEADER_LEN + payload.len());
+    p.extend_from_slice(&[0xFF; 6]);
+    p.extend_from_slice(&[0x02, 0, 0, 0, 0, 0x02]);
+    p.extend_from_slice(&LINK_ETHERTYPE.to_be_bytes());
+    p.extend_from_slice(&(payload.len() as u16).to_le_bytes());
+    p.extend_from_slice(payload);
+    p
+}
+
+/// The payload of a link packet; `None` for a packet of another EtherType
+/// or shorter than the header. A length field beyond the packet yields what
+/// the packet holds.
+pub fn link_packet_payload(packet: &[u8]) -> Option<&[u8]> {
+    if packet.len() < LINK_PACKET_HEADER_LEN
+        || u16::from_be_bytes([packet[12], packet[13]]) != LINK_ETHERTYPE
+    {
+        return None;
+    }
+    let n = usize::from(u16::from_le_bytes([packet[14], packet[15]]));
+    let body = &packet[LINK_PACKET_HEADER_LEN..];
+    Some(&body[..n.min(body.len())])
+}
+
+enum Pipe {
+    Uart(TcpStream),
+    Ethernet(UdpSocket),
+}
+
 /// The firmware in QEMU, at the other end of the link.
 pub struct Target {
     child: Child,
-    stream: TcpStream,
+    pipe: Pipe,
     rx: FrameDecoder,
     queue: VecDeque<TargetMsg>,
     next_seq: u32,
     stderr_path: PathBuf,
+    /// The pipe in use.
+    pub link: LinkKind,
     /// What the firmware said at boot.
     pub hello: Hello,
     /// Frames the host's receiver rejected.
@@ -160,6 +242,11 @@ pub struct Target {
     pub timeouts: u64,
     /// Last [`TargetMsg::Timeout`] received.
     pub last_timeout: Option<TargetMsg>,
+    /// Bytes sent to and received from the firmware (frames, delimiters
+    /// included; Ethernet headers not).
+    pub bytes_sent: u64,
+    /// See [`Target::bytes_sent`].
+    pub bytes_received: u64,
 }
 
 impl Drop for Target {
@@ -170,23 +257,30 @@ impl Drop for Target {
 }
 
 impl Target {
-    /// Starts `qemu` with `elf` and waits for the firmware's hello frame.
-    /// The defmt stream of the firmware (semihosting stdout) is written to
-    /// `defmt_log` (decode it with `defmt-print -e <elf> < <log>`).
+    /// Starts `qemu` with `elf` on the UART link and waits for the
+    /// firmware's hello frame: [`Target::start_on`] with [`LinkKind::Uart`].
+    ///
+    /// # Errors
+    /// As [`Target::start_on`].
+    pub fn start(qemu: &Path, elf: &Path, defmt_log: &Path) -> Result<Target> {
+        Target::start_on(qemu, elf, defmt_log, LinkKind::Uart)
+    }
+
+    /// Starts `qemu` with `elf`, the host link on `link`, and waits for the
+    /// firmware's hello frame. The defmt stream of the firmware (semihosting
+    /// stdout) is written to `defmt_log` (decode it with `defmt-print -e
+    /// <elf> < <log>`).
     ///
     /// # Errors
     /// QEMU or the ELF missing, QEMU exiting, no connection or hello in
     /// [`REPLY_WAIT_S`], a protocol version other than ours.
-    pub fn start(qemu: &Path, elf: &Path, defmt_log: &Path) -> Result<Target> {
+    pub fn start_on(qemu: &Path, elf: &Path, defmt_log: &Path, link: LinkKind) -> Result<Target> {
         if !elf.is_file() {
             bail!(
                 "firmware ELF {} not found (build it with `cargo xtask firmware`)",
                 elf.display()
             );
         }
-        let listener =
-            TcpListener::bind("127.0.0.1:0").context("cannot listen on a loopback port")?;
-        let port = listener.local_addr()?.port();
         let stdout = std::fs::File::create(defmt_log)
             .with_context(|| format!("cannot create {}", defmt_log.display()))?;
         let stderr_path = defmt_log.with_extension("qemu-stderr.txt");
@@ -195,13 +289,26 @@ impl Target {
         let extra: Vec<String> = std::env::var(QEMU_EXTRA_ARGS_ENV)
             .map(|v| v.split_whitespace().map(String::from).collect())
             .unwrap_or_default();
-        let mut args = qemu_args(port);
+        let (listener, udp, mut args) = match link {
+            LinkKind::Uart => {
+                let l =
+                    TcpListener::bind("127.0.0.1:0").context("cannot listen on a loopback port")?;
+                let port = l.local_addr()?.port();
+                (Some(l), None, qemu_args(port))
+            }
+            LinkKind::Ethernet => {
+                let u =
+                    UdpSocket::bind("127.0.0.1:0").context("cannot bind a loopback UDP port")?;
+                let port = u.local_addr()?.port();
+                (None, Some(u), qemu_args_ethernet(port))
+            }
+        };
         if extra.iter().any(|a| a == "-monitor") {
             if let Some(k) = args.iter().position(|a| a == "-monitor") {
                 args.drain(k..k + 2);
             }
         }
-        let child = Command::new(qemu)
+        let mut child = Command::new(qemu)
             .args(&extra)
             .args(args)
             .arg(elf)
@@ -210,37 +317,75 @@ impl Target {
             .stderr(stderr)
             .spawn()
             .with_context(|| format!("cannot start {}", qemu.display()))?;
-        let mut child = child;
-        listener.set_nonblocking(true)?;
         let t0 = Instant::now();
-        let stream = loop {
-            match listener.accept() {
-                Ok((s, _)) => break s,
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
-                Err(e) => return Err(e).context("accepting QEMU's connection"),
-            }
-            if let Some(status) = child.try_wait()? {
-                bail!(
-                    "QEMU exited ({status}) before connecting: {}",
-                    tail(&stderr_path)
-                );
-            }
-            if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
-                let _ = child.kill();
-                bail!("QEMU did not connect within {REPLY_WAIT_S} s");
-            }
-            std::thread::sleep(Duration::from_millis(5));
+        let mut first_packet = Vec::new();
+        let pipe = if let Some(listener) = listener {
+            listener.set_nonblocking(true)?;
+            let stream = loop {
+                match listener.accept() {
+                    Ok((s, _)) => break s,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                    Err(e) => return Err(e).context("accepting QEMU's connection"),
+                }
+                if let Some(status) = child.try_wait()? {
+                    bail!(
+                        "QEMU exited ({status}) before connecting: {}",
+                        tail(&stderr_path)
+                    );
+                }
+                if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                    let _ = child.kill();
+                    bail!("QEMU did not connect within {REPLY_WAIT_S} s");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            };
+            stream.set_nonblocking(false)?;
+            stream.set_nodelay(true)?;
+            stream.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
+            Pipe::Uart(stream)
+        } else {
+            let sock = udp.context("UDP socket")?;
+            // QEMU binds an ephemeral port: learn it from the first packet
+            // (the firmware's hello), then talk to that address only.
+            sock.set_read_timeout(Some(Duration::from_millis(50)))?;
+            let mut buf = [0u8; 2048];
+            let from = loop {
+                match sock.recv_from(&mut buf) {
+                    Ok((n, from)) => {
+                        first_packet.extend_from_slice(&buf[..n]);
+                        break from;
+                    }
+                    Err(e)
+                        if matches!(
+                            e.kind(),
+                            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                        ) => {}
+                    Err(e) => return Err(e).context("receiving from QEMU's network"),
+                }
+                if let Some(status) = child.try_wait()? {
+                    bail!(
+                        "QEMU exited ({status}) before the firmware sent a packet: {}",
+                        tail(&stderr_path)
+                    );
+                }
+                if t0.elapsed() > Duration::from_secs(REPLY_WAIT_S) {
+                    let _ = child.kill();
+                    bail!("no packet from the firmware within {REPLY_WAIT_S} s");
+                }
+            };
+            sock.connect(from)
+                .context("connecting the UDP socket to QEMU")?;
+            sock.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
+            Pipe::Ethernet(sock)
         };
-        stream.set_nonblocking(false)?;
-        stream.set_nodelay(true)?;
-        stream.set_read_timeout(Some(Duration::from_secs(REPLY_WAIT_S)))?;
         let mut t = Target {
             child,
-            stream,
+            pipe,
             rx: FrameDecoder::new(),
             queue: VecDeque::new(),
             next_seq: 0,
             stderr_path,
+            link,
             hello: Hello {
                 candidates: 0,
                 counter: StepCounter::CpuCycles { core_hz: 0 },
@@ -249,7 +394,12 @@ impl Target {
             host_counters: LinkCounters::default(),
             timeouts: 0,
             last_timeout: None,
+            bytes_sent: 0,
+            bytes_received: 0,
         };
+        if !first_packet.is_empty() {
+            t.take_packet(&first_packet);
+        }
         match t.recv()? {
             TargetMsg::Hello {
                 version,
@@ -284,9 +434,57 @@ impl Target {
     /// # Errors
     /// The socket is closed.
     pub fn send_raw(&mut self, bytes: &[u8]) -> Result<()> {
-        self.stream
-            .write_all(bytes)
-            .context("writing to the firmware link")
+        self.bytes_sent += bytes.len() as u64;
+        match &mut self.pipe {
+            Pipe::Uart(stream) => stream
+                .write_all(bytes)
+                .context("writing to the firmware link"),
+            Pipe::Ethernet(sock) => {
+                for chunk in bytes.chunks(LINK_PACKET_MAX_PAYLOAD) {
+                    sock.send(&link_packet(chunk))
+                        .context("sending to the firmware link")?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Sends one raw Ethernet packet (for fault injection on the Ethernet link).
+    ///
+    /// # Errors
+    /// The link is not Ethernet, or the socket is closed.
+    pub fn send_packet(&mut self, packet: &[u8]) -> Result<()> {
+        match &mut self.pipe {
+            Pipe::Ethernet(sock) => {
+                sock.send(packet).context("sending to the firmware link")?;
+                Ok(())
+            }
+            Pipe::Uart(_) => bail!("send_packet needs the Ethernet link"),
+        }
+    }
+
+    /// Feeds the bytes of one received link packet to the receiver.
+    fn take_packet(&mut self, packet: &[u8]) {
+        if let Some(payload) = link_packet_payload(packet) {
+            let payload = payload.to_vec();
+            self.take_bytes(&payload);
+        }
+    }
+
+    fn take_bytes(&mut self, bytes: &[u8]) {
+        self.bytes_received += bytes.len() as u64;
+        for &b in bytes {
+            match self.rx.push::<TargetMsg>(b) {
+                Some(Ok(m)) => {
+                    if std::env::var_os("PMA_PIL_TRACE").is_some() {
+                        eprintln!("{:?} <- {m:?}", Instant::now());
+                    }
+                    self.queue.push_back(m)
+                }
+                Some(Err(e)) => self.host_counters.count(e),
+                None => {}
+            }
+        }
     }
 
     /// Sends one message as a frame, as it is (its sequence number included).
@@ -321,8 +519,14 @@ impl Target {
             if let Some(m) = self.queue.pop_front() {
                 return Ok(m);
             }
-            let n = match self.stream.read(&mut buf) {
-                Ok(0) => bail!("QEMU closed the link: {}", tail(&self.stderr_path)),
+            let r = match &mut self.pipe {
+                Pipe::Uart(stream) => stream.read(&mut buf),
+                Pipe::Ethernet(sock) => sock.recv(&mut buf),
+            };
+            let n = match r {
+                Ok(0) if self.link == LinkKind::Uart => {
+                    bail!("QEMU closed the link: {}", tail(&self.stderr_path))
+                }
                 Ok(n) => n,
                 Err(e) => {
                     return Err(e).context(format!(
@@ -331,17 +535,10 @@ impl Target {
                     ))
                 }
             };
-            for &b in &buf[..n] {
-                match self.rx.push::<TargetMsg>(b) {
-                    Some(Ok(m)) => {
-                        if std::env::var_os("PMA_PIL_TRACE").is_some() {
-                            eprintln!("{:?} <- {m:?}", Instant::now());
-                        }
-                        self.queue.push_back(m)
-                    }
-                    Some(Err(e)) => self.host_counters.count(e),
-                    None => {}
-                }
+            let data = buf[..n].to_vec();
+            match self.link {
+                LinkKind::Uart => self.take_bytes(&data),
+                LinkKind::Ethernet => self.take_packet(&data),
             }
         }
     }
@@ -479,11 +676,8 @@ impl Target {
     }
 }
 
-/// QEMU arguments for the firmware: mps2-an386, instruction counting
-/// (`-icount shift=0`: 1 ns of virtual time per instruction), semihosting for
-/// defmt and exit, UART0 connected to `127.0.0.1:port` (this process listens).
-pub fn qemu_args(port: u16) -> Vec<String> {
-    [
+fn qemu_common_args(link_args: [String; 4]) -> Vec<String> {
+    let mut v: Vec<String> = [
         "-machine",
         "mps2-an386",
         "-cpu",
@@ -494,17 +688,43 @@ pub fn qemu_args(port: u16) -> Vec<String> {
         "none",
         "-semihosting-config",
         "enable=on,target=native",
-        "-icount",
-        "shift=0",
-        "-chardev",
-        &format!("socket,id=link,host=127.0.0.1,port={port},nodelay=on"),
-        "-serial",
-        "chardev:link",
-        "-kernel",
     ]
     .iter()
     .map(|s| s.to_string())
-    .collect()
+    .collect();
+    v.extend(link_args);
+    v.extend(["-icount".to_string(), "shift=0".to_string()]);
+    v.push("-kernel".to_string());
+    v
+}
+
+/// QEMU arguments for the firmware on the UART link: mps2-an386,
+/// instruction counting (`-icount shift=0`: 1 ns of virtual time per
+/// instruction), semihosting for defmt and exit, UART0 connected to
+/// `127.0.0.1:port` (this process listens), no network. Ends with
+/// `-kernel`: the ELF comes next.
+pub fn qemu_args(port: u16) -> Vec<String> {
+    let mut v = qemu_common_args([
+        "-chardev".into(),
+        format!("socket,id=link,host=127.0.0.1,port={port},nodelay=on"),
+        "-serial".into(),
+        "chardev:link".into(),
+    ]);
+    let k = v.len() - 1;
+    v.splice(k..k, ["-nic".to_string(), "none".to_string()]);
+    v
+}
+
+/// QEMU arguments for the firmware on the Ethernet link: as [`qemu_args`],
+/// but UART0 unconnected and the LAN9118 on a UDP socket that sends to
+/// `127.0.0.1:port` (this process) from an ephemeral port of QEMU's.
+pub fn qemu_args_ethernet(port: u16) -> Vec<String> {
+    qemu_common_args([
+        "-serial".into(),
+        "null".into(),
+        "-nic".into(),
+        format!("socket,model=lan9118,udp=127.0.0.1:{port},localaddr=127.0.0.1:0"),
+    ])
 }
 
 fn tail(path: &Path) -> String {
@@ -580,7 +800,7 @@ pub struct PilFigures {
     pub wcet_step: u64,
     /// Mode of the firmware's outputs at that step.
     pub wcet_mode: String,
-    /// Steps per mode of the firmware's outputs (keys: [`Mode::name`]).
+    /// Steps per mode of the firmware's outputs (keys: [`pma_core::signals::Mode::name`]).
     pub modes: BTreeMap<String, u64>,
     /// Steps per drive event.
     pub drive_events: BTreeMap<String, u64>,
@@ -1128,6 +1348,14 @@ pub struct PilReport {
     pub max_abs_diff: f64,
     /// Rejected frames on either side of the link (firmware and host receivers).
     pub link_errors: u64,
+    /// The rejected frames per reason, on each side.
+    pub link_error_counters: LinkErrorCounters,
+    /// The pipe of the host link.
+    pub link: LinkKind,
+    /// Bytes sent to the firmware (frames and delimiters).
+    pub bytes_to_firmware: u64,
+    /// Bytes received from the firmware (frames and delimiters).
+    pub bytes_from_firmware: u64,
     /// Link timeouts the firmware reported (host too slow; outputs went safe
     /// for that silence, the controllers' states were not touched).
     pub link_timeouts: u64,
@@ -1151,6 +1379,18 @@ pub struct PilReport {
     pub duration_s: f64,
     /// Wall-clock duration of the whole PiL run, s (information, never asserted).
     pub wall_s: f64,
+    /// Wall-clock time of the journey per step, µs (information).
+    pub journey_wall_per_step_us: f64,
+}
+
+/// Rejected frames per reason: the firmware's receiver (frames from the
+/// host) and the host's receiver (frames from the firmware).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct LinkErrorCounters {
+    /// The firmware's receiver, at the end of the run.
+    pub firmware: LinkCountersJson,
+    /// The host's receiver.
+    pub host: LinkCountersJson,
 }
 
 struct PilOptions {
@@ -1162,6 +1402,7 @@ struct PilOptions {
     vehicle: String,
     adversarial: bool,
     journey: bool,
+    link: LinkKind,
 }
 
 fn parse_rest(rest: &[String]) -> Result<PilOptions> {
@@ -1173,6 +1414,7 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
         vehicle: crate::scenario::DEFAULT_VEHICLE.to_string(),
         adversarial: false,
         journey: true,
+        link: LinkKind::Ethernet,
     };
     let mut it = rest.iter();
     while let Some(a) = it.next() {
@@ -1188,9 +1430,10 @@ fn parse_rest(rest: &[String]) -> Result<PilOptions> {
             "--qemu" => o.qemu = Some(PathBuf::from(value("--qemu")?)),
             "--vehicle" => o.vehicle = value("--vehicle")?,
             "--adversarial" => o.adversarial = true,
+            "--link" => o.link = value("--link")?.parse()?,
             "--no-journey" => o.journey = false,
             other => bail!(
-                "pil: unknown option `{other}` (known: --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey, --track T, --json FILE)"
+                "pil: unknown option `{other}` (known: --link uart|ethernet, --firmware ELF, --qemu PATH, --vehicle V, --adversarial, --no-journey, --track T, --json FILE)"
             ),
         }
     }
@@ -1222,14 +1465,20 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
     let sc = crate::sim::Scenario::load(&spec)?;
     let params = sc.calibration.params;
     let log = std::env::temp_dir().join(format!("pma-pil-{}.defmt", std::process::id()));
-    let mut target = Target::start(&qemu, &elf, &log)?;
+    let mut target = Target::start_on(&qemu, &elf, &log, o.link)?;
     let candidates = target.hello.candidates;
     let calibration = calibrate(&mut target, 100_000)?;
     let mut ctl = PilController::new(target, params)?;
-    let (mut distance_m, mut duration_s) = (0.0, 0.0);
+    let (mut distance_m, mut duration_s, mut journey_wall_s) = (0.0, 0.0, 0.0);
     if o.journey {
+        let bar = crate::sim::progress_bar(
+            crate::plant_glue::scheduled_duration_s(&sc.timetable),
+            &format!("pil ({})", o.link.name()),
+        );
+        let tj = Instant::now();
         let mut strategy = crate::strategies::pma::PmaStrategy::new(&mut ctl, &params);
-        let out = crate::sim::run(&sc, &mut strategy, None)?;
+        let out = crate::sim::run(&sc, &mut strategy, Some(&bar))?;
+        journey_wall_s = tj.elapsed().as_secs_f64();
         distance_m = out.summary.distance_m;
         duration_s = out.summary.duration_s;
     }
@@ -1237,6 +1486,11 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         return Err(e.context("PiL journey: the link failed"));
     }
     let journey = ctl.reset_figures();
+    let journey_wall_per_step_us = if journey.steps > 0 {
+        journey_wall_s * 1e6 / journey.steps as f64
+    } else {
+        0.0
+    };
     let adversarial = if o.adversarial {
         Some(run_adversarial(&mut ctl).context("PiL adversarial set")?)
     } else {
@@ -1250,6 +1504,11 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         u64::from(c.cobs + c.truncated + c.crc + c.decode + c.oversized + c.out_of_sequence)
             + u64::from(target.host_counters.rejected());
     let resolution = target.resolution();
+    let link_error_counters = LinkErrorCounters {
+        firmware: c,
+        host: target.host_counters.into(),
+    };
+    let (bytes_to_firmware, bytes_from_firmware) = (target.bytes_sent, target.bytes_received);
     target.shutdown()?;
     Ok(PilReport {
         track: sc.track_name.clone(),
@@ -1260,6 +1519,10 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         mismatches: journey.mismatches,
         max_abs_diff: journey.max_abs_diff,
         link_errors,
+        link_error_counters,
+        link: o.link,
+        bytes_to_firmware,
+        bytes_from_firmware,
         link_timeouts,
         wcet_instructions_max: journey.wcet_instructions_max,
         wcet_instructions_mean: journey.wcet_instructions_mean,
@@ -1271,48 +1534,116 @@ pub fn run_pil(track: &str, rest: &[String]) -> Result<PilReport> {
         distance_m,
         duration_s,
         wall_s: t0.elapsed().as_secs_f64(),
+        journey_wall_per_step_us,
     })
 }
 
-/// `pma-host-sim pil`: runs [`run_pil`], prints a summary, writes `--json`.
+/// The result table that `pma-host-sim pil` prints.
+pub fn result_table(r: &PilReport) -> String {
+    use std::fmt::Write as _;
+    let counters = |c: &LinkCountersJson| {
+        format!(
+            "cobs {} · truncated {} · crc {} · decode {} · oversized {} · out of sequence {}",
+            c.cobs, c.truncated, c.crc, c.decode, c.oversized, c.out_of_sequence
+        )
+    };
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "PiL {} / {}: firmware K = {} in QEMU mps2-an386 (-icount shift=0), link {}",
+        r.track,
+        r.vehicle,
+        r.candidates,
+        r.link.name()
+    );
+    let mut row = |k: &str, v: String| {
+        let _ = writeln!(t, "  {k:<34} {v}");
+    };
+    row(
+        "journey steps",
+        format!(
+            "{} ({:.0} s simulated, {:.1} km)",
+            r.steps,
+            r.duration_s,
+            r.distance_m / 1000.0
+        ),
+    );
+    row("mismatches (bit-exact outputs)", r.mismatches.to_string());
+    row("largest |difference|", format!("{:e}", r.max_abs_diff));
+    row(
+        "link errors (both receivers)",
+        format!("{} ({} timeouts)", r.link_errors, r.link_timeouts),
+    );
+    row(
+        "  firmware receiver",
+        format!(
+            "{} accepted · {}",
+            r.link_error_counters.firmware.accepted,
+            counters(&r.link_error_counters.firmware)
+        ),
+    );
+    row("  host receiver", counters(&r.link_error_counters.host));
+    row(
+        "bytes to / from the firmware",
+        format!("{} / {}", r.bytes_to_firmware, r.bytes_from_firmware),
+    );
+    row(
+        "step instructions max / mean",
+        format!(
+            "{} (step {}, mode {}) / {:.0} (resolution {})",
+            r.wcet_instructions_max,
+            r.journey.wcet_step,
+            r.journey.wcet_mode,
+            r.wcet_instructions_mean,
+            r.wcet_resolution_instructions
+        ),
+    );
+    if let Some(a) = &r.adversarial {
+        row(
+            "adversarial set",
+            format!(
+                "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
+                a.steps,
+                a.mismatches,
+                a.max_abs_diff,
+                a.wcet_instructions_max,
+                a.wcet_mode,
+                a.wcet_instructions_mean
+            ),
+        );
+    }
+    row(
+        "stack high-water",
+        format!(
+            "{} B (of {} painted)",
+            r.firmware_stats.stack_high_water_bytes, r.firmware_stats.stack_painted_bytes
+        ),
+    );
+    row(
+        "calibration loop",
+        format!(
+            "{} instructions measured as {}",
+            r.calibration.loop_instructions, r.calibration.measured
+        ),
+    );
+    row(
+        "wall time",
+        format!(
+            "{:.1} s ({:.0} µs per journey step)",
+            r.wall_s, r.journey_wall_per_step_us
+        ),
+    );
+    t
+}
+
+/// `pma-host-sim pil`: runs [`run_pil`], prints [`result_table`], writes `--json`.
 ///
 /// # Errors
 /// As [`run_pil`]; a JSON file that cannot be written.
 pub fn cli(args: &crate::cli::PilArgs) -> Result<()> {
     let r = run_pil(&args.track, &args.rest)?;
     let json = parse_rest(&args.rest)?.json.or_else(|| args.json.clone());
-    println!(
-        "pil {} / {}: {} steps, {} mismatches (max |diff| {:e}), {} link errors, {} link timeouts",
-        r.track, r.vehicle, r.steps, r.mismatches, r.max_abs_diff, r.link_errors, r.link_timeouts
-    );
-    println!(
-        "  step: max {} instructions (at step {}, mode {}), mean {:.0} (resolution {})",
-        r.wcet_instructions_max,
-        r.journey.wcet_step,
-        r.journey.wcet_mode,
-        r.wcet_instructions_mean,
-        r.wcet_resolution_instructions
-    );
-    if let Some(a) = &r.adversarial {
-        println!(
-            "  adversarial: {} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}; modes {:?}",
-            a.steps,
-            a.mismatches,
-            a.max_abs_diff,
-            a.wcet_instructions_max,
-            a.wcet_mode,
-            a.wcet_instructions_mean,
-            a.modes
-        );
-    }
-    println!(
-        "  stack high-water {} B (of {} painted); calibration: {} loop instructions measured as {}; {:.1} s wall",
-        r.firmware_stats.stack_high_water_bytes,
-        r.firmware_stats.stack_painted_bytes,
-        r.calibration.loop_instructions,
-        r.calibration.measured,
-        r.wall_s
-    );
+    print!("{}", result_table(&r));
     if let Some(path) = &json {
         let text = serde_json::to_string_pretty(&r)?;
         crate::cli::write_output(path, &text)?;
@@ -1377,6 +1708,29 @@ mod tests {
         assert!(parse_rest(&["--firmware".into()]).is_err());
         let o = parse_rest(&["--adversarial".into(), "--no-journey".into()]).unwrap();
         assert!(o.adversarial && !o.journey);
+    }
+
+    #[test]
+    fn link_packets_carry_their_payload() {
+        let p = link_packet(&[1, 2, 0, 3]);
+        assert_eq!(p.len(), LINK_PACKET_HEADER_LEN + 4);
+        assert_eq!(&p[12..14], &[0x88, 0xB5]);
+        assert_eq!(link_packet_payload(&p), Some(&[1u8, 2, 0, 3][..]));
+        // Padding after the payload (a real Ethernet minimum frame) is dropped.
+        let mut padded = p.clone();
+        padded.resize(60, 0);
+        assert_eq!(link_packet_payload(&padded), Some(&[1u8, 2, 0, 3][..]));
+        // A length beyond the packet yields what the packet holds.
+        let mut short = p.clone();
+        short[14] = 200;
+        assert_eq!(link_packet_payload(&short), Some(&[1u8, 2, 0, 3][..]));
+        // Another EtherType, or a runt, is not ours.
+        let mut other = p;
+        other[13] = 0x00;
+        assert_eq!(link_packet_payload(&other), None);
+        assert_eq!(link_packet_payload(&[0; 10]), None);
+        assert!("serial".parse::<LinkKind>().is_err());
+        assert_eq!("ethernet".parse::<LinkKind>().unwrap(), LinkKind::Ethernet);
     }
 
     #[test]

@@ -20,14 +20,20 @@
 //!
 //! evaluates each with [`SystemModel::evaluate`] and lets the chooser pick.
 //! Deceleration and safe mode are the PMA's (rule-based in the publication
-//! too). Units share the demand equally (synchronous units or a shared
-//! battery); other topologies are refused by [`check_topology`].
+//! too); a fault flag hands the period to the PMA's fallback, except
+//! `DEMAND_INFEASIBLE` (every launch: the request is above the converter and
+//! adhesion limits, to which the candidates are cut) and `MG_DERATED` (the
+//! limits say so). A chosen split that needs an engine still off or
+//! cranking requests the start and meanwhile the chooser picks among the
+//! splits without a coupled engine. Units share the demand equally
+//! (synchronous units or a shared battery); other topologies are refused by
+//! [`check_topology`].
 
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
 use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::{self, Candidate, Limits, Permissions};
-use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs};
+use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs};
 use pma_core::split::{Evaluation, SystemModel};
 
 /// Grid points of the baselines' power vector: the PMA's default `K`.
@@ -390,6 +396,9 @@ pub trait Chooser {
     /// Called every period, also when no choice is made (e.g. to adapt a
     /// factor on the SOC).
     fn observe(&mut self, _t_s: f64, _soc: f64, _dt_s: f64) {}
+    /// Called every period at time `t_s` with the measured vehicle speed
+    /// (m/s), before [`Chooser::choose`] (e.g. to keep an odometer).
+    fn observe_speed(&mut self, _t_s: f64, _speed_mps: f64, _dt_s: f64) {}
     /// The equivalence factor in use, if the chooser has one (reports).
     fn factor(&self) -> Option<f64> {
         None
@@ -424,8 +433,13 @@ pub struct BaselineController<C> {
     chooser: C,
     t_s: f64,
     /// Periods in which the PMA's command was kept because the chosen split
-    /// needs an engine that is still starting.
+    /// needs an engine that is still starting and no split without it was
+    /// feasible.
     pub pma_kept: u64,
+    /// Periods in which the chosen split needed an engine that was off or
+    /// starting: the start was requested and a split without the engine
+    /// chosen meanwhile.
+    pub starting: u64,
 }
 
 impl<C: Chooser> BaselineController<C> {
@@ -438,6 +452,7 @@ impl<C: Chooser> BaselineController<C> {
             chooser,
             t_s: 0.0,
             pma_kept: 0,
+            starting: 0,
         }
     }
     /// The chooser.
@@ -460,7 +475,15 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         self.window.update(lo, hi);
         let soc = f64::from(mean_soc(&p, inputs));
         self.chooser.observe(self.t_s, soc, dt);
-        let safe = out.mode == Mode::Safe || out.faults.0 != 0;
+        self.chooser
+            .observe_speed(self.t_s, f64::from(inputs.vehicle_speed_mps), dt);
+        // Faults hand the period to the PMA's fallback. Two flags are not
+        // faults: a demand above the limits (at every launch the converter
+        // and the adhesion cap the gearbox input; the candidates are cut to
+        // the same limits, so the choice stays the chooser's) and a derated
+        // MG (its limits already say so; Table 3 rules out pure electric).
+        let benign = FaultFlags::DEMAND_INFEASIBLE | FaultFlags::MG_DERATED;
+        let safe = out.mode == Mode::Safe || out.faults.0 & !benign != 0;
         if !safe
             && matches!(
                 out.drive_event,
@@ -486,10 +509,26 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                     .iter()
                     .all(|u| u.engine_fault || u.engine_running);
                 if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
-                    // As the PMA: start the engines and meanwhile keep the
-                    // PMA's own command (it drives electrically / runs the
-                    // auxiliaries from the battery until they run).
-                    self.pma_kept += 1;
+                    // The chosen split needs the engines coupled, but they
+                    // are off or still cranking (start/stop): request the
+                    // start and meanwhile choose among the splits that need
+                    // no coupled engine (the MGs drive, the battery carries
+                    // the auxiliaries). Without one, keep the PMA's own
+                    // command (it starts the engines as well).
+                    let mut now = set.clone();
+                    now.list.retain(|o| !o.candidate.clutch_closed);
+                    if now.list.is_empty() {
+                        self.pma_kept += 1;
+                    } else {
+                        let j = self
+                            .chooser
+                            .choose(&now, self.t_s, soc, dt)
+                            .min(now.list.len() - 1);
+                        let mut o = now.list[j];
+                        o.candidate.engine_on = true;
+                        apply(&mut out, &o, p.units);
+                        self.starting += 1;
+                    }
                 } else {
                     apply(&mut out, &chosen, p.units);
                 }
