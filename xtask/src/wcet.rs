@@ -80,13 +80,7 @@ fn num(obj: &str, key: &str) -> Result<f64, String> {
 /// Runs the measurement and checks every budget; prints the table.
 pub fn wcet_check_on(track: &str) -> Result<(), String> {
     build_mps2()?;
-    // under the cargo target dir (which need not be `./target`)
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| root().join("target"));
-    std::fs::create_dir_all(&target)
-        .map_err(|e| format!("cannot create {}: {e}", target.display()))?;
-    let json_path = target.join("pil-wcet.json");
+    let json_path = root().join("target/pil-wcet.json");
     let text = host_sim_pil(track, &["--adversarial"], &json_path)?;
     let journey = json_object(&text, "journey").ok_or("PiL JSON: no `journey` object")?;
     let adversarial =
