@@ -291,13 +291,21 @@ impl Timetable {
 }
 
 /// Working buffers of the profile computation (reused over the bisection).
+///
+/// The forward pass (traction limit) depends on the cruise speed only, the
+/// backward pass (braking envelope) on the braking style only: each
+/// bisection recomputes just the pass its variable changes.
 #[derive(Clone, Debug, Default)]
 struct ProfileBuf {
     start_m: f64,
     dx: f64,
     res0: Vec<f64>,
     limit: Vec<f64>,
+    /// Forward pass, m/s.
+    vf: Vec<f64>,
+    /// Profile: the lower of both passes, m/s.
     v: Vec<f64>,
+    /// Backward pass, m/s.
     vb: Vec<f64>,
 }
 
@@ -321,6 +329,7 @@ impl ProfileBuf {
                 .min(track.speed_limit_mps(x + self.dx));
             self.limit.push((l - LIMIT_MARGIN_MPS).max(0.1));
         }
+        self.vf.resize(n + 1, 0.0);
         self.v.resize(n + 1, 0.0);
         self.vb.resize(n + 1, 0.0);
     }
@@ -329,34 +338,63 @@ impl ProfileBuf {
         self.limit.iter().copied().fold(0.0, f64::max)
     }
 
-    /// Computes the profile for a cruise speed into `self.v`, returns its running time, s.
-    fn run(&mut self, cap: &Capability, style: BrakingStyle, cruise: f64) -> f64 {
+    /// Forward pass (full traction, capped at `cruise` and the limits) into `self.vf`.
+    fn forward(&mut self, cap: &Capability, cruise: f64) {
+        let n = self.vf.len() - 1;
+        let dx = self.dx;
+        let vf = &mut self.vf[..=n];
+        let res0 = &self.res0[..=n];
+        let limit = &self.limit[..=n];
+        vf[0] = 0.0;
+        for k in 0..n {
+            let vk = vf[k];
+            let a = (cap.max_force_n(vk) - res0[k] - cap.vehicle.drag_n(vk)) / cap.mass_kg;
+            let cap_v = cruise.min(limit[k + 1]);
+            let v2 = (vk * vk + 2.0 * a * dx).max(0.0);
+            vf[k + 1] = v2.sqrt().min(cap_v);
+        }
+    }
+
+    /// Backward pass (braking `style` into the stop, capped at the limits) into `self.vb`.
+    fn backward(&mut self, cap: &Capability, style: BrakingStyle) {
+        let n = self.vb.len() - 1;
+        let dx = self.dx;
+        let vb = &mut self.vb[..=n];
+        let res0 = &self.res0[..=n];
+        let limit = &self.limit[..=n];
+        vb[n] = 0.0;
+        for k in (0..n).rev() {
+            let vn = vb[k + 1];
+            let b = cap.decel_with_mps2(style, vn, res0[k + 1]);
+            vb[k] = (vn * vn + 2.0 * b * dx).sqrt().min(limit[k]);
+        }
+    }
+
+    /// The profile from the present forward and backward passes into
+    /// `self.v`, returns its running time, s.
+    fn combine(&mut self) -> f64 {
         let n = self.v.len() - 1;
         let dx = self.dx;
-        self.v[0] = 0.0;
+        let v = &mut self.v[..=n];
+        let vf = &self.vf[..=n];
+        let vb = &self.vb[..=n];
         for k in 0..n {
-            let vk = self.v[k];
-            let a = (cap.max_force_n(vk) - self.res0[k] - cap.vehicle.drag_n(vk)) / cap.mass_kg;
-            let cap_v = cruise.min(self.limit[k + 1]);
-            let v2 = (vk * vk + 2.0 * a * dx).max(0.0);
-            self.v[k + 1] = v2.sqrt().min(cap_v);
+            v[k] = if vb[k] < vf[k] { vb[k] } else { vf[k] };
         }
-        self.v[n] = 0.0;
-        self.vb[n] = 0.0;
-        for k in (0..n).rev() {
-            let vn = self.vb[k + 1];
-            let b = cap.decel_with_mps2(style, vn, self.res0[k + 1]);
-            self.vb[k] = (vn * vn + 2.0 * b * dx).sqrt().min(self.limit[k]);
-            if self.vb[k] < self.v[k] {
-                self.v[k] = self.vb[k];
-            }
-        }
+        v[n] = 0.0;
         let mut t = 0.0;
         for k in 0..n {
-            let vm = 0.5 * (self.v[k] + self.v[k + 1]);
+            let vm = 0.5 * (v[k] + v[k + 1]);
             t += dx / vm.max(1e-3);
         }
         t
+    }
+
+    /// Computes the profile for a cruise speed into `self.v`, returns its running time, s.
+    fn run(&mut self, cap: &Capability, style: BrakingStyle, cruise: f64) -> f64 {
+        self.forward(cap, cruise);
+        self.backward(cap, style);
+        self.combine()
     }
 }
 
@@ -445,27 +483,30 @@ impl DriveProfile {
                     // constant-power braking cannot keep this sequence's time even at
                     // the limit: raise the brake power (bisection) just enough
                     let (mut lo, mut hi) = (power_w, 20.0 * power_w);
+                    // the forward pass (cruise at the limit) stays in `buf`
                     for _ in 0..40 {
                         let mid = 0.5 * (lo + hi);
-                        if buf.run(cap, BrakingStyle::ConstantPower { power_w: mid }, vmax)
-                            > s.run_time_s
-                        {
+                        buf.backward(cap, BrakingStyle::ConstantPower { power_w: mid });
+                        if buf.combine() > s.run_time_s {
                             lo = mid;
                         } else {
                             hi = mid;
                         }
                     }
                     style = BrakingStyle::ConstantPower { power_w: hi };
-                    t_fast = buf.run(cap, style, vmax);
+                    buf.backward(cap, style);
+                    t_fast = buf.combine();
                 }
             }
             let (cruise, feasible) = if t_fast > s.run_time_s * (1.0 + 1e-9) {
                 (vmax, false)
             } else {
+                // the backward pass (braking `style`) stays in `buf`
                 let (mut lo, mut hi) = (0.5_f64.min(vmax), vmax);
                 for _ in 0..40 {
                     let mid = 0.5 * (lo + hi);
-                    if buf.run(cap, style, mid) > s.run_time_s {
+                    buf.forward(cap, mid);
+                    if buf.combine() > s.run_time_s {
                         lo = mid;
                     } else {
                         hi = mid;
@@ -473,7 +514,9 @@ impl DriveProfile {
                 }
                 (hi, true)
             };
-            let t = buf.run(cap, style, cruise);
+            // backward pass of `style` still in `buf`
+            buf.forward(cap, cruise);
+            let t = buf.combine();
             let mut time = Vec::with_capacity(buf.v.len());
             let mut acc = 0.0;
             time.push(0.0);
