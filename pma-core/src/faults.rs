@@ -92,6 +92,15 @@ pub struct Sanitizer {
     max_current_a: f32,
 }
 
+/// What [`Sanitizer::sanitize_in_place`] found in one step's inputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SanitizeReport {
+    /// Flags raised.
+    pub flags: FaultFlags,
+    /// Battery `i` had a non-finite or out-of-range SOC, voltage or current.
+    pub battery_signal_bad: [bool; MAX_UNITS],
+}
+
 /// Sanitised inputs of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clean {
@@ -159,11 +168,28 @@ impl Sanitizer {
 
     /// Cleans `raw` (the first `units` units and the used batteries).
     pub fn sanitize(&mut self, raw: &Inputs, units: usize, batteries: usize) -> Clean {
-        let mut f = FaultFlags::default();
         let mut x = *raw;
+        let r = self.sanitize_in_place(&mut x, units, batteries);
+        Clean {
+            inputs: x,
+            flags: r.flags,
+            battery_signal_bad: r.battery_signal_bad,
+        }
+    }
+
+    /// [`Sanitizer::sanitize`] on `x` itself (no copy of the inputs): every
+    /// signal is replaced by its cleaned value, the units from `units` on and
+    /// the batteries from `batteries` on are reset to their defaults.
+    pub fn sanitize_in_place(
+        &mut self,
+        x: &mut Inputs,
+        units: usize,
+        batteries: usize,
+    ) -> SanitizeReport {
+        let mut f = FaultFlags::default();
         let mut ignore = false;
         x.traction_power_request_w = fix(
-            raw.traction_power_request_w,
+            x.traction_power_request_w,
             -self.max_request_w,
             self.max_request_w,
             0.0,
@@ -171,7 +197,7 @@ impl Sanitizer {
             &mut ignore,
         );
         x.vehicle_speed_mps = fix_speed(
-            raw.vehicle_speed_mps,
+            x.vehicle_speed_mps,
             SPEED_NOISE_MPS,
             self.max_speed_mps,
             self.last_speed_mps,
@@ -185,10 +211,9 @@ impl Sanitizer {
                 i += 1;
                 continue;
             }
-            let r = &raw.units[i];
             let u = &mut x.units[i];
             u.engine_speed_radps = fix_speed(
-                r.engine_speed_radps,
+                u.engine_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_engine_speed_radps[i],
@@ -196,7 +221,7 @@ impl Sanitizer {
             );
             self.last_engine_speed_radps[i] = u.engine_speed_radps;
             u.mg_speed_radps = fix_speed(
-                r.mg_speed_radps,
+                u.mg_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_mg_speed_radps[i],
@@ -204,7 +229,7 @@ impl Sanitizer {
             );
             self.last_mg_speed_radps[i] = u.mg_speed_radps;
             u.engine_max_power_w = fix(
-                r.engine_max_power_w,
+                u.engine_max_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -212,7 +237,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.pto_power_w = fix(
-                r.pto_power_w,
+                u.pto_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -220,7 +245,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_motor_power_w = fix(
-                r.mg_max_motor_power_w,
+                u.mg_max_motor_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
@@ -228,16 +253,16 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_generator_power_w = fix(
-                r.mg_max_generator_power_w,
+                u.mg_max_generator_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            u.mg_temperature_k = fix(r.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
+            u.mg_temperature_k = fix(u.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
             u.gearbox_max_power_w = fix(
-                r.gearbox_max_power_w,
+                u.gearbox_max_power_w,
                 0.0,
                 self.max_request_w,
                 0.0,
@@ -245,14 +270,14 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.gearbox_min_power_w = fix(
-                r.gearbox_min_power_w,
+                u.gearbox_min_power_w,
                 -self.max_request_w,
                 0.0,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            if r.gear as usize > crate::params::GEARS {
+            if u.gear as usize > crate::params::GEARS {
                 f.insert(FaultFlags::OUT_OF_RANGE_INPUT);
                 f.insert(FaultFlags::GEAR_SIGNAL_FAULT);
                 u.gear = crate::params::GEARS as u8;
@@ -267,17 +292,16 @@ impl Sanitizer {
                 j += 1;
                 continue;
             }
-            let r = &raw.batteries[j];
             let b = &mut x.batteries[j];
             let mut sb = false;
-            b.soc = fix(r.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
+            b.soc = fix(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
             if sb {
                 f.insert(FaultFlags::SOC_IMPLAUSIBLE);
             }
             self.last_soc[j] = b.soc;
             let mut vb = false;
             b.voltage_v = fix(
-                r.voltage_v,
+                b.voltage_v,
                 0.0,
                 self.max_voltage_v,
                 self.last_voltage_v[j],
@@ -287,7 +311,7 @@ impl Sanitizer {
             self.last_voltage_v[j] = b.voltage_v;
             let mut cb = false;
             b.current_a = fix(
-                r.current_a,
+                b.current_a,
                 -self.max_current_a,
                 self.max_current_a,
                 0.0,
@@ -298,7 +322,7 @@ impl Sanitizer {
                 f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
             }
             b.max_discharge_current_a = fix(
-                r.max_discharge_current_a,
+                b.max_discharge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -306,7 +330,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.max_charge_current_a = fix(
-                r.max_charge_current_a,
+                b.max_charge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -314,7 +338,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.aux_power_w = fix(
-                r.aux_power_w,
+                b.aux_power_w,
                 0.0,
                 self.max_request_w,
                 self.last_aux_w[j],
@@ -325,8 +349,7 @@ impl Sanitizer {
             bad[j] = sb || vb || cb;
             j += 1;
         }
-        Clean {
-            inputs: x,
+        SanitizeReport {
             flags: f,
             battery_signal_bad: bad,
         }

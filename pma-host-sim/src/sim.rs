@@ -275,10 +275,11 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
     let mut series = Vec::with_capacity((scheduled / sc.sample_period_s) as usize + 16);
 
     let mut m = TrainMeasurements::default();
+    let mut grade_cache = pma_plant::GradeCache::default();
     while !driver.finished() {
         plant_hook(&mut train);
         train.measurements_into(&mut m);
-        let grade = sc.track.grade_rad(m.position_m);
+        let grade = sc.track.grade_rad_cached(m.position_m, &mut grade_cache);
         let d = driver.step(dt, m.position_m, m.speed_mps, grade);
         if driver.finished() {
             break;

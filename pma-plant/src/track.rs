@@ -365,12 +365,64 @@ impl Track {
         ((p1.altitude_m - p0.altitude_m) / (p1.position_m - p0.position_m)).atan()
     }
 
+    /// [`Track::grade_rad`] through `cache`: the grade of the altitude
+    /// segment holding `position_m` is computed once while the position stays
+    /// inside that segment (bit-identical to [`Track::grade_rad`]). A cache
+    /// belongs to one track.
+    #[inline]
+    pub fn grade_rad_cached(&self, position_m: f64, cache: &mut GradeCache) -> f64 {
+        if position_m >= cache.from_m && position_m < cache.to_m {
+            return cache.grade_rad;
+        }
+        let g = self.grade_rad(position_m);
+        let a = &self.altitude;
+        let (from_m, to_m) = if a.len() < 2 {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            // the segment in which `partition_point` gives the same index
+            let i = a.partition_point(|p| p.position_m <= position_m);
+            if i == 0 {
+                (f64::NEG_INFINITY, a[0].position_m)
+            } else if i >= a.len() {
+                (a[a.len() - 1].position_m, f64::INFINITY)
+            } else {
+                (a[i - 1].position_m, a[i].position_m)
+            }
+        };
+        *cache = GradeCache {
+            from_m,
+            to_m,
+            grade_rad: g,
+        };
+        g
+    }
+
     /// Speed limit at a position, m/s.
     pub fn speed_limit_mps(&self, position_m: f64) -> f64 {
         let i = self
             .speed_limits
             .partition_point(|l| l.from_m <= position_m);
         self.speed_limits[i.saturating_sub(1)].kmh / 3.6
+    }
+}
+
+/// The grade of the last altitude segment looked up by
+/// [`Track::grade_rad_cached`]: valid for positions in `[from_m, to_m)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GradeCache {
+    from_m: f64,
+    to_m: f64,
+    grade_rad: f64,
+}
+
+impl Default for GradeCache {
+    /// An empty cache (holds no segment).
+    fn default() -> Self {
+        GradeCache {
+            from_m: f64::NAN,
+            to_m: f64::NAN,
+            grade_rad: 0.0,
+        }
     }
 }
 
@@ -506,5 +558,24 @@ kmh = 80.0
                 .starts_with("t.toml: stops[0].platform: unknown field"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn cached_grade_is_the_grade() {
+        let t = Track::embedded("staudenbahn").unwrap();
+        let mut c = GradeCache::default();
+        let end = t.stops.last().unwrap().position_m;
+        // forward and backward sweeps, the segment ends exactly, outside the track
+        let mut xs: Vec<f64> = (0..=(end as usize / 7)).map(|k| k as f64 * 7.0).collect();
+        xs.extend(t.altitude.iter().map(|p| p.position_m));
+        xs.extend([-100.0, end + 100.0, f64::NAN]);
+        xs.extend((0..200).rev().map(|k| k as f64 * 251.0));
+        let mut moved = 0;
+        for x in xs {
+            let g = t.grade_rad(x);
+            assert_eq!(t.grade_rad_cached(x, &mut c).to_bits(), g.to_bits(), "at {x} m");
+            moved += usize::from(g != 0.0);
+        }
+        assert!(moved > 1000, "the track has grades");
     }
 }

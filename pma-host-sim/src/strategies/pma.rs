@@ -82,9 +82,14 @@ impl<C: CoreController> Strategy for PmaStrategy<C> {
         request: &Request,
         _dt_s: f64,
     ) -> (TrainCommand, StepInfo) {
-        let inputs = inputs_from_measurements(m, request.traction_power_w);
-        let out = self.controller.step(&inputs);
-        self.last = Some((inputs, out));
+        // the inputs are built in, and the outputs written to, the record of
+        // the last step (no copies of either per step)
+        let (inputs, out) = self.last.insert((
+            inputs_from_measurements(m, request.traction_power_w),
+            Outputs::default(),
+        ));
+        *out = self.controller.step(inputs);
+        let out = &*out;
         let info = StepInfo {
             mode: out.mode,
             drive_event: out.drive_event,
@@ -92,6 +97,6 @@ impl<C: CoreController> Strategy for PmaStrategy<C> {
             demand_infeasible: out.faults.contains(FaultFlags::DEMAND_INFEASIBLE),
             faults: out.faults.0,
         };
-        (command_from_outputs(&out, self.units), info)
+        (command_from_outputs(out, self.units), info)
     }
 }
