@@ -345,13 +345,37 @@ impl ProfileBuf {
         let vf = &mut self.vf[..=n];
         let res0 = &self.res0[..=n];
         let limit = &self.limit[..=n];
-        vf[0] = 0.0;
-        for k in 0..n {
-            let vk = vf[k];
+        // one step of the pass from speed `vk` at point `k` under the cap `cap_v`
+        let step = |k: usize, vk: f64, cap_v: f64| {
             let a = (cap.max_force_n(vk) - res0[k] - cap.vehicle.drag_n(vk)) / cap.mass_kg;
-            let cap_v = cruise.min(limit[k + 1]);
             let v2 = (vk * vk + 2.0 * a * dx).max(0.0);
-            vf[k + 1] = v2.sqrt().min(cap_v);
+            v2.sqrt().min(cap_v)
+        };
+        vf[0] = 0.0;
+        let mut k = 0;
+        while k < n {
+            let cap_v = cruise.min(limit[k + 1]);
+            let next = step(k, vf[k], cap_v);
+            vf[k + 1] = next;
+            k += 1;
+            if next.to_bits() == cap_v.to_bits() {
+                // At the cap: while the cap stays the same and the train reaches
+                // it again, every step starts from that same speed, so the steps
+                // do not wait for each other (the same operations on the same
+                // values as the general step, hence the same bits).
+                while k < n {
+                    let cap_k = cruise.min(limit[k + 1]);
+                    if cap_k.to_bits() != next.to_bits() {
+                        break;
+                    }
+                    let v = step(k, next, cap_k);
+                    vf[k + 1] = v;
+                    k += 1;
+                    if v.to_bits() != next.to_bits() {
+                        break;
+                    }
+                }
+            }
         }
     }
 
