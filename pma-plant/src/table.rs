@@ -42,7 +42,10 @@ fn locate(axis: &[f64], v: f64) -> (usize, f64) {
         return (n - 2, 1.0);
     }
     // axis[i] <= v < axis[i + 1]
-    let i = axis[1..n - 1].partition_point(|&a| a <= v);
+    // The axis is strictly increasing, so the points `<= v` are a prefix and
+    // their count is the partition point; counting has no data-dependent
+    // branches (the axes are short).
+    let i = axis[1..n - 1].iter().filter(|&&a| a <= v).count();
     let w = (v - axis[i]) / (axis[i + 1] - axis[i]);
     (i, w)
 }
