@@ -275,7 +275,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
     let mut series = Vec::with_capacity((scheduled / sc.sample_period_s) as usize + 16);
 
     let mut m = TrainMeasurements::default();
-    let mut grade_cache = pma_plant::GradeCache::default();
+    let mut grade_cache = pma_plant::SegmentCache::default();
     while !driver.finished() {
         plant_hook(&mut train);
         train.measurements_into(&mut m);

@@ -77,6 +77,8 @@ pub struct DriverOutput {
 #[derive(Clone, Debug)]
 pub struct Driver {
     track: Track,
+    /// The speed-limit section of the last step.
+    limit_cache: crate::track::SegmentCache,
     profile: DriveProfile,
     cap: Capability,
     dwell_before: Vec<f64>,
@@ -120,6 +122,7 @@ impl Driver {
             time_s: 0.0,
             run_times_s: Vec::new(),
             grade_trig: (0.0, 0.0, 1.0),
+            limit_cache: crate::track::SegmentCache::default(),
         }
     }
 
@@ -153,7 +156,9 @@ impl Driver {
         grade_rad: f64,
     ) -> DriverOutput {
         self.time_s += dt_s;
-        let limit = self.track.speed_limit_mps(position_m);
+        let limit = self
+            .track
+            .speed_limit_mps_cached(position_m, &mut self.limit_cache);
         if speed_mps > limit + 1e-9 {
             self.violations += 1;
         }

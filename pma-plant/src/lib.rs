@@ -95,5 +95,5 @@ pub use driver::{Driver, DriverOutput, DriverPhase};
 pub use energy::EnergyLedger;
 pub use power_unit::{UnitCommand, UnitMeasurements};
 pub use schedule::{BrakingStyle, Capability, DriveProfile, Timetable};
-pub use track::{AltitudePoint, GradeCache, SpeedLimit, Stop, Track, TrackError};
+pub use track::{AltitudePoint, SegmentCache, SpeedLimit, Stop, Track, TrackError};
 pub use train::{BatteryMeasurements, Train, TrainCommand, TrainMeasurements};

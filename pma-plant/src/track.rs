@@ -370,9 +370,9 @@ impl Track {
     /// inside that segment (bit-identical to [`Track::grade_rad`]). A cache
     /// belongs to one track.
     #[inline]
-    pub fn grade_rad_cached(&self, position_m: f64, cache: &mut GradeCache) -> f64 {
+    pub fn grade_rad_cached(&self, position_m: f64, cache: &mut SegmentCache) -> f64 {
         if position_m >= cache.from_m && position_m < cache.to_m {
-            return cache.grade_rad;
+            return cache.value;
         }
         let g = self.grade_rad(position_m);
         let a = &self.altitude;
@@ -389,12 +389,41 @@ impl Track {
                 (a[i - 1].position_m, a[i].position_m)
             }
         };
-        *cache = GradeCache {
+        *cache = SegmentCache {
             from_m,
             to_m,
-            grade_rad: g,
+            value: g,
         };
         g
+    }
+
+    /// [`Track::speed_limit_mps`] through `cache` (bit-identical): the limit
+    /// of the section holding `position_m` is looked up once while the
+    /// position stays inside that section.
+    #[inline]
+    pub fn speed_limit_mps_cached(&self, position_m: f64, cache: &mut SegmentCache) -> f64 {
+        if position_m >= cache.from_m && position_m < cache.to_m {
+            return cache.value;
+        }
+        let value = self.speed_limit_mps(position_m);
+        let l = &self.speed_limits;
+        let i = l.partition_point(|s| s.from_m <= position_m);
+        let from_m = if i == 0 {
+            f64::NEG_INFINITY
+        } else {
+            l[i - 1].from_m
+        };
+        let to_m = if i >= l.len() {
+            f64::INFINITY
+        } else {
+            l[i].from_m
+        };
+        *cache = SegmentCache {
+            from_m,
+            to_m,
+            value,
+        };
+        value
     }
 
     /// Speed limit at a position, m/s.
@@ -406,22 +435,24 @@ impl Track {
     }
 }
 
-/// The grade of the last altitude segment looked up by
-/// [`Track::grade_rad_cached`]: valid for positions in `[from_m, to_m)`.
+/// The value of a piecewise function of position (grade, speed limit) on
+/// the last segment looked up ([`Track::grade_rad_cached`],
+/// [`Track::speed_limit_mps_cached`]): valid for positions in `[from_m,
+/// to_m)`. One cache per function and track.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GradeCache {
+pub struct SegmentCache {
     from_m: f64,
     to_m: f64,
-    grade_rad: f64,
+    value: f64,
 }
 
-impl Default for GradeCache {
+impl Default for SegmentCache {
     /// An empty cache (holds no segment).
     fn default() -> Self {
-        GradeCache {
+        SegmentCache {
             from_m: f64::NAN,
             to_m: f64::NAN,
-            grade_rad: 0.0,
+            value: 0.0,
         }
     }
 }
@@ -561,19 +592,23 @@ kmh = 80.0
     }
 
     #[test]
-    fn cached_grade_is_the_grade() {
+    fn cached_grade_and_limit_are_the_plain_ones() {
         let t = Track::embedded("staudenbahn").unwrap();
-        let mut c = GradeCache::default();
+        let (mut c, mut sl) = (SegmentCache::default(), SegmentCache::default());
+        assert!(t.speed_limits.len() > 1, "the track has several limits");
         let end = t.stops.last().unwrap().position_m;
         // forward and backward sweeps, the segment ends exactly, outside the track
         let mut xs: Vec<f64> = (0..=(end as usize / 7)).map(|k| k as f64 * 7.0).collect();
         xs.extend(t.altitude.iter().map(|p| p.position_m));
+        xs.extend(t.speed_limits.iter().map(|l| l.from_m));
         xs.extend([-100.0, end + 100.0, f64::NAN]);
         xs.extend((0..200).rev().map(|k| k as f64 * 251.0));
         let mut moved = 0;
         for x in xs {
             let g = t.grade_rad(x);
             assert_eq!(t.grade_rad_cached(x, &mut c).to_bits(), g.to_bits(), "at {x} m");
+            let l = t.speed_limit_mps(x);
+            assert_eq!(t.speed_limit_mps_cached(x, &mut sl).to_bits(), l.to_bits(), "at {x} m");
             moved += usize::from(g != 0.0);
         }
         assert!(moved > 1000, "the track has grades");
