@@ -420,6 +420,16 @@ impl Plausibility {
         }
     }
 
+    /// Replaces the terminal power predicted for battery `j`, W, when a
+    /// supervisory layer changed the commands after the step; a battery
+    /// without a prediction (disconnected) keeps none.
+    #[inline]
+    pub fn repredict_battery_power(&mut self, j: usize, w: f32) {
+        if j < MAX_UNITS && self.predicted[j] {
+            self.predicted_w[j] = w;
+        }
+    }
+
     /// Battery checks on sanitised inputs (coulomb count, SOC jumps, voltage
     /// model, rest voltage, and the power balance against the prediction of
     /// the previous period, [`Plausibility::predict_battery_power`]);

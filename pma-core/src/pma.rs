@@ -181,6 +181,16 @@ impl<const K: usize> Pma<K> {
         &self.s.window
     }
 
+    /// Tells the current-sensor power balance what the commands actually
+    /// applied after the last [`Pma::step`] draw from battery `j`: its
+    /// terminal power, W (+ discharging). A supervisory layer that replaces
+    /// the split (the host simulation's benchmark strategies) calls it;
+    /// otherwise the next step would judge the measured current against a
+    /// command that was never sent. Indices past the batteries are ignored.
+    pub fn applied_battery_power(&mut self, j: usize, terminal_power_w: f32) {
+        self.s.plaus.repredict_battery_power(j, terminal_power_w);
+    }
+
     /// One controller period. Never fails, never panics; every output is
     /// finite and every demand inside the limits the inputs reported.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {

@@ -609,3 +609,43 @@ fn soc_offset_from_power_up_is_seen_in_the_rest_voltage() {
         assert!(!o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT));
     }
 }
+
+#[test]
+fn a_supervisor_that_replaces_the_split_tells_the_power_balance() {
+    // Pure electric cruising at 80 kW. A supervisory layer halves each MG's
+    // command after the step and the batteries follow what was applied:
+    // battery 0 then delivers ≈ 15 kW + 20 kW/η instead of the predicted
+    // 15 kW + 40 kW/η, |ΔP| ≈ 21 kW > 3 kW + 0.2·56 kW. Told nothing, the
+    // controller judges the current sensor failed after 2 s; told the applied
+    // terminal power (`applied_battery_power`), it sees no fault.
+    let p = params();
+    for tell in [false, true] {
+        let mut pma: Pma = Pma::new(p);
+        let mut x = nominal(20.0, 80e3, 0.6);
+        let mut soc = [0.6f32; 2];
+        let mut o = pma.step(&x);
+        let mut flagged = false;
+        for _ in 0..400 {
+            for u in o.units.iter_mut().take(2) {
+                u.mg_power_w *= 0.5;
+            }
+            if tell {
+                for j in 0..2 {
+                    let at = pma_core::efficiency::MgAtSpeed::new(x.units[j].mg_speed_radps);
+                    let m = o.units[j].mg_power_w;
+                    let pe = if m == 0.0 {
+                        0.0
+                    } else {
+                        at.electric_power_w(m)
+                    };
+                    pma.applied_battery_power(j, x.batteries[j].aux_power_w + pe);
+                }
+            }
+            follow_gears(&mut x, &o);
+            consistent_batteries(&mut x, &o, &mut soc);
+            o = pma.step(&x);
+            flagged |= o.faults.contains(FaultFlags::CURRENT_SENSOR_FAULT);
+        }
+        assert_eq!(flagged, !tell, "told the applied power: {tell}");
+    }
+}

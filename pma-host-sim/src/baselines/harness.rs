@@ -459,6 +459,21 @@ impl<C: Chooser> BaselineController<C> {
     pub fn chooser(&self) -> &C {
         &self.chooser
     }
+
+    /// Tells the wrapped PMA each battery's terminal power under the applied
+    /// option (equal MG shares, as [`apply`] writes them), so its
+    /// current-sensor power balance judges the command that was sent.
+    fn tell_applied(&mut self, inputs: &Inputs, o: &Evaluated) {
+        let p = &self.params;
+        let n = p.units.clamp(1, inputs.units.len()) as f32;
+        let nb = p.batteries.min(inputs.batteries.len());
+        let shared = p.topology.shared_battery();
+        let mg_w = o.evaluation.mg_electric_w;
+        for (j, b) in inputs.batteries[..nb].iter().enumerate() {
+            let share = if shared { mg_w } else { mg_w / n };
+            self.pma.applied_battery_power(j, b.aux_power_w + share);
+        }
+    }
 }
 
 impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
@@ -527,10 +542,12 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                         let mut o = now.list[j];
                         o.candidate.engine_on = true;
                         apply(&mut out, &o, p.units);
+                        self.tell_applied(inputs, &o);
                         self.starting += 1;
                     }
                 } else {
                     apply(&mut out, &chosen, p.units);
+                    self.tell_applied(inputs, &chosen);
                 }
             }
         }
