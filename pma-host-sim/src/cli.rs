@@ -37,6 +37,10 @@ pub enum Command {
     /// Every strategy on the same track and train (baselines: ecms, aecms, dp).
     Compare(CompareArgs),
     /// Processor-in-the-loop: the firmware in QEMU drives the plant.
+    #[command(after_help = "Harness options (after the above): \
+        --link uart|ethernet (default ethernet: the LAN9118 pipe; uart: UART0, ≈ 50× slower), \
+        --firmware ELF (default: the release ELF `cargo xtask firmware` builds; `cargo xtask pil` builds it first), --qemu PATH, --vehicle V, \
+        --adversarial (also the adversarial input set), --no-journey")]
     Pil(PilArgs),
     /// Lists the embedded tracks, or prints one as TOML.
     Tracks(ExportArgs),
