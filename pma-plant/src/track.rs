@@ -593,9 +593,23 @@ kmh = 80.0
 
     #[test]
     fn cached_grade_and_limit_are_the_plain_ones() {
-        let t = Track::embedded("staudenbahn").unwrap();
+        let mut t = Track::embedded("staudenbahn").unwrap();
+        // the embedded line has one limit: add sections (the first from 0 m)
+        t.speed_limits.extend([
+            SpeedLimit {
+                from_m: 5_000.0,
+                kmh: 60.0,
+            },
+            SpeedLimit {
+                from_m: 5_400.5,
+                kmh: 100.0,
+            },
+            SpeedLimit {
+                from_m: 30_000.0,
+                kmh: 40.0,
+            },
+        ]);
         let (mut c, mut sl) = (SegmentCache::default(), SegmentCache::default());
-        assert!(t.speed_limits.len() > 1, "the track has several limits");
         let end = t.stops.last().unwrap().position_m;
         // forward and backward sweeps, the segment ends exactly, outside the track
         let mut xs: Vec<f64> = (0..=(end as usize / 7)).map(|k| k as f64 * 7.0).collect();
@@ -603,14 +617,16 @@ kmh = 80.0
         xs.extend(t.speed_limits.iter().map(|l| l.from_m));
         xs.extend([-100.0, end + 100.0, f64::NAN]);
         xs.extend((0..200).rev().map(|k| k as f64 * 251.0));
-        let mut moved = 0;
+        let (mut moved, mut slow) = (0, 0);
         for x in xs {
             let g = t.grade_rad(x);
             assert_eq!(t.grade_rad_cached(x, &mut c).to_bits(), g.to_bits(), "at {x} m");
             let l = t.speed_limit_mps(x);
             assert_eq!(t.speed_limit_mps_cached(x, &mut sl).to_bits(), l.to_bits(), "at {x} m");
+            slow += usize::from(l < 50.0 / 3.6);
             moved += usize::from(g != 0.0);
         }
         assert!(moved > 1000, "the track has grades");
+        assert!(slow > 100, "the 40 km/h section is visited");
     }
 }
