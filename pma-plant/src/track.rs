@@ -620,9 +620,17 @@ kmh = 80.0
         let (mut moved, mut slow) = (0, 0);
         for x in xs {
             let g = t.grade_rad(x);
-            assert_eq!(t.grade_rad_cached(x, &mut c).to_bits(), g.to_bits(), "at {x} m");
+            assert_eq!(
+                t.grade_rad_cached(x, &mut c).to_bits(),
+                g.to_bits(),
+                "at {x} m"
+            );
             let l = t.speed_limit_mps(x);
-            assert_eq!(t.speed_limit_mps_cached(x, &mut sl).to_bits(), l.to_bits(), "at {x} m");
+            assert_eq!(
+                t.speed_limit_mps_cached(x, &mut sl).to_bits(),
+                l.to_bits(),
+                "at {x} m"
+            );
             slow += usize::from(l < 50.0 / 3.6);
             moved += usize::from(g != 0.0);
         }
