@@ -81,7 +81,7 @@ impl Table1 {
     }
 
     /// Interpolated value at `v`, clamped at the ends.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, v: f64) -> f64 {
         let (i, w) = locate(&self.x, v);
         self.y[i] + (self.y[i + 1] - self.y[i]) * w
@@ -109,7 +109,7 @@ impl Table1 {
 
 impl Table2 {
     /// Interpolated value at `(u, v)`, clamped at the edges.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, u: f64, v: f64) -> f64 {
         let (i, wu) = locate(&self.x, u);
         let (j, wv) = locate(&self.y, v);
