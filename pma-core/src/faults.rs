@@ -92,15 +92,6 @@ pub struct Sanitizer {
     max_current_a: f32,
 }
 
-/// What [`Sanitizer::sanitize_in_place`] found in one step's inputs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SanitizeReport {
-    /// Flags raised.
-    pub flags: FaultFlags,
-    /// Battery `i` had a non-finite or out-of-range SOC, voltage or current.
-    pub battery_signal_bad: [bool; MAX_UNITS],
-}
-
 /// Sanitised inputs of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clean {
@@ -168,28 +159,11 @@ impl Sanitizer {
 
     /// Cleans `raw` (the first `units` units and the used batteries).
     pub fn sanitize(&mut self, raw: &Inputs, units: usize, batteries: usize) -> Clean {
-        let mut x = *raw;
-        let r = self.sanitize_in_place(&mut x, units, batteries);
-        Clean {
-            inputs: x,
-            flags: r.flags,
-            battery_signal_bad: r.battery_signal_bad,
-        }
-    }
-
-    /// [`Sanitizer::sanitize`] on `x` itself (no copy of the inputs): every
-    /// signal is replaced by its cleaned value, the units from `units` on and
-    /// the batteries from `batteries` on are reset to their defaults.
-    pub fn sanitize_in_place(
-        &mut self,
-        x: &mut Inputs,
-        units: usize,
-        batteries: usize,
-    ) -> SanitizeReport {
         let mut f = FaultFlags::default();
+        let mut x = *raw;
         let mut ignore = false;
         x.traction_power_request_w = fix(
-            x.traction_power_request_w,
+            raw.traction_power_request_w,
             -self.max_request_w,
             self.max_request_w,
             0.0,
@@ -197,7 +171,7 @@ impl Sanitizer {
             &mut ignore,
         );
         x.vehicle_speed_mps = fix_speed(
-            x.vehicle_speed_mps,
+            raw.vehicle_speed_mps,
             SPEED_NOISE_MPS,
             self.max_speed_mps,
             self.last_speed_mps,
@@ -211,9 +185,10 @@ impl Sanitizer {
                 i += 1;
                 continue;
             }
+            let r = &raw.units[i];
             let u = &mut x.units[i];
             u.engine_speed_radps = fix_speed(
-                u.engine_speed_radps,
+                r.engine_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_engine_speed_radps[i],
@@ -221,7 +196,7 @@ impl Sanitizer {
             );
             self.last_engine_speed_radps[i] = u.engine_speed_radps;
             u.mg_speed_radps = fix_speed(
-                u.mg_speed_radps,
+                r.mg_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_mg_speed_radps[i],
@@ -229,7 +204,7 @@ impl Sanitizer {
             );
             self.last_mg_speed_radps[i] = u.mg_speed_radps;
             u.engine_max_power_w = fix(
-                u.engine_max_power_w,
+                r.engine_max_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -237,7 +212,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.pto_power_w = fix(
-                u.pto_power_w,
+                r.pto_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -245,7 +220,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_motor_power_w = fix(
-                u.mg_max_motor_power_w,
+                r.mg_max_motor_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
@@ -253,16 +228,16 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_generator_power_w = fix(
-                u.mg_max_generator_power_w,
+                r.mg_max_generator_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            u.mg_temperature_k = fix(u.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
+            u.mg_temperature_k = fix(r.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
             u.gearbox_max_power_w = fix(
-                u.gearbox_max_power_w,
+                r.gearbox_max_power_w,
                 0.0,
                 self.max_request_w,
                 0.0,
@@ -270,14 +245,14 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.gearbox_min_power_w = fix(
-                u.gearbox_min_power_w,
+                r.gearbox_min_power_w,
                 -self.max_request_w,
                 0.0,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            if u.gear as usize > crate::params::GEARS {
+            if r.gear as usize > crate::params::GEARS {
                 f.insert(FaultFlags::OUT_OF_RANGE_INPUT);
                 f.insert(FaultFlags::GEAR_SIGNAL_FAULT);
                 u.gear = crate::params::GEARS as u8;
@@ -292,16 +267,17 @@ impl Sanitizer {
                 j += 1;
                 continue;
             }
+            let r = &raw.batteries[j];
             let b = &mut x.batteries[j];
             let mut sb = false;
-            b.soc = fix(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
+            b.soc = fix(r.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
             if sb {
                 f.insert(FaultFlags::SOC_IMPLAUSIBLE);
             }
             self.last_soc[j] = b.soc;
             let mut vb = false;
             b.voltage_v = fix(
-                b.voltage_v,
+                r.voltage_v,
                 0.0,
                 self.max_voltage_v,
                 self.last_voltage_v[j],
@@ -311,7 +287,7 @@ impl Sanitizer {
             self.last_voltage_v[j] = b.voltage_v;
             let mut cb = false;
             b.current_a = fix(
-                b.current_a,
+                r.current_a,
                 -self.max_current_a,
                 self.max_current_a,
                 0.0,
@@ -322,7 +298,7 @@ impl Sanitizer {
                 f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
             }
             b.max_discharge_current_a = fix(
-                b.max_discharge_current_a,
+                r.max_discharge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -330,7 +306,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.max_charge_current_a = fix(
-                b.max_charge_current_a,
+                r.max_charge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -338,7 +314,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.aux_power_w = fix(
-                b.aux_power_w,
+                r.aux_power_w,
                 0.0,
                 self.max_request_w,
                 self.last_aux_w[j],
@@ -349,7 +325,8 @@ impl Sanitizer {
             bad[j] = sb || vb || cb;
             j += 1;
         }
-        SanitizeReport {
+        Clean {
+            inputs: x,
             flags: f,
             battery_signal_bad: bad,
         }

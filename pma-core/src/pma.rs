@@ -497,9 +497,8 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let n_ser = p.battery_cells_series as f32;
 
     // 1. inputs
-    let mut x = *raw;
-    let clean = s.sanitizer.sanitize_in_place(&mut x, n, nb);
-    let x = x;
+    let clean = s.sanitizer.sanitize(raw, n, nb);
+    let x = clean.inputs;
     let mut flags = clean.flags;
     let mut models = [BatteryAtSoc::default(); MAX_UNITS];
     let mut j = 0;
