@@ -162,23 +162,25 @@ fn check_clean(text: &str) -> Result<(), String> {
 }
 
 /// `cargo xtask pil [--ci | --short | --track T] [--link uart|ethernet]
-/// [pma-host-sim pil options…]` (`--ci`: [`pil_short`]).
+/// [--json FILE] [pma-host-sim pil options…]` (`--ci`: [`pil_short`];
+/// the JSON goes to `target/pil.json` unless `--json` names a file).
 pub fn run_pil(args: &[String]) -> Result<(), String> {
     if args.first().map(String::as_str) == Some("--ci") {
         return pil_short();
     }
     build_mps2()?;
     let mut track = "staudenbahn".to_string();
+    let mut json = root().join("target/pil.json");
     let mut extra: Vec<&str> = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--short" => track = short_track().display().to_string(),
             "--track" => track = it.next().ok_or("pil: --track needs a value")?.clone(),
+            "--json" => json = it.next().ok_or("pil: --json needs a file")?.into(),
             other => extra.push(other),
         }
     }
-    let json = root().join("target/pil.json");
     let text = host_sim_pil(&track, &extra, &json)?;
     eprintln!("PiL JSON: {}", json.display());
     check_clean(&text)
