@@ -114,6 +114,13 @@ pub fn firmware_build() -> Result<(), String> {
             "target/stm32f4",
         ]),
     )?;
+    build_debug_panic()?;
+    panic_proof_self_check()
+}
+
+/// The debug build with a deliberate panic ([`debug_panic_elf`]): the
+/// safe-state panic handler's test in `tests/tests/pil_link.rs` runs it.
+pub fn build_debug_panic() -> Result<(), String> {
     run(
         "pma-firmware debug build with a deliberate panic (safe-state panic handler, tests/tests/pil_link.rs)",
         firmware_cargo().args([
@@ -123,8 +130,7 @@ pub fn firmware_build() -> Result<(), String> {
             "--target-dir",
             "target/debug-panic",
         ]),
-    )?;
-    panic_proof_self_check()
+    )
 }
 
 /// Builds with `deliberate-panic` and requires the link to fail on the proof's

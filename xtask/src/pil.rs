@@ -14,7 +14,7 @@
 //!   that a missing QEMU or ELF fails instead of skipping) and the short
 //!   journey on both links, each with zero mismatches and zero link errors.
 
-use crate::firmware::{build_mps2, debug_panic_elf, firmware_cargo, firmware_elf};
+use crate::firmware::{build_debug_panic, build_mps2, debug_panic_elf, firmware_elf};
 use crate::util::{cargo, root, run};
 use std::path::{Path, PathBuf};
 
@@ -114,16 +114,7 @@ pub fn json_number(text: &str, key: &str) -> Option<f64> {
 /// The QEMU link tests and the short journey (for `cargo xtask ci`).
 pub fn pil_short() -> Result<(), String> {
     build_mps2()?;
-    run(
-        "pma-firmware debug build with a deliberate panic (for the panic-handler test)",
-        firmware_cargo().args([
-            "build",
-            "--features",
-            "deliberate-panic",
-            "--target-dir",
-            "target/debug-panic",
-        ]),
-    )?;
+    build_debug_panic()?;
     run(
         "PiL link tests in QEMU (corrupt frames, timeout, calibration, debug panic)",
         cargo()
