@@ -23,6 +23,7 @@
 //! | faults and bad input | [`faults`] | — |
 //! | component maps, interpolation | [`maps`], [`interp`] | 13, 14, 24 |
 //! | parameters | [`params`] | Tables 1, 2 |
+//! | field tables (names, units, by index) | [`fields`] | — |
 //! | the controller | [`Pma`] | — |
 //!
 //! # Ambiguities of the publication and how they are resolved
@@ -77,8 +78,10 @@ pub mod distribution;
 pub mod drive_event;
 pub mod efficiency;
 pub mod faults;
+pub mod fields;
 pub mod gear;
 pub mod interp;
+pub mod learnt;
 pub mod maps;
 pub mod modes;
 pub mod params;

@@ -39,6 +39,7 @@
 //! under QEMU), the byte stream travels in the packets of [`ethernet`].
 
 pub mod ethernet;
+pub mod retained;
 
 use crate::params::Params;
 use crate::signals::{FaultFlags, Inputs, Mode, Outputs, UnitOutputs};
@@ -47,7 +48,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of this protocol, reported in [`TargetMsg::Hello`]. Bump it on any
 /// change of the message types.
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Largest frame on the wire, bytes, including the `0x00` delimiter. The
 /// largest messages ([`HostMsg::Configure`], [`HostMsg::Step`]) encode to fewer bytes (tested).
@@ -111,6 +112,57 @@ pub enum HostMsg {
         /// Sequence number.
         seq: u32,
     },
+    /// Makes the control unit fail (fault injection): it does not answer;
+    /// it reboots and says [`TargetMsg::Hello`] again.
+    EcuFault {
+        /// Sequence number.
+        seq: u32,
+        /// How it fails.
+        fault: EcuFault,
+    },
+}
+
+/// How [`HostMsg::EcuFault`] makes the control unit fail.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum EcuFault {
+    /// The firmware's own reset path (SCB AIRCR SYSRESETREQ) at once.
+    Reset,
+    /// The firmware stops serving the link (an endless loop); only its
+    /// watchdog brings it back.
+    Hang,
+    /// Flips one bit of the retained learnt-state image, then resets: the
+    /// image must be refused and the controller start from its defaults.
+    CorruptRetainedAndReset,
+}
+
+/// Why the control unit last started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ResetCause {
+    /// Power-on (no reset record in the retained RAM).
+    PowerOn,
+    /// The firmware's own reset path ([`EcuFault::Reset`]).
+    Software,
+    /// The watchdog: the firmware stopped serving it.
+    Watchdog,
+}
+
+/// What the firmware found at boot, reported in [`TargetMsg::Hello`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct BootInfo {
+    /// Why it started.
+    pub cause: ResetCause,
+    /// Resets since power-on.
+    pub resets: u32,
+    /// The retained learnt state: `None` restored, else why it was not.
+    pub refused: Option<crate::learnt::LearntError>,
+    /// Retained images refused as corrupt (CRC, version, range) since power-on.
+    pub images_refused: u32,
+    /// Longest time without service after which the watchdog resets, ms
+    /// (virtual time under QEMU).
+    pub watchdog_timeout_ms: u32,
 }
 
 impl HostMsg {
@@ -121,7 +173,8 @@ impl HostMsg {
             | HostMsg::Configure { seq, .. }
             | HostMsg::Calibrate { seq, .. }
             | HostMsg::Stats { seq }
-            | HostMsg::Shutdown { seq } => seq,
+            | HostMsg::Shutdown { seq }
+            | HostMsg::EcuFault { seq, .. } => seq,
         }
     }
 }
@@ -235,6 +288,8 @@ pub struct Hello {
     /// Link timeout: no valid frame for this long puts the outputs in the
     /// safe state, ms (virtual time under QEMU).
     pub link_timeout_ms: u32,
+    /// Why it started and whether its learnt state was restored.
+    pub boot: BootInfo,
 }
 
 /// The firmware's statistics, answered in [`TargetMsg::Stats`].
@@ -251,6 +306,9 @@ pub struct FirmwareStats {
     /// Size of the painted region: a high-water mark equal to it means
     /// "at least this much".
     pub stack_painted_bytes: u32,
+    /// Largest count (unit of `step_count`) of writing the retained
+    /// learnt-state image after a step (outside `step_count`).
+    pub retain_count_max: u32,
 }
 
 /// A message from the firmware to the host.
@@ -430,6 +488,12 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 
 /// COBS-encodes `src` into `dst` (no delimiter); returns the encoded length,
 /// or `None` when `dst` is too small.
+///
+/// A block always ends with a code byte, also after a full 254-byte run at
+/// the end (`0xFF …254 bytes… 0x01`), and an empty input encodes as `0x01`.
+/// The `cobs` crate (0.3) that postcard pulls in omits that final `0x01` and
+/// encodes an empty input as nothing, so it would change the frames on the
+/// wire.
 fn cobs_encode(src: &[u8], dst: &mut [u8]) -> Option<usize> {
     let mut code_at = 0usize;
     let mut out = 1usize;
@@ -684,6 +748,28 @@ mod tests {
     }
 
     #[test]
+    fn cobs_frame_edges() {
+        // An empty input: one code byte.
+        let mut out = [0u8; 300];
+        assert_eq!(cobs_encode(&[], &mut out), Some(1));
+        assert_eq!(out[0], 0x01);
+        // All zeros: every zero becomes a code 0x01, plus the final code.
+        let n = cobs_encode(&[0u8; 5], &mut out).unwrap();
+        assert_eq!(&out[..n], &[0x01u8; 6][..]);
+        // A 254-byte run at the end after a zero: 0x01, 0xFF + run, 0x01.
+        let mut raw = [0xAAu8; 255];
+        raw[0] = 0;
+        let n = cobs_encode(&raw, &mut out).unwrap();
+        assert_eq!(n, 257);
+        assert_eq!((out[0], out[1], out[256]), (0x01, 0xFF, 0x01));
+        assert!(out[2..256].iter().all(|&b| b == 0xAA));
+        let m = cobs_decode_in_place(&mut out, n).unwrap();
+        assert_eq!(&out[..m], &raw[..]);
+        // Too small a buffer is refused, not overrun.
+        assert_eq!(cobs_encode(&raw, &mut [0u8; 256]), None);
+    }
+
+    #[test]
     fn largest_message_fits() {
         let msg = HostMsg::Step {
             seq: u32::MAX,
@@ -869,6 +955,7 @@ mod tests {
                 candidates: u16,
                 counter: StepCounter,
                 link_timeout_ms: u32,
+                boot: BootInfo,
             },
             Outputs,
             Error,
@@ -880,6 +967,7 @@ mod tests {
                 step_count_max: u32,
                 stack_high_water_bytes: u32,
                 stack_painted_bytes: u32,
+                retain_count_max: u32,
             },
         }
         let hello = Hello {
@@ -890,6 +978,13 @@ mod tests {
                 instructions_per_tick: 40,
             },
             link_timeout_ms: 250,
+            boot: BootInfo {
+                cause: ResetCause::Watchdog,
+                resets: 2,
+                refused: Some(crate::learnt::LearntError::Crc),
+                images_refused: 1,
+                watchdog_timeout_ms: 1342,
+            },
         };
         let flat = Flat::Hello {
             version: hello.version,
@@ -897,6 +992,7 @@ mod tests {
             candidates: hello.candidates,
             counter: hello.counter,
             link_timeout_ms: hello.link_timeout_ms,
+            boot: hello.boot,
         };
         let (mut a, mut b) = ([0u8; MAX_PAYLOAD_LEN], [0u8; MAX_PAYLOAD_LEN]);
         let new = postcard::to_slice(&TargetMsg::Hello(hello), &mut a).unwrap();
@@ -916,6 +1012,7 @@ mod tests {
             step_count_max: 9_600,
             stack_high_water_bytes: 4_188,
             stack_painted_bytes: 16_384,
+            retain_count_max: 160,
         };
         let flat = Flat::Stats {
             seq: 77_777,
@@ -924,6 +1021,7 @@ mod tests {
             step_count_max: stats.step_count_max,
             stack_high_water_bytes: stats.stack_high_water_bytes,
             stack_painted_bytes: stats.stack_painted_bytes,
+            retain_count_max: stats.retain_count_max,
         };
         let new = postcard::to_slice(&TargetMsg::Stats { seq: 77_777, stats }, &mut a).unwrap();
         let old = postcard::to_slice(&flat, &mut b).unwrap();

@@ -7,7 +7,8 @@
 //! The modules form layers; each uses only the layers beneath it:
 //!
 //! 1. **data and reports**: [`scenario`] (tracks and vehicles by name or
-//!    file), [`calibration`] (controller parameters from the vehicle or a TOML
+//!    file), [`sizing`] (battery capacity and MG rating of a study),
+//!    [`calibration`] (controller parameters from the vehicle or a TOML
 //!    file, λ and FC_Cor), [`mapping`] (measurements → `Inputs`, `Outputs` →
 //!    command), [`report`] (summaries, time series, plots, output files),
 //!    [`identification`] (battery R_i(SOC) tables fitted to a log, §3.2.1);
@@ -19,7 +20,9 @@
 //! 3. **the closed loop**: [`sim`] ([`sim::run`], [`sim::Scenario`]);
 //! 4. **journeys**: [`strategies::build`] (the registry, which tunes or plans
 //!    the non-causal baselines by running the loop), [`case_study`],
-//!    [`comparison`], [`fault_injection`], [`pil`] (processor-in-the-loop);
+//!    [`comparison`], [`fault_injection`], [`pil`] (processor-in-the-loop),
+//!    [`request`] (one run as its caller names it: `run`, Python, a sweep
+//!    point), [`sweep`] (Cartesian grids of runs over every core);
 //! 5. **the command line**: [`cli`] (the clap types) and [`commands`] (one
 //!    module per subcommand); the binary's `main.rs` parses and dispatches.
 //!
@@ -51,10 +54,13 @@ pub mod mapping;
 pub mod pil;
 pub mod plant_glue;
 pub mod report;
+pub mod request;
 pub mod scenario;
 pub mod sim;
+pub mod sizing;
 pub mod strategies;
 pub mod strategy;
+pub mod sweep;
 
 pub use case_study::{conventional_scenario, run as run_case_study, CaseStudy};
 pub use comparison::compare;

@@ -12,7 +12,10 @@
 //! * [`pil_short`] (`cargo xtask pil --ci`, for `cargo xtask ci`): the QEMU
 //!   link tests (`tests/tests/pil_link.rs`, with [`REQUIRE_QEMU_ENV`] set so
 //!   that a missing QEMU or ELF fails instead of skipping) and the short
-//!   journey on both links, each with zero mismatches and zero link errors.
+//!   journey on both links, each with zero mismatches and zero link errors;
+//!   then the short journey once per kind of ECU fault ([`ECU_FAULTS`], on
+//!   the Ethernet link): it completes with zero constraint violations and
+//!   zero mismatches, each reset counted and its learnt state restored.
 
 use crate::firmware::{build_debug_panic, build_mps2, debug_panic_elf, firmware_elf};
 use crate::util::{cargo, root, run};
@@ -86,6 +89,66 @@ pub fn pil_short() -> Result<(), String> {
         )?;
         check_clean(&parse_json(&text)?)?;
     }
+    pil_ecu_faults()
+}
+
+/// The ECU faults of the CI, with the resets each must count.
+pub const ECU_FAULTS: [(&str, f64); 4] = [
+    ("reset:at=40s", 1.0),
+    ("hang:at=40s", 1.0),
+    ("outage:2s,at=40s", 0.0),
+    ("corrupt:0.01", 0.0),
+];
+
+/// The short journey under each of [`ECU_FAULTS`].
+fn pil_ecu_faults() -> Result<(), String> {
+    for (spec, resets) in ECU_FAULTS {
+        let name = spec.split(':').next().unwrap_or(spec);
+        let json = root().join(format!("target/pil-short-ecu-{name}.json"));
+        let text = host_sim_pil(
+            &short_track().display().to_string(),
+            &["--link", "ethernet", "--ecu-fault", spec],
+            &json,
+        )?;
+        check_ecu_fault(spec, &text, resets)?;
+    }
+    Ok(())
+}
+
+/// Completed, zero constraint violations, zero mismatches, `resets` resets
+/// each with its state restored.
+fn check_ecu_fault(spec: &str, text: &str, resets: f64) -> Result<(), String> {
+    let doc = parse_json(text)?;
+    let get = |k: &str| json_number(&doc, &[k]);
+    let (steps, mismatches, violations, got_resets) = (
+        get("steps")?,
+        get("mismatches")?,
+        get("constraint_violations")?,
+        get("resets")?,
+    );
+    let completed = doc.get("completed").and_then(serde_json::Value::as_bool) == Some(true);
+    let restored: Vec<bool> = doc
+        .get("restored_state")
+        .and_then(serde_json::Value::as_array)
+        .ok_or("PiL JSON: no array `restored_state`")?
+        .iter()
+        .map(|v| v.as_bool() == Some(true))
+        .collect();
+    if steps < 1.0 || !completed || mismatches != 0.0 || violations != 0.0 {
+        return Err(format!(
+            "PiL --ecu-fault {spec}: completed {completed}, {mismatches} mismatches, {violations} constraint violations in {steps} steps (must complete with 0 and 0)"
+        ));
+    }
+    if got_resets != resets || restored.len() as f64 != resets || restored.contains(&false) {
+        return Err(format!(
+            "PiL --ecu-fault {spec}: {got_resets} resets (expected {resets}), restored {restored:?} (all must be true)"
+        ));
+    }
+    let fuel = get("fuel_l")?;
+    let fc_cor = get("fc_cor_l")?;
+    eprintln!(
+        "PiL --ecu-fault {spec}: completed, 0 violations, 0 mismatches, {got_resets} resets restored, fuel {fuel:.4} L, FC_Cor {fc_cor:.4} L"
+    );
     Ok(())
 }
 

@@ -4,7 +4,7 @@
 //! non-zero exit and no panic message. `pil` is only checked for its `--help`
 //! here (the PiL run itself is its own CI step: it needs QEMU and the firmware).
 
-use crate::util::{cargo, root, run};
+use crate::util::root;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -82,17 +82,7 @@ fn has_field(path: &Path, key: &str) -> Result<(), String> {
 
 /// Builds the binary and smoke-runs every subcommand.
 pub fn run_smoke(_args: &[String]) -> Result<(), String> {
-    run(
-        "build pma-host-sim (release)",
-        cargo().args([
-            "build",
-            "--release",
-            "-p",
-            "pma-host-sim",
-            "--bin",
-            "pma-host-sim",
-        ]),
-    )?;
+    crate::util::build_cli("build pma-host-sim (release)")?;
     let bin = target_dir().join("release").join("pma-host-sim");
     let tmp = target_dir().join("smoke");
     std::fs::create_dir_all(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
@@ -203,6 +193,37 @@ pub fn run_smoke(_args: &[String]) -> Result<(), String> {
     )?;
     exists(&s("compare.json"))?;
     ok(&bin, &["pil", "--help"])?;
+    let grid = s("grid.toml");
+    std::fs::write(
+        &grid,
+        format!("track = \"{TRACK}\"\n[grid]\nbattery_capacity_ah = [60.0, 90.0]\nsoc_target = [0.55]\n"),
+    )
+    .map_err(|e| format!("cannot write grid: {e}"))?;
+    ok(
+        &bin,
+        &[
+            "sweep",
+            &sp(&grid),
+            "--json",
+            &sp(&s("sweep.json")),
+            "--csv",
+            &sp(&s("sweep.csv")),
+        ],
+    )?;
+    has_field(&s("sweep.json"), "rows")?;
+    let sweep = std::fs::read_to_string(s("sweep.json")).map_err(|e| format!("sweep.json: {e}"))?;
+    let sweep: serde_json::Value =
+        serde_json::from_str(&sweep).map_err(|e| format!("sweep.json: {e}"))?;
+    if sweep["points"] != 2 || sweep["failed"] != 0 {
+        return Err(format!(
+            "sweep.json: expected 2 points and 0 failed, got {} and {}",
+            sweep["points"], sweep["failed"]
+        ));
+    }
+    let csv = std::fs::read_to_string(s("sweep.csv")).map_err(|e| format!("sweep.csv: {e}"))?;
+    if !csv.starts_with("battery_capacity_ah,soc_target,") || csv.lines().count() != 3 {
+        return Err(format!("sweep.csv: unexpected header or rows:\n{csv}"));
+    }
 
     bad(&bin, &["run", "--strategy", "fuzzy"])?;
     bad(
@@ -216,6 +237,10 @@ pub fn run_smoke(_args: &[String]) -> Result<(), String> {
         ],
     )?;
     bad(&bin, &["vehicles", "--export", "no-such-train"])?;
+    let bad_grid = s("bad-grid.toml");
+    std::fs::write(&bad_grid, "[grid]\nsoc_traget = [0.5]\n")
+        .map_err(|e| format!("cannot write: {e}"))?;
+    bad(&bin, &["sweep", &sp(&bad_grid)])?;
     bad(&bin, &["fit-battery", "--log", &sp(&params_file)])?;
     let broken = s("broken-params.toml");
     std::fs::write(&broken, "soc_target = 1.5\n").map_err(|e| format!("cannot write: {e}"))?;

@@ -72,7 +72,7 @@ pub struct AdversarialCase {
 }
 
 /// Number of float inputs addressed by [`float_input_mut`].
-pub const FLOAT_INPUTS: usize = 17;
+pub const FLOAT_INPUTS: usize = 18;
 
 /// Float input number `k` of unit 0 / battery 0 / the top level.
 pub fn float_input_mut(i: &mut Inputs, k: usize) -> &mut f32 {
@@ -94,7 +94,8 @@ pub fn float_input_mut(i: &mut Inputs, k: usize) -> &mut f32 {
         13 => &mut b.current_a,
         14 => &mut b.max_discharge_current_a,
         15 => &mut b.max_charge_current_a,
-        _ => &mut b.aux_power_w,
+        16 => &mut b.aux_power_w,
+        _ => &mut i.grade_rad,
     }
 }
 
