@@ -255,6 +255,15 @@ pub struct Params {
 
     // ---- component maps (the vehicle's own data, [`crate::maps`]) ----
     /// Engine fuel map, MG loss map, battery cell tables.
+    ///
+    /// Vehicle data, not a tuning value: not serialised (neither in a
+    /// parameter TOML nor on the wire). The host calibration samples them
+    /// from the vehicle it drives; a decoded `Params` (the firmware's
+    /// `Configure` frame, a TOML file) holds the generated
+    /// [`Maps::vt642`], the maps the firmware is built with. Keeping the
+    /// maps off the wire keeps the firmware's decode path within its stack
+    /// budget (DESIGN §9); the PiL host refuses a vehicle whose maps differ.
+    #[cfg_attr(feature = "serde", serde(skip, default = "Maps::vt642"))]
     pub maps: Maps,
 }
 

@@ -66,12 +66,6 @@ pub const MAX_PAYLOAD_LEN: usize = MAX_FRAME_LEN - 1 - CRC_LEN - (MAX_FRAME_LEN 
 pub const DELIMITER: u8 = 0x00;
 
 /// A message from the host to the firmware.
-///
-/// `Configure` carries the parameters with their component maps (the
-/// calibration frame) and is far larger than `Step`; without a heap it cannot
-/// be boxed, so every decoded message has its size (see the firmware's stack
-/// high-water mark).
-#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum HostMsg {
     /// Run one controller step on `inputs`; answered with [`TargetMsg::Outputs`].

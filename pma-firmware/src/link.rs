@@ -21,7 +21,7 @@ use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use embedded_io::{Read, ReadReady, Write};
 use pma_core::learnt::{LearntError, LearntState};
-use pma_core::params::ValidParams;
+use pma_core::params::Params;
 use pma_core::signals::Outputs;
 use pma_core::wire::{
     encode, link_safe_outputs, BootInfo, EcuFault, FirmwareStats, FrameDecoder, Hello, HostMsg,
@@ -63,15 +63,23 @@ impl<B: Board> Link<B> {
     /// Timeout in board ticks.
     const TIMEOUT_TICKS: u64 = B::TICK_HZ as u64 * LINK_TIMEOUT_MS as u64 / 1000;
 
-    /// Builds the link around `board` and a controller with `params` in
+    /// Builds the link around `board` and a controller with the built-in
+    /// parameters ([`Params::vt642`]) in
     /// `slot`, field by field, so that the few KiB of state never pass
     /// through the stack (the boot frame would stay on it for good, `main`
     /// never returns).
-    pub fn init_in(
-        slot: &'static mut MaybeUninit<Self>,
-        mut board: B,
-        params: ValidParams,
-    ) -> &'static mut Self {
+    ///
+    /// The compiled-in parameter set is validated here, once, before the
+    /// first step; out of line, so that its frame is gone when the link runs.
+    #[inline(never)]
+    pub fn init_in(slot: &'static mut MaybeUninit<Self>, mut board: B) -> &'static mut Self {
+        let params = match Params::vt642().validate() {
+            Ok(p) => p,
+            Err(_) => {
+                defmt::error!("built-in parameters do not validate");
+                board.exit(false)
+            }
+        };
         let last_now = board.now();
         let found = retained::boot();
         let mut pma = Pma::new(params);
@@ -279,10 +287,10 @@ impl<B: Board> Link<B> {
     /// Kept out of line so its temporaries do not enlarge the frame of the
     /// step path.
     #[inline(never)]
-    fn configure(&mut self, seq: u32, params: &pma_core::params::Params) {
+    fn configure(&mut self, seq: u32, params: &Params) {
         let accepted = match params.validate() {
             Ok(valid) => {
-                self.pma = Pma::new(valid);
+                self.pma.reconfigure(valid);
                 if let Some(l) = self.restored {
                     if self.pma.restore(&l).is_err() {
                         self.restored = None;

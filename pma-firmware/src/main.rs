@@ -21,10 +21,8 @@ pub mod logger;
 pub mod retained;
 pub mod stack;
 
-use board::Board;
 use core::mem::MaybeUninit;
 use cortex_m_rt::entry;
-use pma_core::params::Params;
 
 #[entry]
 fn main() -> ! {
@@ -35,21 +33,13 @@ fn main() -> ! {
             cortex_m::asm::nop();
         }
     };
-    let mut board = board::Selected::init(peripherals);
-    // The compiled-in parameter set; validated once, before the first step.
-    let params = match Params::vt642().validate() {
-        Ok(p) => p,
-        Err(_) => {
-            defmt::error!("built-in parameters do not validate");
-            board.exit(false)
-        }
-    };
+    let board = board::Selected::init(peripherals);
     // The link state (controller, receiver, buffers: a few KiB) lives in
     // static RAM, so the stack holds only call frames.
     static mut LINK: MaybeUninit<link::Link<board::Selected>> = MaybeUninit::uninit();
     // SAFETY: `main` runs once and never returns; this is the only reference.
     let slot = unsafe { &mut *core::ptr::addr_of_mut!(LINK) };
-    link::Link::init_in(slot, board, params).run()
+    link::Link::init_in(slot, board).run()
 }
 
 /// Release builds: a panic handler that cannot link. If any panic remains

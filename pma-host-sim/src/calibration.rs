@@ -74,9 +74,11 @@ pub fn params_over(base: &Params, over: &toml::Table, source: &str) -> Result<Va
         };
         table.insert(k.clone(), v);
     }
-    let p: Params = table
+    let mut p: Params = table
         .try_into()
         .map_err(|e: toml::de::Error| anyhow::anyhow!("{source}: {}", e.message()))?;
+    // the maps are vehicle data and not in the TOML: keep the base's
+    p.maps = base.maps;
     validate(&p, source)
 }
 

@@ -154,6 +154,13 @@ impl<const K: usize> Pma<K> {
         self.s = State::new(&self.p);
     }
 
+    /// New parameters and the initial state, in place (no second controller
+    /// on the stack: what the firmware does on a `Configure` frame).
+    pub fn reconfigure(&mut self, params: ValidParams) {
+        self.p = params;
+        self.reset();
+    }
+
     /// The parameters.
     pub fn params(&self) -> &ValidParams {
         &self.p

@@ -156,8 +156,17 @@ impl PilController {
     /// Configures the firmware with `params` and pairs it with a host core.
     ///
     /// # Errors
-    /// The firmware rejects the parameters or the link fails.
+    /// The vehicle's component maps are not the firmware's generated ones,
+    /// the firmware rejects the parameters or the link fails.
     pub fn new(mut target: Target, params: ValidParams) -> Result<Self> {
+        if params.maps != pma_core::maps::Maps::vt642() {
+            bail!(
+                "this vehicle's component maps differ from the firmware's (generated from the \
+                 `{}` preset, pma-core/src/maps/vt642.rs); the maps are not sent over the link, \
+                 so processor-in-the-loop runs only that vehicle's maps",
+                crate::component_maps::FIRMWARE_PRESET
+            );
+        }
         if !target.configure(params.params())? {
             bail!("the firmware rejected the controller parameters that the host validated");
         }
