@@ -66,6 +66,13 @@ pub const MAX_PAYLOAD_LEN: usize = MAX_FRAME_LEN - 1 - CRC_LEN - (MAX_FRAME_LEN 
 pub const DELIMITER: u8 = 0x00;
 
 /// A message from the host to the firmware.
+///
+/// `Configure` holds a whole [`Params`] (with its maps field, which is not
+/// sent but is part of the type) and is far larger than `Step`; without a
+/// heap it cannot be boxed. The firmware decodes one message at a time and
+/// hands `Configure` on by reference (its stack high-water mark is checked
+/// against the budget by `cargo xtask wcet`).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum HostMsg {
     /// Run one controller step on `inputs`; answered with [`TargetMsg::Outputs`].
