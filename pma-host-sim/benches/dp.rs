@@ -56,6 +56,7 @@ fn bench_backward(c: &mut Criterion) {
         battery: &pack,
         soc_start: sc.soc0,
         lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(sc.train.batteries.len()),
+        crank_stages: None,
     };
     let grid =
         SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), POINTS).expect("grid");

@@ -1,7 +1,9 @@
 //! The generic DP of `pma_host_sim::baselines::dp` against brute-force
 //! enumeration of every control sequence on tiny problems.
 
+use pma_core::signals::Mode;
 use pma_host_sim::baselines::dp::{solve, DpOptions, DpProblem, SocGrid};
+use pma_host_sim::baselines::quasi_static::{engine_step, Split, ENGINE_OFF, ENGINE_ON};
 use proptest::prelude::*;
 
 /// A tiny problem whose transitions land exactly on grid points (SOC steps
@@ -266,4 +268,230 @@ fn soft_infeasibility_recovers_sub_grid_steps() {
     assert_eq!(tr.controls.iter().filter(|&&u| u == 1).count(), 8);
     assert_eq!(*tr.soc.last().unwrap(), 0.5);
     let _ = p.0;
+}
+
+/// A tiny problem with the DP's engine state (`quasi_static::engine_step`,
+/// the plant's start/stop model): every control is a split with its engines
+/// on or off and its clutch open or closed; a start cranks for `crank`
+/// stages (no fuel, only declutched splits), a stop is immediate, the
+/// engines start running.
+#[derive(Debug, Clone)]
+struct TinyEngine {
+    tiny: Tiny,
+    /// (engines on, clutch closed) of each control.
+    splits: Vec<(bool, bool)>,
+    crank: usize,
+}
+
+fn split(on: bool, closed: bool) -> Split {
+    Split {
+        engine_power_w: 0.0,
+        mg_power_w: 0.0,
+        engine_on: on,
+        clutch_closed: closed,
+        friction_brake_w: 0.0,
+        mode: Mode::PureIce,
+    }
+}
+
+impl DpProblem for TinyEngine {
+    type Stage = usize;
+    fn stages(&self) -> usize {
+        self.tiny.stages()
+    }
+    fn stage(&self, k: usize) -> usize {
+        k
+    }
+    fn controls(&self, k: &usize) -> usize {
+        self.tiny.controls(k)
+    }
+    fn transition(&self, k: &usize, u: usize, soc: f64) -> Option<(f64, f64)> {
+        self.tiny.transition(k, u, soc)
+    }
+    fn terminal_cost(&self, soc: f64) -> f64 {
+        self.tiny.terminal_cost(soc)
+    }
+    fn modes(&self) -> usize {
+        2 + self.crank.saturating_sub(1)
+    }
+    fn initial_mode(&self) -> usize {
+        ENGINE_ON
+    }
+    fn transition_in(
+        &self,
+        k: &usize,
+        mode: usize,
+        u: usize,
+        soc: f64,
+    ) -> Option<(f64, f64, usize)> {
+        let (on, closed) = self.splits[u];
+        let (next, fuelled) = engine_step(Some(self.crank), mode, &split(on, closed))?;
+        let (c, s1) = self.tiny.transition(k, u, soc)?;
+        Some((if fuelled { c } else { 0.0 }, s1, next))
+    }
+}
+
+/// The plant's engine (pma-plant `EngineState::commanded`) counted in
+/// stages, written out independently of the DP's mode numbering.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Engine {
+    Off,
+    /// Cranking stages still to do, this one included.
+    Starting(usize),
+    Running,
+}
+
+/// Minimum over all control sequences of the engine problem from grid index
+/// `i0` with the engines running.
+fn brute_force_engine(p: &TinyEngine, i0: usize) -> f64 {
+    let t = &p.tiny;
+    let nu: Vec<usize> = t.cost.iter().map(|s| s.len()).collect();
+    let total: usize = nu.iter().product();
+    let mut best = f64::INFINITY;
+    for mut code in 0..total {
+        let mut i = i0 as i64;
+        let mut cost = 0.0;
+        let mut engine = Engine::Running;
+        let mut ok = true;
+        for (k, &nk) in nu.iter().enumerate() {
+            let u = code % nk;
+            code /= nk;
+            let (on, closed) = p.splits[u];
+            // The engine at the start of the stage and what the command does.
+            let (fuelled, next) = match (engine, on) {
+                (_, false) => (false, Engine::Off),
+                (Engine::Running, true) => (true, Engine::Running),
+                (Engine::Off, true) if p.crank == 0 => (true, Engine::Running),
+                (Engine::Off, true) => (false, Engine::Starting(p.crank)),
+                (s @ Engine::Starting(_), true) => (false, s),
+            };
+            // A cranking stage: one stage of the start done.
+            let next = match next {
+                Engine::Starting(r) if r <= 1 => Engine::Running,
+                Engine::Starting(r) => Engine::Starting(r - 1),
+                e => e,
+            };
+            let needs_running = on && closed;
+            if needs_running && engine != Engine::Running && !(engine == Engine::Off && p.crank == 0) {
+                ok = false;
+                break;
+            }
+            match t.cost[k][u][i as usize] {
+                Some(c) => cost += if fuelled { c } else { 0.0 },
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+            engine = next;
+            i += i64::from(t.delta[k][u]);
+            if i < 0 || i >= t.grid.points() as i64 {
+                ok = false;
+                break;
+            }
+        }
+        if ok {
+            let tc = t.terminal[i as usize];
+            if cost + tc < best {
+                best = cost + tc;
+            }
+        }
+    }
+    best
+}
+
+fn engine_strategy() -> impl Strategy<Value = TinyEngine> {
+    (tiny_strategy(), 0usize..=3).prop_flat_map(|(tiny, crank)| {
+        let nu = tiny.cost[0].len();
+        (
+            Just(tiny),
+            proptest::collection::vec((any::<bool>(), any::<bool>()), nu),
+            Just(crank),
+        )
+            .prop_map(|(tiny, splits, crank)| TinyEngine {
+                tiny,
+                splits,
+                crank,
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// With the engine state (off, cranking, running) DP's cost-to-go in the
+    /// running mode equals the brute-force optimum over every control
+    /// sequence under the plant's start/stop rules, and the forward pass
+    /// realises it.
+    #[test]
+    fn dp_with_engine_state_equals_brute_force(p in engine_strategy(), threads in 1usize..=3) {
+        let sol = solve(&p, p.tiny.grid, DpOptions { threads, progress: false, infeasible_cost: None }).unwrap();
+        prop_assert_eq!(sol.modes(), p.modes());
+        for i0 in 0..p.tiny.grid.points() {
+            let bf = brute_force_engine(&p, i0);
+            let s0 = p.tiny.grid.value(i0);
+            let j0 = sol.cost_to_go_in(0, ENGINE_ON, s0);
+            if bf.is_finite() {
+                prop_assert!((j0 - bf).abs() <= 1e-9 * (1.0 + bf), "start {i0}: dp {j0} bf {bf}");
+                let tr = sol.forward(&p, s0).unwrap();
+                prop_assert!((tr.total_cost - bf).abs() <= 1e-9 * (1.0 + bf));
+                prop_assert_eq!(tr.modes.len(), p.tiny.cost.len() + 1);
+            } else {
+                prop_assert!(j0.is_infinite(), "start {i0}: dp {j0} but no feasible sequence");
+                prop_assert!(sol.forward(&p, s0).is_err());
+            }
+        }
+    }
+}
+
+/// By hand: a start costs the cranking stages. Three stages; controls
+/// "coupled, engines on" (cost 1), "engines off" (cost 0), "declutched,
+/// engines on" (idle, cost 0.5); the last stage needs traction (only the
+/// coupled control is feasible there).
+/// * Crank 1 stage: off, declutched-on (the crank: no fuel), coupled = 1
+///   (all running is at least 0.5 + 0.5 + 1 = 2).
+/// * Crank 2 stages: a stop in stage 0 or 1 leaves the engine cranking or
+///   off in stage 2, so the engine must keep running: 0.5 + 0.5 + 1 = 2.
+/// * Instant start: off, off, coupled = 1.
+#[test]
+fn hand_case_start_costs_the_crank() {
+    let grid = SocGrid::new(0.0, 1.0, 9).unwrap();
+    let free = vec![vec![Some(1.0); 9], vec![Some(0.0); 9], vec![Some(0.5); 9]];
+    let traction = vec![vec![Some(1.0); 9], vec![None; 9], vec![None; 9]];
+    let mk = |crank| TinyEngine {
+        tiny: Tiny {
+            cost: vec![free.clone(), free.clone(), traction.clone()],
+            delta: vec![vec![0, 0, 0]; 3],
+            terminal: vec![0.0; 9],
+            grid,
+        },
+        splits: vec![(true, true), (false, false), (true, false)],
+        crank,
+    };
+    let opts = DpOptions {
+        threads: 1,
+        progress: false,
+        infeasible_cost: None,
+    };
+    for (crank, expect, modes) in [
+        (1, 1.0, Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_ON, ENGINE_ON])),
+        (2, 2.0, None),
+        (0, 1.0, Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_OFF, ENGINE_ON])),
+    ] {
+        let p = mk(crank);
+        let sol = solve(&p, grid, opts).unwrap();
+        let tr = sol.forward(&p, 0.5).unwrap();
+        assert_eq!(tr.total_cost, expect, "crank {crank}");
+        assert_eq!(brute_force_engine(&p, 4), expect, "crank {crank}");
+        if let Some(m) = modes {
+            assert_eq!(tr.modes, m, "crank {crank}");
+        }
+    }
+    // From off with a one-stage crank a coupled split is infeasible; the
+    // declutched start is one crank stage at no fuel, then running.
+    let p = mk(1);
+    assert!(p.transition_in(&0, ENGINE_OFF, 0, 0.5).is_none());
+    assert_eq!(
+        p.transition_in(&0, ENGINE_OFF, 2, 0.5),
+        Some((0.0, 0.5, ENGINE_ON))
+    );
 }

@@ -3,9 +3,12 @@
 //!
 //! Table columns: `fuel_l` (fuel burnt), `fc_cor_l` (corrected fuel, eqs.
 //! 17–19, so that runs ending at different SOC compare fairly), `soc_end`,
-//! and the gap to dp, `100 · (fc_cor_l − fc_cor_l(dp)) / fc_cor_l(dp)` in
-//! percent. `--json` writes [`Comparison`]; `--out DIR` writes
-//! `soc_over_distance.svg`.
+//! the charge-sustaining mark (`cs`: `|SOC_end − SOC_start| <= 1` point;
+//! `*` after `soc_end` when not), and the gaps to dp in FC_Cor,
+//! `100 · (fc_cor_l − fc_cor_l(dp)) / fc_cor_l(dp)`, and in fuel burnt,
+//! `100 · (fuel_l − fuel_l(dp)) / fuel_l(dp)`, in percent (a run that is not
+//! charge-sustaining may show a small FC_Cor gap while it burns more fuel). `--json` writes [`Comparison`]; `--out DIR` writes
+//! `soc_over_distance.svg` and the table as `compare.csv`.
 
 use crate::report::series::Sample;
 use crate::report::summary::Summary;
@@ -30,6 +33,24 @@ pub struct CompareRow {
     pub soc_end: f64,
     /// `fc_cor_l` above dp's, percent (`None` without a dp run).
     pub gap_to_dp_pct: Option<f64>,
+    /// `fuel_l` above dp's, percent (`None` without a dp run).
+    pub fuel_gap_to_dp_pct: Option<f64>,
+    /// Start SOC, fraction.
+    pub soc_start: f64,
+    /// Whether the run is charge-sustaining: `|soc_end − soc_start| <=`
+    /// [`CHARGE_SUSTAINING_TOL`]. A run that is not has an FC_Cor that
+    /// credits (or charges) its SOC difference at λ of eq. (19): a gap to dp
+    /// in FC_Cor is then not a fuel saving.
+    pub charge_sustaining: bool,
+}
+
+/// Largest `|SOC_end − SOC_start|` of a charge-sustaining run, fraction
+/// (1 percentage point).
+pub const CHARGE_SUSTAINING_TOL: f64 = 0.01;
+
+/// Whether a run from `soc_start` to `soc_end` is charge-sustaining.
+pub fn is_charge_sustaining(soc_start: f64, soc_end: f64) -> bool {
+    (soc_end - soc_start).abs() <= CHARGE_SUSTAINING_TOL
 }
 
 /// What the DP computed, for the report.
@@ -103,7 +124,9 @@ impl Comparison {
         ecms_tuning: Vec<(f64, f64)>,
         dp: Option<DpReport>,
     ) -> Self {
-        let dp_fc = runs.iter().find(|r| r.strategy == "dp").map(|r| r.fc_cor_l);
+        let dp_run = runs.iter().find(|r| r.strategy == "dp");
+        let dp_fc = dp_run.map(|r| r.fc_cor_l);
+        let dp_fuel = dp_run.map(|r| r.fuel_l);
         let rows = runs
             .iter()
             .map(|r| CompareRow {
@@ -113,6 +136,9 @@ impl Comparison {
                 fc_cor_l: r.fc_cor_l,
                 soc_end: r.soc_end,
                 gap_to_dp_pct: dp_fc.map(|d| gap_pct(r.fc_cor_l, d)),
+                fuel_gap_to_dp_pct: dp_fuel.map(|d| gap_pct(r.fuel_l, d)),
+                soc_start: r.soc_start,
+                charge_sustaining: is_charge_sustaining(r.soc_start, r.soc_end),
             })
             .collect();
         Comparison {
@@ -139,22 +165,37 @@ impl Comparison {
         c
     }
 
-    /// The printed table.
+    /// The printed table. A run that is not charge-sustaining is marked `*`
+    /// after its end SOC (and `no` in the `cs` column).
     pub fn table(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<14} {:>10} {:>9} {:>9} {:>8} {:>11}",
-            "strategy", "start_stop", "fuel_l", "fc_cor_l", "soc_end", "gap_to_dp_%"
+            "{:<14} {:>10} {:>9} {:>9} {:>9} {:>3} {:>13} {:>11}",
+            "strategy", "start_stop", "fuel_l", "fc_cor_l", "soc_end", "cs", "gap_fc_cor_%", "gap_fuel_%"
         );
+        let pct = |g: Option<f64>| g.map_or_else(|| "-".to_string(), |g| format!("{g:+.2}"));
         for r in &self.rows {
-            let gap = r
-                .gap_to_dp_pct
-                .map_or_else(|| "-".to_string(), |g| format!("{g:+.2}"));
             let _ = writeln!(
                 s,
-                "{:<14} {:>10} {:>9.3} {:>9.3} {:>8.4} {:>11}",
-                r.strategy, r.start_stop, r.fuel_l, r.fc_cor_l, r.soc_end, gap
+                "{:<14} {:>10} {:>9.3} {:>9.3} {:>8.4}{} {:>3} {:>13} {:>11}",
+                r.strategy,
+                r.start_stop,
+                r.fuel_l,
+                r.fc_cor_l,
+                r.soc_end,
+                if r.charge_sustaining { " " } else { "*" },
+                if r.charge_sustaining { "yes" } else { "no" },
+                pct(r.gap_to_dp_pct),
+                pct(r.fuel_gap_to_dp_pct)
+            );
+        }
+        if self.rows.iter().any(|r| !r.charge_sustaining) {
+            let _ = writeln!(
+                s,
+                "* not charge-sustaining (|SOC_end − SOC_start| > {:.0} point): its FC_Cor credits or charges \
+                 the SOC difference at λ, so an FC_Cor gap is not a fuel saving",
+                CHARGE_SUSTAINING_TOL * 100.0
             );
         }
         if let Some(sf) = self.ecms_factor {
@@ -180,6 +221,34 @@ impl Comparison {
                 d.cost_to_go_bytes as f64 / 1e6,
                 d.predicted_fuel_kg,
                 d.predicted_soc_end
+            );
+        }
+        s
+    }
+}
+
+/// Header of the table CSV ([`Comparison::write_csv`]).
+pub const CSV_HEADER: &str = "strategy,start_stop,fuel_l,fc_cor_l,soc_start,soc_end,charge_sustaining,gap_fc_cor_pct,gap_fuel_pct";
+
+impl Comparison {
+    /// The table as CSV ([`CSV_HEADER`]; an empty gap without a dp run).
+    pub fn csv(&self) -> String {
+        let mut s = String::from(CSV_HEADER);
+        s.push('\n');
+        let pct = |g: Option<f64>| g.map_or_else(String::new, |g| format!("{g:.4}"));
+        for r in &self.rows {
+            let _ = writeln!(
+                s,
+                "{},{},{:.4},{:.4},{:.5},{:.5},{},{},{}",
+                r.strategy,
+                r.start_stop,
+                r.fuel_l,
+                r.fc_cor_l,
+                r.soc_start,
+                r.soc_end,
+                r.charge_sustaining,
+                pct(r.gap_to_dp_pct),
+                pct(r.fuel_gap_to_dp_pct)
             );
         }
         s

@@ -3,16 +3,18 @@
 //! benchmark"), as a generic, problem-independent algorithm.
 //!
 //! # The algorithm
-//! State: the battery SOC (fraction), discretised on a uniform [`SocGrid`].
+//! State: the battery SOC (fraction), discretised on a uniform [`SocGrid`],
+//! and a discrete mode `m = 0..M` of the problem (e.g. the engine off, cranking
+//! or running; `M = 1` for a SOC-only problem), so the table is `M` grids.
 //! Stages `k = 0..N`: per stage a bounded set of control candidates (the power
 //! splits of that stage), each with a stage cost (fuel mass, kg) and a SOC
 //! transition given by the problem ([`DpProblem::transition`]).
 //!
 //! * **Backward recursion** (Bellman):
-//!   `J_N(s) = terminal_cost(s)`,
-//!   `J_k(s_i) = min_u [ cost_k(s_i, u) + J_{k+1}(f_k(s_i, u)) ]`
-//!   at every grid point `s_i`, with `J_{k+1}` **linearly interpolated**
-//!   between grid points. A transition the problem rejects (a limit of eq. 22
+//!   `J_N(m, s) = terminal_cost(s)`,
+//!   `J_k(m, s_i) = min_u [ cost_k(m, s_i, u) + J_{k+1}(g_k(m, u), f_k(m, s_i, u)) ]`
+//!   at every mode `m` and grid point `s_i`, with `J_{k+1}(m', ·)` **linearly
+//!   interpolated** between grid points (never across modes). A transition the problem rejects (a limit of eq. 22
 //!   broken) or that leaves the grid (SOC outside `[SOC_min, SOC_max]`) costs
 //!   `+inf`; so does interpolating next to an infeasible grid point.
 //! * **Forward pass**: from the start SOC, at every stage the control that
@@ -27,12 +29,12 @@
 //! problem in [`super::quasi_static`]).
 //!
 //! # Memory and time
-//! The cost-to-go of every stage is kept, `(N + 1) × points` `f64` values
+//! The cost-to-go of every stage is kept, `(N + 1) × M × points` `f64` values
 //! (8 bytes each), so that the forward pass and the closed-loop replay can
-//! evaluate the policy anywhere: 3,700 stages × 401 points ≈ 11.9 MB. Nothing
-//! else grows with the problem. Each stage's grid is split into contiguous
-//! chunks evaluated on `threads` scoped std threads; the work is
-//! `N × points × controls` transitions.
+//! evaluate the policy anywhere: 3,700 stages × 2 modes × 501 points ≈ 29.7 MB.
+//! Nothing else grows with the problem. Each stage's `M × points` states are
+//! split into contiguous chunks evaluated on `threads` scoped std threads; the
+//! work is `N × M × points × controls` transitions.
 
 use std::io::IsTerminal;
 
@@ -58,12 +60,14 @@ pub enum DpError {
         max: f64,
     },
     /// No control sequence from the start SOC meets every constraint.
-    #[error("DP: no feasible control at stage {stage} (SOC {soc:.4}): the constraints cannot be met from the start SOC")]
+    #[error("DP: no feasible control at stage {stage} (SOC {soc:.4}, mode {mode}): the constraints cannot be met from the start SOC")]
     Infeasible {
         /// Stage where the forward pass found no finite-cost control.
         stage: usize,
         /// SOC at that stage, fraction.
         soc: f64,
+        /// Mode at that stage.
+        mode: usize,
     },
     /// A thread of the backward recursion panicked (a bug in the problem).
     #[error("DP worker thread panicked")]
@@ -159,6 +163,27 @@ pub trait DpProblem: Sync {
     fn transition(&self, stage: &Self::Stage, control: usize, soc: f64) -> Option<(f64, f64)>;
     /// Terminal cost `J_N(soc)`, kg (`+inf` where the end state is forbidden).
     fn terminal_cost(&self, soc: f64) -> f64;
+    /// Number of discrete modes `M >= 1` beside the SOC (e.g. engine on/off);
+    /// the state is `(mode, SOC)`. Default 1 (SOC alone).
+    fn modes(&self) -> usize {
+        1
+    }
+    /// Mode of the start state (`0..modes`). Default 0.
+    fn initial_mode(&self) -> usize {
+        0
+    }
+    /// Stage cost, next SOC and next mode of applying `control` in `mode`
+    /// from `soc`; `None` when a constraint is broken. Default: the mode is
+    /// kept and [`DpProblem::transition`] decides.
+    fn transition_in(
+        &self,
+        stage: &Self::Stage,
+        mode: usize,
+        control: usize,
+        soc: f64,
+    ) -> Option<(f64, f64, usize)> {
+        self.transition(stage, control, soc).map(|(c, s)| (c, s, mode))
+    }
 }
 
 /// Options of [`solve`].
@@ -201,7 +226,8 @@ impl Default for DpOptions {
 pub struct DpSolution {
     grid: SocGrid,
     stages: usize,
-    /// `(stages + 1) × points` values, stage-major, kg.
+    modes: usize,
+    /// `(stages + 1) × modes × points` values, stage-major then mode-major, kg.
     cost_to_go: Vec<f64>,
 }
 
@@ -212,6 +238,8 @@ pub struct DpTrajectory {
     pub controls: Vec<usize>,
     /// SOC at the start of each stage and at the end (`stages + 1` values).
     pub soc: Vec<f64>,
+    /// Mode at the start of each stage and at the end (`stages + 1` values).
+    pub modes: Vec<usize>,
     /// Cost of each stage's chosen control, kg.
     pub costs: Vec<f64>,
     /// Sum of the stage costs, kg.
@@ -231,10 +259,12 @@ pub fn solve<P: DpProblem>(
         return Err(DpError::NoStages);
     }
     let pts = grid.points();
-    let threads = options.threads.max(1).min(pts);
-    let mut j = vec![f64::INFINITY; (n + 1) * pts];
-    for (i, v) in j[n * pts..].iter_mut().enumerate() {
-        *v = problem.terminal_cost(grid.value(i));
+    let modes = problem.modes().max(1);
+    let layer = modes * pts;
+    let threads = options.threads.max(1).min(layer);
+    let mut j = vec![f64::INFINITY; (n + 1) * layer];
+    for (i, v) in j[n * layer..].iter_mut().enumerate() {
+        *v = problem.terminal_cost(grid.value(i % pts));
     }
     let bar = if options.progress && std::io::stderr().is_terminal() {
         let b = ProgressBar::new(n as u64);
@@ -247,10 +277,10 @@ pub fn solve<P: DpProblem>(
     } else {
         ProgressBar::hidden()
     };
-    let chunk = pts.div_ceil(threads);
+    let chunk = layer.div_ceil(threads);
     let dead = options.infeasible_cost.unwrap_or(f64::INFINITY);
     if options.infeasible_cost.is_some() {
-        for v in j[n * pts..].iter_mut() {
+        for v in j[n * layer..].iter_mut() {
             if !v.is_finite() {
                 *v = dead;
             }
@@ -258,13 +288,14 @@ pub fn solve<P: DpProblem>(
     }
     for k in (0..n).rev() {
         let stage = problem.stage(k);
-        let (head, tail) = j.split_at_mut((k + 1) * pts);
-        let next = &tail[..pts];
-        let cur = &mut head[k * pts..];
+        let (head, tail) = j.split_at_mut((k + 1) * layer);
+        let next = &tail[..layer];
+        let cur = &mut head[k * layer..];
         let fill = |offset: usize, out: &mut [f64]| {
             for (m, v) in out.iter_mut().enumerate() {
-                let soc = grid.value(offset + m);
-                *v = best(problem, &stage, &grid, next, soc).map_or(dead, |b| b.1);
+                let state = offset + m;
+                let soc = grid.value(state % pts);
+                *v = best(problem, &stage, &grid, next, state / pts, soc).map_or(dead, |b| b.total);
             }
         };
         if threads == 1 {
@@ -294,24 +325,53 @@ pub fn solve<P: DpProblem>(
     Ok(DpSolution {
         grid,
         stages: n,
+        modes,
         cost_to_go: j,
     })
 }
 
-/// Best control at `soc`: (index, cost + J_next(next), cost, next soc).
+/// One decision: the chosen control, its total `cost + J_next`, its stage
+/// cost, the next SOC and the next mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// Control index.
+    pub control: usize,
+    /// Stage cost plus the interpolated cost-to-go of the next state, kg.
+    pub total: f64,
+    /// Stage cost, kg.
+    pub cost: f64,
+    /// Next SOC, fraction.
+    pub soc: f64,
+    /// Next mode.
+    pub mode: usize,
+}
+
+/// Best control in `mode` at `soc` against the next layer `next` (`M` grids).
 fn best<P: DpProblem>(
     problem: &P,
     stage: &P::Stage,
     grid: &SocGrid,
     next: &[f64],
+    mode: usize,
     soc: f64,
-) -> Option<(usize, f64, f64, f64)> {
-    let mut out: Option<(usize, f64, f64, f64)> = None;
+) -> Option<Decision> {
+    let pts = grid.points();
+    let modes = next.len() / pts;
+    let mut out: Option<Decision> = None;
     for u in 0..problem.controls(stage) {
-        if let Some((c, s1)) = problem.transition(stage, u, soc) {
-            let total = c + grid.interpolate(next, s1);
-            if total.is_finite() && out.is_none_or(|b| total < b.1) {
-                out = Some((u, total, c, s1));
+        if let Some((c, s1, m1)) = problem.transition_in(stage, mode, u, soc) {
+            if m1 >= modes {
+                continue;
+            }
+            let total = c + grid.interpolate(&next[m1 * pts..(m1 + 1) * pts], s1);
+            if total.is_finite() && out.is_none_or(|b| total < b.total) {
+                out = Some(Decision {
+                    control: u,
+                    total,
+                    cost: c,
+                    soc: s1,
+                    mode: m1,
+                });
             }
         }
     }
@@ -327,22 +387,45 @@ impl DpSolution {
     pub fn stages(&self) -> usize {
         self.stages
     }
-    /// Cost-to-go values of stage `k` (`0..=stages`) at the grid points, kg.
-    pub fn stage_values(&self, k: usize) -> &[f64] {
-        let p = self.grid.points();
-        &self.cost_to_go[k * p..(k + 1) * p]
+    /// Number of modes.
+    pub fn modes(&self) -> usize {
+        self.modes
     }
-    /// Interpolated cost-to-go `J_k(soc)`, kg (`+inf` where infeasible).
+    /// Cost-to-go values of stage `k` (`0..=stages`) in mode 0 at the grid
+    /// points, kg.
+    pub fn stage_values(&self, k: usize) -> &[f64] {
+        self.mode_values(k, 0)
+    }
+    /// Cost-to-go values of stage `k` (`0..=stages`) in `mode` at the grid
+    /// points, kg.
+    pub fn mode_values(&self, k: usize, mode: usize) -> &[f64] {
+        let p = self.grid.points();
+        let at = (k * self.modes + mode) * p;
+        &self.cost_to_go[at..at + p]
+    }
+    fn layer(&self, k: usize) -> &[f64] {
+        let l = self.grid.points() * self.modes;
+        &self.cost_to_go[k * l..(k + 1) * l]
+    }
+    /// Interpolated cost-to-go `J_k(0, soc)`, kg (`+inf` where infeasible).
     pub fn cost_to_go(&self, k: usize, soc: f64) -> f64 {
         self.grid.interpolate(self.stage_values(k), soc)
+    }
+    /// Interpolated cost-to-go `J_k(mode, soc)`, kg (`+inf` where
+    /// infeasible or `mode` out of range).
+    pub fn cost_to_go_in(&self, k: usize, mode: usize, soc: f64) -> f64 {
+        if mode >= self.modes {
+            return f64::INFINITY;
+        }
+        self.grid.interpolate(self.mode_values(k, mode), soc)
     }
     /// Bytes held by the cost-to-go table.
     pub fn memory_bytes(&self) -> usize {
         self.cost_to_go.len() * std::mem::size_of::<f64>()
     }
-    /// The optimal decision at stage `k` from `soc` (any SOC, on or off the
-    /// grid): `(control, stage cost, next soc)`, or `None` if every control
-    /// leads to an infeasible state.
+    /// The optimal decision at stage `k` in mode 0 from `soc` (any SOC, on
+    /// or off the grid): `(control, stage cost, next soc)`, or `None` if
+    /// every control leads to an infeasible state.
     pub fn decide<P: DpProblem>(
         &self,
         problem: &P,
@@ -350,9 +433,22 @@ impl DpSolution {
         k: usize,
         soc: f64,
     ) -> Option<(usize, f64, f64)> {
-        best(problem, stage, &self.grid, self.stage_values(k + 1), soc).map(|b| (b.0, b.2, b.3))
+        self.decide_in(problem, stage, k, 0, soc)
+            .map(|d| (d.control, d.cost, d.soc))
     }
-    /// Forward pass from `soc0`: the optimal control sequence and SOC trajectory.
+    /// The optimal decision at stage `k` in `mode` from `soc`.
+    pub fn decide_in<P: DpProblem>(
+        &self,
+        problem: &P,
+        stage: &P::Stage,
+        k: usize,
+        mode: usize,
+        soc: f64,
+    ) -> Option<Decision> {
+        best(problem, stage, &self.grid, self.layer(k + 1), mode, soc)
+    }
+    /// Forward pass from `soc0` in the problem's initial mode: the optimal
+    /// control sequence and state trajectory.
     pub fn forward<P: DpProblem>(&self, problem: &P, soc0: f64) -> Result<DpTrajectory, DpError> {
         if !(soc0 >= self.grid.min() && soc0 <= self.grid.max()) {
             return Err(DpError::StartOutsideGrid {
@@ -362,24 +458,33 @@ impl DpSolution {
             });
         }
         let mut soc = soc0;
+        let mut mode = problem.initial_mode().min(self.modes - 1);
         let mut traj = DpTrajectory {
             controls: Vec::with_capacity(self.stages),
             soc: Vec::with_capacity(self.stages + 1),
+            modes: Vec::with_capacity(self.stages + 1),
             costs: Vec::with_capacity(self.stages),
             stage_cost: 0.0,
             total_cost: 0.0,
         };
         traj.soc.push(soc);
+        traj.modes.push(mode);
         for k in 0..self.stages {
             let stage = problem.stage(k);
-            let (u, c, s1) = self
-                .decide(problem, &stage, k, soc)
-                .ok_or(DpError::Infeasible { stage: k, soc })?;
-            traj.controls.push(u);
-            traj.costs.push(c);
-            traj.stage_cost += c;
-            soc = s1;
+            let d = self
+                .decide_in(problem, &stage, k, mode, soc)
+                .ok_or(DpError::Infeasible {
+                    stage: k,
+                    soc,
+                    mode,
+                })?;
+            traj.controls.push(d.control);
+            traj.costs.push(d.cost);
+            traj.stage_cost += d.cost;
+            soc = d.soc;
+            mode = d.mode;
             traj.soc.push(soc);
+            traj.modes.push(mode);
         }
         traj.total_cost = traj.stage_cost + problem.terminal_cost(soc);
         Ok(traj)

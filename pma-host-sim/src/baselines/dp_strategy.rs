@@ -309,6 +309,40 @@ pub fn build_stages(
                     });
                 }
             }
+            if r.event != DriveEvent::Deceleration
+                && !set.list.is_empty()
+                && set.list.iter().all(|o| !o.candidate.engine_on)
+            {
+                // Only engine-off splits (the profile run's engines were
+                // stopped or cranking here): the same splits with the
+                // engines idling declutched, so that the engine state need
+                // not stop the engines because the profile did.
+                let n = p.units.min(r.inputs.units.len());
+                let pto: f32 = r.inputs.units[..n]
+                    .iter()
+                    .map(|u| u.pto_power_w.max(0.0))
+                    .sum();
+                let twins: Vec<harness::Evaluated> = set
+                    .list
+                    .iter()
+                    .filter_map(|o| {
+                        let model = set.model?;
+                        let c = Candidate {
+                            p_ice_w: pto,
+                            pto_w: pto,
+                            engine_on: true,
+                            clutch_closed: false,
+                            ..o.candidate
+                        };
+                        Some(harness::Evaluated {
+                            candidate: c,
+                            evaluation: model.evaluate(&c),
+                            ..*o
+                        })
+                    })
+                    .collect();
+                set.list.extend(twins);
+            }
             quasi_static::Stage {
                 dt_s: stage_s,
                 candidates: set
@@ -383,11 +417,20 @@ pub struct DpChooser {
     /// Periods in which no candidate had a finite cost-to-go (SOC off the
     /// grid): the chooser then used ECMS with `fallback_s`.
     pub fallbacks: u64,
+    crank_stages: Option<usize>,
+    all_running: bool,
+    /// Time the engines have been cranking on the chooser's request, s
+    /// (`None`: no start in progress).
+    cranking_s: Option<f64>,
+    last_t_s: f64,
+    last_on: bool,
+    last_mode: usize,
 }
 
 impl DpChooser {
     /// The policy of `solution` (stages of `stage_s`, profile odometer
-    /// `profile_m` at each stage's start) with the plant maps `plant`.
+    /// `profile_m` at each stage's start) with the plant maps `plant`;
+    /// `crank_stages` as the plan had it (the engine state of the search).
     ///
     /// # Errors
     /// A train without a battery, or an odometer that is not one
@@ -397,6 +440,7 @@ impl DpChooser {
         stage_s: f64,
         plant: PlantModel,
         profile_m: Arc<Vec<f64>>,
+        crank_stages: Option<usize>,
     ) -> anyhow::Result<Self> {
         let pack = plant
             .pack()
@@ -419,7 +463,43 @@ impl DpChooser {
             shift_s: 0.0,
             fallback_s: 2.5,
             fallbacks: 0,
+            crank_stages,
+            all_running: true,
+            cranking_s: None,
+            last_t_s: f64::NEG_INFINITY,
+            last_on: true,
+            last_mode: quasi_static::ENGINE_ON,
         })
+    }
+
+    /// The engine mode of the DP state the plant is in now: running, off,
+    /// or cranking (a start the chooser requested in the previous period
+    /// that has not completed), with the cranking stages left counted from
+    /// the time since the request.
+    fn engine_mode(&mut self, t_s: f64, dt_s: f64) -> usize {
+        let Some(crank) = self.crank_stages else {
+            return quasi_static::ENGINE_ON;
+        };
+        if self.all_running {
+            self.cranking_s = None;
+            return quasi_static::ENGINE_ON;
+        }
+        let continued = self.last_on && (t_s - self.last_t_s) <= 1.5 * dt_s;
+        if !continued {
+            self.cranking_s = None;
+            return quasi_static::ENGINE_OFF;
+        }
+        let elapsed = self.cranking_s.map_or(dt_s, |c| c + dt_s);
+        self.cranking_s = Some(elapsed);
+        let done = (elapsed / self.stage_s).floor() as usize;
+        let remaining = crank.saturating_sub(done);
+        if remaining <= 1 {
+            // The last cranking stage behaves as a start from off: the
+            // engines run after this stage.
+            quasi_static::ENGINE_OFF
+        } else {
+            quasi_static::engine_cranking(remaining)
+        }
     }
 }
 
@@ -444,21 +524,65 @@ impl Chooser for DpChooser {
         }
         self.odometer_m += speed_mps.max(0.0) * dt_s;
     }
-    fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, _dt_s: f64) -> usize {
+    fn observe_engines(&mut self, all_running: bool) {
+        self.all_running = all_running;
+    }
+    fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, dt_s: f64) -> usize {
         let n = self.solution.stages();
         let k = (((t_s - self.shift_s) / self.stage_s).max(0.0) as usize).min(n - 1);
         let d = self.stage_s;
         let cap = self.pack.capacity_as();
+        // The harness asks a second time in the same period when the first
+        // choice needs a coupled engine that is not running: it then applies
+        // the second choice with the engines commanded on (the start).
+        let again = self.crank_stages.is_some() && t_s == self.last_t_s;
+        let mode = if again {
+            self.last_mode
+        } else {
+            self.engine_mode(t_s, dt_s)
+        };
+        let crank = self.crank_stages;
         let sol = &self.solution;
         let pack = &self.pack;
         let plant = &self.plant;
-        let best = argmin(set.list.len(), |i| {
-            let (fuel, p_bat) = plant_flows(plant, set, &set.list[i]);
+        let m = set.list.len();
+        // Options 0..m: the candidates as they are; m..2m: with a start request.
+        let best = argmin(2 * m, |u| {
+            let o = &set.list[u % m];
+            let start = u >= m;
+            if again && !start && !o.candidate.engine_on {
+                return f64::INFINITY;
+            }
+            let Some((next, fuelled)) =
+                quasi_static::engine_step_with(crank, mode, &split_of(o), start)
+            else {
+                return f64::INFINITY;
+            };
+            let (fuel, p_bat) = plant_flows(plant, set, o);
+            let fuel = if fuelled { fuel } else { 0.0 };
             match quasi_static::battery_current_a(pack, soc, p_bat) {
-                Some(cur) => fuel * d + sol.cost_to_go(k + 1, soc - cur * d / cap),
+                Some(cur) => fuel * d + sol.cost_to_go_in(k + 1, next, soc - cur * d / cap),
                 None => f64::INFINITY,
             }
         });
+        self.last_t_s = t_s;
+        self.last_mode = mode;
+        let best = best.map(|u| {
+            if u < m {
+                return u;
+            }
+            // A start with an engine-off split: in the second call the
+            // harness commands the engines on with it; in the first, ask
+            // for a coupled split so that the harness starts the engines and
+            // asks again (without one, the split stays off).
+            if again {
+                return u - m;
+            }
+            (0..m)
+                .find(|&i| set.list[i].candidate.engine_on && set.list[i].candidate.clutch_closed)
+                .unwrap_or(u - m)
+        });
+        self.last_on = best.is_none_or(|i| set.list[i].candidate.engine_on) || again;
         match best {
             Some(i) => i,
             None => {

@@ -399,6 +399,9 @@ pub trait Chooser {
     /// Called every period at time `t_s` with the measured vehicle speed
     /// (m/s), before [`Chooser::choose`] (e.g. to keep an odometer).
     fn observe_speed(&mut self, _t_s: f64, _speed_mps: f64, _dt_s: f64) {}
+    /// Called every period before [`Chooser::choose`] with whether every
+    /// engine that is not faulted is running (fuelled and turning).
+    fn observe_engines(&mut self, _all_running: bool) {}
     /// The equivalence factor in use, if the chooser has one (reports).
     fn factor(&self) -> Option<f64> {
         None
@@ -492,6 +495,12 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         self.chooser.observe(self.t_s, soc, dt);
         self.chooser
             .observe_speed(self.t_s, f64::from(inputs.vehicle_speed_mps), dt);
+        let n_units = p.units.min(inputs.units.len());
+        self.chooser.observe_engines(
+            inputs.units[..n_units]
+                .iter()
+                .all(|u| u.engine_fault || u.engine_running),
+        );
         // Faults hand the period to the PMA's fallback. Two flags are not
         // faults: a demand above the limits (at every launch the converter
         // and the adhesion cap the gearbox input; the candidates are cut to

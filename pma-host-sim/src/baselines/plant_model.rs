@@ -80,6 +80,12 @@ impl PlantModel {
         })
     }
 
+    /// Time from a start request to the engine running at idle, s (the
+    /// plant's `start_time_s`; 0 without an engine).
+    pub fn start_time_s(&self) -> f64 {
+        self.engine.as_ref().map_or(0.0, |e| e.start_time_s)
+    }
+
     /// Fuel mass flow of all engines for candidate `c` at MG (gearbox input)
     /// speed `mg_speed_radps`, kg/s.
     pub fn fuel_kgps(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {

@@ -19,6 +19,24 @@
 //! `s' = s − I·Δt / C` (eq. 16, explicit Euler over the stage; SOC leaving
 //! `[SOC_min, SOC_max]` is infeasible through the grid).
 //!
+//! # Engine state
+//! With `crank_stages = Some(c)` the state is `(engine mode, SOC)`, the engines
+//! of all units together (synchronous operation): running ([`ENGINE_ON`]),
+//! stopped ([`ENGINE_OFF`]) or cranking. This is the plant's start/stop model
+//! (pma-plant `EngineState::commanded`): a start request cranks the engine for
+//! `start_time_s` (no fuel, no torque: only splits with the clutch open, the
+//! MGs drive), then it runs at idle; a stop is immediate; a running engine
+//! burns fuel even at idle. So the start costs `c = ⌈start_time_s / Δt⌉`
+//! stages of electric-only drive and the idle fuel from its end on; the plant
+//! charges no extra fuel for the start itself. Running: every candidate; an
+//! engine-off candidate stops the engines. Stopped or cranking: engine-off
+//! candidates (stay or go back to stopped), declutched candidates with the
+//! engines on and every engine-off candidate with a start request (the
+//! harness's start: the split's power flows, the engines commanded on; one
+//! cranking stage at zero fuel, the battery carries the MGs and auxiliaries);
+//! a coupled candidate is infeasible. So the controls are the candidates
+//! twice (`u < n` as they are, `u >= n` with a start request).
+//!
 //! # End SOC
 //! `J_N(s) = λ·(s_0 − s) + w·|s − s_0|`: the first term is the FC_Cor
 //! correction of eq. (18) (so the DP minimises exactly the reported
@@ -117,6 +135,32 @@ pub struct QsProblem<'a, B: BatteryModel> {
     pub soc_start: f64,
     /// λ of eq. (19) over all batteries, kg of fuel per unit SOC.
     pub lambda_kg_per_soc: f64,
+    /// The engine state of the search: `None` = no engine state (every
+    /// candidate is taken as it is, as when the engines never stop);
+    /// `Some(c)`: the engines are off, cranking or running (module docs,
+    /// "Engine state"), a start takes `c` stages of cranking.
+    pub crank_stages: Option<usize>,
+}
+
+/// Mode of the engines in the DP state (all engines together: the units are
+/// operated synchronously): running.
+pub const ENGINE_ON: usize = 0;
+/// Mode: engines stopped.
+pub const ENGINE_OFF: usize = 1;
+/// Mode of engines cranking with `remaining >= 1` stages of cranking still
+/// to do, the present stage included.
+pub const fn engine_cranking(remaining: usize) -> usize {
+    1 + remaining
+}
+
+/// Stages of cranking of a start of `start_time_s` with stages of `stage_s`:
+/// `⌈start_time_s / stage_s⌉` (0 for an instant start).
+pub fn crank_stages(start_time_s: f64, stage_s: f64) -> usize {
+    if start_time_s <= 0.0 || stage_s <= 0.0 {
+        0
+    } else {
+        (start_time_s / stage_s - 1e-9).ceil().max(1.0) as usize
+    }
 }
 
 impl<B: BatteryModel> QsProblem<'_, B> {
@@ -132,6 +176,89 @@ impl<B: BatteryModel> QsProblem<'_, B> {
     }
 }
 
+impl<B: BatteryModel> QsProblem<'_, B> {
+    /// The engine transition of candidate `c` in engine mode `mode`
+    /// ([`engine_step`]).
+    pub fn engine_step(&self, mode: usize, c: &Candidate) -> Option<(usize, bool)> {
+        engine_step(self.crank_stages, mode, &c.split)
+    }
+}
+
+/// The engine transition of a split in engine mode `mode` with starts of
+/// `crank` stages (module docs, "Engine state"): the next mode and whether
+/// the engines burn fuel in this stage; `None` when the split needs a coupled
+/// running engine that is not there. Without an engine state (`crank =
+/// None`) the mode is kept and the split burns fuel when its engines are on.
+pub fn engine_step(crank: Option<usize>, mode: usize, split: &Split) -> Option<(usize, bool)> {
+    let Some(crank) = crank else {
+        return Some((mode, split.engine_on));
+    };
+    let on = split.engine_on;
+    match mode {
+        ENGINE_ON => Some((if on { ENGINE_ON } else { ENGINE_OFF }, on)),
+        _ if !on => Some((ENGINE_OFF, false)),
+        ENGINE_OFF if crank == 0 => Some((ENGINE_ON, true)),
+        // Off or cranking with a start requested: a cranking stage (no
+        // fuel, no engine torque: only splits with the clutch open).
+        _ if split.clutch_closed => None,
+        ENGINE_OFF => Some((
+            if crank == 1 {
+                ENGINE_ON
+            } else {
+                engine_cranking(crank - 1)
+            },
+            false,
+        )),
+        m => {
+            let remaining = m - 1;
+            Some((
+                if remaining <= 1 {
+                    ENGINE_ON
+                } else {
+                    engine_cranking(remaining - 1)
+                },
+                false,
+            ))
+        }
+    }
+}
+
+/// [`engine_step`] of a split applied with a start request (`start`): the
+/// harness requests the start of a stopped engine whenever the chosen split
+/// needs it and meanwhile applies a declutched split with the engines
+/// commanded on, also a split that would otherwise stop them (pure electric
+/// with the engines off, start/stop at a halt). So from stopped or cranking,
+/// every engine-off split has a second use: the same power flows as the
+/// first cranking stage. `None` for a start request that makes no sense
+/// (engines running, no engine state, or a split that has its engines on
+/// anyway: that one is the start already).
+pub fn engine_step_with(
+    crank: Option<usize>,
+    mode: usize,
+    split: &Split,
+    start: bool,
+) -> Option<(usize, bool)> {
+    if !start {
+        return engine_step(crank, mode, split);
+    }
+    if crank.is_none() || mode == ENGINE_ON || split.engine_on || split.clutch_closed {
+        return None;
+    }
+    let on = Split {
+        engine_on: true,
+        ..*split
+    };
+    engine_step(crank, mode, &on)
+}
+
+/// Whether any stage has a candidate with the engines off (without one the
+/// engine state never leaves "running" and is left out of the search).
+pub fn any_engine_off(stages: &[Stage]) -> bool {
+    stages
+        .iter()
+        .any(|s| s.candidates.iter().any(|c| !c.split.engine_on))
+}
+
 impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
     type Stage = usize;
     fn stages(&self) -> usize {
@@ -140,16 +267,47 @@ impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
     fn stage(&self, k: usize) -> usize {
         k
     }
+    /// With the engine state: every candidate as it is (`u < n`) and with a
+    /// start request (`u >= n`, [`engine_step_with`]); else the `n`
+    /// candidates.
     fn controls(&self, k: &usize) -> usize {
-        self.stages[*k].candidates.len()
+        let n = self.stages[*k].candidates.len();
+        if self.crank_stages.is_some() {
+            2 * n
+        } else {
+            n
+        }
     }
     fn transition(&self, k: &usize, u: usize, soc: f64) -> Option<(f64, f64)> {
         let st = &self.stages[*k];
-        self.step(st, &st.candidates[u], soc)
+        self.step(st, &st.candidates[u % st.candidates.len()], soc)
     }
     fn terminal_cost(&self, soc: f64) -> f64 {
         let d = soc - self.soc_start;
         -self.lambda_kg_per_soc * d + 2.0 * self.lambda_kg_per_soc * d.abs()
+    }
+    fn modes(&self) -> usize {
+        match self.crank_stages {
+            None => 1,
+            Some(c) => 2 + c.saturating_sub(1),
+        }
+    }
+    fn initial_mode(&self) -> usize {
+        ENGINE_ON
+    }
+    fn transition_in(
+        &self,
+        k: &usize,
+        mode: usize,
+        u: usize,
+        soc: f64,
+    ) -> Option<(f64, f64, usize)> {
+        let st = &self.stages[*k];
+        let n = st.candidates.len();
+        let c = &st.candidates[u % n];
+        let (next, fuelled) = engine_step_with(self.crank_stages, mode, &c.split, u >= n)?;
+        let (cost, soc1) = self.step(st, c, soc)?;
+        Some((if fuelled { cost } else { 0.0 }, soc1, next))
     }
 }
 
@@ -232,6 +390,7 @@ mod tests {
             battery: &Fixed,
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
+            crank_stages: None,
         };
         let (c, s1) = p.transition(&0, 0, 0.5).unwrap();
         assert!((c - 0.1).abs() < 1e-12);
@@ -279,6 +438,7 @@ mod tests {
             battery: &Fixed,
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
+            crank_stages: None,
         };
         let grid = SocGrid::new(0.4, 0.6, 2001).unwrap();
         let sol = solve(

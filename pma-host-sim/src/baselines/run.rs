@@ -150,6 +150,9 @@ pub struct DpPlan {
     pub chosen: Vec<super::quasi_static::Candidate>,
     /// The profile run's odometer at the start of every stage, m.
     pub profile_m: Arc<Vec<f64>>,
+    /// Stages of cranking of an engine start, when the engine state is in
+    /// the search (`None`: no candidate stops the engines).
+    pub crank_stages: Option<usize>,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -191,6 +194,9 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         battery: &pack,
         soc_start: soc0,
         lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(sc.train.batteries.len()),
+        crank_stages: super::quasi_static::any_engine_off(&stages).then(|| {
+            super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)
+        }),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),
@@ -200,6 +206,16 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
     let t0 = Instant::now();
     let solution = dp::solve(&problem, grid, settings.options)?;
     let backward_s = t0.elapsed().as_secs_f64();
+    if std::env::var_os("PMA_DP_DEBUG2").is_some() {
+        for k in 0..stages.len() {
+            let st = &stages[k];
+            let m0 = solution.mode_values(k, 0).iter().cloned().fold(f64::INFINITY, f64::min);
+            let m1 = solution.mode_values(k, 1).iter().cloned().fold(f64::INFINITY, f64::min);
+            let non = st.candidates.iter().filter(|c| !c.split.engine_on).count();
+            let decl = st.candidates.iter().filter(|c| c.split.engine_on && !c.split.clutch_closed).count();
+            eprintln!("k {k} {:?} min J0 {m0:.3} J1 {m1:.3} n {} off {non} declutched-on {decl} req {:.0} v {:.1}", records[k].event, st.candidates.len(), records[k].inputs.traction_power_request_w, records[k].inputs.vehicle_speed_mps);
+        }
+    }
     let traj = solution.forward(&problem, soc0).map_err(|e| {
         // Name the latest stage from which no grid point has a feasible
         // continuation: that is where the constraints break.
@@ -293,11 +309,12 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         pma_run,
         plant,
         profile_m: Arc::new(records.iter().map(|r| r.odometer_m).collect()),
+        crank_stages: problem.crank_stages,
         chosen: traj
             .controls
             .iter()
             .zip(&stages)
-            .map(|(&u, st)| st.candidates[u])
+            .map(|(&u, st)| st.candidates[u % st.candidates.len().max(1)])
             .collect(),
         trajectory: traj,
     })
@@ -316,6 +333,7 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
             plan.stage_s,
             plan.plant.clone(),
             plan.profile_m.clone(),
+            plan.crank_stages,
         )?,
     ))
 }

@@ -30,8 +30,11 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         for (name, s) in &series {
             write_csv(&dir.join(format!("compare-{name}.csv")), s)?;
         }
+        let table = dir.join("compare.csv");
+        std::fs::write(&table, cmp.csv())
+            .with_context(|| format!("cannot write {}", table.display()))?;
         eprintln!(
-            "wrote soc_over_distance.svg and compare-*.csv to {}",
+            "wrote soc_over_distance.svg, compare.csv and compare-*.csv to {}",
             dir.display()
         );
     }
