@@ -372,7 +372,10 @@ fn brute_force_engine(p: &TinyEngine, i0: usize) -> f64 {
                 e => e,
             };
             let needs_running = on && closed;
-            if needs_running && engine != Engine::Running && !(engine == Engine::Off && p.crank == 0) {
+            if needs_running
+                && engine != Engine::Running
+                && !(engine == Engine::Off && p.crank == 0)
+            {
                 ok = false;
                 break;
             }
@@ -473,9 +476,17 @@ fn hand_case_start_costs_the_crank() {
         infeasible_cost: None,
     };
     for (crank, expect, modes) in [
-        (1, 1.0, Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_ON, ENGINE_ON])),
+        (
+            1,
+            1.0,
+            Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_ON, ENGINE_ON]),
+        ),
         (2, 2.0, None),
-        (0, 1.0, Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_OFF, ENGINE_ON])),
+        (
+            0,
+            1.0,
+            Some(vec![ENGINE_ON, ENGINE_OFF, ENGINE_OFF, ENGINE_ON]),
+        ),
     ] {
         let p = mk(crank);
         let sol = solve(&p, grid, opts).unwrap();

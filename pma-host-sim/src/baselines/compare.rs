@@ -173,7 +173,14 @@ impl Comparison {
         let _ = writeln!(
             s,
             "{:<14} {:>10} {:>9} {:>9} {:>9} {:>3} {:>13} {:>11}",
-            "strategy", "start_stop", "fuel_l", "fc_cor_l", "soc_end", "cs", "gap_fc_cor_%", "gap_fuel_%"
+            "strategy",
+            "start_stop",
+            "fuel_l",
+            "fc_cor_l",
+            "soc_end",
+            "cs",
+            "gap_fc_cor_%",
+            "gap_fuel_%"
         );
         let pct = |g: Option<f64>| g.map_or_else(|| "-".to_string(), |g| format!("{g:+.2}"));
         for r in &self.rows {

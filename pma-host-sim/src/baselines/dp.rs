@@ -182,7 +182,8 @@ pub trait DpProblem: Sync {
         control: usize,
         soc: f64,
     ) -> Option<(f64, f64, usize)> {
-        self.transition(stage, control, soc).map(|(c, s)| (c, s, mode))
+        self.transition(stage, control, soc)
+            .map(|(c, s)| (c, s, mode))
     }
 }
 

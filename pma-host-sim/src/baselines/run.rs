@@ -194,9 +194,8 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         battery: &pack,
         soc_start: soc0,
         lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(sc.train.batteries.len()),
-        crank_stages: super::quasi_static::any_engine_off(&stages).then(|| {
-            super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)
-        }),
+        crank_stages: super::quasi_static::any_engine_off(&stages)
+            .then(|| super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),
@@ -206,16 +205,6 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
     let t0 = Instant::now();
     let solution = dp::solve(&problem, grid, settings.options)?;
     let backward_s = t0.elapsed().as_secs_f64();
-    if std::env::var_os("PMA_DP_DEBUG2").is_some() {
-        for k in 0..stages.len() {
-            let st = &stages[k];
-            let m0 = solution.mode_values(k, 0).iter().cloned().fold(f64::INFINITY, f64::min);
-            let m1 = solution.mode_values(k, 1).iter().cloned().fold(f64::INFINITY, f64::min);
-            let non = st.candidates.iter().filter(|c| !c.split.engine_on).count();
-            let decl = st.candidates.iter().filter(|c| c.split.engine_on && !c.split.clutch_closed).count();
-            eprintln!("k {k} {:?} min J0 {m0:.3} J1 {m1:.3} n {} off {non} declutched-on {decl} req {:.0} v {:.1}", records[k].event, st.candidates.len(), records[k].inputs.traction_power_request_w, records[k].inputs.vehicle_speed_mps);
-        }
-    }
     let traj = solution.forward(&problem, soc0).map_err(|e| {
         // Name the latest stage from which no grid point has a feasible
         // continuation: that is where the constraints break.
