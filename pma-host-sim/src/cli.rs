@@ -7,6 +7,7 @@
 //! pma-host-sim compare [--track T] [--vehicle V] [--out DIR] [--json FILE]
 //! pma-host-sim pil [--track T] [--json FILE]
 //! pma-host-sim tracks [--export NAME] | vehicles [--export NAME] | params [--vehicle V]
+//! pma-host-sim sweep GRID.toml [--json FILE] [--csv FILE] [--threads N]
 //! pma-host-sim fit-battery --log FILE.csv [--battery N] [--vehicle V] [--out FILE.toml]
 //!                          [--json FILE] [--plot FILE.svg]
 //! ```
@@ -49,6 +50,9 @@ pub enum Command {
     Vehicles(ExportArgs),
     /// Prints the controller parameters calibrated for a vehicle, as TOML (the `run --config` format).
     Params(ParamsArgs),
+    /// One run per point of a Cartesian grid of parameters, over every core.
+    #[command(after_help = crate::sweep::grid::GRID_FILE_HELP)]
+    Sweep(SweepArgs),
     /// Fits a battery's charge and discharge R_i(SOC) tables to a log (publication §3.2.1).
     FitBattery(FitBatteryArgs),
 }
@@ -236,6 +240,22 @@ pub struct ParamsArgs {
     /// Start/stop variant written into the parameters.
     #[arg(long, value_enum, default_value = "off")]
     pub start_stop: StartStopArg,
+}
+
+/// `sweep` arguments.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The grid file (TOML, format below).
+    pub grid: PathBuf,
+    /// Writes the sweep JSON (base, grid, one flat record per point) to this file (`-` for stdout).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Writes one CSV row per point to this file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Worker threads (default: one per core).
+    #[arg(long, default_value_t = 0, hide_default_value = true)]
+    pub threads: usize,
 }
 
 /// `fit-battery` arguments.

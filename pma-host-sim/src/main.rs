@@ -39,6 +39,7 @@ fn main() -> ExitCode {
         Command::Tracks(a) => commands::tracks::run(a),
         Command::Vehicles(a) => commands::vehicles::run(a),
         Command::Params(a) => commands::params::run(a),
+        Command::Sweep(a) => commands::sweep::run(a),
         Command::FitBattery(a) => commands::fit_battery::run(a),
     };
     match result {

@@ -1,5 +1,6 @@
 //! `pma-host-sim run`: one strategy on one track and train, with or without
-//! injected faults.
+//! injected faults, as a [`RunRequest`] (the run `pma.run` makes of the same
+//! arguments).
 
 use crate::case_study::run_label;
 use crate::cli::RunArgs;
@@ -8,13 +9,14 @@ use crate::report::output::{is_stdout, write_output};
 use crate::report::summary::Summary;
 use crate::report::trace::TraceWriter;
 use crate::report::{plots, series};
-use crate::sim::{self, Scenario};
+use crate::request::{ConfigSource, Prepared, RunRequest, RunResult, RunSummary};
+use crate::sim;
 use crate::strategies::pma::PmaStrategy;
 use crate::strategy::{StartStop, StrategySpec};
-use crate::{calibration, fault_injection, strategies};
 use anyhow::{bail, Context, Result};
-use pma_core::params::ValidParams;
+use indicatif::ProgressBar;
 use std::fmt::Write as _;
+use std::path::Path;
 
 /// A few lines for the terminal.
 pub fn describe(s: &Summary) -> String {
@@ -63,159 +65,56 @@ pub fn describe(s: &Summary) -> String {
     t
 }
 
-/// The scenario of `run`'s arguments, with its CSV sampling period.
-///
-/// # Errors
-/// As [`Scenario::load`], or a sampling period that is not > 0.
-pub fn load_scenario(a: &RunArgs) -> Result<Scenario> {
-    if !(a.sample_period.is_finite() && a.sample_period > 0.0) {
-        anyhow::bail!(
-            "--sample-period {}: the sampling period must be > 0 s",
-            a.sample_period
-        );
+/// The run these arguments name (the same [`RunRequest`] as `pma.run`'s).
+pub fn request(a: &RunArgs) -> RunRequest {
+    RunRequest {
+        strategy: a.strategy.as_str().to_string(),
+        start_stop: a.start_stop.map(StartStop::from),
+        scenario: a.scenario.spec(),
+        config: a.config.clone().map(ConfigSource::File),
+        faults: a.faults.clone(),
+        sample_period_s: a.sample_period,
+        ..RunRequest::new(a.strategy.as_str())
     }
-    let mut scenario = Scenario::load(&a.scenario.spec())?;
-    scenario.sample_period_s = a.sample_period;
-    Ok(scenario)
 }
 
-/// `pma-host-sim run`.
+/// `pma-host-sim run` (with `--fault`: the fault figures in the terminal
+/// lines and the JSON).
 ///
 /// # Errors
-/// Bad input, a failed run, or outputs that cannot be written.
+/// Bad input, a fault that does not fit the train, a failed run, or outputs
+/// that cannot be written.
 pub fn run(a: &RunArgs) -> Result<()> {
-    let spec = StrategySpec::new(
-        a.strategy,
-        a.start_stop.map_or(StartStop::Off, StartStop::from),
-    )?;
-    let scenario = load_scenario(a)?;
-    for f in &a.faults {
-        f.check(&scenario.train)?;
-    }
-    let (spec, params) = configure(a, &scenario, spec)?;
-    if !a.faults.is_empty() {
-        if a.trace.is_some() {
-            bail!("--trace records a fault-free run; leave out --fault");
-        }
-        return run_with_faults(a, &scenario, &spec, params.as_ref());
-    }
+    let req = request(a);
+    let prepared = req.prepare()?;
     let bar = sim::progress_bar(
-        crate::plant_glue::scheduled_duration_s(&scenario.timetable),
-        spec.name(),
+        crate::plant_glue::scheduled_duration_s(&prepared.scenario.timetable),
+        prepared.spec.name(),
     );
-    let out = match (&a.trace, &spec) {
-        (None, _) => {
-            let mut strategy = strategies::build(&spec, &scenario, params.as_ref())?;
-            sim::run(&scenario, &mut strategy, Some(&bar))?
+    let out = match &a.trace {
+        None => req.execute_prepared(prepared, Some(&bar))?,
+        Some(path) => {
+            if !a.faults.is_empty() {
+                bail!("--trace records a fault-free run; leave out --fault");
+            }
+            traced(&prepared, path, &bar)?
         }
-        (Some(path), StrategySpec::Pma(ss)) => {
-            let base = params.as_ref().unwrap_or(&scenario.calibration.params);
-            let valid = strategies::pma_params(base, *ss)?;
-            let mut trace = TraceWriter::create(path)?;
-            let controller = Hooked {
-                inner: pma_core::Pma::<64>::new(valid),
-                hook: |_: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| {
-                    trace.record(o)
-                },
-            };
-            let mut strategy = PmaStrategy::new(controller, &valid);
-            let out = sim::run(&scenario, &mut strategy, Some(&bar))?;
-            let steps = trace.finish()?;
-            eprintln!(
-                "wrote {steps} steps of controller outputs to {}",
-                path.display()
-            );
-            out
-        }
-        (Some(_), other) => bail!(
-            "--trace records the PMA controller's outputs: it needs --strategy pma, not `{}`",
-            other.name()
-        ),
     };
-    if is_stdout(a.json.as_deref()) {
-        eprint!("{}", describe(&out.summary));
-    } else {
-        print!("{}", describe(&out.summary));
-    }
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let label = run_label(&out.summary);
-        series::write_csv(&dir.join(format!("{label}.csv")), &out.series)?;
-        plots::fig9(
-            &dir.join(format!("{label}-speed.svg")),
-            &[(label.as_str(), &out.series)],
-        )?;
-        plots::fig10(&dir.join(format!("{label}-soc.svg")), &out.series)?;
-        eprintln!(
-            "wrote {label}.csv, {label}-speed.svg, {label}-soc.svg to {}",
-            dir.display()
+    let s = out.summary.summary();
+    let mut text = describe(s);
+    if let RunSummary::Faults(f) = &out.summary {
+        let _ = writeln!(
+            text,
+            "faults {}: delay {:+.0} s against the timetable; flags raised: {}",
+            f.faults.join(" "),
+            f.delay_s,
+            if f.fault_flags_raised.is_empty() {
+                "none".to_string()
+            } else {
+                f.fault_flags_raised.join(", ")
+            }
         );
     }
-    if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(&out.summary).context("cannot encode JSON")?;
-        write_output(path, &text)?;
-    }
-    Ok(())
-}
-
-/// The controller parameters of `--config` (over the calibration of the
-/// vehicle run, checked against its train) and the strategy they run: without
-/// `--start-stop`, the file's start/stop variant applies.
-///
-/// # Errors
-/// A bad parameter file, or parameters that do not fit the train.
-fn configure(
-    a: &RunArgs,
-    scenario: &Scenario,
-    mut spec: StrategySpec,
-) -> Result<(StrategySpec, Option<ValidParams>)> {
-    let Some(path) = &a.config else {
-        return Ok((spec, None));
-    };
-    let p = calibration::load_params_over(path, scenario.calibration.params.params())?;
-    calibration::check_fits(
-        &p,
-        &scenario.train,
-        scenario.dt_s,
-        &path.display().to_string(),
-    )?;
-    if let (StrategySpec::Pma(ss) | StrategySpec::Baseline(_, ss), None) = (&mut spec, a.start_stop)
-    {
-        *ss = p.start_stop;
-    }
-    Ok((spec, Some(p)))
-}
-
-/// `pma-host-sim run --fault ...`: as `run`, with the faults, and the
-/// fault figures in the terminal lines and the JSON.
-///
-/// # Errors
-/// A failed run, or outputs that cannot be written.
-fn run_with_faults(
-    a: &RunArgs,
-    scenario: &Scenario,
-    spec: &StrategySpec,
-    params: Option<&ValidParams>,
-) -> Result<()> {
-    let strategy = strategies::build(spec, scenario, params)?;
-    let bar = sim::progress_bar(
-        crate::plant_glue::scheduled_duration_s(&scenario.timetable),
-        spec.name(),
-    );
-    let out = fault_injection::run(scenario, strategy, &a.faults, Some(&bar))?;
-    let s = &out.summary;
-    let mut text = describe(&s.summary);
-    let _ = writeln!(
-        text,
-        "faults {}: delay {:+.0} s against the timetable; flags raised: {}",
-        s.faults.join(" "),
-        s.delay_s,
-        if s.fault_flags_raised.is_empty() {
-            "none".to_string()
-        } else {
-            s.fault_flags_raised.join(", ")
-        }
-    );
     if is_stdout(a.json.as_deref()) {
         eprint!("{text}");
     } else {
@@ -223,13 +122,59 @@ fn run_with_faults(
     }
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let label = format!("{}-faults", run_label(&s.summary));
-        series::write_csv(&dir.join(format!("{label}.csv")), &out.run.series)?;
-        eprintln!("wrote {label}.csv to {}", dir.display());
+        let label = run_label(s);
+        if matches!(out.summary, RunSummary::Faults(_)) {
+            let label = format!("{label}-faults");
+            series::write_csv(&dir.join(format!("{label}.csv")), &out.series)?;
+            eprintln!("wrote {label}.csv to {}", dir.display());
+        } else {
+            series::write_csv(&dir.join(format!("{label}.csv")), &out.series)?;
+            plots::fig9(
+                &dir.join(format!("{label}-speed.svg")),
+                &[(label.as_str(), &out.series)],
+            )?;
+            plots::fig10(&dir.join(format!("{label}-soc.svg")), &out.series)?;
+            eprintln!(
+                "wrote {label}.csv, {label}-speed.svg, {label}-soc.svg to {}",
+                dir.display()
+            );
+        }
     }
     if let Some(path) = &a.json {
-        let json = serde_json::to_string_pretty(s).context("cannot encode JSON")?;
-        write_output(path, &json)?;
+        write_output(path, &out.summary.to_json_pretty()?)?;
     }
     Ok(())
+}
+
+/// The fault-free PMA run with every step's controller outputs written to
+/// `path` (the `--trace` format of [`crate::report::trace`]).
+///
+/// # Errors
+/// A strategy other than `pma`, parameters that do not validate, a failed
+/// run, or a trace that cannot be written.
+fn traced(p: &Prepared, path: &Path, bar: &ProgressBar) -> Result<RunResult> {
+    let StrategySpec::Pma(ss) = &p.spec else {
+        bail!(
+            "--trace records the PMA controller's outputs: it needs --strategy pma, not `{}`",
+            p.spec.name()
+        );
+    };
+    let base = p.params.as_ref().unwrap_or(&p.scenario.calibration.params);
+    let valid = crate::strategies::pma_params(base, *ss)?;
+    let mut trace = TraceWriter::create(path)?;
+    let controller = Hooked {
+        inner: pma_core::Pma::<64>::new(valid),
+        hook: |_: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| trace.record(o),
+    };
+    let mut strategy = PmaStrategy::new(controller, &valid);
+    let out = sim::run(&p.scenario, &mut strategy, Some(bar))?;
+    let steps = trace.finish()?;
+    eprintln!(
+        "wrote {steps} steps of controller outputs to {}",
+        path.display()
+    );
+    Ok(RunResult {
+        summary: RunSummary::Plain(out.summary),
+        series: out.series,
+    })
 }

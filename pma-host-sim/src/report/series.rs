@@ -123,6 +123,79 @@ pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<()> {
     Ok(())
 }
 
+/// One column of a time series, as the CSV of [`write_csv`] holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Column {
+    /// Real values; a missing value (an empty CSV field) is NaN.
+    F64(Vec<f64>),
+    /// Integers (gear, engines on).
+    Int(Vec<i64>),
+    /// Names (mode, drive event).
+    Str(Vec<String>),
+}
+
+/// The time series as columns, named and ordered as the CSV header of
+/// [`write_csv`] (`time_s` first, the battery columns last; units in the
+/// names, see [`Sample`]): taken from the same serialisation as the CSV, so a
+/// field added to [`Sample`] is a column here too. A column is
+/// [`Column::Str`] when its values are names, [`Column::Int`] when they are
+/// all integers, else [`Column::F64`] (an absent value is NaN).
+pub fn columns(samples: &[Sample]) -> Vec<(String, Column)> {
+    let mut raw: Vec<(String, Vec<serde_json::Value>)> = Vec::new();
+    for s in samples {
+        let Ok(serde_json::Value::Object(m)) = serde_json::to_value(s) else {
+            continue;
+        };
+        let mut row: Vec<(String, serde_json::Value)> = m.into_iter().collect();
+        for (k, b) in s.batteries.iter().enumerate() {
+            let Ok(serde_json::Value::Object(bm)) = serde_json::to_value(b) else {
+                continue;
+            };
+            row.extend(
+                battery_columns(k)
+                    .into_iter()
+                    .zip(bm.into_iter().map(|(_, v)| v)),
+            );
+        }
+        if raw.is_empty() {
+            raw = row
+                .iter()
+                .map(|(k, _)| (k.clone(), Vec::with_capacity(samples.len())))
+                .collect();
+        }
+        for ((_, col), (_, v)) in raw.iter_mut().zip(row) {
+            col.push(v);
+        }
+    }
+    raw.into_iter()
+        .map(|(name, values)| {
+            let col = if !values.is_empty() && values.iter().all(serde_json::Value::is_string) {
+                Column::Str(
+                    values
+                        .into_iter()
+                        .map(|v| v.as_str().unwrap_or_default().to_string())
+                        .collect(),
+                )
+            } else if !values.is_empty() && values.iter().all(serde_json::Value::is_i64) {
+                Column::Int(
+                    values
+                        .iter()
+                        .map(|v| v.as_i64().unwrap_or_default())
+                        .collect(),
+                )
+            } else {
+                Column::F64(
+                    values
+                        .iter()
+                        .map(|v| v.as_f64().unwrap_or(f64::NAN))
+                        .collect(),
+                )
+            };
+            (name, col)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,7 +236,7 @@ mod tests {
                 },
             ],
         };
-        write_csv(&path, &[s]).unwrap();
+        write_csv(&path, std::slice::from_ref(&s)).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let mut lines = text.lines();
         let header = lines.next().unwrap();
@@ -179,6 +252,25 @@ mod tests {
             "{row}"
         );
         assert_eq!(header.split(',').count(), row.split(',').count());
+        // The columns are the CSV's, in its order.
+        let cols = columns(std::slice::from_ref(&s));
+        let names: Vec<&str> = cols.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names.join(","), header);
+        assert_eq!(cols[0].1, Column::F64(vec![1.0]));
+        assert_eq!(cols[12].1, Column::Str(vec!["combined".into()]));
+        assert_eq!(cols[14].1, Column::Int(vec![2]));
+        assert_eq!(cols[18].1, Column::F64(vec![120.25]));
+        let none = Sample {
+            charge_factor: None,
+            ..s.clone()
+        };
+        match &columns(&[s, none])[11] {
+            (name, Column::F64(v)) => {
+                assert_eq!(name, "charge_factor");
+                assert!(v[0] == 1.0 && v[1].is_nan());
+            }
+            other => panic!("{other:?}"),
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 }
