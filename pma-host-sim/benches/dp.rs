@@ -58,6 +58,7 @@ fn bench_backward(c: &mut Criterion) {
         lambda_kg_per_soc: sc
             .calibration
             .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+        crank_stages: None,
     };
     let grid =
         SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), POINTS).expect("grid");

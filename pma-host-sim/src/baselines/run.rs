@@ -150,6 +150,9 @@ pub struct DpPlan {
     pub chosen: Vec<super::quasi_static::Candidate>,
     /// The profile run's odometer at the start of every stage, m.
     pub profile_m: Arc<Vec<f64>>,
+    /// Stages of cranking of an engine start, when the engine state is in
+    /// the search (`None`: no candidate stops the engines).
+    pub crank_stages: Option<usize>,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -192,7 +195,9 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         soc_start: soc0,
         lambda_kg_per_soc: sc
             .calibration
-            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+            .lambda_kg_per_soc(params.start_stop, sc.train.batteries.len()),
+        crank_stages: super::quasi_static::any_engine_off(&stages)
+            .then(|| super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),
@@ -295,11 +300,12 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         pma_run,
         plant,
         profile_m: Arc::new(records.iter().map(|r| r.odometer_m).collect()),
+        crank_stages: problem.crank_stages,
         chosen: traj
             .controls
             .iter()
             .zip(&stages)
-            .map(|(&u, st)| st.candidates[u])
+            .map(|(&u, st)| st.candidates[u % st.candidates.len().max(1)])
             .collect(),
         trajectory: traj,
     })
@@ -318,6 +324,7 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
             plan.stage_s,
             plan.plant.clone(),
             plan.profile_m.clone(),
+            plan.crank_stages,
         )?,
     ))
 }
