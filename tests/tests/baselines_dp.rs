@@ -291,6 +291,7 @@ fn split(on: bool, closed: bool) -> Split {
         clutch_closed: closed,
         friction_brake_w: 0.0,
         mode: Mode::PureIce,
+        follows_engine: false,
     }
 }
 

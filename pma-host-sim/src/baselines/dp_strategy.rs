@@ -37,7 +37,7 @@ use super::harness::{self, argmin, CandidateSet, Chooser, K};
 use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
-use pma_core::params::ValidParams;
+use pma_core::params::{StartStop, ValidParams};
 use pma_core::power_vector::Candidate;
 use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs, MAX_UNITS};
 use std::sync::Arc;
@@ -261,8 +261,11 @@ fn event_index(e: DriveEvent) -> usize {
     }
 }
 
-fn split_of(o: &harness::Evaluated) -> Split {
+/// The split of `o`; `follows`: braking with start/stop while cruising, the
+/// engines keep their state ([`Split::follows_engine`]).
+fn split_of(o: &harness::Evaluated, follows: bool) -> Split {
     Split {
+        follows_engine: follows && o.mode == Mode::Recuperation,
         engine_power_w: f64::from(o.candidate.p_ice_w),
         mg_power_w: f64::from(o.candidate.p_mg_w),
         engine_on: o.candidate.engine_on,
@@ -295,9 +298,21 @@ pub fn build_stages(
                     c + f64::from(b.max_charge_current_a.max(0.0)),
                 )
             });
+            let braking = r.event == DriveEvent::Deceleration
+                || r.inputs.traction_power_request_w < 0.0;
+            let follows = braking && p.start_stop == StartStop::Always;
             let mut set = match r.event {
+                _ if follows => {
+                    // The recuperation keeps the engines as they are: the
+                    // splits with the engines running and with them stopped,
+                    // whatever the profile run's engines did.
+                    let mut on = harness::braking(p, &with_engines(&r.inputs, true), &open, true);
+                    let off = harness::braking(p, &with_engines(&r.inputs, false), &open, true);
+                    on.list.extend(off.list);
+                    on
+                }
                 DriveEvent::Deceleration => harness::braking(p, &r.inputs, &open, true),
-                e => harness::options_with(p, &r.inputs, e, &open, K, true),
+                e => harness::options_with(p, &as_running(plant, &r.inputs), e, &open, K, true),
             };
             if set.list.is_empty() {
                 if let Some(model) = set.model {
@@ -309,7 +324,7 @@ pub fn build_stages(
                     });
                 }
             }
-            if r.event != DriveEvent::Deceleration
+            if !braking
                 && !set.list.is_empty()
                 && set.list.iter().all(|o| !o.candidate.engine_on)
             {
@@ -353,7 +368,7 @@ pub fn build_stages(
                         quasi_static::Candidate {
                             fuel_kgps,
                             battery_power_w,
-                            split: split_of(o),
+                            split: split_of(o, follows),
                         }
                     })
                     .collect(),
@@ -376,6 +391,36 @@ pub fn build_stages(
             }
         })
         .collect()
+}
+
+/// `inputs` with every engine that is not faulted running, its limit and
+/// PTO what the plant would report for it running at the stage's shaft
+/// speed ([`PlantModel::engine_if_running_w`]). The profile run's engines
+/// were off in some stages; the limits of the controller then give a stopped
+/// engine its rated power whatever the speed, and the DP, which decides the
+/// engine state itself, would plan coupled splits above the full-load curve
+/// (at a launch in first gear, several times what the engines can give).
+fn as_running(plant: &PlantModel, inputs: &Inputs) -> Inputs {
+    let mut i = *inputs;
+    let moving = f64::from(i.vehicle_speed_mps) >= crate::mapping::STANDSTILL_MPS;
+    for u in &mut i.units {
+        if !u.engine_running && !u.engine_fault {
+            let (max, pto) = plant.engine_if_running_w(f64::from(u.mg_speed_radps), moving);
+            u.engine_running = true;
+            u.engine_max_power_w = max as f32;
+            u.pto_power_w = pto as f32;
+        }
+    }
+    i
+}
+
+/// `inputs` with every unit's engine running (`on`) or stopped.
+fn with_engines(inputs: &Inputs, on: bool) -> Inputs {
+    let mut i = *inputs;
+    for u in &mut i.units {
+        u.engine_running = on;
+    }
+    i
 }
 
 /// Fuel mass flow (kg/s) and battery terminal power (W, all batteries) of
@@ -425,12 +470,15 @@ pub struct DpChooser {
     last_t_s: f64,
     last_on: bool,
     last_mode: usize,
+    braking_follows_engine: bool,
 }
 
 impl DpChooser {
     /// The policy of `solution` (stages of `stage_s`, profile odometer
     /// `profile_m` at each stage's start) with the plant maps `plant`;
-    /// `crank_stages` as the plan had it (the engine state of the search).
+    /// `crank_stages` as the plan had it (the engine state of the search),
+    /// `braking_follows_engine` with start/stop while cruising (braking keeps
+    /// the engines as they are, [`Split::follows_engine`]).
     ///
     /// # Errors
     /// A train without a battery, or an odometer that is not one
@@ -441,6 +489,7 @@ impl DpChooser {
         plant: PlantModel,
         profile_m: Arc<Vec<f64>>,
         crank_stages: Option<usize>,
+        braking_follows_engine: bool,
     ) -> anyhow::Result<Self> {
         let pack = plant
             .pack()
@@ -469,6 +518,7 @@ impl DpChooser {
             last_t_s: f64::NEG_INFINITY,
             last_on: true,
             last_mode: quasi_static::ENGINE_ON,
+            braking_follows_engine,
         })
     }
 
@@ -546,6 +596,7 @@ impl Chooser for DpChooser {
         let pack = &self.pack;
         let plant = &self.plant;
         let m = set.list.len();
+        let follows = self.braking_follows_engine;
         // Options 0..m: the candidates as they are; m..2m: with a start request.
         let best = argmin(2 * m, |u| {
             let o = &set.list[u % m];
@@ -554,7 +605,7 @@ impl Chooser for DpChooser {
                 return f64::INFINITY;
             }
             let Some((next, fuelled)) =
-                quasi_static::engine_step_with(crank, mode, &split_of(o), start)
+                quasi_static::engine_step_with(crank, mode, &split_of(o, follows), start)
             else {
                 return f64::INFINITY;
             };

@@ -107,6 +107,30 @@ impl PlantModel {
         n * e.fuel_rate_kgps(speed, p_each / speed)
     }
 
+    /// What one engine could deliver with the clutch closed if it were
+    /// running now, W, as the plant reports it for a running engine (pma-plant
+    /// `engine_max_power_closed_w`): the full-load power at the shaft speed
+    /// `shaft_radps` while moving (0 below the anti-stall speed), at idle
+    /// standing; and its PTO at that speed, W. `(0, 0)` without an engine.
+    pub fn engine_if_running_w(&self, shaft_radps: f64, moving: bool) -> (f64, f64) {
+        let Some(e) = &self.engine else {
+            return (0.0, 0.0);
+        };
+        let idle = e.idle_speed_radps;
+        let max = if !moving {
+            e.full_load_power_w(idle)
+        } else if shaft_radps >= pma_plant::clutch::ANTI_STALL_FRACTION * idle {
+            e.full_load_power_w(shaft_radps)
+        } else {
+            0.0
+        };
+        let pto = self
+            .pto
+            .as_ref()
+            .map_or(0.0, |p| p.power_w(shaft_radps.max(idle)));
+        (max, pto)
+    }
+
     /// Electric power of all MGs for candidate `c` (W, + drawn from the DC link).
     pub fn mg_electric_w(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
         let Some(m) = &self.mg else { return 0.0 };

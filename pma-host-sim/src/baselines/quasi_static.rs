@@ -35,7 +35,12 @@
 //! harness's start: the split's power flows, the engines commanded on; one
 //! cranking stage at zero fuel, the battery carries the MGs and auxiliaries);
 //! a coupled candidate is infeasible. So the controls are the candidates
-//! twice (`u < n` as they are, `u >= n` with a start request).
+//! twice (`u < n` as they are, `u >= n` with a start request). Braking with
+//! start/stop while cruising is the PMA's rule-based recuperation, which
+//! keeps the engines as they are (running ones idle, stopped ones stay off,
+//! a start in progress is dropped): each braking stage has its splits with
+//! the engines on and off, marked [`Split::follows_engine`], and only the one
+//! that matches the mode is feasible.
 //!
 //! # End SOC
 //! `J_N(s) = λ·(s_0 − s) + w·|s − s_0|`: the first term is the FC_Cor
@@ -98,6 +103,12 @@ pub struct Split {
     pub friction_brake_w: f64,
     /// Operation mode this split is (Table 3).
     pub mode: Mode,
+    /// The engines keep their state with this split (the rule-based
+    /// recuperation with start/stop while cruising: running engines idle on,
+    /// stopped ones stay off, a start in progress is dropped): in the engine
+    /// state of the search it is feasible only from running when its engines
+    /// are on, only from stopped or cranking when they are off.
+    pub follows_engine: bool,
 }
 
 /// One candidate of a stage.
@@ -194,6 +205,13 @@ pub fn engine_step(crank: Option<usize>, mode: usize, split: &Split) -> Option<(
         return Some((mode, split.engine_on));
     };
     let on = split.engine_on;
+    if split.follows_engine {
+        return match (mode == ENGINE_ON, on) {
+            (true, true) => Some((ENGINE_ON, true)),
+            (false, false) => Some((ENGINE_OFF, false)),
+            _ => None,
+        };
+    }
     match mode {
         ENGINE_ON => Some((if on { ENGINE_ON } else { ENGINE_OFF }, on)),
         _ if !on => Some((ENGINE_OFF, false)),
@@ -241,7 +259,12 @@ pub fn engine_step_with(
     if !start {
         return engine_step(crank, mode, split);
     }
-    if crank.is_none() || mode == ENGINE_ON || split.engine_on || split.clutch_closed {
+    if crank.is_none()
+        || mode == ENGINE_ON
+        || split.engine_on
+        || split.clutch_closed
+        || split.follows_engine
+    {
         return None;
     }
     let on = Split {
@@ -342,6 +365,7 @@ mod tests {
             clutch_closed: true,
             friction_brake_w: 0.0,
             mode: Mode::PureIce,
+            follows_engine: false,
         }
     }
 

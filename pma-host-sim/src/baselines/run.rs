@@ -325,6 +325,7 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
             plan.plant.clone(),
             plan.profile_m.clone(),
             plan.crank_stages,
+            params.start_stop == pma_core::params::StartStop::Always,
         )?,
     ))
 }
