@@ -261,8 +261,14 @@ pub fn options_with(
                 discharge: set.contains(Mode::Combined),
                 charge: set.contains(Mode::Charge),
                 pure_electric: set.contains(Mode::PureElectric),
+                // Start/stop while cruising (Table 3): the engines stop in
+                // pure electric cruising, never while accelerating (also not
+                // over the DP's whole split range: no strategy stops them
+                // there, and a start in a launch leaves the MGs alone for
+                // the cranking time).
                 engine_off_in_pure_electric: p.start_stop == StartStop::Always
-                    && state.start_stop_soc_ok,
+                    && state.start_stop_soc_ok
+                    && event == DriveEvent::Cruising,
                 forced_charge_w: 0.0,
             };
             let pv =
