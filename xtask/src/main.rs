@@ -4,6 +4,7 @@
 mod bench;
 mod ci;
 mod codegen;
+mod dp_table;
 mod firmware;
 mod flash;
 mod fmu;
@@ -43,6 +44,9 @@ tasks:
             (train on a track) into target/fmu/ (--out DIR); --check: FMPy's
             validate_fmu on both, the default journey as a closed loop of the two
             under a Python master, compared bit for bit with pma-host-sim run
+  dp-table  pma-host-sim compare on every embedded line with start/stop off, halt
+            and always, as one Markdown table (target/dp-table/table.md;
+            --track T, --start-stop S repeatable, --out DIR)
   setup     install the thumbv7em-none-eabihf target and qemu-system-arm if missing,
             and the Python venv target/py-venv (maturin, pytest, fmpy, dask, pandas)
 ";
@@ -66,6 +70,7 @@ fn main() -> ExitCode {
         "wcet" => wcet::run_wcet(rest),
         "flash" => flash::run_flash(rest),
         "fmu" => fmu::run_fmu(rest),
+        "dp-table" => dp_table::run_dp_table(rest),
         "help" | "-h" | "--help" => {
             print!("{USAGE}");
             Ok(())
