@@ -26,8 +26,9 @@
 //! limits say so). A chosen split that needs an engine still off or
 //! cranking requests the start and meanwhile the chooser picks among the
 //! splits without a coupled engine. Units share the demand equally
-//! (synchronous units or a shared battery); other topologies are refused by
-//! [`check_topology`].
+//! (synchronous units or a shared battery; with one engine removed the
+//! engine power over the remaining engines); individually operated units are
+//! refused by [`check_topology`].
 
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
@@ -68,14 +69,32 @@ pub struct CandidateSet {
 /// Refuses topologies the baselines do not distribute for.
 ///
 /// # Errors
-/// One engine removed or individually operated units.
+/// Individually operated units (the candidates would need unequal splits
+/// between the units).
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
     match p.topology {
-        Topology::Synchronous | Topology::SharedBattery => Ok(()),
+        Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved => Ok(()),
         t => anyhow::bail!(
-            "the baselines (ecms, aecms, dp) split the demand equally over identical units; topology {t:?} is not supported"
+            "the baselines (ecms, aecms, dp) split the demand equally over the engines and over the MGs; topology {t:?} is not supported"
         ),
     }
+}
+
+/// The inputs as the baselines plan with them: with one engine removed
+/// (Fig. 3) the last unit has no engine (its engine inputs are ignored, as
+/// the PMA does); it is taken as a unit whose engine is out (faulted, not
+/// running, no power, no PTO), so every sum and check below leaves it out.
+pub fn planned_inputs(p: &ValidParams, inputs: &Inputs) -> Inputs {
+    let mut i = *inputs;
+    let n = p.units.min(i.units.len());
+    if p.topology == Topology::OneEngineRemoved && n > 0 {
+        let u = &mut i.units[n - 1];
+        u.engine_fault = true;
+        u.engine_running = false;
+        u.engine_max_power_w = 0.0;
+        u.pto_power_w = 0.0;
+    }
+    i
 }
 
 /// Sums of the present limits over the units (eq. 22), the battery-current
@@ -205,6 +224,8 @@ pub fn options_with(
     k: usize,
     full_range: bool,
 ) -> CandidateSet {
+    let planned = planned_inputs(p, inputs);
+    let inputs = &planned;
     if matches!(event, DriveEvent::Acceleration | DriveEvent::Cruising)
         && inputs.traction_power_request_w < 0.0
     {
@@ -333,6 +354,8 @@ pub fn options_with(
 /// the PMA's drive-event hysteresis still calls cruising (where the PMA
 /// sends the request to the friction brakes).
 pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool) -> CandidateSet {
+    let planned = planned_inputs(p, inputs);
+    let inputs = &planned;
     let soc = mean_soc(p, inputs);
     let lim = limits(p, inputs);
     let model = system_model(p, inputs, soc);
@@ -376,15 +399,24 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
     }
 }
 
-/// Writes the chosen option into the PMA's outputs (equal share per unit;
+/// Writes the chosen option into the PMA's outputs (equal shares: of the
+/// engine power over the units whose engine takes part in `inputs`, the
+/// planned inputs of [`planned_inputs`], of the MG power over all units;
 /// gear, drive event and fault flags stay the PMA's).
-pub fn apply(out: &mut Outputs, o: &Evaluated, units: usize) {
-    let n = units.clamp(1, out.units.len());
+pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
+    let n = units.clamp(1, out.units.len()).min(inputs.units.len());
     let inv = 1.0 / n as f32;
-    for u in &mut out.units[..n] {
-        u.engine_power_w = o.candidate.p_ice_w * inv;
+    let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
+    let inv_engines = if engines > 0 { 1.0 / engines as f32 } else { 0.0 };
+    for (u, i) in out.units[..n].iter_mut().zip(&inputs.units[..n]) {
+        let engine = !i.engine_fault;
+        u.engine_power_w = if engine {
+            o.candidate.p_ice_w * inv_engines
+        } else {
+            0.0
+        };
         u.mg_power_w = o.candidate.p_mg_w * inv;
-        u.engine_on = o.candidate.engine_on;
+        u.engine_on = engine && o.candidate.engine_on;
         u.clutch_closed = o.candidate.clutch_closed;
     }
     out.friction_brake_power_w = o.friction_brake_w;
@@ -502,9 +534,10 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         self.chooser.observe(self.t_s, soc, dt);
         self.chooser
             .observe_speed(self.t_s, f64::from(inputs.vehicle_speed_mps), dt);
+        let planned = planned_inputs(&p, inputs);
         let n_units = p.units.min(inputs.units.len());
         self.chooser.observe_engines(
-            inputs.units[..n_units]
+            planned.units[..n_units]
                 .iter()
                 .all(|u| u.engine_fault || u.engine_running),
         );
@@ -536,7 +569,7 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                     .min(set.list.len() - 1);
                 let chosen = set.list[i];
                 let n = p.units.min(inputs.units.len());
-                let all_running = inputs.units[..n]
+                let all_running = planned.units[..n]
                     .iter()
                     .all(|u| u.engine_fault || u.engine_running);
                 if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
@@ -557,12 +590,12 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                             .min(now.list.len() - 1);
                         let mut o = now.list[j];
                         o.candidate.engine_on = true;
-                        apply(&mut out, &o, p.units);
+                        apply(&mut out, &o, &planned, p.units);
                         self.tell_applied(inputs, &o);
                         self.starting += 1;
                     }
                 } else {
-                    apply(&mut out, &chosen, p.units);
+                    apply(&mut out, &chosen, &planned, p.units);
                     self.tell_applied(inputs, &chosen);
                 }
             }
