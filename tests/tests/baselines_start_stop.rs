@@ -97,7 +97,10 @@ fn braking_keeps_the_engine_state() {
     let crank = Some(2);
     assert_eq!(engine_step(crank, ENGINE_ON, &on), Some((ENGINE_ON, true)));
     assert_eq!(engine_step(crank, ENGINE_ON, &off), None);
-    assert_eq!(engine_step(crank, ENGINE_OFF, &off), Some((ENGINE_OFF, false)));
+    assert_eq!(
+        engine_step(crank, ENGINE_OFF, &off),
+        Some((ENGINE_OFF, false))
+    );
     assert_eq!(engine_step(crank, ENGINE_OFF, &on), None);
     assert_eq!(
         engine_step(crank, engine_cranking(2), &off),

@@ -50,7 +50,10 @@ pub fn run_dp_table(args: &[String]) -> Result<(), String> {
             .output()
             .map_err(|e| format!("dp-table: cannot run {}: {e}", cli.display()))?;
         if !listed.status.success() {
-            return Err(format!("dp-table: `pma-host-sim tracks` failed ({})", listed.status));
+            return Err(format!(
+                "dp-table: `pma-host-sim tracks` failed ({})",
+                listed.status
+            ));
         }
         tracks = String::from_utf8_lossy(&listed.stdout)
             .lines()

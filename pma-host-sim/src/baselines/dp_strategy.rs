@@ -298,8 +298,8 @@ pub fn build_stages(
                     c + f64::from(b.max_charge_current_a.max(0.0)),
                 )
             });
-            let braking = r.event == DriveEvent::Deceleration
-                || r.inputs.traction_power_request_w < 0.0;
+            let braking =
+                r.event == DriveEvent::Deceleration || r.inputs.traction_power_request_w < 0.0;
             let follows = braking && p.start_stop == StartStop::Always;
             let mut set = match r.event {
                 _ if follows => {
@@ -324,10 +324,7 @@ pub fn build_stages(
                     });
                 }
             }
-            if !braking
-                && !set.list.is_empty()
-                && set.list.iter().all(|o| !o.candidate.engine_on)
-            {
+            if !braking && !set.list.is_empty() && set.list.iter().all(|o| !o.candidate.engine_on) {
                 // Only engine-off splits (the profile run's engines were
                 // stopped or cranking here): the same splits with the
                 // engines idling declutched, so that the engine state need

@@ -407,7 +407,11 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
     let n = units.clamp(1, out.units.len()).min(inputs.units.len());
     let inv = 1.0 / n as f32;
     let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
-    let inv_engines = if engines > 0 { 1.0 / engines as f32 } else { 0.0 };
+    let inv_engines = if engines > 0 {
+        1.0 / engines as f32
+    } else {
+        0.0
+    };
     for (u, i) in out.units[..n].iter_mut().zip(&inputs.units[..n]) {
         let engine = !i.engine_fault;
         u.engine_power_w = if engine {
