@@ -6,17 +6,51 @@
 //! stored energy by `U_OC·I_chg` (29; `I_chg = −I_BAT` with our
 //! discharge-positive current), the fuel energy by
 //! `P_ChrgFuel = U_BAT·I_chg / (η_ICE·η_MG)` (30, 31) when the engine
-//! charges, by nothing when the charge is recuperated or external.
+//! charges, by nothing when the charge is recuperated or external. So ϱ
+//! falls while Charge Mode draws fuel (the increment's ratio
+//! `U_OC/(U_BAT)·η_ICE·η_MG < ϱ`), rises with recuperation (stored energy
+//! without fuel), and stays at 1 when all of the stored energy was free.
 //!
-//! While discharging ϱ is held (§4.3.3). We hold it by treating the battery
-//! as an account at its average cost: a discharge of `ΔE` removes `ΔE` from
-//! E*_BAT and `ΔE/ϱ_raw` from E*_ChrgFuel, so the ratio is unchanged and the
-//! account stays bounded over a long journey (with E*_ChrgFuel only growing,
-//! ϱ would drift to its lower bound after a few cycles, which is not the
-//! behaviour of Fig. 10b). The starred energies count only charge stored
-//! inside `[SOC_min, SOC_max]`: increments outside the window are ignored,
-//! and E*_BAT starts at the energy between SOC_min and the initial SOC
-//! (valued at `ϱ_0`, the initial charge factor).
+//! # "Held" while discharging: our reading and the literal law
+//! The publication: "In the case of discharging, SOC̊ ≤ 0, the PMA modifies
+//! (28) and holds ϱ(t) constant." It does not say what becomes of the two
+//! integrals meanwhile. We hold ϱ by treating the battery as an account at
+//! its average cost: a discharge of `ΔE` removes `ΔE` from E*_BAT and
+//! `ΔE/ϱ_raw` from E*_ChrgFuel, so the ratio is unchanged while
+//! discharging *and* at the next charge, and the account stays bounded
+//! over a long journey. The two literal readings differ:
+//! * **(29) keeps integrating** (`U_OC·I_BAT` is negative while
+//!   discharging), ϱ only frozen: at the next charge (28) divides a reduced
+//!   E*_BAT by the full E*_ChrgFuel, so ϱ jumps down after every discharge,
+//!   and on a charge-sustaining journey (E*_BAT back at its start,
+//!   E*_ChrgFuel only growing) ϱ falls towards η_chrg^min within a few
+//!   cycles, which is not the behaviour of Fig. 10b (ϱ rising back during
+//!   every recuperation, at 1 for parts of the cycle).
+//! * **Both integrals frozen**: ϱ becomes the lifetime average charging
+//!   efficiency, ever stiffer as the integrals grow.
+//!
+//! By hand, start 10 MJ at ϱ_0 = 1 (fuel account 10 MJ); the engine charges
+//! 2 MJ at a path efficiency 0.4 (5 MJ fuel): ϱ = 12/15 = 0.8 in every
+//! reading. Then 2 MJ are discharged and 2 MJ recuperated:
+//! * ours: discharge → 10 MJ / (15 − 2/0.8 = 12.5 MJ), ϱ = 0.8 held;
+//!   recuperation → 12/12.5 = **0.96**;
+//! * (29) running: discharge → 10/15 (ϱ shown 0.8); recuperation → 12/15 =
+//!   **0.8** (the recuperated energy only refills what was spent);
+//! * both frozen: recuperation → 14/15 = **0.933**.
+//!
+//! All three hold ϱ while discharging; they differ in how much a later
+//! recuperation raises it. The test `held_reading_against_the_literal_law`
+//! checks our figure.
+//!
+//! The starred energies count only charge stored inside
+//! `[SOC_min, SOC_max]` (the publication's "*"): increments outside the
+//! window are ignored, and E*_BAT starts at the energy between SOC_min and
+//! the initial SOC (valued at `ϱ_0`, the initial charge factor). The PMA
+//! updates ϱ once per step from the measured currents (`pma/accounts.rs`:
+//! U_OC from its cell map at the measured SOC, U_BAT and I_BAT measured),
+//! with η_ICE·η_MG of the previous step's engine charging from its own
+//! maps; `pma-core/tests/charge_factor.rs` checks that update against
+//! eqs. 28–31 through [`crate::Pma::step`].
 
 /// State of the charge-factor estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,6 +177,100 @@ mod tests {
         assert_eq!(r, 0.25);
         // non-finite input changes nothing
         assert_eq!(c.update(f32::NAN, 0.0, true, 0.01), 0.25);
+    }
+
+    #[test]
+    fn falls_while_charge_mode_draws_fuel() {
+        // 20 MJ stored at ϱ0 = 0.8: fuel account 25 MJ. Charge Mode for 60 s
+        // at U_OC·I_chg = 100 kW, U_BAT·I_chg = 102 kW (charging raises the
+        // terminal voltage: U_BAT = U_OC + R_i·I_chg), η_ICE·η_MG = 0.40·0.93 =
+        // 0.372: P_ChrgFuel (31) = 102 kW / 0.372 = 274.19 kW.
+        // Each second: E* += 100 kJ, fuel += 274.19 kJ. After 60 s:
+        // E* = 26 MJ, fuel = 25 + 16.4516 = 41.4516 MJ, ϱ = 0.62724.
+        let mut c = ChargeFactor::new(20e6, 0.8, 0.25);
+        let f = charge_fuel_power_w(102e3, 0.40, 0.93);
+        assert!((f - 274_193.5).abs() < 1.0, "{f}");
+        let mut last = c.rho;
+        for _ in 0..60 {
+            let r = c.update(100e3, f, true, 1.0);
+            assert!(r < last, "ϱ {r} did not fall below {last}");
+            last = r;
+        }
+        assert!((c.stored_j - 26e6).abs() < 10.0, "{}", c.stored_j);
+        assert!((c.fuel_j - 41.4516e6).abs() < 200.0, "{}", c.fuel_j);
+        assert!((c.rho - 0.62724).abs() < 2e-5, "{}", c.rho);
+        // unbounded and bounded agree here (inside [0.25, 1])
+        assert_eq!(c.rho, c.raw());
+    }
+
+    #[test]
+    fn rises_with_recuperation() {
+        // 20 MJ at ϱ0 = 0.5: fuel account 40 MJ. Recuperation for 20 s at
+        // U_OC·I_chg = 250 kW without fuel: E* = 25 MJ, ϱ = 25/40 = 0.625,
+        // rising every second (0.50625 after the first).
+        let mut c = ChargeFactor::new(20e6, 0.5, 0.25);
+        let r1 = c.update(250e3, 0.0, true, 1.0);
+        assert!((r1 - 20.25 / 40.0).abs() < 1e-6, "{r1}");
+        let mut last = r1;
+        for _ in 1..20 {
+            let r = c.update(250e3, 0.0, true, 1.0);
+            assert!(r > last);
+            last = r;
+        }
+        assert!((c.rho - 0.625).abs() < 1e-6, "{}", c.rho);
+        assert_eq!(c.fuel_j, 40e6);
+        // recuperating on: at E* = 40 MJ the ratio reaches 1 and is bounded
+        // there (the unbounded ratio goes on: 45/40 after 20 s more)
+        for _ in 0..80 {
+            c.update(250e3, 0.0, true, 1.0);
+        }
+        assert_eq!(c.rho, 1.0);
+        assert!((c.raw() - 45.0 / 40.0).abs() < 1e-6, "{}", c.raw());
+    }
+
+    #[test]
+    fn held_while_discharging() {
+        // 26 MJ / 41.45 MJ (ϱ = 0.62726) from a Charge Mode; 300 s of
+        // discharge at 120 kW = 36 MJ: ϱ bit-identical every second, the
+        // account drains at the average cost: E* = 26 − 36 → emptied after
+        // 216.7 s (both to 0), ϱ still the same number.
+        let mut c = ChargeFactor::new(26e6, 26.0 / 41.45, 0.25);
+        let rho = c.rho;
+        for k in 0..300 {
+            assert_eq!(c.update(-120e3, 0.0, true, 1.0), rho, "second {k}");
+        }
+        assert_eq!((c.stored_j, c.fuel_j), (0.0, 0.0));
+        // a discharge after 100 s: E* = 14 MJ, fuel = 14/0.62726 = 22.319 MJ
+        let mut c = ChargeFactor::new(26e6, 26.0 / 41.45, 0.25);
+        for _ in 0..100 {
+            c.update(-120e3, 0.0, true, 1.0);
+        }
+        assert!((c.stored_j - 14e6).abs() < 10.0);
+        assert!((c.fuel_j - 14e6 * 41.45 / 26.0).abs() < 1e3, "{}", c.fuel_j);
+        // the fuel attributed to the discharge is no longer in the account:
+        // an equal recuperation now raises ϱ more than before the discharge
+        // (see the module doc), 14.5/22.319 vs 26.5/41.45
+        let r = c.update(500e3, 0.0, true, 1.0);
+        assert!((r - 14.5 / (14.0 * 41.45 / 26.0)).abs() < 1e-4, "{r}");
+        assert!(r > 26.5 / 41.45);
+    }
+
+    #[test]
+    fn held_reading_against_the_literal_law() {
+        // The sequence of the module doc: 10 MJ at ϱ0 = 1; the engine
+        // charges 2 MJ at path efficiency 0.4 (5 MJ fuel): 12/15 = 0.8;
+        // 2 MJ discharged (ϱ held at 0.8, account 10 / 12.5); 2 MJ
+        // recuperated: 12/12.5 = 0.96. With (29) running during the
+        // discharge it would be 12/15 = 0.8, with both integrals frozen
+        // 14/15 = 0.933: this figure separates the three readings.
+        let mut c = ChargeFactor::new(10e6, 1.0, 0.25);
+        let r = c.update(200e3, charge_fuel_power_w(200e3, 0.5, 0.8), true, 10.0);
+        assert!((r - 0.8).abs() < 1e-6, "{r}");
+        assert_eq!(c.update(-200e3, 0.0, true, 10.0), r);
+        assert!((c.stored_j - 10e6).abs() < 2.0 && (c.fuel_j - 12.5e6).abs() < 2.0);
+        let r = c.update(200e3, 0.0, true, 10.0);
+        assert!((r - 0.96).abs() < 1e-6, "{r}");
+        assert!((r - 0.8).abs() > 0.1 && (r - 14.0 / 15.0).abs() > 0.02);
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! A crude closed loop (point-mass vehicle on a flat track, batteries as
-//! equivalent circuits from the controller's own maps, an ideal gearbox and
-//! engines that start at once) over repeated stop-to-stop cycles. It checks
-//! what only a sequence can show: SOC stays in its window, SOC control holds
-//! SOC near the target at the halts, ϱ stays in its bounds, F_Rec adapts,
-//! and the plausibility checks stay quiet on consistent signals. The real
-//! plant and the case study are in pma-host-sim.
+//! equivalent circuits from the controller's own maps drawing the terminal
+//! power the controller predicts, an ideal gearbox and engines that start at
+//! once) over repeated stop-to-stop cycles. Because its battery follows the
+//! controller's own prediction it checks only the controller's sequencing:
+//! SOC control holds SOC near the target at the halts, ϱ follows its law
+//! (held while discharging, rising with recuperation below 1), F_Rec
+//! adapts, and the plausibility checks stay quiet on consistent signals.
+//! The loop against the real plant, with invariants from the plant's own
+//! measurements, is `tests/tests/core_loop.rs` of the workspace.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -33,6 +36,8 @@ fn stop_to_stop_cycles_keep_soc_near_target() {
     let mut bad_flags = 0u32;
     let mut soc_lo = 1.0f32;
     let mut soc_hi = 0.0f32;
+    let (mut rho_held, mut rho_risen, mut rho_fell) = (0u32, 0u32, 0u32);
+    let mut prev_engine_charging = false;
     for cycle in 0..8 {
         // 0 accelerate to 22 m/s, 1 cruise 60 s, 2 brake at 400 kW, 3 dwell 40 s
         let mut phase = 0;
@@ -60,8 +65,26 @@ fn stop_to_stop_cycles_keep_soc_near_target() {
                 x.batteries[i].current_a = current;
                 x.batteries[i].voltage_v = b.terminal_voltage_v(current);
             }
+            let rho_before = pma.charge_factor();
             let o = pma.step(&x);
             seen[o.mode.index()] = true;
+            // ϱ (eqs. 28–31) from this step's measured current: held while
+            // discharging; charged without engine fuel in the previous
+            // command (clutch open): rising while below 1
+            let rho = pma.charge_factor();
+            if current > 0.0 {
+                assert_eq!(rho, rho_before, "ϱ moved while discharging");
+                rho_held += 1;
+            } else if current < 0.0 && !prev_engine_charging && rho_before < 1.0 {
+                assert!(rho > rho_before, "ϱ {rho_before} → {rho} with free charge");
+                rho_risen += 1;
+            }
+            if current < 0.0 && prev_engine_charging && rho < rho_before {
+                rho_fell += 1;
+            }
+            prev_engine_charging = o.units[0].clutch_closed
+                && o.units[0].engine_on
+                && o.diagnostics.battery_power_w < 0.0;
             bad_flags |= o.faults.0
                 & (FaultFlags::SOC_IMPLAUSIBLE
                     | FaultFlags::CURRENT_SENSOR_FAULT
@@ -125,7 +148,16 @@ fn stop_to_stop_cycles_keep_soc_near_target() {
     }
     assert!(seen[Mode::PureElectric.index()] || seen[Mode::PureIce.index()]);
     let rho = pma.charge_factor();
-    assert!((p.charge_factor_min..=1.0).contains(&rho), "{rho}");
+    assert!(rho_held > 1000, "{rho_held} discharging steps");
+    if !seen[Mode::Charge.index()] && !seen[Mode::HaltCharge.index()] {
+        // charged by recuperation only (§4.3.3): ϱ = 1, and the unbounded
+        // ratio E*_BAT/E*_ChrgFuel is at least 1 (no fuel beyond the
+        // ϱ0-valued start attributed to the stored energy)
+        assert_eq!(rho, 1.0);
+        let raw = pma.charge_factor_state().raw();
+        assert!(raw >= 1.0, "E*_BAT/E*_ChrgFuel = {raw}");
+    }
+    println!("ϱ held {rho_held} steps, rose {rho_risen}, fell {rho_fell}");
     let f = pma.f_rec();
     assert!(f != p.f_rec_initial, "F_Rec adapted");
     println!("halt SOCs {halt_socs:?}, SOC range {soc_lo}..{soc_hi}, rho {rho}, F_Rec {f}, modes seen {seen:?}");

@@ -196,8 +196,29 @@ fn lim(x: f32) -> f32 {
     }
 }
 
+/// The auxiliary power as the controller must read it (its input
+/// sanitiser): a finite value clamped to `[0, 10 × installed power]`, a
+/// non-finite one replaced by the last valid value (0 before the first).
+/// The auxiliaries are served whatever the sensor says, so a NaN after
+/// 20 kW still means 20 kW drawn from the battery.
+#[derive(Clone, Copy, Default)]
+struct AuxReading([f32; MAX_UNITS]);
+
+impl AuxReading {
+    fn read(&mut self, p: &Params, x: &Inputs) {
+        let installed =
+            p.units as f32 * (p.engine_rated_power_w + p.mg_rated_power_w * p.mg_overload_factor);
+        for j in 0..MAX_UNITS {
+            let a = x.batteries[j].aux_power_w;
+            if a.is_finite() {
+                self.0[j] = a.clamp(0.0, 10.0 * installed);
+            }
+        }
+    }
+}
+
 /// Every property that must hold for one step.
-fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
+fn check(p: &Params, x: &Inputs, o: &Outputs, aux: &AuxReading) -> Result<(), TestCaseError> {
     prop_assert!(outputs_finite(o), "non-finite output {o:?}");
     let mut sum = 0.0f32;
     let mut magnitude = 0.0f32;
@@ -317,10 +338,10 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
     {
         // the commanded split keeps the battery inside its current limits
         prop_assert!(
-            o.diagnostics.battery_power_w <= dis.max(x_aux(x, nb)) + 1.0,
-            "discharge {} > {}",
+            o.diagnostics.battery_power_w <= dis.max(x_aux(aux, nb)) + 1.0,
+            "discharge {} > max(battery limit {dis}, auxiliaries + 5 kW {})",
             o.diagnostics.battery_power_w,
-            dis
+            x_aux(aux, nb)
         );
         prop_assert!(
             o.diagnostics.battery_power_w >= -chg - 1.0,
@@ -359,11 +380,8 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
 
 /// Auxiliary load on the used batteries (a battery that cannot carry its
 /// auxiliaries is discharged by them regardless of the MG command).
-fn x_aux(x: &Inputs, nb: usize) -> f32 {
-    (0..nb)
-        .map(|j| lim(x.batteries[j].aux_power_w))
-        .sum::<f32>()
-        + 5e3
+fn x_aux(aux: &AuxReading, nb: usize) -> f32 {
+    (0..nb).map(|j| aux.0[j]).sum::<f32>() + 5e3
 }
 
 proptest! {
@@ -372,9 +390,11 @@ proptest! {
     #[test]
     fn arbitrary_inputs_never_break_the_contract(p in params_strategy(), seq in prop::collection::vec(inputs(), 1..6)) {
         let mut pma: Pma = Pma::new(p.validate().unwrap());
+        let mut aux = AuxReading::default();
         for x in &seq {
             let o = pma.step(x);
-            check(&p, x, &o)?;
+            aux.read(&p, x);
+            check(&p, x, &o, &aux)?;
         }
     }
 
@@ -383,10 +403,12 @@ proptest! {
         let mut p = p;
         p.units = 2;
         let mut pma: Pma = Pma::new(p.validate().unwrap());
+        let mut aux = AuxReading::default();
         for x in &seq {
             let o = pma.step(x);
+            aux.read(&p, x);
             prop_assert!(!o.faults.contains(FaultFlags::NON_FINITE_INPUT));
-            check(&p, x, &o)?;
+            check(&p, x, &o, &aux)?;
         }
     }
 
@@ -394,9 +416,49 @@ proptest! {
     fn small_k_is_as_safe(seq in prop::collection::vec(inputs(), 1..4)) {
         let p = Params::vt642();
         let mut pma: Pma<2> = Pma::new(p.validate().unwrap());
+        let mut aux = AuxReading::default();
         for x in &seq {
             let o = pma.step(x);
-            check(&p, x, &o)?;
+            aux.read(&p, x);
+            check(&p, x, &o, &aux)?;
         }
     }
+}
+
+/// The case behind "discharge 20004 > 0" (seed 32ff9246… in
+/// `properties.proptest-regressions`, found before the input generators
+/// changed, so it is spelt out here): shared battery at SOC 0.074 with no
+/// discharge current left, engines stopped, 20 kW of auxiliaries, then a
+/// NaN auxiliary reading. The controller holds the last valid reading (20 kW) and commands
+/// the MGs to cover nothing more: the battery carries the auxiliaries,
+/// 20 kW. The old contract read the NaN as 0 kW and demanded ≤ 5 kW; the
+/// contract now reads the auxiliaries as the controller must.
+#[test]
+fn a_nan_auxiliary_reading_holds_the_last_valid_one() {
+    let mut p = Params::vt642();
+    p.topology = Topology::SharedBattery;
+    let vp = p.validate().unwrap();
+    let mut pma: Pma = Pma::new(vp);
+    let mut x = nominal(0.0, 0.0, 0.074);
+    x.batteries[0].max_discharge_current_a = 0.0;
+    x.batteries[0].aux_power_w = 20e3;
+    for u in x.units.iter_mut().take(2) {
+        u.engine_running = false;
+        u.engine_max_power_w = 0.0;
+    }
+    let mut aux = AuxReading::default();
+    let o1 = pma.step(&x);
+    aux.read(&p, &x);
+    check(&p, &x, &o1, &aux).unwrap();
+    x.batteries[0].aux_power_w = f32::NAN;
+    let o2 = pma.step(&x);
+    aux.read(&p, &x);
+    assert!(o2.faults.contains(FaultFlags::NON_FINITE_INPUT));
+    assert_eq!(aux.0[0], 20e3);
+    check(&p, &x, &o2, &aux).unwrap();
+    // the battery carries the held 20 kW: more than the 0 + 5 kW the NaN
+    // read as zero allowed, so the old contract failed here
+    let pb = o2.diagnostics.battery_power_w;
+    assert!((pb - 20e3).abs() < 50.0, "{pb}");
+    assert!(pb > x_aux(&AuxReading::default(), 1) + 1.0);
 }
