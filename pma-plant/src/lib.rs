@@ -38,8 +38,10 @@
 //!   limits (`engine_max_power_w`, `engine_max_power_at_mg_speed_w`: what the
 //!   engine could give with the clutch closed now; `pto_power_w` with
 //!   `aux_generator_shaft_power_w` inside it for the diesel), MG limits,
-//!   temperature and electric power, gearbox power limits, `fuel_rate_kgps`
-//!   and the saturation flags `engine_saturated`, `mg_saturated`,
+//!   temperature and electric power, gearbox power limits, `fuel_rate_kgps`,
+//!   the last sub-step's `engine_operating_point` and `mg_operating_point`
+//!   (speed, torque: where the fuel and loss maps were read) and the
+//!   saturation flags `engine_saturated`, `mg_saturated`,
 //!   `gearbox_saturated`, `clutch_overridden`, `gear_invalid`;
 //!   [`TrainMeasurements`]: time, speed, position, `acceleration_mps2`,
 //!   `wheel_force_n`, `friction_brake_force_n`, `saturated`,

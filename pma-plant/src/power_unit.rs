@@ -79,6 +79,14 @@ pub struct UnitMeasurements {
     pub mg_electric_power_w: f64,
     /// Engine fuel mass flow (last sub-step), kg/s.
     pub fuel_rate_kgps: f64,
+    /// Operating point of the engine in the last sub-step: crankshaft speed
+    /// at its start, rad/s (the speed the fuel map was read at), and brake
+    /// torque, N·m (`engine_power_w` is their product).
+    pub engine_operating_point: (f64, f64),
+    /// Operating point of the MG in the last sub-step: shaft speed at its
+    /// start, rad/s (the speed the loss map was read at), and torque, N·m
+    /// (+ motor; `mg_power_w` is their product).
+    pub mg_operating_point: (f64, f64),
     /// The engine command was outside what the engine could deliver this step.
     pub engine_saturated: bool,
     /// The MG command was outside the MG's (or its battery's) limits this step.

@@ -8,7 +8,11 @@
 //!
 //! Asserted for every journey:
 //! * SOC inside the controller's [SOC_min, SOC_max];
-//! * ϱ inside [η_chrg^min, 1] (eqs. 28–31) at every sample;
+//! * ϱ follows its law (eqs. 28–31) at every controller step
+//!   (`common::RhoLaw`: held bit for bit while discharging, rising with
+//!   free charge below 1), and it moves: over the day it both rises and
+//!   falls, journey after journey (an account that drifted to a bound, or
+//!   a fuel term that was never counted, would stop one of the two);
 //! * the energy balance closes: relative error < 0.005 per journey, and it
 //!   does not grow: the mean over the last third of the journeys stays
 //!   within 1.5 × (+1e-5) the mean over the first third;
@@ -23,10 +27,15 @@
 //! journeys) took 68 s on the 2-core development machine while another test
 //! ran beside it.
 
+mod common;
+
+use common::RhoLaw;
+use pma_host_sim::controller::Hooked;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
-use pma_host_sim::strategies;
-use pma_host_sim::strategy::{StartStop, StrategySpec};
+use pma_host_sim::strategies::{self, pma::PmaStrategy};
+use pma_host_sim::strategy::StartStop;
+use std::cell::RefCell;
 
 /// Allowed growth of the resident set between the first and the last
 /// journey, KiB (one journey's time series is ~0.6 MiB and is dropped after
@@ -50,13 +59,24 @@ fn default_journey_for_24_simulated_hours() {
         Ok(s) => s,
         Err(e) => panic!("default scenario: {e:#}"),
     };
-    let p = sc.calibration.params;
-    let (soc_lo, soc_hi) = (f64::from(p.soc_min), f64::from(p.soc_max));
-    let rho_lo = f64::from(p.charge_factor_min);
-    let mut strategy = match strategies::build(&StrategySpec::Pma(StartStop::Off), &sc, None) {
-        Ok(s) => s,
+    let p = match strategies::pma_params(&sc.calibration.params, StartStop::Off) {
+        Ok(v) => v,
         Err(e) => panic!("strategy: {e:#}"),
     };
+    let (soc_lo, soc_hi) = (f64::from(p.soc_min), f64::from(p.soc_max));
+    let nb = if p.topology.shared_battery() {
+        1
+    } else {
+        p.units
+    };
+    let law = RefCell::new(RhoLaw::new(nb, (p.soc_min, p.soc_max)));
+    let controller = Hooked {
+        inner: pma_core::Pma::<64>::new(p),
+        hook: |x: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| {
+            law.borrow_mut().observe(x, o)
+        },
+    };
+    let mut strategy = PmaStrategy::new(controller, &p);
     let mut simulated = 0.0;
     let mut errors = Vec::new();
     let mut rss_after_first = None;
@@ -74,14 +94,25 @@ fn default_journey_for_24_simulated_hours() {
             s.soc_min,
             s.soc_max
         );
-        for x in &out.series {
-            if let Some(rho) = x.charge_factor {
-                assert!(
-                    rho.is_finite() && rho >= rho_lo - 1e-6 && rho <= 1.0 + 1e-6,
-                    "journey {k}: ϱ = {rho} at {:.0} s",
-                    x.time_s
-                );
-            }
+        {
+            let mut l = law.borrow_mut();
+            assert_eq!(
+                l.violation_count, 0,
+                "journey {k}: ϱ law: {:?}",
+                l.violations
+            );
+            assert!(
+                l.risen > 0 && l.fell > 0,
+                "journey {k}: ϱ did not move both ways (rose {} steps, fell {}; {:?})",
+                l.risen,
+                l.fell,
+                l.range
+            );
+            eprintln!(
+                "journey {k:>2}: ϱ {:.4}..{:.4}, held {} steps, rose {}, fell {}",
+                l.range.0, l.range.1, l.held, l.risen, l.fell
+            );
+            l.reset_counts();
         }
         assert!(
             s.energy_balance_rel_error < 0.005,

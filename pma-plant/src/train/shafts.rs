@@ -122,6 +122,8 @@ impl Train {
             u.engine_speed_radps = we1;
             u.meas.engine_power_w = sc.me * we0;
             u.meas.mg_power_w = sc.mm * ws0;
+            u.meas.engine_operating_point = (we0, sc.me);
+            u.meas.mg_operating_point = (ws0, sc.mm);
             u.meas.mg_electric_power_w = sc.pe;
         }
     }
