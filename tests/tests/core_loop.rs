@@ -136,7 +136,6 @@ fn run(vehicle: &str, start_stop: StartStop) {
         Ok(o) => o.summary,
         Err(e) => panic!("{vehicle}: {e:#}"),
     };
-    drop(st);
     let law = law.into_inner();
     let (off, seen) = inputs_off.into_inner();
     eprintln!(

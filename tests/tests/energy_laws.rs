@@ -288,10 +288,9 @@ fn journey_balance_closes_over_the_component_laws() {
         "MG loss map +10 %",
         "capacity +1 %",
     ];
-    for j in 0..4 {
+    for (j, name) in names.iter().enumerate() {
         eprintln!(
-            "{:>18}: balance {:.2e} of the fuel energy, battery {:.2e} of its swing",
-            names[j],
+            "{name:>18}: balance {:.2e} of the fuel energy, battery {:.2e} of its swing",
             laws.worst_res[j] / e_fuel,
             laws.worst_bat[j] / laws.max_swing
         );
@@ -318,11 +317,10 @@ fn journey_balance_closes_over_the_component_laws() {
     // each perturbed law opens its balance well beyond the tolerance
     // (measured: fuel map +1 % → 1.0e-2, MG loss map +10 % → 3.6e-3,
     // capacity +1 % → 2.1e-4 of the fuel energy and 1.0e-2 of the swing)
-    for j in 1..4 {
+    for (j, name) in names.iter().enumerate().skip(1) {
         assert!(
             laws.worst_res[j] > 2.0 * TOL_REL * e_fuel,
-            "{}: balance only {:.3e} open",
-            names[j],
+            "{name}: balance only {:.3e} open",
             laws.worst_res[j] / e_fuel
         );
     }
