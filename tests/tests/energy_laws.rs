@@ -43,7 +43,13 @@
 //! On this journey (22.8 L, 815 MJ of fuel) the errors seen are 1.0e-2
 //! (fuel map), 3.6e-3 (MG loss map) and 2.1e-4 (capacity) of the fuel
 //! energy against the law balance's 3.1e-7, and 1.0e-2 of the battery's
-//! 17 MJ swing for the capacity against 1.3e-5.
+//! 17 MJ swing for the capacity against 1.3e-5. Tried once on the plant
+//! itself: reading the fuel map at the sub-step's end speed instead of its
+//! start speed (the ledger's own balance still closes, its engine loss
+//! 475.51 MJ instead of 475.33 MJ) opens this balance to 2.3e-4 of the fuel
+//! energy, 23 × [`TOL_REL`]; integrating SOC with a capacity 1 % off is the
+//! capacity variant here and fails `core_loop.rs` (SOC 3.9e-4 off the
+//! integral of the measured current).
 
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
