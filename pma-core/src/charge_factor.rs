@@ -42,6 +42,13 @@
 //! recuperation raises it. The test `held_reading_against_the_literal_law`
 //! checks our figure.
 //!
+//! In f32 the two subtractions of a discharge step round independently, so
+//! the account's ratio, which the next charge reads back, drifts from the
+//! held ϱ by at most ≈ 4 ε (ε = 2^-23) relative per discharging step; on the
+//! default journey the largest step seen at the next charge was a fall of
+//! 9e-6 relative after a long pure-electric run (`tests/tests/core_loop.rs`
+//! allows exactly that bound and no more).
+//!
 //! The starred energies count only charge stored inside
 //! `[SOC_min, SOC_max]` (the publication's "*"): increments outside the
 //! window are ignored, and E*_BAT starts at the energy between SOC_min and
