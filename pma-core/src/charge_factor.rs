@@ -45,8 +45,8 @@
 //! In f32 the two subtractions of a discharge step round independently, so
 //! the account's ratio, which the next charge reads back, drifts from the
 //! held ϱ by at most ≈ 4 ε (ε = 2^-23) relative per discharging step; on the
-//! default journey the largest step seen at the next charge was a fall of
-//! 9e-6 relative after a long pure-electric run (`tests/tests/core_loop.rs`
+//! one-way journey the largest step seen at the next charge was a fall of
+//! 1.1e-5 relative after a long pure-electric run (`tests/tests/core_loop.rs`
 //! allows exactly that bound and no more).
 //!
 //! The starred energies count only charge stored inside
