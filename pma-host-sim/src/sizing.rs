@@ -139,8 +139,12 @@ mod tests {
         }
         let sized = Calibration::for_train(&t, 0.01).unwrap().params;
         assert!((f64::from(sized.battery_capacity_ah) - 135.0).abs() < 1e-3);
-        // The controller's pack resistance scale and E_BAT^100 follow (×1/1.5, ×1.5).
-        let r = sized.battery_resistance_scale / base.battery_resistance_scale;
+        // The controller's pack resistance (scale × its cell map, sampled
+        // from the sized cells) and E_BAT^100 follow (×1/1.5, ×1.5).
+        let pack = |p: &pma_core::params::ValidParams| {
+            p.battery_resistance_scale * p.maps.cell_resistance_discharge_ohm[5]
+        };
+        let r = pack(&sized) / pack(&base);
         assert!((r - 1.0 / 1.5).abs() < 1e-5, "{r}");
         let e = sized.battery_energy_100_j / base.battery_energy_100_j;
         assert!((e - 1.5).abs() < 1e-5, "{e}");
@@ -161,8 +165,14 @@ mod tests {
             .all(|u| u.motor_generator.as_ref().unwrap().rated_power_w == 250e3));
         let p = Calibration::for_train(&t, 0.01).unwrap().params;
         assert_eq!(p.mg_rated_power_w, 250e3);
-        // Two MGs brake at their rated power together (§2.2).
-        assert_eq!(p.recuperation_brake_power_w, 500e3);
+        // The controller predicts the braking of the driver of the sized
+        // train (one source: the driver's braking law).
+        match pma_plant::schedule::BrakingStyle::for_train(&t) {
+            pma_plant::schedule::BrakingStyle::ConstantPower { power_w } => {
+                assert_eq!(p.recuperation_brake_power_w, power_w as f32)
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

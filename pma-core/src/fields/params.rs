@@ -20,7 +20,7 @@ macro_rules! preal {
 
 /// The controller parameters ([`Params`]), validated together by
 /// [`Params::validate`] (a table write checks the type only).
-pub static PARAMS: [Field<Params>; 61] = [
+pub static PARAMS: [Field<Params>; 62] = [
     field!(
         int(usize, 0, i32::MAX),
         "units",
@@ -208,12 +208,17 @@ pub static PARAMS: [Field<Params>; 61] = [
     preal!(
         recuperation_brake_power_w,
         "W",
-        "Brake power of the hybrid drive strategy at the wheel, total"
+        "Brake power of the driver's braking law at the gearbox inputs, total (eq. 32)"
+    ),
+    preal!(
+        brake_deceleration_max_mps2,
+        "m/s2",
+        "Deceleration cap of the driver's braking law (eq. 32)"
     ),
     preal!(
         recuperation_power_mean_w,
         "W",
-        "Assumed mean electric recuperation power (eq. 32), total"
+        "Mean electric recuperation power into the batteries (eq. 32), total"
     ),
     preal!(
         f_rec_initial,
