@@ -101,6 +101,7 @@ fn inputs() -> impl Strategy<Value = Inputs> {
         .prop_map(|(r, v, u, b)| Inputs {
             traction_power_request_w: r,
             vehicle_speed_mps: v,
+            grade_rad: 0.0,
             units: u,
             batteries: b,
         })
@@ -287,6 +288,7 @@ fn check(p: &Params, x: &Inputs, o: &Outputs) -> Result<(), TestCaseError> {
         let b = &x.batteries[j];
         if b.soc.is_finite() {
             let m = BatteryAtSoc::new(
+                &VT,
                 b.soc.clamp(0.0, 1.0),
                 181.0,
                 vp.battery_resistance_scale,

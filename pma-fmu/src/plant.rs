@@ -56,8 +56,9 @@ impl Run {
             wheel_force_n: self.d.wheel_force_n,
             dwelling: self.d.phase == DriverPhase::Dwell,
             drive_event: plant_glue::drive_event_of(self.d.phase),
+            grade_rad: self.grade_rad,
         };
-        self.inputs = mapping::inputs_from_measurements(&self.m, traction_power_w);
+        self.inputs = mapping::inputs_from_measurements(&self.m, traction_power_w, self.grade_rad);
     }
 
     /// One plant step with the controller's `commands`.

@@ -299,6 +299,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
             traction_power_w: train.gearbox_input_power_for_wheel_force(d.wheel_force_n),
             wheel_force_n: d.wheel_force_n,
             dwelling,
+            grade_rad: grade,
             drive_event: crate::plant_glue::drive_event_of(d.phase),
         };
         let (mut cmd, info) = strategy.command(&m, &request, dt);
@@ -382,8 +383,12 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
     }
     let fuel_kg = train.fuel_kg();
     let density = sc.calibration.fuel_density_kgpl();
-    let lambda = sc.calibration.lambda_kg_per_soc(m.batteries.len());
-    let fc_cor_kg = sc.calibration.corrected_fuel_kg(fuel_kg, &m0, &m);
+    let lambda = sc
+        .calibration
+        .lambda_kg_per_soc(strategy.start_stop(), m.batteries.len());
+    let fc_cor_kg = sc
+        .calibration
+        .corrected_fuel_kg(strategy.start_stop(), fuel_kg, &m0, &m);
     let mut mode_share = BTreeMap::new();
     for mode in Mode::ALL {
         let share = if traction_time > 0.0 {
@@ -568,6 +573,7 @@ mod tests {
             traction_power_w: -100_000.0,
             wheel_force_n: -50_000.0,
             dwelling: false,
+            grade_rad: 0.0,
             drive_event: DriveEvent::Deceleration,
         };
         let mut c = cmd(10_000.0, -60_000.0);

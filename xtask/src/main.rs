@@ -3,6 +3,7 @@
 
 mod bench;
 mod ci;
+mod codegen;
 mod firmware;
 mod flash;
 mod fmu;
@@ -36,6 +37,8 @@ tasks:
   wcet      step instructions (journey + adversarial), stack, flash, RAM of the
             firmware against the DESIGN §9 budgets, as a table (--track T)
   flash     build for the NUCLEO-F446RE and flash/run it with probe-rs
+  codegen   write pma-core/src/maps/vt642.rs (the firmware's default component maps)
+            from the vt642-hybrid preset's vehicle data (--check: fail when stale)
   fmu       the FMI 2.0 co-simulation FMUs pma.fmu (controller) and pma_plant.fmu
             (train on a track) into target/fmu/ (--out DIR); --check: FMPy's
             validate_fmu on both, the default journey as a closed loop of the two
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
     let result = match task.as_str() {
         "ci" => ci::run_ci(rest),
         "setup" => ci::setup(),
+        "codegen" => codegen::run_codegen(rest),
         "bench" => bench::run_bench(rest),
         "smoke" => smoke::run_smoke(rest),
         "py" => py::run_py(rest),

@@ -4,7 +4,7 @@ use super::{enum_from, flag, integer, Field, Kind};
 use crate::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs, MAX_UNITS};
 
 /// The controller's inputs ([`Inputs`]).
-pub static INPUTS: [Field<Inputs>; 25] = [
+pub static INPUTS: [Field<Inputs>; 26] = [
     field!(
         real,
         "traction_power_request_w",
@@ -22,6 +22,15 @@ pub static INPUTS: [Field<Inputs>; 25] = [
         "Vehicle speed, >= 0",
         1,
         |s, _| s.vehicle_speed_mps
+    ),
+    field!(
+        real,
+        "grade_rad",
+        "grade_rad",
+        "rad",
+        "Track grade at the present position, + uphill (route database)",
+        1,
+        |s, _| s.grade_rad
     ),
     field!(
         real,

@@ -10,7 +10,6 @@ use crate::charge_factor::ChargeFactor;
 use crate::power_vector::Candidate;
 use crate::signals::{Diagnostics, DriveEvent, FaultFlags, Inputs, Outputs, MAX_UNITS};
 use crate::soc_control::SocControlOut;
-use crate::tables;
 
 /// Updates the predictions and ϱ, and assembles the outputs.
 #[inline(always)]
@@ -75,8 +74,8 @@ pub(super) fn settle(
     }
     if !s.rho_started {
         let e = p.battery_capacity_as * n_ser * p.batteries as f32;
-        let lo = tables::cell_ocv_integral_v(p.soc_min);
-        let at = tables::cell_ocv_integral_v(fmin(a.soc_mean, p.soc_max));
+        let lo = p.maps.cell_ocv_integral_v(p.soc_min);
+        let at = p.maps.cell_ocv_integral_v(fmin(a.soc_mean, p.soc_max));
         s.rho = ChargeFactor::new(
             e * fmax(at - lo, 0.0),
             p.charge_factor_initial,

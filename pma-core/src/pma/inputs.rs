@@ -37,7 +37,13 @@ pub(super) fn check(
     let n_ser = p.battery_cells_series as f32;
     let mut j = 0;
     while j < nb && j < MAX_UNITS {
-        h.models[j] = BatteryAtSoc::new(x.batteries[j].soc, n_ser, p.battery_resistance_scale, 1.0);
+        h.models[j] = BatteryAtSoc::new(
+            &p.maps,
+            x.batteries[j].soc,
+            n_ser,
+            p.battery_resistance_scale,
+            1.0,
+        );
         j += 1;
     }
     s.plaus.check_batteries(x, &h.models, nb, p);

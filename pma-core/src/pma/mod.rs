@@ -109,7 +109,7 @@ impl State {
             charge_path_efficiency: 0.0,
             prev_traction_split: false,
             prev_clutch_closed: true,
-            engine_idle: EngineAtSpeed::new(p.engine_idle_speed_radps),
+            engine_idle: EngineAtSpeed::new(&p.maps, p.engine_idle_speed_radps),
         }
     }
 }
@@ -152,6 +152,13 @@ impl<const K: usize> Pma<K> {
     /// Back to the initial state.
     pub fn reset(&mut self) {
         self.s = State::new(&self.p);
+    }
+
+    /// New parameters and the initial state, in place (no second controller
+    /// on the stack: what the firmware does on a `Configure` frame).
+    pub fn reconfigure(&mut self, params: ValidParams) {
+        self.p = params;
+        self.reset();
     }
 
     /// The parameters.
@@ -350,7 +357,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         i += 1;
     }
     let event = s.events.update(p_req, v);
-    let soc_out = s.soc_ctl.update(event, v, a.soc_mean);
+    let soc_out = s.soc_ctl.update(event, v, x.grade_rad, a.soc_mean);
     let ms = ModeState {
         discharge_ok: s.window.discharge_ok(),
         charge_ok: s.window.charge_ok(),
@@ -364,11 +371,12 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let set = feasible(event, &ms);
     let coupled_speed = fmax(a.mg_speed_radps, p.engine_idle_speed_radps);
     let model = SystemModel {
-        engine: EngineAtSpeed::new(coupled_speed),
+        engine: EngineAtSpeed::new(&p.maps, coupled_speed),
         engine_idle: s.engine_idle,
         engines: a.engines,
-        mg: MgGroup::new(a.mg_speed_radps, a.mgs),
+        mg: MgGroup::new(&p.maps, a.mg_speed_radps, a.mgs),
         battery: BatteryAtSoc::new(
+            &p.maps,
             a.soc_mean,
             n_ser,
             p.battery_resistance_scale,

@@ -63,7 +63,7 @@ impl<C: Chooser> Strategy for BaselineStrategy<C> {
         request: &Request,
         _dt_s: f64,
     ) -> (TrainCommand, StepInfo) {
-        let inputs = inputs_from_measurements(m, request.traction_power_w);
+        let inputs = inputs_from_measurements(m, request.traction_power_w, request.grade_rad);
         let out = self.controller.step(&inputs);
         let info = StepInfo::from_outputs(&out, None);
         (command_from_outputs(&out, self.units), info)
@@ -190,7 +190,9 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         stages: &stages,
         battery: &pack,
         soc_start: soc0,
-        lambda_kg_per_soc: sc.calibration.lambda_kg_per_soc(sc.train.batteries.len()),
+        lambda_kg_per_soc: sc
+            .calibration
+            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),

@@ -39,6 +39,7 @@ pub fn nominal_inputs(params: &Params) -> Inputs {
     Inputs {
         traction_power_request_w: 0.0,
         vehicle_speed_mps: 0.0,
+        grade_rad: 0.0,
         units: [unit; MAX_UNITS],
         batteries: [battery; MAX_UNITS],
     }
@@ -71,7 +72,7 @@ pub struct AdversarialCase {
 }
 
 /// Number of float inputs addressed by [`float_input_mut`].
-pub const FLOAT_INPUTS: usize = 17;
+pub const FLOAT_INPUTS: usize = 18;
 
 /// Float input number `k` of unit 0 / battery 0 / the top level.
 pub fn float_input_mut(i: &mut Inputs, k: usize) -> &mut f32 {
@@ -93,7 +94,8 @@ pub fn float_input_mut(i: &mut Inputs, k: usize) -> &mut f32 {
         13 => &mut b.current_a,
         14 => &mut b.max_discharge_current_a,
         15 => &mut b.max_charge_current_a,
-        _ => &mut b.aux_power_w,
+        16 => &mut b.aux_power_w,
+        _ => &mut i.grade_rad,
     }
 }
 
@@ -325,6 +327,7 @@ impl BatteryLoop {
             let pm = last.units[j].mg_power_w;
             let pe = if pm >= 0.0 { pm / ETA } else { pm * ETA };
             let m = pma_core::efficiency::BatteryAtSoc::new(
+                &p.maps,
                 self.soc[j].clamp(0.0, 1.0),
                 f32::from(p.battery_cells_series),
                 p.battery_resistance_scale,
