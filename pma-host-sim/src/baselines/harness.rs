@@ -26,9 +26,8 @@
 //! limits say so). A chosen split that needs an engine still off or
 //! cranking requests the start and meanwhile the chooser picks among the
 //! splits without a coupled engine. Units share the demand equally
-//! (synchronous units or a shared battery; with one engine removed the
-//! engine power over the remaining engines); individually operated units are
-//! refused by [`check_topology`].
+//! (synchronous units or a shared battery); other topologies are refused by
+//! [`check_topology`].
 
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
@@ -70,10 +69,13 @@ pub struct CandidateSet {
 ///
 /// # Errors
 /// Individually operated units (the candidates would need unequal splits
-/// between the units).
+/// between the units) and one engine removed: the candidates and the shares
+/// are planned for it ([`planned_inputs`], [`apply`]), but the closed loop
+/// does not work yet (the dp replay on `vt642-one-engine` ends in the PMA's
+/// safe mode with an empty battery).
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
     match p.topology {
-        Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved => Ok(()),
+        Topology::Synchronous | Topology::SharedBattery => Ok(()),
         t => anyhow::bail!(
             "the baselines (ecms, aecms, dp) split the demand equally over the engines and over the MGs; topology {t:?} is not supported"
         ),
