@@ -80,6 +80,12 @@ impl PlantModel {
         })
     }
 
+    /// Time from a start request to the engine running at idle, s (the
+    /// plant's `start_time_s`; 0 without an engine).
+    pub fn start_time_s(&self) -> f64 {
+        self.engine.as_ref().map_or(0.0, |e| e.start_time_s)
+    }
+
     /// Fuel mass flow of all engines for candidate `c` at MG (gearbox input)
     /// speed `mg_speed_radps`, kg/s.
     pub fn fuel_kgps(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
@@ -99,6 +105,30 @@ impl PlantModel {
         let pto_actual = self.pto.as_ref().map_or(0.0, |p| p.power_w(speed));
         let p_each = ((f64::from(c.p_ice_w) - f64::from(c.pto_w)) / n + pto_actual).max(0.0);
         n * e.fuel_rate_kgps(speed, p_each / speed)
+    }
+
+    /// What one engine could deliver with the clutch closed if it were
+    /// running now, W, as the plant reports it for a running engine (pma-plant
+    /// `engine_max_power_closed_w`): the full-load power at the shaft speed
+    /// `shaft_radps` while moving (0 below the anti-stall speed), at idle
+    /// standing; and its PTO at that speed, W. `(0, 0)` without an engine.
+    pub fn engine_if_running_w(&self, shaft_radps: f64, moving: bool) -> (f64, f64) {
+        let Some(e) = &self.engine else {
+            return (0.0, 0.0);
+        };
+        let idle = e.idle_speed_radps;
+        let max = if !moving {
+            e.full_load_power_w(idle)
+        } else if shaft_radps >= pma_plant::clutch::ANTI_STALL_FRACTION * idle {
+            e.full_load_power_w(shaft_radps)
+        } else {
+            0.0
+        };
+        let pto = self
+            .pto
+            .as_ref()
+            .map_or(0.0, |p| p.power_w(shaft_radps.max(idle)));
+        (max, pto)
     }
 
     /// Electric power of all MGs for candidate `c` (W, + drawn from the DC link).
