@@ -152,8 +152,10 @@ impl LossPieces {
     #[inline(always)]
     fn loss_w(&self, p_w: f32) -> f32 {
         let x = libm::fabsf(p_w);
-        // `as` saturates (NaN → 0), never panics
-        let k = (x * self.inv_seg_w) as usize;
+        // `as` saturates (NaN → 0), never panics; through `u32` (the
+        // target's `usize` on the ECU): the same piece for every `x`, and on
+        // a 64-bit host a conversion without the 64-bit saturation sequence
+        let k = (x * self.inv_seg_w) as u32 as usize;
         let k = if k < MG_LOSS_POINTS - 1 {
             k
         } else {

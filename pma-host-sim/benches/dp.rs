@@ -6,10 +6,20 @@
 //!   the journey (a launch, a run, braking and a halt) on the default grid
 //!   (501 points over SOC 0.30–0.80) with 1 and 2 worker threads.
 //!
-//! Run with `cargo bench -p pma-host-sim --bench dp`. The whole default
-//! journey (about 4,060 stages) takes about `4060 / STAGES` times the figure.
+//! * the scaling table (`PMA_DP_SCALING=1`, what `cargo xtask bench` runs):
+//!   the backward pass over the whole journey, once, on one thread, for the
+//!   SOC grids 251/501/1001 points and the journey repeated 1, 2 and 4 times
+//!   (its stages concatenated: the round trip driven twice, four times),
+//!   each case in a fresh process: CPU time, wall time, and memory (the
+//!   process's peak resident set, `VmHWM`, less its resident set before the
+//!   pass; beside it the size of the cost-to-go table, `(N + 1) × points × 8`
+//!   bytes). Printed as a table and written to
+//!   `<target>/criterion/dp-scaling.md`.
+//!
+//! Run with `cargo bench -p pma-host-sim --bench dp` (criterion) or
+//! `PMA_DP_SCALING=1 cargo bench -p pma-host-sim --bench dp` (the table).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use pma_host_sim::baselines::dp::{self, DpOptions, SocGrid};
 use pma_host_sim::baselines::dp_strategy::{build_stages, StageRecorder};
 use pma_host_sim::baselines::harness::K;
@@ -20,7 +30,8 @@ use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
 use pma_host_sim::strategies::pma::PmaStrategy;
 use std::hint::black_box;
-use std::time::Duration;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 /// Stages in one benchmarked backward pass.
 const STAGES: usize = 400;
@@ -77,4 +88,128 @@ fn bench_backward(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_backward);
-criterion_main!(benches);
+
+/// SOC grid points of the scaling table.
+const SCALING_POINTS: [usize; 3] = [251, 501, 1001];
+/// Journey repetitions of the scaling table.
+const SCALING_REPEATS: [usize; 3] = [1, 2, 4];
+
+/// A field of `/proc/self/status` (kB), e.g. `VmHWM`.
+fn status_kb(field: &str) -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = text.lines().find(|l| l.starts_with(&format!("{field}:")))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// CPU time (user + system) of this process so far, s (`/proc/self/stat`,
+/// clock ticks of 1/100 s).
+fn cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the fields after the command name (in parentheses, may hold spaces)
+    let rest = &text[text.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok());
+    Some((ticks(11)? + ticks(12)?) / 100.0)
+}
+
+/// One case of the scaling table, in this process: prints one `CASE` line.
+fn scaling_case(points: usize, repeats: usize) {
+    let sc = Scenario::load(&ScenarioSpec::default()).expect("default scenario");
+    let (once, plant) = journey_stages(&sc);
+    let stages: Vec<Stage> = (0..repeats).flat_map(|_| once.iter().cloned()).collect();
+    let pack = plant.pack().expect("battery");
+    let params = sc.calibration.params;
+    let problem = QsProblem {
+        stages: &stages,
+        battery: &pack,
+        soc_start: sc.soc0,
+        lambda_kg_per_soc: sc
+            .calibration
+            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+    };
+    let grid =
+        SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), points).expect("grid");
+    let options = DpOptions {
+        threads: 1,
+        progress: false,
+        infeasible_cost: Some(pma_host_sim::baselines::run::DP_INFEASIBLE_COST_KG),
+    };
+    let rss0 = status_kb("VmRSS").unwrap_or(f64::NAN);
+    let cpu0 = cpu_s().unwrap_or(f64::NAN);
+    let t0 = Instant::now();
+    let solution = dp::solve(&problem, grid, options).expect("solve");
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_s().unwrap_or(f64::NAN) - cpu0;
+    let hwm = status_kb("VmHWM").unwrap_or(f64::NAN);
+    black_box(&solution);
+    let table_mb = ((stages.len() + 1) * points * 8) as f64 / 1e6;
+    println!(
+        "CASE\t{points}\t{repeats}\t{}\t{cpu:.2}\t{wall:.2}\t{:.1}\t{table_mb:.1}",
+        stages.len(),
+        (hwm - rss0) / 1e3
+    );
+}
+
+/// The scaling table: each case in a child process (its own peak memory).
+fn scaling_table() {
+    let exe = std::env::current_exe().expect("bench executable");
+    let mut rows = vec![
+        "| SOC points | journey | stages | CPU s | wall s | µs per stage·point | memory MB (peak RSS − RSS before) | cost-to-go table MB |".to_string(),
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |".to_string(),
+    ];
+    for repeats in SCALING_REPEATS {
+        for points in SCALING_POINTS {
+            eprintln!("dp scaling: {points} SOC points, journey ×{repeats} …");
+            let out = std::process::Command::new(&exe)
+                .env("PMA_DP_CASE", format!("{points},{repeats}"))
+                .env_remove("PMA_DP_SCALING")
+                .output()
+                .expect("run a scaling case");
+            let text = String::from_utf8_lossy(&out.stdout);
+            let Some(line) = text.lines().find(|l| l.starts_with("CASE\t")) else {
+                panic!(
+                    "scaling case {points}×{repeats} failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            };
+            let f: Vec<&str> = line.split('\t').collect();
+            let stages: f64 = f[3].parse().unwrap_or(f64::NAN);
+            let cpu: f64 = f[4].parse().unwrap_or(f64::NAN);
+            let per = cpu / (stages * points as f64) * 1e6;
+            rows.push(format!(
+                "| {points} | ×{repeats} | {} | {} | {} | {per:.3} | {} | {} |",
+                f[3], f[4], f[5], f[6], f[7]
+            ));
+            eprintln!("{}", rows.last().map(String::as_str).unwrap_or(""));
+        }
+    }
+    let table = rows.join("\n") + "\n";
+    println!("\nDP backward pass (1 thread), default journey (Staudenbahn, VT642):\n\n{table}");
+    let dir = std::env::var_os("CRITERION_HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            std::env::var_os("CARGO_TARGET_DIR")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target"))
+                .join("criterion")
+        });
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = std::fs::write(dir.join("dp-scaling.md"), table);
+}
+
+fn main() {
+    if let Ok(case) = std::env::var("PMA_DP_CASE") {
+        let mut it = case.split(',').map(|v| v.parse::<usize>());
+        match (it.next(), it.next()) {
+            (Some(Ok(points)), Some(Ok(repeats))) => scaling_case(points, repeats),
+            _ => panic!("PMA_DP_CASE: expected `points,repeats`, got `{case}`"),
+        }
+        return;
+    }
+    if std::env::var_os("PMA_DP_SCALING").is_some() {
+        scaling_table();
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -7,7 +7,9 @@
 //!   (accelerating with a large request, braking, charging below the SOC
 //!   target, cruising), chosen by timing each before the measurement;
 //! * `plant_step/hybrid`: one 10 ms step of the two-unit hybrid train;
-//! * `journey/pma_staudenbahn`: the whole default journey with the PMA.
+//! * `journey/<strategy>_staudenbahn`: the whole default journey with each
+//!   causal strategy (conventional, pma, rule, ecms, aecms); the DP's
+//!   backward pass is timed by the `dp` bench.
 //!
 //! Run with `cargo xtask bench` (prints each figure against its budget) or
 //! `cargo bench -p pma-host-sim --bench realtime`. The budgets are written to
@@ -15,10 +17,12 @@
 
 use criterion::{criterion_group, Criterion};
 use pma_core::signals::{BatteryInputs, Inputs, UnitInputs};
+use pma_host_sim::baselines::ecms::Ecms;
+use pma_host_sim::baselines::run;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
 use pma_host_sim::strategies;
-use pma_host_sim::strategy::{StartStop, StrategySpec};
+use pma_host_sim::strategy::{StartStop, Strategy, StrategySpec};
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -189,38 +193,73 @@ fn plant_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The strategies of the whole-journey benchmark: `(id, spec)`.
+fn journey_strategies() -> Vec<(&'static str, StrategySpec)> {
+    vec![
+        ("conventional", StrategySpec::Conventional),
+        ("pma", StrategySpec::Pma(StartStop::Off)),
+        ("rule", StrategySpec::Rule),
+        (
+            "ecms",
+            StrategySpec::Baseline("ecms".into(), StartStop::Off),
+        ),
+        (
+            "aecms",
+            StrategySpec::Baseline("aecms".into(), StartStop::Off),
+        ),
+    ]
+}
+
 fn journey(c: &mut Criterion) {
     let sc = scenario();
-    let spec = StrategySpec::Pma(StartStop::Off);
-    // One untimed run for the journey's simulated duration (the budget).
-    let mut s = match strategies::build(&spec, &sc, None) {
-        Ok(s) => s,
-        Err(e) => panic!("strategy: {e:#}"),
+    let params = sc.calibration.params;
+    // The non-causal ECMS tunes its equivalence factor over whole journeys
+    // when built: tuned once here, outside every timed run.
+    let ecms_s = match run::tune_ecms(&sc, &params) {
+        Ok(t) => t.best.s,
+        Err(e) => panic!("ecms tuning: {e:#}"),
     };
-    let duration_s = match sim::run(&sc, &mut s, None) {
-        Ok(o) => o.summary.duration_s,
-        Err(e) => panic!("journey: {e:#}"),
-    };
-    write_budget(
-        "journey/pma_staudenbahn",
-        duration_s / 10_000.0 * 1e9,
-        &format!("whole hybrid journey ({duration_s:.0} s simulated) ≥ 10,000× real time"),
-    );
     let mut g = c.benchmark_group("journey");
     g.sample_size(10);
-    g.measurement_time(Duration::from_secs(20));
-    g.bench_function("pma_staudenbahn", |b| {
-        b.iter(|| {
-            let mut s = match strategies::build(&spec, &sc, None) {
-                Ok(s) => s,
-                Err(e) => panic!("strategy: {e:#}"),
-            };
-            match sim::run(&sc, &mut s, None) {
-                Ok(o) => black_box(o.summary.fc_cor_l),
-                Err(e) => panic!("journey: {e:#}"),
+    g.measurement_time(Duration::from_secs(15));
+    for (id, spec) in journey_strategies() {
+        let build = || -> Box<dyn Strategy> {
+            if id == "ecms" {
+                return Box::new(run::BaselineStrategy::new(
+                    "ecms",
+                    &params,
+                    Ecms { s: ecms_s },
+                ));
             }
-        })
-    });
+            match strategies::build(&spec, &sc, None) {
+                Ok(s) => s,
+                Err(e) => panic!("strategy {id}: {e:#}"),
+            }
+        };
+        // One untimed run for the journey's simulated duration (the budget).
+        let (duration_s, steps) = match sim::run(&sc, &mut build(), None) {
+            Ok(o) => (o.summary.duration_s, o.summary.steps),
+            Err(e) => panic!("journey {id}: {e:#}"),
+        };
+        write_budget(
+            &format!("journey/{id}_staudenbahn"),
+            duration_s / 10_000.0 * 1e9,
+            &format!(
+                "whole journey, {id} ({duration_s:.0} s simulated, {steps} steps) ≥ 10,000× real time"
+            ),
+        );
+        // The strategy is built outside the timed part.
+        g.bench_function(format!("{id}_staudenbahn"), |b| {
+            b.iter_batched(
+                build,
+                |mut s| match sim::run(&sc, &mut s, None) {
+                    Ok(o) => black_box(o.summary.fc_cor_l),
+                    Err(e) => panic!("journey {id}: {e:#}"),
+                },
+                criterion::BatchSize::PerIteration,
+            )
+        });
+    }
     g.finish();
 }
 

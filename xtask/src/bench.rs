@@ -1,8 +1,13 @@
-//! `cargo xtask bench [--no-run]`: runs the criterion benches of `pma-host-sim`
-//! (unless `--no-run`), then reads criterion's estimates
+//! `cargo xtask bench [--no-run] [--no-dp]`: runs the criterion benches of
+//! `pma-host-sim` (`realtime`: the core step, the plant step, the whole
+//! journey of each causal strategy) and the DP's scaling table (`dp` with
+//! `PMA_DP_SCALING=1`: the backward pass over the whole journey for 251/501/
+//! 1001 SOC points and the journey ×1/×2/×4, a few minutes of CPU; `--no-dp`
+//! skips it), unless `--no-run`; then reads criterion's estimates
 //! (`<target>/criterion/<group>/<bench>/new/estimates.json`) and prints each
-//! figure against its real-time budget (DESIGN §9). It is not part of the test
-//! suite: wall-clock figures are measured here, never asserted in a test.
+//! figure against its real-time budget (DESIGN §9), and the DP table
+//! (`<target>/criterion/dp-scaling.md`). It is not part of the test suite:
+//! wall-clock figures are measured here, never asserted in a test.
 //!
 //! The benches write their budgets beside criterion's output in
 //! `<target>/criterion/pma-budgets.tsv`, one `id<TAB>budget_ns<TAB>what` per
@@ -50,14 +55,25 @@ fn human_ns(ns: f64) -> String {
 /// budget file or an estimate is missing, or when a figure exceeds its budget.
 pub fn run_bench(args: &[String]) -> Result<(), String> {
     let no_run = args.iter().any(|a| a == "--no-run");
-    if let Some(bad) = args.iter().find(|a| *a != "--no-run") {
-        return Err(format!("bench: unknown option `{bad}` (known: --no-run)"));
+    let no_dp = args.iter().any(|a| a == "--no-dp");
+    if let Some(bad) = args.iter().find(|a| *a != "--no-run" && *a != "--no-dp") {
+        return Err(format!(
+            "bench: unknown option `{bad}` (known: --no-run, --no-dp)"
+        ));
     }
     if !no_run {
         run(
             "criterion benches of pma-host-sim",
             cargo().args(["bench", "-p", "pma-host-sim", "--bench", "realtime"]),
         )?;
+        if !no_dp {
+            run(
+                "the DP's scaling table (backward pass, SOC grid × journey length)",
+                cargo()
+                    .args(["bench", "-p", "pma-host-sim", "--bench", "dp"])
+                    .env("PMA_DP_SCALING", "1"),
+            )?;
+        }
     }
     let dir = criterion_dir();
     let budgets = dir.join("pma-budgets.tsv");
@@ -67,10 +83,8 @@ pub fn run_bench(args: &[String]) -> Result<(), String> {
             budgets.display()
         )
     })?;
-    println!(
-        "\n{:<28} {:>12} {:>12} {:>8}  budget",
-        "benchmark", "mean", "budget", "margin"
-    );
+    println!("\n| benchmark | mean | budget | margin | budget rule |");
+    println!("| --- | ---: | ---: | ---: | --- |");
     let mut over = Vec::new();
     for line in text.lines().filter(|l| !l.trim().is_empty()) {
         let mut f = line.split('\t');
@@ -84,7 +98,7 @@ pub fn run_bench(args: &[String]) -> Result<(), String> {
         let mean = mean_ns(&est)?;
         let margin = budget_ns / mean;
         println!(
-            "{id:<28} {:>12} {:>12} {:>7.1}×  {what}",
+            "| {id} | {} | {} | {:.1}× | {what} |",
             human_ns(mean),
             human_ns(budget_ns),
             margin
@@ -92,6 +106,15 @@ pub fn run_bench(args: &[String]) -> Result<(), String> {
         if mean > budget_ns {
             over.push(id.to_string());
         }
+    }
+    let dp_table = dir.join("dp-scaling.md");
+    match std::fs::read_to_string(&dp_table) {
+        Ok(t) => println!(
+            "\nDP backward pass (1 thread, whole journey; {}):\n\n{t}",
+            dp_table.display()
+        ),
+        Err(_) if no_dp => {}
+        Err(e) => return Err(format!("cannot read {} ({e})", dp_table.display())),
     }
     if over.is_empty() {
         println!("\nevery figure is inside its budget (margin = budget / mean)");

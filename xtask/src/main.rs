@@ -24,7 +24,8 @@ tasks:
             thumbv7em builds, PiL, WCET/size budgets, CLI smoke runs,
             the Python package's tests
   bench     criterion benches of pma-host-sim against their real-time budgets
-            (--no-run: only read the last estimates)
+            and the DP's scaling table (--no-run: only read the last
+            estimates; --no-dp: without the DP table, a few minutes of CPU)
   smoke     build pma-host-sim and smoke-run every CLI subcommand
   py        build the pma Python package into target/py-venv (maturin develop
             --release) and run its pytest suite pma-py/tests (extra args go to pytest)
