@@ -326,13 +326,7 @@ impl<B: Board> Link<B> {
             );
         }
         let t1 = self.board.now();
-        let ticks = B::elapsed(t0, t1);
-        match B::COUNTER {
-            pma_core::wire::StepCounter::QemuInstructions {
-                instructions_per_tick,
-            } => ticks.saturating_mul(instructions_per_tick),
-            pma_core::wire::StepCounter::CpuCycles { .. } => ticks,
-        }
+        self.counts(B::elapsed(t0, t1))
     }
 
     /// Sends the hello frame. Out of line: its temporaries (the schema

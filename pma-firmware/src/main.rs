@@ -60,6 +60,7 @@ fn panic(_info: &core::panic::PanicInfo) -> ! {
 #[cfg(any(debug_assertions, feature = "diagnose-panics"))]
 #[panic_handler]
 fn panic(_info: &core::panic::PanicInfo) -> ! {
+    use board::Board;
     use embedded_io::Write;
     use pma_core::wire::{encode, link_safe_outputs, TargetMsg, MAX_FRAME_LEN};
     cortex_m::interrupt::disable();

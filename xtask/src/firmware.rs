@@ -34,6 +34,16 @@ pub fn debug_panic_elf() -> PathBuf {
     firmware_dir().join("target/debug-panic/thumbv7em-none-eabihf/debug/pma-firmware")
 }
 
+/// Cargo's options selecting the NUCLEO-F446RE board and its target
+/// directory (under which [`stm32_elf`] lies).
+const STM32_ARGS: [&str; 5] = [
+    "--no-default-features",
+    "--features",
+    "board-stm32f4",
+    "--target-dir",
+    "target/stm32f4",
+];
+
 /// The release ELF for the NUCLEO-F446RE.
 pub fn stm32_elf() -> PathBuf {
     firmware_dir().join("target/stm32f4/thumbv7em-none-eabihf/release/pma-firmware")
@@ -73,6 +83,17 @@ pub fn build_mps2() -> Result<(), String> {
     r
 }
 
+/// Builds the release firmware for the NUCLEO-F446RE ([`stm32_elf`]), with
+/// the no-panic proof.
+pub fn build_stm32() -> Result<(), String> {
+    run(
+        "pma-firmware for the NUCLEO-F446RE (release, no-panic proof)",
+        firmware_cargo()
+            .args(["build", "--release"])
+            .args(STM32_ARGS),
+    )
+}
+
 /// Everything `cargo xtask ci` needs from the firmware: format, clippy for
 /// both boards, release builds of both boards (the mps2 one with the
 /// no-panic proof), a debug build (its safe-state panic handler), and the
@@ -88,32 +109,13 @@ pub fn firmware_build() -> Result<(), String> {
     )?;
     run(
         "pma-firmware: clippy (stm32f4)",
-        firmware_cargo().args([
-            "clippy",
-            "--release",
-            "--no-default-features",
-            "--features",
-            "board-stm32f4",
-            "--target-dir",
-            "target/stm32f4",
-            "--",
-            "-D",
-            "warnings",
-        ]),
+        firmware_cargo()
+            .args(["clippy", "--release"])
+            .args(STM32_ARGS)
+            .args(["--", "-D", "warnings"]),
     )?;
     build_mps2()?;
-    run(
-        "pma-firmware for the NUCLEO-F446RE (release, no-panic proof)",
-        firmware_cargo().args([
-            "build",
-            "--release",
-            "--no-default-features",
-            "--features",
-            "board-stm32f4",
-            "--target-dir",
-            "target/stm32f4",
-        ]),
-    )?;
+    build_stm32()?;
     build_debug_panic()?;
     panic_proof_self_check()
 }

@@ -4,7 +4,7 @@
 //!
 //! Install probe-rs once: `cargo install probe-rs-tools --locked`.
 
-use crate::firmware::{firmware_cargo, stm32_elf};
+use crate::firmware::{build_stm32, stm32_elf};
 use crate::util::{on_path, run};
 use std::process::Command;
 
@@ -18,18 +18,7 @@ pub fn run_flash(args: &[String]) -> Result<(), String> {
         [flag, chip] if flag == "--chip" => chip.clone(),
         _ => return Err("flash: usage: cargo xtask flash [--chip NAME]".into()),
     };
-    run(
-        "pma-firmware for the NUCLEO-F446RE (release)",
-        firmware_cargo().args([
-            "build",
-            "--release",
-            "--no-default-features",
-            "--features",
-            "board-stm32f4",
-            "--target-dir",
-            "target/stm32f4",
-        ]),
-    )?;
+    build_stm32()?;
     if !on_path("probe-rs") {
         return Err(format!(
             "probe-rs not found: `cargo install probe-rs-tools --locked`, then `probe-rs run --chip {chip} {}`",

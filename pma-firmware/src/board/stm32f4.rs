@@ -10,110 +10,114 @@
 //! configuration field at 0x400, a watchdog that starts enabled, and an
 //! OpenSDA/J-Link probe setup; the port would be a third module like this one.)
 //!
-//! * Clock: the 16 MHz HSI after reset (no PLL: zero flash wait states, so the
-//!   cycle counts are those of the core alone; at 180 MHz the ART accelerator
-//!   hides most of the 5 wait states).
-//! * USART2 at 115 200 Bd (BRR = 16 MHz / 115 200 = 139), polled.
-//! * Step counter: DWT CYCCNT (32-bit core cycles).
-//! * Watchdog: the independent watchdog IWDG on the LSI (≈ 32 kHz, 17–47 kHz
-//!   over temperature, datasheet), prescaler /32 and reload 1000: ≈ 1 s,
-//!   at most 1.9 s. Its reset leaves SRAM as it was, so the retained image
-//!   survives; the reset cause is not marked (RCC_CSR would tell it).
+//! The peripherals go through the board's HAL, `stm32f4xx-hal` (embedded-hal
+//! 1.0), and the no-panic link proof holds with it:
+//!
+//! * Clock: the 16 MHz HSI after reset, as the HAL's `Rcc` describes it
+//!   without `freeze` (no PLL: zero flash wait states, so the cycle counts are
+//!   those of the core alone; at 180 MHz the ART accelerator hides most of the
+//!   5 wait states). `Rcc::freeze` is not called: it asserts on the requested
+//!   frequencies, and nothing here needs another clock.
+//! * USART2 at 115 200 Bd, polled: the HAL's `Serial::new`, whose invalid
+//!   configuration is a `Result` (handled: the core parks), behind [`Usart2`],
+//!   the adapter from the HAL's serial traits to the firmware's embedded-io
+//!   0.7. The HAL's own embedded-io (0.6) covers only writing, and its `write`
+//!   returns `Ok(0)` while the transmit register is busy, which `write_all`
+//!   of either embedded-io version answers with a panic; the adapter uses the
+//!   HAL's embedded-hal-nb `Read`/`Write` (one word, `WouldBlock` while busy)
+//!   and its `RxISR::is_rx_not_empty` instead.
+//! * Step counter: DWT CYCCNT (32-bit core cycles, `cortex-m`).
+//! * Watchdog: the HAL's `IndependentWatchdog` on the LSI (≈ 32 kHz, 17–47 kHz
+//!   over temperature, datasheet), started with 1000 ms: prescaler /256 and
+//!   reload 124, so ≈ 1 s, at most 1.9 s. Its reset leaves SRAM as it was, so
+//!   the retained image survives; the reset cause is not marked (RCC_CSR
+//!   would tell it).
 //! * defmt ([`crate::logger`]): an RTT up channel (`_SEGGER_RTT`, read by probe-rs).
 //!
-//! This board cannot be run in this repository's CI; it is built there.
+//! This board cannot be run in this repository's CI; it is built there
+//! (`cargo xtask firmware`, with the no-panic proof).
 
 use super::Board;
-use core::convert::Infallible;
-use core::ptr::{read_volatile, write_volatile};
 use cortex_m::peripheral::DWT;
+use embedded_io::ErrorKind;
 use pma_core::wire::StepCounter;
+use stm32f4xx_hal::prelude::*;
+use stm32f4xx_hal::serial::{self, RxISR, Serial};
+use stm32f4xx_hal::watchdog::IndependentWatchdog;
+use stm32f4xx_hal::{block, pac};
 
 /// Core clock after reset (HSI), Hz.
 pub const CORE_HZ: u32 = 16_000_000;
 
-const RCC_BASE: usize = 0x4002_3800;
-const RCC_AHB1ENR: usize = 0x30;
-const RCC_APB1ENR: usize = 0x40;
-const GPIOA_BASE: usize = 0x4002_0000;
-const GPIO_MODER: usize = 0x00;
-const GPIO_AFRL: usize = 0x20;
-const USART2_BASE: usize = 0x4000_4400;
-const USART_SR: usize = 0x00;
-const USART_DR: usize = 0x04;
-const USART_BRR: usize = 0x08;
-const USART_CR1: usize = 0x0C;
-const SR_RXNE: u32 = 1 << 5;
-const SR_TXE: u32 = 1 << 7;
-const SR_TC: u32 = 1 << 6;
-const CR1_UE: u32 = 1 << 13;
-const CR1_TE: u32 = 1 << 3;
-const CR1_RE: u32 = 1 << 2;
-const IWDG_BASE: usize = 0x4000_3000;
-const IWDG_KR: usize = 0x00;
-const IWDG_PR: usize = 0x04;
-const IWDG_RLR: usize = 0x08;
-const IWDG_START: u32 = 0xCCCC;
-const IWDG_UNLOCK: u32 = 0x5555;
-const IWDG_FEED: u32 = 0xAAAA;
-/// Prescaler /32 (PR = 3), reload 1000: 1000 · 32 / f_LSI.
-const IWDG_PRESCALER_CODE: u32 = 3;
-const IWDG_RELOAD: u32 = 1000;
+/// Baud rate of the host link on USART2.
+pub const BAUD: u32 = 115_200;
 
-fn read(addr: usize) -> u32 {
-    // SAFETY: a device register of the STM32F446 (RM0390 memory map).
-    unsafe { read_volatile(addr as *const u32) }
-}
-fn write(addr: usize, value: u32) {
-    // SAFETY: a device register of the STM32F446 (RM0390 memory map).
-    unsafe { write_volatile(addr as *mut u32, value) }
+/// The watchdog period asked of the HAL at the nominal 32 kHz LSI, ms.
+const WATCHDOG_PERIOD_MS: u32 = 1000;
+
+/// USART2 (PA2 TX, PA3 RX, the ST-LINK virtual COM port), polled, as an
+/// embedded-io 0.7 port over the HAL's embedded-hal-nb serial.
+pub struct Usart2(Serial<pac::USART2>);
+
+/// An error of the HAL's serial as the embedded-io error. Only receiving
+/// fails (overrun, framing, parity, noise): the byte is lost, and the link
+/// rejects its frame; writing only ever waits.
+fn serial_error(_: serial::Error) -> ErrorKind {
+    ErrorKind::InvalidData
 }
 
-/// USART2, polled.
-pub struct Usart2 {
-    _private: (),
+impl Usart2 {
+    /// Enables GPIOA and USART2 and sets PA2/PA3 to alternate function 7.
+    /// Parks the core if the HAL refuses the configuration, which it cannot
+    /// for [`BAUD`] from [`CORE_HZ`] (16 MHz / 16 ≥ 115 200 Bd).
+    fn open(rcc: pac::RCC, gpioa: pac::GPIOA, usart2: pac::USART2) -> Self {
+        let mut rcc = rcc.constrain();
+        let gpioa = gpioa.split(&mut rcc);
+        match usart2.serial((gpioa.pa2, gpioa.pa3), BAUD.bps(), &mut rcc) {
+            Ok(serial) => Self(serial),
+            Err(serial::config::InvalidConfig) => park(),
+        }
+    }
 }
 
 impl embedded_io::ErrorType for Usart2 {
-    type Error = Infallible;
+    type Error = ErrorKind;
 }
 
 impl embedded_io::ReadReady for Usart2 {
-    fn read_ready(&mut self) -> Result<bool, Infallible> {
-        // An overrun (ORE) is cleared by the SR-then-DR read of `read`; the
-        // lost byte shows up as a rejected frame on the link.
-        Ok(read(USART2_BASE + USART_SR) & SR_RXNE != 0)
+    fn read_ready(&mut self) -> Result<bool, ErrorKind> {
+        // An error flag comes with RXNE set; `read` then clears it and
+        // reports the error.
+        Ok(self.0.is_rx_not_empty())
     }
 }
 
 impl embedded_io::Read for Usart2 {
-    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
-        if buf.is_empty() {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, ErrorKind> {
+        let Some(first) = buf.first_mut() else {
             return Ok(0);
-        }
-        while read(USART2_BASE + USART_SR) & SR_RXNE == 0 {}
-        buf[0] = read(USART2_BASE + USART_DR) as u8;
+        };
+        *first = block!(self.0.read()).map_err(serial_error)?;
         Ok(1)
     }
 }
 
 impl embedded_io::Write for Usart2 {
-    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, ErrorKind> {
         for &b in buf {
-            while read(USART2_BASE + USART_SR) & SR_TXE == 0 {}
-            write(USART2_BASE + USART_DR, u32::from(b));
+            block!(self.0.write(b)).map_err(serial_error)?;
         }
         Ok(buf.len())
     }
-    fn flush(&mut self) -> Result<(), Infallible> {
-        while read(USART2_BASE + USART_SR) & SR_TC == 0 {}
-        Ok(())
+    fn flush(&mut self) -> Result<(), ErrorKind> {
+        block!(self.0.flush()).map_err(serial_error)
     }
 }
 
 /// The NUCLEO-F446RE board.
 pub struct Nucleo {
     uart: Usart2,
+    watchdog: IndependentWatchdog,
     _dwt: DWT,
 }
 
@@ -124,22 +128,22 @@ impl Nucleo {
         let mut dwt = p.DWT;
         dcb.enable_trace();
         dwt.enable_cycle_counter();
-        write(RCC_BASE + RCC_AHB1ENR, read(RCC_BASE + RCC_AHB1ENR) | 1); // GPIOAEN
-        write(
-            RCC_BASE + RCC_APB1ENR,
-            read(RCC_BASE + RCC_APB1ENR) | (1 << 17),
-        ); // USART2EN
-           // PA2 (TX), PA3 (RX): alternate function 7.
-        let moder = read(GPIOA_BASE + GPIO_MODER) & !(0b1111 << 4);
-        write(GPIOA_BASE + GPIO_MODER, moder | (0b1010 << 4));
-        let afrl = read(GPIOA_BASE + GPIO_AFRL) & !(0xFF << 8);
-        write(GPIOA_BASE + GPIO_AFRL, afrl | (0x77 << 8));
-        write(USART2_BASE + USART_BRR, (CORE_HZ + 57_600) / 115_200);
-        write(USART2_BASE + USART_CR1, CR1_UE | CR1_TE | CR1_RE);
+        let Some(dp) = pac::Peripherals::take() else {
+            // Only `init` takes them, once; this arm is never reached.
+            park()
+        };
         Self {
-            uart: Usart2 { _private: () },
+            uart: Usart2::open(dp.RCC, dp.GPIOA, dp.USART2),
+            watchdog: IndependentWatchdog::new(dp.IWDG),
             _dwt: dwt,
         }
+    }
+}
+
+/// Parks the core (the board cannot be brought up).
+fn park() -> ! {
+    loop {
+        cortex_m::asm::wfi();
     }
 }
 
@@ -148,20 +152,16 @@ impl Board for Nucleo {
     const COUNTER: StepCounter = StepCounter::CpuCycles { core_hz: CORE_HZ };
     const TICK_HZ: u32 = CORE_HZ;
     const COUNTER_MASK: u32 = u32::MAX;
-    /// 1000 · 32 / 17 kHz (the slowest LSI of the datasheet).
+    /// (124 + 1) · 256 / 17 kHz (the slowest LSI of the datasheet) = 1882 ms.
     const WATCHDOG_TIMEOUT_MS: u32 = 1900;
 
     fn watchdog_start(&mut self) {
-        write(IWDG_BASE + IWDG_KR, IWDG_START);
-        write(IWDG_BASE + IWDG_KR, IWDG_UNLOCK);
-        write(IWDG_BASE + IWDG_PR, IWDG_PRESCALER_CODE);
-        write(IWDG_BASE + IWDG_RLR, IWDG_RELOAD);
-        write(IWDG_BASE + IWDG_KR, IWDG_FEED);
+        self.watchdog.start(WATCHDOG_PERIOD_MS.millis());
     }
 
     #[inline(always)]
     fn watchdog_feed(&mut self) {
-        write(IWDG_BASE + IWDG_KR, IWDG_FEED);
+        self.watchdog.feed();
     }
 
     fn serial(&mut self) -> &mut Usart2 {
@@ -174,17 +174,21 @@ impl Board for Nucleo {
     }
 
     fn exit(&mut self, _success: bool) -> ! {
-        loop {
-            cortex_m::asm::wfi();
-        }
+        park()
     }
 
     fn log_bytes(bytes: &[u8]) {
         rtt::write_bytes(bytes);
     }
 
+    /// Opens USART2 again on stolen peripherals: GPIOA and USART2 are reset
+    /// and set up as in [`Nucleo::init`] (a byte in flight is lost; the
+    /// panic frame starts with a delimiter).
     unsafe fn steal_serial() -> Usart2 {
-        Usart2 { _private: () }
+        // SAFETY: the caller guarantees the owner of the first handle never
+        // runs again.
+        let dp = unsafe { pac::Peripherals::steal() };
+        Usart2::open(dp.RCC, dp.GPIOA, dp.USART2)
     }
 }
 
