@@ -90,11 +90,12 @@ impl LearntState {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::params::Params;
 
-    fn sample() -> LearntState {
+    /// A valid learnt state with every field away from its initial value.
+    pub(crate) fn sample() -> LearntState {
         LearntState {
             stored_j: 12.5e6,
             fuel_j: 30.0e6,

@@ -115,6 +115,10 @@ pub fn run(scenario: &Scenario, conventional: &Scenario, show_progress: bool) ->
     Ok(CaseStudy { summary, runs })
 }
 
+/// A row of the comparison table: label, (ours, decimals), unit, and the
+/// publication's figure with its decimals where it states one.
+type TableRow<'a> = (&'a str, (f64, usize), &'a str, Option<(f64, usize)>);
+
 /// The comparison table (our figures beside the publication's).
 pub fn table(cs: &CaseStudySummary) -> String {
     let r = &cs.runs;
@@ -136,77 +140,81 @@ pub fn table(cs: &CaseStudySummary) -> String {
         "{:<44} {:>18} {:>18}",
         "", "this simulation", "publication"
     );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} L {:>16.1} L",
-        "conventional (pure ICE): fuel",
-        conv.fc_cor_l,
-        publ::CONVENTIONAL_L
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} L {:>16.1} L",
-        "hybrid PMA: FC_Cor",
-        hyb.fc_cor_l,
-        publ::HYBRID_L
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>16.1} %",
-        "  reduction vs conventional",
-        -cs.reduction_hybrid_pct,
-        -publ::REDUCTION_HYBRID_PCT
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} L {:>16.1} L",
-        "hybrid + start/stop at halt: FC_Cor",
-        ssh.fc_cor_l,
-        publ::START_STOP_HALT_L
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>16.1} %",
-        "  further reduction, points of conventional",
-        -cs.reduction_start_stop_halt_pct,
-        -publ::REDUCTION_START_STOP_HALT_PCT
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>18}",
-        "  (relative to the hybrid)", -cs.reduction_start_stop_halt_vs_hybrid_pct, "-"
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} L {:>18}",
-        "hybrid + start/stop also cruising: FC_Cor", ssa.fc_cor_l, "-"
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>16.1} %",
-        "  further reduction, points of conventional",
-        -cs.reduction_start_stop_cruise_pct,
-        -publ::REDUCTION_START_STOP_CRUISE_PCT
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>18}",
-        "  (relative to start/stop at halt)", -cs.reduction_start_stop_cruise_vs_halt_pct, "-"
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.2} % {:>16.2} %",
-        "max |SOC − target| at halts (hybrid)",
-        hyb.max_soc_dev_at_halts * 100.0,
-        publ::MAX_SOC_DEV_AT_HALTS_PCT
-    );
-    let _ = writeln!(
-        t,
-        "{:<44} {:>16.1} % {:>16.1} %",
-        "pure electric, share of acc. + cruising",
-        hyb.pure_electric_share() * 100.0,
-        publ::PURE_ELECTRIC_SHARE_PCT
-    );
+    let rows: [TableRow<'_>; 11] = [
+        (
+            "conventional (pure ICE): fuel",
+            (conv.fc_cor_l, 2),
+            "L",
+            Some((publ::CONVENTIONAL_L, 1)),
+        ),
+        (
+            "hybrid PMA: FC_Cor",
+            (hyb.fc_cor_l, 2),
+            "L",
+            Some((publ::HYBRID_L, 1)),
+        ),
+        (
+            "  reduction vs conventional",
+            (-cs.reduction_hybrid_pct, 2),
+            "%",
+            Some((-publ::REDUCTION_HYBRID_PCT, 1)),
+        ),
+        (
+            "hybrid + start/stop at halt: FC_Cor",
+            (ssh.fc_cor_l, 2),
+            "L",
+            Some((publ::START_STOP_HALT_L, 1)),
+        ),
+        (
+            "  further reduction, points of conventional",
+            (-cs.reduction_start_stop_halt_pct, 2),
+            "%",
+            Some((-publ::REDUCTION_START_STOP_HALT_PCT, 1)),
+        ),
+        (
+            "  (relative to the hybrid)",
+            (-cs.reduction_start_stop_halt_vs_hybrid_pct, 2),
+            "%",
+            None,
+        ),
+        (
+            "hybrid + start/stop also cruising: FC_Cor",
+            (ssa.fc_cor_l, 2),
+            "L",
+            None,
+        ),
+        (
+            "  further reduction, points of conventional",
+            (-cs.reduction_start_stop_cruise_pct, 2),
+            "%",
+            Some((-publ::REDUCTION_START_STOP_CRUISE_PCT, 1)),
+        ),
+        (
+            "  (relative to start/stop at halt)",
+            (-cs.reduction_start_stop_cruise_vs_halt_pct, 2),
+            "%",
+            None,
+        ),
+        (
+            "max |SOC − target| at halts (hybrid)",
+            (hyb.max_soc_dev_at_halts * 100.0, 2),
+            "%",
+            Some((publ::MAX_SOC_DEV_AT_HALTS_PCT, 2)),
+        ),
+        (
+            "pure electric, share of acc. + cruising",
+            (hyb.pure_electric_share() * 100.0, 1),
+            "%",
+            Some((publ::PURE_ELECTRIC_SHARE_PCT, 1)),
+        ),
+    ];
+    for (label, (ours, digits), unit, publication) in rows {
+        let _ = write!(t, "{label:<44} {ours:>16.digits$} {unit} ");
+        let _ = match publication {
+            Some((value, d)) => writeln!(t, "{value:>16.d$} {unit}"),
+            None => writeln!(t, "{:>18}", "-"),
+        };
+    }
     let _ = writeln!(t);
     let _ = writeln!(
         t,

@@ -23,7 +23,7 @@
 //!   are energy the battery does not give: `η = (P_stored + P_aux) / P_fuel`.
 
 use pma_core::power_vector::HALT_GOVERNOR_RESERVE;
-use pma_plant::TrainConfig;
+use pma_plant::{PowerUnitConfig, TrainConfig};
 
 /// The optimised halt charging point of one power unit on its battery.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -52,6 +52,19 @@ struct Point {
     path: f64,
 }
 
+/// How many units share unit `u`'s battery, and the electric auxiliary
+/// power `u` carries, W: the auxiliaries split evenly over the batteries,
+/// each battery's share over the units on it.
+fn battery_share(train: &TrainConfig, u: &PowerUnitConfig) -> (f64, f64) {
+    let per_battery = train
+        .units
+        .iter()
+        .filter(|v| v.battery == u.battery)
+        .count() as f64;
+    let aux_w = train.auxiliaries.electric_power_w / train.batteries.len() as f64 / per_battery;
+    (per_battery, aux_w)
+}
+
 /// Evaluates unit 0 of `train` at halt: engine `p_ice` (W) at speed `w`
 /// (rad/s); `None` beyond a limit.
 fn point(train: &TrainConfig, w: f64, p_ice: f64, soc: f64) -> Option<Point> {
@@ -59,12 +72,7 @@ fn point(train: &TrainConfig, w: f64, p_ice: f64, soc: f64) -> Option<Point> {
     let e = u.engine.as_ref()?;
     let mg = u.motor_generator.as_ref()?;
     let b = &train.batteries[u.battery?];
-    let per_battery = train
-        .units
-        .iter()
-        .filter(|v| v.battery == u.battery)
-        .count() as f64;
-    let aux = train.auxiliaries.electric_power_w / train.batteries.len() as f64 / per_battery;
+    let (per_battery, aux) = battery_share(train, u);
     let pto = u.pto.power_w(w);
     if p_ice > (1.0 - f64::from(HALT_GOVERNOR_RESERVE)) * e.full_load_power_w(w) + 1e-6 {
         return None;
@@ -157,12 +165,7 @@ pub fn optimise(train: &TrainConfig, soc: f64) -> Option<HaltPoint> {
         p0 -= base.terminal_w / (dpe / 100.0);
     }
     let base = point(train, w_idle, p0, soc)?;
-    let per_battery = train
-        .units
-        .iter()
-        .filter(|v| v.battery == u.battery)
-        .count() as f64;
-    let aux = train.auxiliaries.electric_power_w / train.batteries.len() as f64 / per_battery;
+    let (_, aux) = battery_share(train, u);
     let mut best_any = (w_idle, -at.terminal_w * units, at.path);
     let mut w = w_idle;
     while w <= e.rated_speed_radps {

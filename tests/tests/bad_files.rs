@@ -106,7 +106,15 @@ fn bad(kind: Kind, name: &str, bytes: &[u8], must: &[&str]) -> Option<String> {
         .map(|w| format!("{name}: `{w}` missing from: {msg}"))
 }
 
-fn all_bad(kind: Kind, cases: Vec<(&str, Vec<u8>, Vec<&str>)>) {
+/// One case: the file's name, its bytes, the words its error must hold.
+type Case<'a> = (&'a str, Vec<u8>, Vec<&'a str>);
+
+/// A case whose file is an edited text (see [`edit`]).
+fn edited<'a>(name: &'a str, text: String, must: &[&'a str]) -> Case<'a> {
+    (name, text.into_bytes(), must.to_vec())
+}
+
+fn all_bad(kind: Kind, cases: Vec<Case<'_>>) {
     let failures: Vec<String> = cases
         .iter()
         .filter_map(|(name, bytes, must)| bad(kind, name, bytes, must))
@@ -139,60 +147,60 @@ fn the_base_files_are_valid() {
 #[test]
 fn bad_tracks() {
     let t = TRACK;
-    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        (
+    let cases: Vec<Case<'_>> = vec![
+        edited(
             "t-wrong-type.toml",
-            Vec::from(edit(t, "position_m = 2976.0", "position_m = \"far\"")),
-            vec!["stops[1].position_m", "invalid type", "line 11"],
+            edit(t, "position_m = 2976.0", "position_m = \"far\""),
+            &["stops[1].position_m", "invalid type", "line 11"],
         ),
-        (
+        edited(
             "t-missing-field.toml",
-            Vec::from(edit(t, "dwell_s = 30.0\n", "")),
-            vec!["stops[1].dwell_s", "missing"],
+            edit(t, "dwell_s = 30.0\n", ""),
+            &["stops[1].dwell_s", "missing"],
         ),
-        (
+        edited(
             "t-unknown-field.toml",
-            Vec::from(edit(t, "dwell_s = 30.0", "dwel_s = 30.0")),
-            vec!["stops[1].dwel_s", "unknown field"],
+            edit(t, "dwell_s = 30.0", "dwel_s = 30.0"),
+            &["stops[1].dwel_s", "unknown field"],
         ),
-        (
+        edited(
             "t-nan.toml",
-            Vec::from(edit(t, "position_m = 2976.0", "position_m = nan")),
-            vec!["stops[1]", "position_m"],
+            edit(t, "position_m = 2976.0", "position_m = nan"),
+            &["stops[1]", "position_m"],
         ),
-        (
+        edited(
             "t-inf-limit.toml",
-            Vec::from(edit(t, "kmh = 80.0", "kmh = inf")),
-            vec!["speed_limits[0]", "kmh"],
+            edit(t, "kmh = 80.0", "kmh = inf"),
+            &["speed_limits[0]", "kmh"],
         ),
-        (
+        edited(
             "t-negative-dwell.toml",
-            Vec::from(edit(t, "dwell_s = 30.0", "dwell_s = -30.0")),
-            vec!["stops[1]", "dwell_s"],
+            edit(t, "dwell_s = 30.0", "dwell_s = -30.0"),
+            &["stops[1]", "dwell_s"],
         ),
-        (
+        edited(
             "t-zero-speed.toml",
-            Vec::from(edit(t, "kmh = 80.0", "kmh = 0.0")),
-            vec!["speed_limits[0]", "kmh"],
+            edit(t, "kmh = 80.0", "kmh = 0.0"),
+            &["speed_limits[0]", "kmh"],
         ),
-        (
+        edited(
             "t-supplement.toml",
-            Vec::from(edit(
+            edit(
                 t,
                 "running_time_supplement = 0.07",
                 "running_time_supplement = -0.5",
-            )),
-            vec!["running_time_supplement"],
+            ),
+            &["running_time_supplement"],
         ),
-        (
+        edited(
             "t-stops-not-increasing.toml",
-            Vec::from(edit(t, "position_m = 2976.0", "position_m = -10.0")),
-            vec!["stops[1]", "increas"],
+            edit(t, "position_m = 2976.0", "position_m = -10.0"),
+            &["stops[1]", "increas"],
         ),
-        (
+        edited(
             "t-no-limit-at-0.toml",
-            Vec::from(edit(t, "from_m = 0.0", "from_m = 100.0")),
-            vec!["speed_limits", "0"],
+            edit(t, "from_m = 0.0", "from_m = 100.0"),
+            &["speed_limits", "0"],
         ),
         (
             "t-one-stop.toml",
@@ -233,31 +241,31 @@ fn bad_vehicles() {
         .find(|l| l.starts_with("mass_kg"))
         .expect("mass_kg line")
         .to_string();
-    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        (
+    let cases: Vec<Case<'_>> = vec![
+        edited(
             "v-wrong-type.toml",
-            Vec::from(edit(&v, &mass, "mass_kg = \"heavy\"")),
-            vec!["vehicle.mass_kg", "invalid type"],
+            edit(&v, &mass, "mass_kg = \"heavy\""),
+            &["vehicle.mass_kg", "invalid type"],
         ),
-        (
+        edited(
             "v-missing-field.toml",
-            Vec::from(edit(&v, &format!("{mass}\n"), "")),
-            vec!["vehicle.mass_kg", "missing"],
+            edit(&v, &format!("{mass}\n"), ""),
+            &["vehicle.mass_kg", "missing"],
         ),
-        (
+        edited(
             "v-unknown-field.toml",
-            Vec::from(edit(&v, &mass, &mass.replace("mass_kg", "mas_kg"))),
-            vec!["vehicle.mas_kg", "unknown field"],
+            edit(&v, &mass, &mass.replace("mass_kg", "mas_kg")),
+            &["vehicle.mas_kg", "unknown field"],
         ),
-        (
+        edited(
             "v-nan.toml",
-            Vec::from(edit(&v, &mass, "mass_kg = nan")),
-            vec!["vehicle.mass_kg"],
+            edit(&v, &mass, "mass_kg = nan"),
+            &["vehicle.mass_kg"],
         ),
-        (
+        edited(
             "v-negative.toml",
-            Vec::from(edit(&v, &mass, "mass_kg = -83000.0")),
-            vec!["vehicle.mass_kg"],
+            edit(&v, &mass, "mass_kg = -83000.0"),
+            &["vehicle.mass_kg"],
         ),
         ("v-empty.toml", Vec::from(String::new()), vec!["missing"]),
         (
@@ -280,31 +288,31 @@ fn bad_params() {
     };
     let soc_min = line("soc_min");
     let soc_max = line("soc_max");
-    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        (
+    let cases: Vec<Case<'_>> = vec![
+        edited(
             "p-wrong-type.toml",
-            Vec::from(edit(&p, &soc_min, "soc_min = \"low\"")),
-            vec!["soc_min", "invalid type"],
+            edit(&p, &soc_min, "soc_min = \"low\""),
+            &["soc_min", "invalid type"],
         ),
-        (
+        edited(
             "p-unknown-field.toml",
-            Vec::from(edit(&p, &soc_min, &soc_min.replace("soc_min", "soc_mn"))),
-            vec!["soc_mn", "unknown"],
+            edit(&p, &soc_min, &soc_min.replace("soc_min", "soc_mn")),
+            &["soc_mn", "unknown"],
         ),
-        (
+        edited(
             "p-nan.toml",
-            Vec::from(edit(&p, &soc_min, "soc_min = nan")),
-            vec!["soc_min"],
+            edit(&p, &soc_min, "soc_min = nan"),
+            &["soc_min"],
         ),
-        (
+        edited(
             "p-out-of-range.toml",
-            Vec::from(edit(&p, &soc_max, "soc_max = 1.5")),
-            vec!["soc_max"],
+            edit(&p, &soc_max, "soc_max = 1.5"),
+            &["soc_max"],
         ),
-        (
+        edited(
             "p-inconsistent.toml",
-            Vec::from(edit(&p, &soc_min, "soc_min = 0.9")),
-            vec!["soc_max", "inconsistent"],
+            edit(&p, &soc_min, "soc_min = 0.9"),
+            &["soc_max", "inconsistent"],
         ),
         (
             "p-syntax.toml",

@@ -47,6 +47,15 @@ impl DpProblem for Tiny {
 
 /// Minimum over all `controls^stages` sequences from grid index `i0`,
 /// leaving the grid = infeasible.
+/// Options of a quiet solve on `threads` threads.
+fn options(threads: usize, infeasible_cost: Option<f64>) -> DpOptions {
+    DpOptions {
+        threads,
+        progress: false,
+        infeasible_cost,
+    }
+}
+
 fn brute_force(p: &Tiny, i0: usize) -> f64 {
     let nu: Vec<usize> = p.cost.iter().map(|s| s.len()).collect();
     let total: usize = nu.iter().product();
@@ -114,7 +123,7 @@ proptest! {
     /// and the forward pass realises it.
     #[test]
     fn dp_equals_brute_force(p in tiny_strategy(), threads in 1usize..=3) {
-        let sol = solve(&p, p.grid, DpOptions { threads, progress: false, infeasible_cost: None }).unwrap();
+        let sol = solve(&p, p.grid, options(threads, None)).unwrap();
         for i0 in 0..p.grid.points() {
             let bf = brute_force(&p, i0);
             let s0 = p.grid.value(i0);
@@ -148,16 +157,7 @@ fn hand_case_end_soc_constraint() {
             .collect(),
         grid,
     };
-    let sol = solve(
-        &p,
-        grid,
-        DpOptions {
-            threads: 2,
-            progress: false,
-            infeasible_cost: None,
-        },
-    )
-    .unwrap();
+    let sol = solve(&p, grid, options(2, None)).unwrap();
     assert_eq!(sol.cost_to_go(0, 0.5), 8.0);
     let tr = sol.forward(&p, 0.5).unwrap();
     assert_eq!(tr.controls, vec![1, 1, 1, 1]);
@@ -167,16 +167,7 @@ fn hand_case_end_soc_constraint() {
     for s in &mut q.cost {
         s[2] = vec![Some(2.5); 9];
     }
-    let sol = solve(
-        &q,
-        grid,
-        DpOptions {
-            threads: 1,
-            progress: false,
-            infeasible_cost: None,
-        },
-    )
-    .unwrap();
+    let sol = solve(&q, grid, options(1, None)).unwrap();
     assert_eq!(sol.cost_to_go(0, 0.5), 7.0);
     let tr = sol.forward(&q, 0.5).unwrap();
     assert_eq!(tr.soc.last().copied(), Some(0.5));
@@ -240,27 +231,9 @@ fn soft_infeasibility_recovers_sub_grid_steps() {
         }
     }
     let p = Climb(grid);
-    let hard = solve(
-        &p,
-        grid,
-        DpOptions {
-            threads: 1,
-            progress: false,
-            infeasible_cost: None,
-        },
-    )
-    .unwrap();
+    let hard = solve(&p, grid, options(1, None)).unwrap();
     assert!(hard.cost_to_go(0, 0.25).is_infinite(), "the artefact");
-    let soft = solve(
-        &p,
-        grid,
-        DpOptions {
-            threads: 2,
-            progress: false,
-            infeasible_cost: Some(1e4),
-        },
-    )
-    .unwrap();
+    let soft = solve(&p, grid, options(2, Some(1e4))).unwrap();
     let tr = soft.forward(&p, 0.25).unwrap();
     assert_eq!(tr.total_cost, 8.0);
     assert_eq!(tr.controls.iter().filter(|&&u| u == 1).count(), 8);

@@ -23,15 +23,7 @@ use proptest::prelude::*;
 pub const DEFAULT_CASES: u32 = 2000;
 
 fn config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(DEFAULT_CASES);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
+    pma_tests::proptest_config(DEFAULT_CASES)
 }
 
 fn frame(m: &HostMsg) -> Vec<u8> {

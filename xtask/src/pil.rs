@@ -215,21 +215,14 @@ mod tests {
 
     #[test]
     fn clean_run_is_required() {
-        assert!(check_clean(
-            &parse_json(r#"{"steps": 10, "mismatches": 0, "link_errors": 0}"#).unwrap()
-        )
-        .is_ok());
-        assert!(check_clean(
-            &parse_json(r#"{"steps": 10, "mismatches": 1, "link_errors": 0}"#).unwrap()
-        )
-        .is_err());
-        assert!(check_clean(
-            &parse_json(r#"{"steps": 10, "mismatches": 0, "link_errors": 2}"#).unwrap()
-        )
-        .is_err());
-        assert!(check_clean(
-            &parse_json(r#"{"steps": 0, "mismatches": 0, "link_errors": 0}"#).unwrap()
-        )
-        .is_err());
+        let clean = |json: &str| check_clean(&parse_json(json).unwrap()).is_ok();
+        assert!(clean(r#"{"steps": 10, "mismatches": 0, "link_errors": 0}"#));
+        assert!(!clean(
+            r#"{"steps": 10, "mismatches": 1, "link_errors": 0}"#
+        ));
+        assert!(!clean(
+            r#"{"steps": 10, "mismatches": 0, "link_errors": 2}"#
+        ));
+        assert!(!clean(r#"{"steps": 0, "mismatches": 0, "link_errors": 0}"#));
     }
 }

@@ -75,17 +75,7 @@ pub fn decode_image(b: &[u8; IMAGE_LEN]) -> Result<LearntState, LearntError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn sample() -> LearntState {
-        LearntState {
-            stored_j: 12.5e6,
-            fuel_j: 30.0e6,
-            rho: 0.41,
-            rho_started: true,
-            f_rec: 1.15,
-            charging: true,
-        }
-    }
+    use crate::learnt::tests::sample;
 
     #[test]
     fn image_round_trips() {

@@ -293,6 +293,19 @@ mod tests {
         BatteryLog::from_reader(text.as_bytes(), "bench.csv", battery)
     }
 
+    /// The error of battery 0's log whose row `row` has `value` in field `field`.
+    fn bad_cell(row: usize, field: usize, value: &str) -> LogError {
+        read(
+            &csv_text(12, |k, f| {
+                if k == row {
+                    f[field] = value.into();
+                }
+            }),
+            0,
+        )
+        .unwrap_err()
+    }
+
     #[test]
     fn reads_the_columns_and_ignores_the_others() {
         let log = read(&csv_text(12, |_, _| {}), 0).unwrap();
@@ -316,39 +329,15 @@ mod tests {
         );
         assert!(e.rule.contains("battery0_soc"), "{e}");
         // non-monotone time
-        let e = read(
-            &csv_text(12, |k, f| {
-                if k == 6 {
-                    f[0] = "2.0".into();
-                }
-            }),
-            0,
-        )
-        .unwrap_err();
+        let e = bad_cell(6, 0, "2.0");
         assert_eq!(e.column, "time_s");
         assert!(e.rule.contains("line 8"), "{e}");
         // NaN
-        let e = read(
-            &csv_text(12, |k, f| {
-                if k == 4 {
-                    f[2] = "NaN".into();
-                }
-            }),
-            0,
-        )
-        .unwrap_err();
+        let e = bad_cell(4, 2, "NaN");
         assert_eq!(e.column, "battery0_voltage_v");
         assert!(e.rule.contains("line 6") && e.rule.contains("NaN"), "{e}");
         // not a number
-        let e = read(
-            &csv_text(12, |k, f| {
-                if k == 2 {
-                    f[3] = "12 A".into();
-                }
-            }),
-            0,
-        )
-        .unwrap_err();
+        let e = bad_cell(2, 3, "12 A");
         assert_eq!(e.column, "battery0_current_a");
         // too short
         let e = read(&csv_text(MIN_ROWS - 1, |_, _| {}), 0).unwrap_err();

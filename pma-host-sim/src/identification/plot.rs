@@ -27,6 +27,61 @@ fn range(values: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// One line of a panel: its legend label, points, stroke, and the stroke of
+/// its legend sample (two pixels wide unless set).
+struct Line<'a> {
+    label: &'a str,
+    points: Vec<(f64, f64)>,
+    style: ShapeStyle,
+    legend: ShapeStyle,
+}
+
+impl<'a> Line<'a> {
+    fn new(label: &'a str, points: Vec<(f64, f64)>, style: ShapeStyle) -> Self {
+        Self {
+            label,
+            points,
+            style,
+            legend: style.stroke_width(2),
+        }
+    }
+}
+
+/// One panel over time: `caption`, the y axis `y_desc`, the ranges
+/// `(x, y)`, its lines and their legend at `legend_at`.
+fn panel(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    caption: &str,
+    y_desc: &str,
+    ((t0, t1), (lo, hi)): ((f64, f64), (f64, f64)),
+    lines: [Line<'_>; 2],
+    legend_at: SeriesLabelPosition,
+) -> std::result::Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(10)
+        .x_label_area_size(34)
+        .y_label_area_size(60)
+        .build_cartesian_2d(t0..t1, lo..hi)?;
+    c.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .draw()?;
+    for line in lines {
+        let legend = line.legend;
+        c.draw_series(LineSeries::new(line.points, line.style))?
+            .label(line.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], legend));
+    }
+    c.configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(legend_at)
+        .draw()
+}
+
 /// Writes the figure of `fit` to `path`.
 ///
 /// # Errors
@@ -53,50 +108,29 @@ pub fn fig6b(path: &Path, fit: &BatteryFit) -> Result<()> {
     let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let areas = root.split_evenly((3, 1));
+    let x = (t0, t1);
 
     // (a) voltage
-    let (vlo, vhi) = range(
+    let y = range(
         idx.iter()
             .flat_map(|&k| [tr.voltage_log_v[k], tr.voltage_fit_v[k]]),
         0.05,
     );
-    let mut c = ChartBuilder::on(&areas[0])
-        .caption(
-            format!(
-                "(a) terminal voltage, battery {}: logged vs fitted model (RMS error {:.3} V{every})",
-                fit.battery, fit.rms_voltage_fit_v
-            ),
-            (FONT, 18),
-        )
-        .margin(10)
-        .x_label_area_size(34)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, vlo..vhi)
-        .map_err(e)?;
-    c.configure_mesh()
-        .x_desc("time [s]")
-        .y_desc("U_BAT [V]")
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(e)?;
-    c.draw_series(LineSeries::new(
-        pts(&tr.voltage_log_v),
-        BLUE.stroke_width(1),
-    ))
-    .map_err(e)?
-    .label("logged")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-    c.draw_series(LineSeries::new(pts(&tr.voltage_fit_v), RED.stroke_width(1)))
-        .map_err(e)?
-        .label("fitted model")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    c.configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(e)?;
+    panel(
+        &areas[0],
+        &format!(
+            "(a) terminal voltage, battery {}: logged vs fitted model (RMS error {:.3} V{every})",
+            fit.battery, fit.rms_voltage_fit_v
+        ),
+        "U_BAT [V]",
+        (x, y),
+        [
+            Line::new("logged", pts(&tr.voltage_log_v), BLUE.stroke_width(1)),
+            Line::new("fitted model", pts(&tr.voltage_fit_v), RED.stroke_width(1)),
+        ],
+        SeriesLabelPosition::LowerRight,
+    )
+    .map_err(e)?;
 
     // (b) residuals
     let r_fit: Vec<f64> = tr
@@ -111,88 +145,50 @@ pub fn fig6b(path: &Path, fit: &BatteryFit) -> Result<()> {
         .zip(&tr.voltage_prior_v)
         .map(|(a, b)| a - b)
         .collect();
-    let (rlo, rhi) = range(idx.iter().flat_map(|&k| [r_fit[k], r_prior[k]]), 0.05);
-    let mut c = ChartBuilder::on(&areas[1])
-        .caption(
-            format!(
-                "(b) logged − model voltage: prior tables (RMS {:.3} V) and fitted tables (RMS {:.3} V)",
-                fit.rms_voltage_prior_v, fit.rms_voltage_fit_v
-            ),
-            (FONT, 18),
-        )
-        .margin(10)
-        .x_label_area_size(34)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, rlo..rhi)
-        .map_err(e)?;
-    c.configure_mesh()
-        .x_desc("time [s]")
-        .y_desc("deviation [V]")
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(e)?;
-    c.draw_series(LineSeries::new(
-        pts(&r_prior),
-        BLACK.mix(0.4).stroke_width(1),
-    ))
-    .map_err(e)?
-    .label("prior")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
-    c.draw_series(LineSeries::new(pts(&r_fit), RED.stroke_width(1)))
-        .map_err(e)?
-        .label("fitted")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    c.configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(e)?;
+    let y = range(idx.iter().flat_map(|&k| [r_fit[k], r_prior[k]]), 0.05);
+    panel(
+        &areas[1],
+        &format!(
+            "(b) logged − model voltage: prior tables (RMS {:.3} V) and fitted tables (RMS {:.3} V)",
+            fit.rms_voltage_prior_v, fit.rms_voltage_fit_v
+        ),
+        "deviation [V]",
+        (x, y),
+        [
+            Line {
+                legend: BLACK.mix(0.4).into(),
+                ..Line::new("prior", pts(&r_prior), BLACK.mix(0.4).stroke_width(1))
+            },
+            Line::new("fitted", pts(&r_fit), RED.stroke_width(1)),
+        ],
+        SeriesLabelPosition::LowerRight,
+    )
+    .map_err(e)?;
 
     // (c) SOC
-    let (slo, shi) = range(
+    let y = range(
         idx.iter()
             .flat_map(|&k| [tr.soc_log[k] * 100.0, tr.soc_model[k] * 100.0]),
         0.08,
     );
-    let mut c = ChartBuilder::on(&areas[2])
-        .caption(
-            format!(
-                "(c) SOC: logged (SOC_Mes) vs model on the logged current (SOC_Sim), RMS deviation {:.4} %",
-                fit.rms_soc_deviation * 100.0
-            ),
-            (FONT, 18),
-        )
-        .margin(10)
-        .x_label_area_size(34)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, slo..shi)
-        .map_err(e)?;
-    c.configure_mesh()
-        .x_desc("time [s]")
-        .y_desc("SOC [%]")
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(e)?;
     let soc_pts = |y: &[f64]| -> Vec<(f64, f64)> {
         idx.iter().map(|&k| (tr.time_s[k], y[k] * 100.0)).collect()
     };
-    c.draw_series(LineSeries::new(soc_pts(&tr.soc_log), BLUE.stroke_width(2)))
-        .map_err(e)?
-        .label("SOC_Mes (logged)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-    c.draw_series(LineSeries::new(soc_pts(&tr.soc_model), RED.stroke_width(1)))
-        .map_err(e)?
-        .label("SOC_Sim (model)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    c.configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
+    panel(
+        &areas[2],
+        &format!(
+            "(c) SOC: logged (SOC_Mes) vs model on the logged current (SOC_Sim), RMS deviation {:.4} %",
+            fit.rms_soc_deviation * 100.0
+        ),
+        "SOC [%]",
+        (x, y),
+        [
+            Line::new("SOC_Mes (logged)", soc_pts(&tr.soc_log), BLUE.stroke_width(2)),
+            Line::new("SOC_Sim (model)", soc_pts(&tr.soc_model), RED.stroke_width(1)),
+        ],
+        SeriesLabelPosition::UpperRight,
+    )
+    .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
 }

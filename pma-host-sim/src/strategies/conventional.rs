@@ -11,9 +11,8 @@
 //! is recuperated. On a train without MGs the auxiliaries are the plant's
 //! business (its alternator) and the MG commands are zero.
 
-use super::MG_EFFICIENCY_ESTIMATE;
+use super::{uncontrolled_step, UnitGears, MG_EFFICIENCY_ESTIMATE};
 use crate::strategy::{DriveStyle, Identity, Request, StartStop, StepInfo, Strategy};
-use pma_core::gear::GearSelector;
 use pma_core::params::ValidParams;
 use pma_core::signals::{DriveEvent, Mode};
 use pma_plant::{TrainCommand, TrainMeasurements, UnitCommand};
@@ -24,7 +23,7 @@ const BATTERY_FEEDBACK_TAU_S: f64 = 2.0;
 /// The conventional strategy.
 #[derive(Clone, Debug)]
 pub struct Conventional {
-    shift: Vec<GearSelector>,
+    shift: UnitGears,
     /// Per battery: extra generator power that cancels the measured battery power, W.
     trim_w: Vec<f64>,
     soc_target: f64,
@@ -34,7 +33,7 @@ impl Conventional {
     /// The strategy for a train calibrated as `p`.
     pub fn new(p: &ValidParams) -> Self {
         Conventional {
-            shift: (0..p.units).map(|_| GearSelector::new(p)).collect(),
+            shift: UnitGears::new(p),
             trim_w: Vec::new(),
             soc_target: f64::from(p.soc_target),
         }
@@ -95,14 +94,7 @@ impl Strategy for Conventional {
                 }
                 _ => 0.0,
             };
-            let load = if u.engine_max_power_w > 0.0 {
-                (share / u.engine_max_power_w).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            let k = i.min(self.shift.len() - 1);
-            let gear =
-                self.shift[k].select(m.speed_mps as f32, load as f32, event == DriveEvent::Halt);
+            let gear = self.shift.select(i, m, u, share, event == DriveEvent::Halt);
             let (gear, shaft) = if traction {
                 let room = (engine_room - gen_mech).max(0.0);
                 let want = share.min(u.gearbox_max_power_w.max(0.0));
@@ -132,14 +124,6 @@ impl Strategy for Conventional {
         } else {
             Mode::PureIce
         };
-        let info = StepInfo::without_controller(mode, event, infeasible);
-        (
-            TrainCommand {
-                units,
-                friction_brake_power_w: friction,
-                friction_brake_force_n: 0.0,
-            },
-            info,
-        )
+        uncontrolled_step(units, friction, mode, event, infeasible)
     }
 }

@@ -18,9 +18,8 @@
 //! [`MG_EFFICIENCY_ESTIMATE`] and kept inside the current limits with a 5 %
 //! margin.
 
-use super::MG_EFFICIENCY_ESTIMATE;
+use super::{uncontrolled_step, UnitGears, MG_EFFICIENCY_ESTIMATE};
 use crate::strategy::{DriveStyle, Identity, Request, StartStop, StepInfo, Strategy};
-use pma_core::gear::GearSelector;
 use pma_core::params::ValidParams;
 use pma_core::signals::{DriveEvent, Mode};
 use pma_plant::{TrainCommand, TrainMeasurements, UnitCommand};
@@ -39,7 +38,7 @@ const CURRENT_MARGIN: f64 = 0.05;
 /// The rule-based strategy.
 #[derive(Clone, Debug)]
 pub struct Rule {
-    shift: Vec<GearSelector>,
+    shift: UnitGears,
     soc_target: f64,
     soc_max: f64,
 }
@@ -48,7 +47,7 @@ impl Rule {
     /// The strategy for a train calibrated as `p` (SOC target and upper bound from `p`).
     pub fn new(p: &ValidParams) -> Self {
         Rule {
-            shift: (0..p.units).map(|_| GearSelector::new(p)).collect(),
+            shift: UnitGears::new(p),
             soc_target: f64::from(p.soc_target),
             soc_max: f64::from(p.soc_max),
         }
@@ -113,14 +112,7 @@ impl Strategy for Rule {
             } else {
                 0.0
             };
-            let load = if u.engine_max_power_w > 0.0 {
-                (share / u.engine_max_power_w).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            let k = i.min(self.shift.len() - 1);
-            let gear =
-                self.shift[k].select(m.speed_mps as f32, load as f32, event == DriveEvent::Halt);
+            let gear = self.shift.select(i, m, u, share, event == DriveEvent::Halt);
             let engine_limit = if u.engine_running {
                 crate::mapping::engine_limit_w(m, u)
             } else {
@@ -223,14 +215,6 @@ impl Strategy for Rule {
             modes.push(mode);
         }
         let mode = modes.first().copied().unwrap_or(Mode::NormalHalt);
-        let info = StepInfo::without_controller(mode, event, infeasible);
-        (
-            TrainCommand {
-                units,
-                friction_brake_power_w: friction,
-                friction_brake_force_n: 0.0,
-            },
-            info,
-        )
+        uncontrolled_step(units, friction, mode, event, infeasible)
     }
 }
