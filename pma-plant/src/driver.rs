@@ -5,8 +5,12 @@
 //!
 //! Tracking law: `F = m (a* + k_v (v* − v)) + R(v, α)` with the profile's
 //! target `v*(x)`, its feed-forward acceleration `a* = v* dv*/dx`, gain
-//! `k_v` = 1 /s and the eq. (1) resistance `R`. Guards: above the limit minus
-//! 0.05 m/s the request is capped at `R − 0.3 m` (a gentle brake); near the
+//! `k_v` = 1 /s and the eq. (1) resistance `R`. Guards: with `L` the lowest
+//! limit over the stretch the period can cover (`max(v, v*) Ts` plus
+//! [`LIMIT_LOOKAHEAD_M`]), the request never accelerates the train past
+//! `L − 0.05 m/s` by the period's end (`F ≤ R + m (L − 0.05 − v) / Ts`, which
+//! binds only at long periods or right at the limit), and above `L − 0.05 m/s`
+//! it is capped at `R − 0.3 m` (a gentle brake); near the
 //! stop the target never drops below a 0.3 m/s creep until 0.5 m before the
 //! stop, then the driver brakes to a halt at 1 m/s² with the friction brake
 //! (`holding_brake_n`, the wheel-force request is 0 then). Delay recovery: when
@@ -36,6 +40,14 @@ pub const DELAY_GAIN: f64 = 1.2;
 pub const MAX_DELAY_SPEEDUP: f64 = 0.1;
 /// Shortest horizon over which a delay is recovered, s.
 pub const DELAY_HORIZON_MIN_S: f64 = 30.0;
+/// Guard band below the speed limit, m/s: a request that would end the
+/// period closer to the limit is cut.
+pub const LIMIT_GUARD_MPS: f64 = 0.05;
+/// Deceleration the guard asks for inside the band, m/s² (a gentle brake).
+pub const LIMIT_GUARD_DECEL_MPS2: f64 = 0.3;
+/// Distance beyond the period's reach over which the guard looks for a
+/// lower limit, m.
+pub const LIMIT_LOOKAHEAD_M: f64 = 1.0;
 /// Holding-brake force at stops, N.
 pub const HOLDING_BRAKE_N: f64 = 30_000.0;
 
@@ -236,8 +248,16 @@ impl Driver {
         vt = vt.max(CREEP_MPS);
         let a_ff = if vt > CREEP_MPS { vt * slope } else { 0.0 };
         let mut f = m * (a_ff + SPEED_GAIN_PER_S * (vt - speed_mps)) + r;
-        if speed_mps > limit - 0.05 {
-            f = f.min(r - 0.3 * m);
+        // the lowest limit within the stretch this period can cover: the
+        // speed at the period's end stays below it by the guard band
+        let reach_m = position_m + speed_mps.max(vt) * dt_s + LIMIT_LOOKAHEAD_M;
+        let ahead =
+            self.track
+                .speed_limit_min_mps_cached(position_m, reach_m, &mut self.limit_cache);
+        if speed_mps > ahead - LIMIT_GUARD_MPS {
+            f = f.min(r - LIMIT_GUARD_DECEL_MPS2 * m);
+        } else {
+            f = f.min(r + m * (ahead - LIMIT_GUARD_MPS - speed_mps) / dt_s);
         }
         out.holding_brake_n = 0.0;
         out.wheel_force_n = f;

@@ -13,7 +13,9 @@
 //! * **Drive profile**: per sequence the lowest cruise speed that keeps the
 //!   scheduled running time, found by bisection (40 halvings of the speed
 //!   interval) on the kinematic profile: full acceleration, cruise, braking
-//!   either at the comfort limit (conventional) or at the constant maximum MG
+//!   either at the comfort limit (conventional; never above what
+//!   [`FRICTION_BRAKE_PLANNING_FRACTION`] of the vehicle's friction-brake
+//!   force and the resistances give) or at the constant maximum MG
 //!   brake power (hybrid, capped at the comfort limit at low speed; where even
 //!   the speed limit as cruise speed cannot keep the time with that power, the
 //!   brake power of that sequence is raised by bisection just enough). The
@@ -36,11 +38,17 @@ pub const PLANNING_POWER_FRACTION: f64 = 0.9;
 pub const COMFORT_DECEL_MPS2: f64 = 1.0;
 /// Least deceleration the planner assumes while braking, m/s².
 const MIN_PLANNED_DECEL_MPS2: f64 = 0.05;
+/// Share of the vehicle's largest friction-brake force the conventional
+/// braking plans with (the rest is the driver's room to catch up a lag).
+pub const FRICTION_BRAKE_PLANNING_FRACTION: f64 = 0.9;
 
 /// How the drive strategy brakes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BrakingStyle {
-    /// Conventional train: constant deceleration (1.0 m/s²).
+    /// Conventional train: constant deceleration (1.0 m/s²), by the
+    /// friction brakes alone, so never more than
+    /// [`FRICTION_BRAKE_PLANNING_FRACTION`] of their largest force
+    /// (`max_friction_brake_force_n`) plus the resistances can give.
     Comfort {
         /// Deceleration, m/s², `> 0`.
         decel_mps2: f64,
@@ -202,7 +210,12 @@ impl Capability {
     #[inline]
     pub fn decel_with_mps2(&self, style: BrakingStyle, speed_mps: f64, res0_n: f64) -> f64 {
         match style {
-            BrakingStyle::Comfort { decel_mps2 } => decel_mps2,
+            BrakingStyle::Comfort { decel_mps2 } => {
+                let f = FRICTION_BRAKE_PLANNING_FRACTION * self.vehicle.max_friction_brake_force_n
+                    + res0_n
+                    + self.vehicle.drag_n(speed_mps);
+                decel_mps2.min((f / self.mass_kg).max(MIN_PLANNED_DECEL_MPS2))
+            }
             BrakingStyle::ConstantPower { power_w } => {
                 let v = speed_mps.max(0.1);
                 let f = power_w / (self.driveline_efficiency * v) + res0_n + self.vehicle.drag_n(v);

@@ -448,6 +448,30 @@ impl Track {
         value
     }
 
+    /// Lowest speed limit over `[from_m, to_m]`, m/s, with the section
+    /// holding `from_m` looked up through `cache` (as
+    /// [`Track::speed_limit_mps_cached`]): while `to_m` stays inside that
+    /// section it is that section's limit, otherwise the lowest of every
+    /// section the stretch touches.
+    #[inline]
+    pub fn speed_limit_min_mps_cached(
+        &self,
+        from_m: f64,
+        to_m: f64,
+        cache: &mut SegmentCache,
+    ) -> f64 {
+        let here = self.speed_limit_mps_cached(from_m, cache);
+        if to_m < cache.to_m {
+            return here;
+        }
+        let l = &self.speed_limits;
+        let first = l.partition_point(|s| s.from_m <= from_m);
+        l[first..]
+            .iter()
+            .take_while(|s| s.from_m <= to_m)
+            .fold(here, |m, s| m.min(s.kmh / 3.6))
+    }
+
     /// Speed limit at a position, m/s.
     pub fn speed_limit_mps(&self, position_m: f64) -> f64 {
         let i = self
