@@ -66,7 +66,13 @@ pub struct ScenarioArgs {
     /// Vehicle: an embedded name (see `vehicles`) or a TOML file.
     #[arg(long, default_value = scenario::DEFAULT_VEHICLE)]
     pub vehicle: String,
-    /// Controller period Ts, s.
+    /// Controller period Ts, s. 10 ms is the reference. Measured against it
+    /// (README "The study step", `cargo xtask dt-study`: the default journey,
+    /// oldenburg-quakenbrueck, alsternordbahn): FC_Cor within 0.1 % up to
+    /// 200 ms for pma, up to 100 ms for aecms, up to 20 ms for conventional,
+    /// only at 10 ms for rule (−0.13 % at 20 ms, −0.26 % at 100 ms); pma's end
+    /// SOC within 0.41 percentage points and its SOC at halts within 0.19;
+    /// no speed-limit violation up to 200 ms. Longer periods are not measured.
     #[arg(long, default_value_t = scenario::DEFAULT_DT_S)]
     pub dt: f64,
     /// Initial SOC, fraction 0..=1 (default: the SOC target).

@@ -4,6 +4,7 @@
 mod bench;
 mod ci;
 mod codegen;
+mod dt_study;
 mod firmware;
 mod flash;
 mod fmu;
@@ -25,6 +26,9 @@ tasks:
             the Python package's tests
   bench     criterion benches of pma-host-sim against their real-time budgets
             (--no-run: only read the last estimates)
+  dt-study  FC_Cor, end SOC, SOC at halts and violations of `run --dt` at 20, 50, 100,
+            200 ms against 10 ms, as a Markdown table (--tracks a,b --strategies a,b
+            --dt 0.02,0.05; release CLI; not in CI, minutes)
   smoke     build pma-host-sim and smoke-run every CLI subcommand
   py        build the pma Python package into target/py-venv (maturin develop
             --release) and run its pytest suite pma-py/tests (extra args go to pytest)
@@ -59,6 +63,7 @@ fn main() -> ExitCode {
         "setup" => ci::setup(),
         "codegen" => codegen::run_codegen(rest),
         "bench" => bench::run_bench(rest),
+        "dt-study" => dt_study::run_dt_study(rest),
         "smoke" => smoke::run_smoke(rest),
         "py" => py::run_py(rest),
         "firmware" => firmware::run_firmware(rest),

@@ -30,7 +30,9 @@ pub const GRID_FILE_HELP: &str = r#"Grid file (TOML): the scalars are the base o
   vehicle = "vt642-hybrid"       # optional: embedded name or TOML file (default vt642-hybrid)
   strategy = "pma"               # optional (default pma)
   start_stop = "off"             # optional: off|halt|always (default: the parameters')
-  dt = 0.01                      # optional: controller period, s (default 0.01)
+  dt = 0.01                      # optional: controller period, s (default: per strategy, the
+                                 # largest within 0.1 % of the 10 ms FC_Cor: pma 0.2, aecms 0.1,
+                                 # conventional 0.02, others 0.01; see `run --help`)
   soc0 = 0.55                    # optional: initial SOC, fraction (default: each point's SOC target)
   config = "params.toml"         # optional: controller parameters under every point (see `params`)
   faults = ["aux-step:2x"]       # optional: --fault specifications for every point
@@ -268,7 +270,7 @@ pub fn load_file(path: &Path) -> Result<(super::Base, Grid)> {
         vehicle: file.vehicle.unwrap_or(d.vehicle),
         strategy: file.strategy.unwrap_or(d.strategy),
         start_stop: file.start_stop,
-        dt: file.dt.unwrap_or(d.dt),
+        dt: file.dt,
         soc0: file.soc0,
         config: file.config.map(super::ConfigArg::Path),
         faults: file.faults,

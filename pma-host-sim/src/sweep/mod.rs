@@ -45,8 +45,9 @@ pub struct Base {
     pub strategy: String,
     /// Start/stop variant (`off`, `halt`, `always`); `None`: the parameters'.
     pub start_stop: Option<String>,
-    /// Controller period, s.
-    pub dt: f64,
+    /// Controller period, s; `None`: each point's [`study_dt_s`] of its
+    /// strategy.
+    pub dt: Option<f64>,
     /// Initial SOC, fraction; `None`: each point's SOC target.
     pub soc0: Option<f64>,
     /// Controller parameters over the vehicle's calibration.
@@ -62,7 +63,7 @@ impl Default for Base {
             vehicle: scenario::DEFAULT_VEHICLE.into(),
             strategy: "pma".into(),
             start_stop: None,
-            dt: scenario::DEFAULT_DT_S,
+            dt: None,
             soc0: None,
             config: None,
             faults: Vec::new(),
@@ -95,6 +96,22 @@ fn string(key: &str, v: &Value) -> Result<String> {
         .with_context(|| format!("grid key `{key}`: value {v} is not a string"))
 }
 
+/// The controller period a sweep point runs at when neither the base nor
+/// the grid sets `dt`, s: the largest of 10, 20, 50, 100, 200 ms whose FC_Cor
+/// stayed within 0.1 % of the 10 ms run on the default journey,
+/// Oldenburg–Quakenbrück and the Alsternordbahn (`cargo xtask dt-study`,
+/// README "The study step"): `pma` 200 ms, `aecms` 100 ms, `conventional`
+/// 20 ms; `rule` (−0.13 % at 20 ms) and the strategies not measured (`ecms`,
+/// `dp`) 10 ms.
+pub fn study_dt_s(strategy: &str) -> f64 {
+    match strategy {
+        "pma" => 0.2,
+        "aecms" => 0.1,
+        "conventional" => 0.02,
+        _ => scenario::DEFAULT_DT_S,
+    }
+}
+
 /// The run of one point: the base with the point's values set.
 ///
 /// # Errors
@@ -105,7 +122,7 @@ pub fn request(base: &Base, point: &[(String, Value)]) -> Result<RunRequest> {
     r.scenario = ScenarioSpec {
         track: base.track.clone(),
         vehicle: base.vehicle.clone(),
-        dt_s: base.dt,
+        dt_s: base.dt.unwrap_or(scenario::DEFAULT_DT_S),
         soc0: base.soc0,
     };
     r.start_stop = base
@@ -122,13 +139,17 @@ pub fn request(base: &Base, point: &[(String, Value)]) -> Result<RunRequest> {
         }),
     };
     r.faults = parse_faults(&base.faults)?;
+    let mut dt_given = base.dt.is_some();
     for (key, v) in point {
         match key.as_str() {
             "strategy" => r.strategy = string(key, v)?,
             "start_stop" => r.start_stop = Some(grid::parse_start_stop(&string(key, v)?)?),
             "track" => r.scenario.track = string(key, v)?,
             "vehicle" => r.scenario.vehicle = string(key, v)?,
-            "dt" => r.scenario.dt_s = number(key, v)?,
+            "dt" => {
+                r.scenario.dt_s = number(key, v)?;
+                dt_given = true;
+            }
             "soc0" => r.scenario.soc0 = Some(number(key, v)?),
             "battery_capacity_ah" => r.sizing.battery_capacity_ah = Some(number(key, v)?),
             "mg_rated_power_w" => r.sizing.mg_rated_power_w = Some(number(key, v)?),
@@ -138,6 +159,9 @@ pub fn request(base: &Base, point: &[(String, Value)]) -> Result<RunRequest> {
                 r.overrides.insert(key.clone(), t);
             }
         }
+    }
+    if !dt_given {
+        r.scenario.dt_s = study_dt_s(&r.strategy);
     }
     Ok(r)
 }
@@ -272,7 +296,7 @@ mod tests {
     fn base() -> Base {
         Base {
             track: "staudenbahn-oneway".into(),
-            dt: 0.05,
+            dt: Some(0.05),
             ..Base::default()
         }
     }
@@ -329,6 +353,23 @@ mod tests {
         let row: Row = serde_json::from_str(&run_task_json(&text).unwrap()).unwrap();
         assert!(row.error.is_none(), "{:?}", row.error);
         assert!(run_task_json("{}").is_err());
+    }
+
+    #[test]
+    fn a_point_without_dt_runs_at_its_strategys_study_period() {
+        let b = Base::default();
+        assert_eq!(b.dt, None);
+        let at = |point: &[(String, Value)]| request(&b, point).unwrap().scenario.dt_s;
+        assert_eq!(at(&[]), 0.2);
+        assert_eq!(at(&[("strategy".into(), json!("aecms"))]), 0.1);
+        assert_eq!(at(&[("strategy".into(), json!("conventional"))]), 0.02);
+        assert_eq!(at(&[("strategy".into(), json!("rule"))]), 0.01);
+        assert_eq!(at(&[("dt".into(), json!(0.05))]), 0.05);
+        let fixed = Base {
+            dt: Some(0.01),
+            ..Base::default()
+        };
+        assert_eq!(request(&fixed, &[]).unwrap().scenario.dt_s, 0.01);
     }
 
     #[test]
