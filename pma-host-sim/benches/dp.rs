@@ -127,6 +127,8 @@ fn scaling_case(points: usize, repeats: usize) {
         lambda_kg_per_soc: sc
             .calibration
             .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+        // start/stop off: no candidate stops the engines, no engine state
+        crank_stages: None,
     };
     let grid =
         SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), points).expect("grid");
