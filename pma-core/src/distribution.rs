@@ -260,6 +260,7 @@ pub fn distribute(
     }
     // Power of the idling engines (their PTO), and the coupled share.
     let mut idle_pto = 0.0f32;
+    let mut coupled_pto = 0.0f32;
     let mut coupled_max = 0.0f32;
     let mut coupled_n = 0usize;
     i = 0;
@@ -267,6 +268,7 @@ pub fn distribute(
         if units[i].engine && c.engine_on {
             if is_coupled[i] {
                 coupled_max += units[i].engine_max_w;
+                coupled_pto += units[i].pto_w;
                 coupled_n += 1;
             } else {
                 idle_pto += units[i].pto_w;
@@ -275,6 +277,9 @@ pub fn distribute(
         i += 1;
     }
     let p_coupled = c.p_ice_w - if coupled_n > 0 { idle_pto } else { 0.0 };
+    // Each coupled engine carries its own PTO; the rest (the shaft power to
+    // the gearbox) is shared (equal PTOs: the plain equal share).
+    let p_shaft = p_coupled - coupled_pto;
     i = 0;
     while i < n {
         let u = &units[i];
@@ -283,11 +288,12 @@ pub fn distribute(
             o.engine_on = true;
             if is_coupled[i] {
                 o.clutch_closed = true;
-                o.engine_power_w = if topology == Topology::Individual && coupled_max > 0.0 {
-                    p_coupled * u.engine_max_w / coupled_max
-                } else {
-                    p_coupled / coupled_n as f32
-                };
+                o.engine_power_w = u.pto_w
+                    + if topology == Topology::Individual && coupled_max > 0.0 {
+                        p_shaft * u.engine_max_w / coupled_max
+                    } else {
+                        p_shaft / coupled_n as f32
+                    };
             } else if coupled_n == 0 && g > 0 {
                 // all declutched: each carries its own share of the PTO total
                 o.engine_power_w = if idle_pto > 0.0 {
