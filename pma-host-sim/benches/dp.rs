@@ -24,7 +24,7 @@ use pma_host_sim::baselines::dp::{self, DpOptions, SocGrid};
 use pma_host_sim::baselines::dp_strategy::{build_stages, StageRecorder};
 use pma_host_sim::baselines::harness::K;
 use pma_host_sim::baselines::plant_model::PlantModel;
-use pma_host_sim::baselines::quasi_static::{QsProblem, Stage};
+use pma_host_sim::baselines::quasi_static::{BatteryModel, QsProblem, Stage};
 use pma_host_sim::controller::Hooked;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
@@ -56,21 +56,31 @@ fn journey_stages(sc: &Scenario) -> (Vec<Stage>, PlantModel) {
     (build_stages(&params, &plant, &records, 1.0), plant)
 }
 
+/// The DP problem over `stages` of the default journey with start/stop off
+/// (no candidate stops the engines: no engine state).
+fn problem<'a, B: BatteryModel>(
+    sc: &Scenario,
+    stages: &'a [Stage],
+    pack: &'a B,
+) -> QsProblem<'a, B> {
+    QsProblem {
+        stages,
+        battery: pack,
+        soc_start: sc.soc0,
+        lambda_kg_per_soc: sc
+            .calibration
+            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+        crank_stages: None,
+    }
+}
+
 fn bench_backward(c: &mut Criterion) {
     let sc = Scenario::load(&ScenarioSpec::default()).expect("default scenario");
     let (stages, plant) = journey_stages(&sc);
     let stages = &stages[..STAGES.min(stages.len())];
     let pack = plant.pack().expect("battery");
     let params = sc.calibration.params;
-    let problem = QsProblem {
-        stages,
-        battery: &pack,
-        soc_start: sc.soc0,
-        lambda_kg_per_soc: sc
-            .calibration
-            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
-        crank_stages: None,
-    };
+    let problem = problem(&sc, stages, &pack);
     let grid =
         SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), POINTS).expect("grid");
     let mut g = c.benchmark_group("dp_backward");
@@ -120,16 +130,7 @@ fn scaling_case(points: usize, repeats: usize) {
     let stages: Vec<Stage> = (0..repeats).flat_map(|_| once.iter().cloned()).collect();
     let pack = plant.pack().expect("battery");
     let params = sc.calibration.params;
-    let problem = QsProblem {
-        stages: &stages,
-        battery: &pack,
-        soc_start: sc.soc0,
-        lambda_kg_per_soc: sc
-            .calibration
-            .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
-        // start/stop off: no candidate stops the engines, no engine state
-        crank_stages: None,
-    };
+    let problem = problem(&sc, &stages, &pack);
     let grid =
         SocGrid::new(f64::from(params.soc_min), f64::from(params.soc_max), points).expect("grid");
     let options = DpOptions {
