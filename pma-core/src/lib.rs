@@ -80,6 +80,7 @@ pub mod efficiency;
 pub mod faults;
 pub mod fields;
 pub mod gear;
+pub mod individual;
 pub mod interp;
 pub mod learnt;
 pub mod maps;

@@ -56,6 +56,9 @@ pub struct SystemModel {
     pub individual: bool,
     /// Power of one engine (individual operation), W.
     pub engine_single_max_w: f32,
+    /// Individual operation: the engines the power does not need are
+    /// stopped (no fuel) instead of idling ([`crate::individual`]).
+    pub spare_engines_stopped: bool,
 }
 
 /// Energy flows of one candidate.
@@ -97,15 +100,9 @@ impl SystemModel {
             0.0
         } else if c.clutch_closed {
             if self.individual {
-                let n = self.engines as f32;
-                let k = self.engines_needed(c.p_ice_w);
+                let (fuel, k) = crate::individual::coupled_fuel_w(self, c);
                 coupled = k;
-                let idle = (self.engines - k) as f32;
-                let pto_each = c.pto_w / n;
-                let p_run = c.p_ice_w - idle * pto_each;
-                self.engine.slope * p_run
-                    + k as f32 * self.engine.offset_w
-                    + idle * (self.engine_idle.slope * pto_each + self.engine_idle.offset_w)
+                fuel
             } else {
                 // every engine coupled, each at P_ICE/n: Σ (a·P_ICE/n + b)
                 coupled = self.engines;
@@ -492,6 +489,7 @@ mod tests {
             aux_w: 30e3,
             individual: false,
             engine_single_max_w: 390e3,
+            spare_engines_stopped: false,
         };
         let lim = Limits {
             ice_max_w: 700e3,
@@ -604,6 +602,7 @@ mod tests {
                 },
                 individual: case % 3 == 0,
                 engine_single_max_w: 390e3,
+            spare_engines_stopped: case % 6 == 0,
             };
             let m = mgs as f32;
             let pto = if case % 4 == 0 {
@@ -682,6 +681,7 @@ mod tests {
             aux_w: 0.0,
             individual: false,
             engine_single_max_w: 390e3,
+            spare_engines_stopped: false,
         };
         for k in 1..4 {
             let pv = PowerVector {

@@ -323,7 +323,14 @@ pub fn check_fits(p: &Params, train: &TrainConfig, dt_s: f64, source: &str) -> R
             own.units
         );
     }
-    if p.topology != own.topology {
+    // Individual operation is a way to run units that each have an engine
+    // and an MG (the synchronous vehicles), not other hardware.
+    let individual_ok = p.topology == CoreTopology::Individual
+        && own.topology == CoreTopology::Synchronous
+        && own.units >= 2
+        && is_hybrid(train)
+        && train.units.iter().all(|u| u.engine.is_some());
+    if p.topology != own.topology && !individual_ok {
         bail!(
             "{source}: parameter `topology` = {:?} but the vehicle's is {:?}",
             p.topology,

@@ -130,6 +130,25 @@ impl From<StartStopArg> for StartStop {
     }
 }
 
+/// Operation of the power units on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum TopologyArg {
+    /// The units share every demand equally (the publication's case).
+    Synchronous,
+    /// Only as many engines as the power needs run coupled.
+    Individual,
+}
+
+impl TopologyArg {
+    /// The controller parameter's value (`topology` in the params TOML).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TopologyArg::Synchronous => "synchronous",
+            TopologyArg::Individual => "individual",
+        }
+    }
+}
+
 /// `run` arguments.
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -161,6 +180,12 @@ pub struct RunArgs {
     /// only; format: [`crate::report::trace`]).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+    /// Operation of the power units (strategy `pma`; default: the
+    /// vehicle's). `individual` on a vehicle whose units each have an engine
+    /// and an MG: only the engines the power needs run coupled, the others
+    /// idle (start/stop off) or are stopped (halt, always).
+    #[arg(long, value_enum)]
+    pub topology: Option<TopologyArg>,
     /// Fault injection, repeatable (grammar: [`crate::fault_injection`]).
     #[arg(long = "fault", value_name = "SPEC", value_parser = parse_spec, help = FAULT_HELP)]
     pub faults: Vec<FaultSpec>,

@@ -5,6 +5,8 @@
 
 use super::{finite_or_zero, fmax, fmin, Decision, Situation, State};
 use crate::distribution::{distribute, enforce_gearbox_limits};
+use crate::individual;
+use crate::params::Topology;
 use crate::signals::{DriveEvent, FaultFlags, Inputs, UnitOutputs, MAX_UNITS};
 
 /// The unit commands of a step and their sums.
@@ -49,6 +51,15 @@ pub(super) fn command(
     let gear = s.gear.select(v, load, event == DriveEvent::Halt);
     let coupled = model.engines_needed(cand.p_ice_w);
     let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear, &mg.at);
+    if p.topology == Topology::Individual {
+        // braking declutched: one engine idles, a stopped spare stays off
+        let wanted = match (d.engines_wanted, event) {
+            (0, DriveEvent::Deceleration) => 1,
+            (w, _) => w as usize,
+        };
+        let stop = model.spare_engines_stopped && !safe && wanted > 0;
+        individual::assign_engines(&mut units, &x.units, n, wanted, stop);
+    }
     let mut mg_free = [false; MAX_UNITS];
     let mut i = 0;
     while i < MAX_UNITS {

@@ -42,6 +42,7 @@ use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::faults::{Plausibility, Sanitizer};
 use crate::gear::GearSelector;
 use crate::modes::{feasible, ModeState, SocWindow};
+use crate::individual;
 use crate::params::{Topology, ValidParams};
 use crate::power_vector::{self, Candidate};
 use crate::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs, MAX_UNITS};
@@ -263,6 +264,9 @@ struct Decision {
     evaluated: u16,
     psi_range: Option<(f32, f32)>,
     planned_traction: Option<f32>,
+    /// Engines the split wants running (individual operation; 0: as
+    /// distributed).
+    engines_wanted: u8,
 }
 
 impl Decision {
@@ -276,6 +280,7 @@ impl Decision {
             evaluated: 0,
             psi_range: None,
             planned_traction: None,
+            engines_wanted: 0,
         }
     }
 }
@@ -385,6 +390,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         aux_w: lim.aux_w,
         individual: p.topology == Topology::Individual,
         engine_single_max_w: a.ice_single_min_w,
+        spare_engines_stopped: individual::spare_engines_stopped(p.topology, p.start_stop),
     };
     let mg = &model.mg;
     let mg_range = power_vector::mg_range(&lim, mg);

@@ -63,8 +63,16 @@ pub(super) fn split<const K: usize>(
         }
         None => Candidate::default(),
     };
+    // Individual operation with the spare engines stopped: the split needs
+    // only the engines it couples (one to idle for a declutched split).
+    let wanted = individual_wanted(model, &c);
+    let enough = if model.spare_engines_stopped {
+        a.engines_running >= wanted
+    } else {
+        all_running
+    };
     let mut starting = false;
-    if c.engine_on && c.clutch_closed && !all_running {
+    if c.engine_on && c.clutch_closed && !enough {
         // Start the engines; drive electrically until they run.
         let hi = if perm.discharge {
             fmax(
@@ -118,5 +126,20 @@ pub(super) fn split<const K: usize>(
         evaluated,
         psi_range,
         planned_traction,
+        engines_wanted: wanted as u8,
+    }
+}
+
+/// Engines candidate `c` needs running when the spare engines are stopped
+/// ([`crate::individual`]): those it couples, one for a declutched split
+/// with the engines on; 0 otherwise (the distribution's choice stands).
+#[inline(always)]
+fn individual_wanted(model: &crate::split::SystemModel, c: &Candidate) -> usize {
+    if !model.spare_engines_stopped || !c.engine_on {
+        0
+    } else if c.clutch_closed {
+        model.engines_needed(c.p_ice_w)
+    } else {
+        1
     }
 }

@@ -197,6 +197,7 @@ pub fn system_model(p: &ValidParams, inputs: &Inputs, soc: f32) -> SystemModel {
             .sum(),
         individual: false,
         engine_single_max_w: 0.0,
+        spare_engines_stopped: false,
     }
 }
 

@@ -67,7 +67,12 @@ pub fn describe(s: &Summary) -> String {
 
 /// The run these arguments name (the same [`RunRequest`] as `pma.run`'s).
 pub fn request(a: &RunArgs) -> RunRequest {
+    let mut overrides = toml::Table::new();
+    if let Some(t) = a.topology {
+        overrides.insert("topology".into(), toml::Value::String(t.as_str().into()));
+    }
     RunRequest {
+        overrides,
         strategy: a.strategy.as_str().to_string(),
         start_stop: a.start_stop.map(StartStop::from),
         scenario: a.scenario.spec(),
