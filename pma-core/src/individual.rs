@@ -24,9 +24,11 @@
 //! # Which engine runs
 //! The distribution ([`crate::distribution::distribute`]) chooses the
 //! coupled engines by their available power; [`assign_engines`] then gives
-//! the running roles to engines already running (then to those spinning up,
-//! then by index), so a stopped engine is not started while a running one
-//! would be stopped, and stops the rest.
+//! the running roles to engines already running (then to those spinning up;
+//! within each, the distribution's choice first), so a stopped engine is not
+//! started while a running one would be stopped, and stops the rest. A role
+//! moved to another unit keeps its shaft power (that unit carries its own
+//! PTO on top).
 
 use crate::params::{StartStop, Topology};
 use crate::power_vector::Candidate;
@@ -88,38 +90,34 @@ pub fn assign_engines(
     stop_spare: bool,
 ) {
     let n = if n > MAX_UNITS { MAX_UNITS } else { n };
-    // the engine units, best placed first (stable: by index within a rank)
+    // the engine units, best placed first: by readiness, within it the
+    // distribution's coupled ones first, then by index (so with every
+    // engine running the distribution's choice stands)
     let mut order = [0usize; MAX_UNITS];
     let mut engines = 0usize;
-    let mut rank = 3u8;
+    let mut rank = 6u8;
     while rank > 0 {
         rank -= 1;
         let mut i = 0;
         while i < n {
-            if out[i].engine_on && readiness(&x[i]) == rank {
+            let o = &out[i];
+            if o.engine_on && 2 * readiness(&x[i]) + o.clutch_closed as u8 == rank {
                 order[engines] = i;
                 engines += 1;
             }
             i += 1;
         }
     }
-    // the roles: coupled ones first (their power and clutch), then idling
-    let mut roles = [(0.0f32, false); MAX_UNITS];
+    // the coupled roles, as the power each puts on the shaft (its engine
+    // power less the PTO of the unit it was given to)
+    let mut shaft = [0.0f32; MAX_UNITS];
     let mut coupled = 0usize;
     let mut i = 0;
     while i < n {
-        if out[i].engine_on && out[i].clutch_closed {
-            roles[coupled] = (out[i].engine_power_w, true);
+        let o = &out[i];
+        if o.engine_on && o.clutch_closed {
+            shaft[coupled] = o.engine_power_w - x[i].pto_power_w;
             coupled += 1;
-        }
-        i += 1;
-    }
-    let mut idle = coupled;
-    i = 0;
-    while i < n {
-        if out[i].engine_on && !out[i].clutch_closed {
-            roles[idle] = (out[i].engine_power_w, false);
-            idle += 1;
         }
         i += 1;
     }
@@ -135,10 +133,16 @@ pub fn assign_engines(
     };
     let mut r = 0;
     while r < engines {
-        let o = &mut out[order[r]];
-        if r < keep {
-            o.engine_power_w = roles[r].0;
-            o.clutch_closed = roles[r].1;
+        let u = order[r];
+        let o = &mut out[u];
+        let pto = x[u].pto_power_w;
+        if r < coupled {
+            o.engine_power_w = pto + shaft[r];
+            o.clutch_closed = true;
+        } else if r < keep {
+            // idles declutched carrying its PTO
+            o.engine_power_w = pto;
+            o.clutch_closed = false;
         } else {
             o.engine_on = false;
             o.clutch_closed = false;
@@ -279,25 +283,34 @@ mod tests {
             let running = case % 4;
             x[0].engine_running = running == 0 || running == 1;
             x[1].engine_running = running == 0 || running == 2;
+            x[0].pto_power_w = pto;
+            x[1].pto_power_w = pto;
             let k = m.engines_needed(c.p_ice_w);
             let mut out = distribute(&c, k, &shares, 2, Topology::Individual, 3, &at);
             assign_engines(&mut out, &x, 2, k, stop);
-            let coupled = out.iter().filter(|o| o.engine_on && o.clutch_closed).count();
+            let coupled = out
+                .iter()
+                .filter(|o| o.engine_on && o.clutch_closed)
+                .count();
             assert_eq!(coupled, k, "case {case}");
             assert_eq!(m.evaluate(&c).engines_coupled as usize, k);
             if k == 1 && running == 2 {
-                assert!(out[1].clutch_closed, "case {case}: the running engine couples");
+                assert!(
+                    out[1].clutch_closed,
+                    "case {case}: the running engine couples"
+                );
             }
             let mut sum_ice = 0.0;
             let mut stopped_pto = 0.0;
             for (i, o) in out.iter().enumerate().take(2) {
                 assert!(o.mg_power_w.abs() <= 300e3 + 1.0, "case {case}");
                 assert!(o.engine_power_w <= emax + 1.0, "case {case} unit {i}");
-                let through = o.mg_power_w + if o.clutch_closed {
-                    o.engine_power_w - pto
-                } else {
-                    0.0
-                };
+                let through = o.mg_power_w
+                    + if o.clutch_closed {
+                        o.engine_power_w - pto
+                    } else {
+                        0.0
+                    };
                 assert!(through.abs() <= 700e3 + 1.0, "case {case}");
                 if o.engine_on && o.clutch_closed {
                     assert!(o.engine_power_w >= pto - 1e-3, "case {case}");
@@ -337,8 +350,14 @@ mod tests {
     fn spare_stopped_only_with_start_stop_and_individual() {
         assert!(!spare_engines_stopped(Topology::Individual, StartStop::Off));
         assert!(spare_engines_stopped(Topology::Individual, StartStop::Halt));
-        assert!(spare_engines_stopped(Topology::Individual, StartStop::Always));
-        assert!(!spare_engines_stopped(Topology::Synchronous, StartStop::Always));
+        assert!(spare_engines_stopped(
+            Topology::Individual,
+            StartStop::Always
+        ));
+        assert!(!spare_engines_stopped(
+            Topology::Synchronous,
+            StartStop::Always
+        ));
         // a stopped engine is started only when the power needs it: k = 1
         // keeps the running unit 1 and leaves unit 0 off
         let c = Candidate {
@@ -362,6 +381,8 @@ mod tests {
         let mut shares = [s; MAX_UNITS];
         shares[0].engine_max_w = 395e3; // the distribution would take unit 0
         let mut x = [crate::signals::UnitInputs::default(); MAX_UNITS];
+        x[0].pto_power_w = 5e3;
+        x[1].pto_power_w = 5e3;
         x[1].engine_running = true;
         let at = MgAtSpeed::new(&VT, 150.0);
         let mut out = distribute(&c, 1, &shares, 2, Topology::Individual, 2, &at);
@@ -369,5 +390,30 @@ mod tests {
         assign_engines(&mut out, &x, 2, 1, true);
         assert!(!out[0].engine_on && out[1].engine_on && out[1].clutch_closed);
         assert_eq!(out[1].engine_power_w, 95e3);
+        // Unequal PTOs, both running, the distribution couples unit 1 (more
+        // power): nothing moves, and a role moved to a unit with another PTO
+        // keeps its shaft power (unit 0 stopped before, 3,270 W PTO, takes
+        // unit 1's 90 kW to the shaft: 93,270 W).
+        let mut sh = shares;
+        sh[0].engine_max_w = 380e3;
+        sh[0].pto_w = 3270.0;
+        sh[1].pto_w = 3000.0;
+        x[0].pto_power_w = 3270.0;
+        x[1].pto_power_w = 3000.0;
+        x[0].engine_running = true;
+        let c = Candidate {
+            p_ice_w: 96_270.0,
+            pto_w: 6270.0,
+            ..c
+        };
+        let mut out = distribute(&c, 1, &sh, 2, Topology::Individual, 2, &at);
+        let before = out;
+        assign_engines(&mut out, &x, 2, 1, false);
+        assert_eq!(out, before);
+        assert!(out[1].clutch_closed && out[1].engine_power_w == 93e3);
+        x[1].engine_running = false;
+        assign_engines(&mut out, &x, 2, 1, true);
+        assert!(out[0].clutch_closed && !out[1].engine_on);
+        assert_eq!(out[0].engine_power_w, 93_270.0);
     }
 }

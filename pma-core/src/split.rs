@@ -602,7 +602,7 @@ mod tests {
                 },
                 individual: case % 3 == 0,
                 engine_single_max_w: 390e3,
-            spare_engines_stopped: case % 6 == 0,
+                spare_engines_stopped: case % 6 == 0,
             };
             let m = mgs as f32;
             let pto = if case % 4 == 0 {

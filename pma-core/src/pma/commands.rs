@@ -49,14 +49,21 @@ pub(super) fn command(
         1.0
     };
     let gear = s.gear.select(v, load, event == DriveEvent::Halt);
-    let coupled = model.engines_needed(cand.p_ice_w);
-    let mut units = distribute(&cand, coupled, &a.shares, n, p.topology, gear, &mg.at);
-    if p.topology == Topology::Individual {
-        // braking declutched: one engine idles, a stopped spare stays off
-        let wanted = match (d.engines_wanted, event) {
-            (0, DriveEvent::Deceleration) => 1,
-            (w, _) => w as usize,
-        };
+    // In neutral (halt) each MG has only its own engine to generate with:
+    // individual units are then run as synchronous ones.
+    let topology = match (p.topology, gear) {
+        (Topology::Individual, 0) => Topology::Synchronous,
+        (t, _) => t,
+    };
+    let coupled = if topology == Topology::Individual {
+        model.engines_needed(cand.p_ice_w)
+    } else {
+        a.engines
+    };
+    let mut units = distribute(&cand, coupled, &a.shares, n, topology, gear, &mg.at);
+    if topology == Topology::Individual {
+        // (braking, decided by rules, keeps every engine as distributed)
+        let wanted = d.engines_wanted as usize;
         let stop = model.spare_engines_stopped && !safe && wanted > 0;
         individual::assign_engines(&mut units, &x.units, n, wanted, stop);
     }
