@@ -358,6 +358,27 @@ mod tests {
         p
     }
 
+    /// Individual operation fits a vehicle whose units each have an engine,
+    /// an MG and their own battery (the synchronous vehicle), not one with
+    /// an engine removed or a shared battery.
+    #[test]
+    fn individual_fits_only_units_with_engine_and_mg() {
+        for (name, ok) in [
+            ("vt642-hybrid", true),
+            ("vt642-one-engine", false),
+            ("vt642-shared-battery", false),
+        ] {
+            let train = TrainConfig::preset(name).unwrap();
+            let mut p = params_for(&train, StartStop::Off).unwrap();
+            p.topology = CoreTopology::Individual;
+            let r = check_fits(&p, &train, f64::from(p.ts_s), "test");
+            assert_eq!(r.is_ok(), ok, "{name}: {r:?}");
+            if let Err(e) = r {
+                assert!(e.to_string().contains("`topology`"), "{e}");
+            }
+        }
+    }
+
     #[test]
     fn a_partial_file_keeps_the_base_values() {
         let mut base = Params::vt642();
