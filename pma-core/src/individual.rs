@@ -9,8 +9,9 @@
 //! speed (eq. 24, `P_fuel = a·P_b + b`, the units are identical and in the
 //! same gear). `k` coupled engines carrying `P` burn `a·P + k·b` whatever the
 //! split between them, so among the splits of one candidate the fewest
-//! engines that can carry `P` ([`SystemModel::engines_needed`]) are the
-//! cheapest, by `b` per engine left out, less the idle fuel of an idling
+//! engines that can carry `P`
+//! ([`crate::split::SystemModel::engines_needed`]) are the cheapest, by `b`
+//! per engine left out, less the idle fuel of an idling
 //! spare (`a_idle·P_PTO + b_idle`) or nothing when the spare is stopped.
 //! Unequal shares between the coupled engines cost the same fuel on these
 //! lines; the coupled engines share in proportion to their available power.
@@ -30,10 +31,10 @@
 //! moved to another unit keeps its shaft power (that unit carries its own
 //! PTO on top).
 
+use crate::efficiency::EngineAtSpeed;
 use crate::params::{StartStop, Topology};
 use crate::power_vector::Candidate;
 use crate::signals::{UnitInputs, UnitOutputs, MAX_UNITS};
-use crate::split::SystemModel;
 
 /// Engines the power does not need are stopped rather than idled: with
 /// individual operation and the start/stop machinery (`halt`, `always`).
@@ -42,25 +43,32 @@ pub const fn spare_engines_stopped(topology: Topology, start_stop: StartStop) ->
     matches!(topology, Topology::Individual) && !matches!(start_stop, StartStop::Off)
 }
 
-/// Fuel power (before the clamp at 0), W, and the number of coupled
-/// engines, of the clutch-closed candidate `c` in individual operation:
-/// `k = engines_needed(P_ICE)` engines coupled, each carrying its share of
-/// the PTO, at `a·P_run + k·b`; the `n − k` others idle on their governor
-/// with their PTO (`a_idle·P_PTO/n + b_idle` each) or are stopped (nothing).
+/// Fuel power (before the clamp at 0), W, of a clutch-closed candidate
+/// `c` in individual operation with `k` of the `engines` coupled (`k` from
+/// [`crate::split::SystemModel::engines_needed`], `1 ≤ k ≤ engines`), each
+/// carrying its share of the PTO, at `a·P_run + k·b` on `engine`'s line; the
+/// `engines − k` others idle on their governor with their PTO, each
+/// `a_idle·P_PTO/n + b_idle` on `engine_idle`'s line, or are stopped
+/// (`spare_stopped`: nothing).
 #[inline(always)]
-pub fn coupled_fuel_w(m: &SystemModel, c: &Candidate) -> (f32, usize) {
-    let n = m.engines as f32;
-    let k = m.engines_needed(c.p_ice_w);
-    let idle = (m.engines - k) as f32;
+pub fn coupled_fuel_w(
+    engine: &EngineAtSpeed,
+    engine_idle: &EngineAtSpeed,
+    engines: usize,
+    k: usize,
+    spare_stopped: bool,
+    c: &Candidate,
+) -> f32 {
+    let n = engines as f32;
+    let idle = (engines - k) as f32;
     let pto_each = c.pto_w / n;
     let p_run = c.p_ice_w - idle * pto_each;
-    let running = m.engine.slope * p_run + k as f32 * m.engine.offset_w;
-    let fuel = if m.spare_engines_stopped {
+    let running = engine.slope * p_run + k as f32 * engine.offset_w;
+    if spare_stopped {
         running
     } else {
-        running + idle * (m.engine_idle.slope * pto_each + m.engine_idle.offset_w)
-    };
-    (fuel, k)
+        running + idle * (engine_idle.slope * pto_each + engine_idle.offset_w)
+    }
 }
 
 /// Preference of unit `u`'s engine for a running role: running, spinning
@@ -156,7 +164,8 @@ pub fn assign_engines(
 mod tests {
     use super::*;
     use crate::distribution::{distribute, UnitShare};
-    use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgAtSpeed, MgGroup};
+    use crate::efficiency::{BatteryAtSoc, MgAtSpeed, MgGroup};
+    use crate::split::SystemModel;
     const VT: crate::maps::Maps = crate::maps::Maps::vt642();
 
     /// The engine speed axis node 6 of the VT642 map: 62.831852 + 6 ×

@@ -100,9 +100,15 @@ impl SystemModel {
             0.0
         } else if c.clutch_closed {
             if self.individual {
-                let (fuel, k) = crate::individual::coupled_fuel_w(self, c);
-                coupled = k;
-                fuel
+                coupled = self.engines_needed(c.p_ice_w);
+                crate::individual::coupled_fuel_w(
+                    &self.engine,
+                    &self.engine_idle,
+                    self.engines,
+                    coupled,
+                    self.spare_engines_stopped,
+                    c,
+                )
             } else {
                 // every engine coupled, each at P_ICE/n: Σ (a·P_ICE/n + b)
                 coupled = self.engines;
