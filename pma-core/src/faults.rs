@@ -96,11 +96,10 @@ pub struct Sanitizer {
     max_current_a: f32,
 }
 
-/// Sanitised inputs of one step.
+/// What sanitising the inputs of one step found (the inputs themselves
+/// are cleaned in place).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clean {
-    /// Finite, in-range inputs.
-    pub inputs: Inputs,
     /// Flags raised.
     pub flags: FaultFlags,
     /// Battery `i` had a non-finite or out-of-range SOC, voltage or current.
@@ -161,13 +160,14 @@ impl Sanitizer {
         }
     }
 
-    /// Cleans `raw` (the first `units` units and the used batteries).
-    pub fn sanitize(&mut self, raw: &Inputs, units: usize, batteries: usize) -> Clean {
+    /// Cleans `x` in place (the first `units` units and the used
+    /// batteries; the others are zeroed). In place: on the ECU every copy
+    /// of the 300-byte `Inputs` is a `memcpy` of ≈ 250 instructions.
+    pub fn sanitize(&mut self, x: &mut Inputs, units: usize, batteries: usize) -> Clean {
         let mut f = FaultFlags::default();
-        let mut x = *raw;
         let mut ignore = false;
         x.traction_power_request_w = fix(
-            raw.traction_power_request_w,
+            x.traction_power_request_w,
             -self.max_request_w,
             self.max_request_w,
             0.0,
@@ -175,7 +175,7 @@ impl Sanitizer {
             &mut ignore,
         );
         x.vehicle_speed_mps = fix_speed(
-            raw.vehicle_speed_mps,
+            x.vehicle_speed_mps,
             SPEED_NOISE_MPS,
             self.max_speed_mps,
             self.last_speed_mps,
@@ -183,7 +183,7 @@ impl Sanitizer {
         );
         self.last_speed_mps = x.vehicle_speed_mps;
         x.grade_rad = fix(
-            raw.grade_rad,
+            x.grade_rad,
             -MAX_GRADE_RAD,
             MAX_GRADE_RAD,
             0.0,
@@ -197,10 +197,9 @@ impl Sanitizer {
                 i += 1;
                 continue;
             }
-            let r = &raw.units[i];
             let u = &mut x.units[i];
             u.engine_speed_radps = fix_speed(
-                r.engine_speed_radps,
+                u.engine_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_engine_speed_radps[i],
@@ -208,7 +207,7 @@ impl Sanitizer {
             );
             self.last_engine_speed_radps[i] = u.engine_speed_radps;
             u.mg_speed_radps = fix_speed(
-                r.mg_speed_radps,
+                u.mg_speed_radps,
                 SHAFT_NOISE_RADPS,
                 self.max_shaft_radps,
                 self.last_mg_speed_radps[i],
@@ -216,7 +215,7 @@ impl Sanitizer {
             );
             self.last_mg_speed_radps[i] = u.mg_speed_radps;
             u.engine_max_power_w = fix(
-                r.engine_max_power_w,
+                u.engine_max_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -224,7 +223,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.pto_power_w = fix(
-                r.pto_power_w,
+                u.pto_power_w,
                 0.0,
                 self.max_engine_w,
                 0.0,
@@ -232,7 +231,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_motor_power_w = fix(
-                r.mg_max_motor_power_w,
+                u.mg_max_motor_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
@@ -240,16 +239,16 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.mg_max_generator_power_w = fix(
-                r.mg_max_generator_power_w,
+                u.mg_max_generator_power_w,
                 0.0,
                 self.max_mg_w,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            u.mg_temperature_k = fix(r.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
+            u.mg_temperature_k = fix(u.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
             u.gearbox_max_power_w = fix(
-                r.gearbox_max_power_w,
+                u.gearbox_max_power_w,
                 0.0,
                 self.max_request_w,
                 0.0,
@@ -257,14 +256,14 @@ impl Sanitizer {
                 &mut ignore,
             );
             u.gearbox_min_power_w = fix(
-                r.gearbox_min_power_w,
+                u.gearbox_min_power_w,
                 -self.max_request_w,
                 0.0,
                 0.0,
                 &mut f,
                 &mut ignore,
             );
-            if r.gear as usize > crate::params::GEARS {
+            if u.gear as usize > crate::params::GEARS {
                 f.insert(FaultFlags::OUT_OF_RANGE_INPUT);
                 f.insert(FaultFlags::GEAR_SIGNAL_FAULT);
                 u.gear = crate::params::GEARS as u8;
@@ -279,17 +278,16 @@ impl Sanitizer {
                 j += 1;
                 continue;
             }
-            let r = &raw.batteries[j];
             let b = &mut x.batteries[j];
             let mut sb = false;
-            b.soc = fix(r.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
+            b.soc = fix(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
             if sb {
                 f.insert(FaultFlags::SOC_IMPLAUSIBLE);
             }
             self.last_soc[j] = b.soc;
             let mut vb = false;
             b.voltage_v = fix(
-                r.voltage_v,
+                b.voltage_v,
                 0.0,
                 self.max_voltage_v,
                 self.last_voltage_v[j],
@@ -299,7 +297,7 @@ impl Sanitizer {
             self.last_voltage_v[j] = b.voltage_v;
             let mut cb = false;
             b.current_a = fix(
-                r.current_a,
+                b.current_a,
                 -self.max_current_a,
                 self.max_current_a,
                 0.0,
@@ -310,7 +308,7 @@ impl Sanitizer {
                 f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
             }
             b.max_discharge_current_a = fix(
-                r.max_discharge_current_a,
+                b.max_discharge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -318,7 +316,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.max_charge_current_a = fix(
-                r.max_charge_current_a,
+                b.max_charge_current_a,
                 0.0,
                 self.max_current_a,
                 0.0,
@@ -326,7 +324,7 @@ impl Sanitizer {
                 &mut ignore,
             );
             b.aux_power_w = fix(
-                r.aux_power_w,
+                b.aux_power_w,
                 0.0,
                 self.max_request_w,
                 self.last_aux_w[j],
@@ -338,7 +336,6 @@ impl Sanitizer {
             j += 1;
         }
         Clean {
-            inputs: x,
             flags: f,
             battery_signal_bad: bad,
         }
@@ -567,27 +564,27 @@ mod tests {
     fn non_finite_and_out_of_range_are_replaced_and_flagged() {
         let p = Params::vt642().validate().unwrap();
         let mut s = Sanitizer::new(&p);
-        let c = s.sanitize(&inputs(), 2, 2);
+        let c = s.sanitize(&mut inputs(), 2, 2);
         assert_eq!(c.flags, FaultFlags::default());
         let mut x = inputs();
         x.traction_power_request_w = f32::NAN;
         x.vehicle_speed_mps = f32::INFINITY;
         x.units[0].engine_max_power_w = -5.0;
         x.batteries[1].soc = 1.5;
-        let c = s.sanitize(&x, 2, 2);
+        let c = s.sanitize(&mut x, 2, 2);
         assert!(c.flags.contains(FaultFlags::NON_FINITE_INPUT));
         assert!(c.flags.contains(FaultFlags::OUT_OF_RANGE_INPUT));
         assert!(c.flags.contains(FaultFlags::SOC_IMPLAUSIBLE));
-        assert_eq!(c.inputs.traction_power_request_w, 0.0);
-        assert_eq!(c.inputs.vehicle_speed_mps, 10.0, "last valid value held");
-        assert_eq!(c.inputs.units[0].engine_max_power_w, 0.0);
-        assert_eq!(c.inputs.batteries[1].soc, 1.0);
+        assert_eq!(x.traction_power_request_w, 0.0);
+        assert_eq!(x.vehicle_speed_mps, 10.0, "last valid value held");
+        assert_eq!(x.units[0].engine_max_power_w, 0.0);
+        assert_eq!(x.batteries[1].soc, 1.0);
         assert_eq!(c.battery_signal_bad, [false, true, false, false]);
         // speed noise below zero is standstill without a flag
         let mut x = inputs();
         x.vehicle_speed_mps = -0.01;
-        let c = s.sanitize(&x, 2, 2);
-        assert_eq!((c.inputs.vehicle_speed_mps, c.flags.0), (0.0, 0));
+        let c = s.sanitize(&mut x, 2, 2);
+        assert_eq!((x.vehicle_speed_mps, c.flags.0), (0.0, 0));
     }
 
     #[test]

@@ -173,7 +173,7 @@ impl<B: Board> Link<B> {
     }
 
     #[inline(never)]
-    fn run_step(&mut self, inputs: &pma_core::signals::Inputs) -> (Outputs, u32) {
+    fn run_step(&mut self, inputs: &mut pma_core::signals::Inputs) -> (Outputs, u32) {
         #[cfg(feature = "deliberate-panic")]
         {
             // A panic the optimiser cannot remove: the release build must fail
@@ -186,7 +186,8 @@ impl<B: Board> Link<B> {
         // exception, if due, runs right after).
         let (outputs, ticks) = cortex_m::interrupt::free(|_| {
             let t0 = self.board.now();
-            let outputs = self.pma.step(inputs);
+            // sanitised in place: the inputs are not needed afterwards
+            let outputs = self.pma.step_in_place(inputs);
             let t1 = self.board.now();
             (outputs, B::elapsed(t0, t1))
         });
@@ -226,8 +227,8 @@ impl<B: Board> Link<B> {
         }
         self.valid_frame();
         match msg {
-            HostMsg::Step { seq, inputs } => {
-                let (outputs, ticks) = self.run_step(&inputs);
+            HostMsg::Step { seq, mut inputs } => {
+                let (outputs, ticks) = self.run_step(&mut inputs);
                 let step_count = self.counts(ticks);
                 self.steps = self.steps.wrapping_add(1);
                 self.step_count_max = self.step_count_max.max(step_count);

@@ -250,6 +250,15 @@ impl<const K: usize> Pma<K> {
     /// One controller period. Never fails, never panics; every output is
     /// finite and every demand inside the limits the inputs reported.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let mut x = *inputs;
+        step_impl::<K>(&self.p, &mut self.s, &mut x)
+    }
+
+    /// [`Pma::step`] on inputs the caller gives up: they are sanitised in
+    /// place (afterwards they hold the values the step used), which saves
+    /// the copy of `Inputs` that `step` makes (on the ECU a 300-byte
+    /// `memcpy`). The outputs are those of `step` bit for bit.
+    pub fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
         step_impl::<K>(&self.p, &mut self.s, inputs)
     }
 }
@@ -296,7 +305,7 @@ struct Situation<'a> {
     pto_running: f32,
 }
 
-fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Outputs {
+fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> Outputs {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
     let n = if p.units < MAX_UNITS {
         p.units
@@ -311,15 +320,15 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let n_ser = p.battery_cells_series as f32;
 
     // 1., 2. inputs, battery health and Safe mode
-    let clean = s.sanitizer.sanitize(raw, n, nb);
-    let x = clean.inputs;
+    let clean = s.sanitizer.sanitize(x, n, nb);
+    let x = &*x;
     let mut flags = clean.flags;
     let mut h = Health {
         models: [BatteryAtSoc::default(); MAX_UNITS],
         bat_ok: [false; MAX_UNITS],
         bat_on_link: [false; MAX_UNITS],
     };
-    let safe_cause = inputs::check(p, s, &x, &clean, n, nb, &mut h, &mut flags);
+    let safe_cause = inputs::check(p, s, x, &clean, n, nb, &mut h, &mut flags);
     let safe = safe_mode::latch(p, s, safe_cause);
 
     // 3. aggregate
@@ -329,7 +338,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     // auxiliaries, so no battery is charged or drained on an estimate the
     // controller cannot trust.
     let mg_bat = if safe { h.bat_on_link } else { h.bat_ok };
-    let mut a = aggregate(p, s, &x, &h.bat_ok, &mg_bat, &h.models, &mut flags);
+    let mut a = aggregate(p, s, x, &h.bat_ok, &mg_bat, &h.models, &mut flags);
     let lim = a.lim;
     let all_running = a.engines > 0 && a.engines_running == a.engines;
 
@@ -423,6 +432,6 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     };
 
     // 7. gear, distribution, limits; predictions, ϱ, outputs
-    let cmd = commands::command(&sit, s, &x, &d, n, safe, &mut flags);
-    accounts::settle(&sit, s, &x, &h, &d, &cmd, &soc_out, nb, safe, flags)
+    let cmd = commands::command(&sit, s, x, &d, n, safe, &mut flags);
+    accounts::settle(&sit, s, x, &h, &d, &cmd, &soc_out, nb, safe, flags)
 }
