@@ -115,8 +115,18 @@ fn gearbox_overloaded(
 
 /// `x` limited to `[lo, hi]` without `f32::clamp`'s panic on `lo > hi` or NaN
 /// bounds (the callers check both; this keeps the firmware free of a panic path).
+/// `f32::min(f32::max(x, lo), hi)` written out as comparisons: the same value
+/// as the Cortex-M4's `fmaxf`/`fminf` (NaN `x` gives `lo`, NaN `hi` gives the
+/// lower value) without their calls, which the target has no instruction for.
+#[inline(always)]
 fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
-    f32::min(f32::max(x, lo), hi)
+    let y = if x >= lo { x } else { lo };
+    #[allow(clippy::eq_op)] // `hi != hi`: NaN
+    if y < hi || hi != hi {
+        y
+    } else {
+        hi
+    }
 }
 
 /// Water-filling: shares `x_i = clamp(nom_i + t, lo_i, hi_i)` of the units
