@@ -106,8 +106,13 @@ pub struct Clean {
     pub battery_signal_bad: [bool; MAX_UNITS],
 }
 
+#[inline(always)]
 fn fix(x: f32, lo: f32, hi: f32, fallback: f32, flags: &mut FaultFlags, bad: &mut bool) -> f32 {
-    if !x.is_finite() {
+    // the common case first: in range (false for NaN; an infinity is out of
+    // every finite range), two comparisons
+    if x >= lo && x <= hi {
+        x
+    } else if !x.is_finite() {
         flags.insert(FaultFlags::NON_FINITE_INPUT);
         *bad = true;
         fallback
@@ -125,9 +130,10 @@ fn fix(x: f32, lo: f32, hi: f32, fallback: f32, flags: &mut FaultFlags, bad: &mu
 }
 
 /// A speed: small negative values are noise (0, no flag).
+#[inline(always)]
 fn fix_speed(x: f32, noise: f32, hi: f32, last: f32, flags: &mut FaultFlags) -> f32 {
     let mut bad = false;
-    if x.is_finite() && x < 0.0 && x >= -noise {
+    if x < 0.0 && x >= -noise {
         return 0.0;
     }
     fix(x, 0.0, hi, last, flags, &mut bad)
