@@ -332,6 +332,19 @@ impl MgGroup {
         }
     }
 
+    /// [`MgGroup::electric_power_w`] for a shaft power `p_w` known not to
+    /// be zero (the optimiser's inner grid points, see
+    /// [`crate::power_vector::PowerVector::inner_grid_has_zero`]): the same
+    /// value without the test of `p_w`.
+    #[inline(always)]
+    pub fn electric_power_nonzero_w(&self, p_w: f32) -> f32 {
+        if self.count > 0.0 {
+            p_w + self.pieces.loss_w(p_w)
+        } else {
+            0.0
+        }
+    }
+
     /// Total mechanical power whose total electric power is `pe_w`, W.
     /// Between 0 and the no-load loss the answer is 0 (inverters off): that
     /// is the largest power not exceeding an upper electric bound there.

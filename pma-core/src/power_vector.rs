@@ -170,6 +170,28 @@ impl PowerVector {
         }
     }
 
+    /// Some inner grid point (`0 < j < grid_points − 1`, P_MG =
+    /// `P_MG^lo + j·step`) is exactly 0 W. `lo + step·j` is 0 only when
+    /// `step·j` rounds to exactly `−lo`; the products are strictly monotone
+    /// in `j` (consecutive ones differ by `|step|`, far more than their
+    /// rounding at `j < 2^20`), so only the `j` nearest to `−lo/step` (that
+    /// quotient is within `j·2^-23 < 0.5` of it) can be such a point.
+    pub fn inner_grid_has_zero(&self) -> bool {
+        let n = self.grid_points;
+        if n < 3 {
+            return false;
+        }
+        let lo = self.mg_lo_w;
+        let step = self.grid_step_w();
+        if step == 0.0 {
+            return lo == 0.0;
+        }
+        let est = -lo / step + 0.5;
+        // `as` saturates (NaN, negative → 0), never panics
+        let j = est as u32 as usize;
+        j >= 1 && j + 1 < n && lo + step * j as f32 == 0.0
+    }
+
     /// Grid candidate `j` of `grid_points` (exact end points).
     pub fn grid(&self, j: usize) -> Candidate {
         let p_mg = self.grid_mg_w(j);

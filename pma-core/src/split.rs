@@ -290,14 +290,21 @@ impl CoupledGrid<'_> {
     /// leaves out the clamp of the fuel power at 0 and the zero-consumption
     /// guard of Ω: only for a grid whose every fuel power is above 1 mW
     /// (then both are identities, see [`scan_grid`]).
+    /// `NONZERO`: `p_mg` is known not to be 0 (the MGs' zero-torque test
+    /// left out, [`MgGroup::electric_power_nonzero_w`]).
     #[inline(always)]
-    fn omega<const GUARDED: bool>(&self, p_mg: f32) -> f32 {
+    fn omega<const GUARDED: bool, const NONZERO: bool>(&self, p_mg: f32) -> f32 {
         let p_ice = self.p_d_w - p_mg;
         let mut fuel = self.fuel_w(p_ice);
         if GUARDED {
             fuel = if fuel > 0.0 { fuel } else { 0.0 };
         }
-        let pt = self.model.mg.electric_power_w(p_mg) + self.aux_w;
+        let pe = if NONZERO {
+            self.model.mg.electric_power_nonzero_w(p_mg)
+        } else {
+            self.model.mg.electric_power_w(p_mg)
+        };
+        let pt = pe + self.aux_w;
         let internal = self.model.battery.internal_power_w(pt);
         let (num, den) = omega_terms(p_ice + p_mg, internal, fuel, self.aux_w, self.inv_rho);
         if GUARDED {
@@ -309,9 +316,17 @@ impl CoupledGrid<'_> {
 }
 
 /// First largest of `omega(p_mg)` over the grid of `pv` (`n ≥ 1` points):
-/// index and Ω. The points are [`PowerVector::grid_mg_w`]`(j)`.
+/// index and Ω. The points are [`PowerVector::grid_mg_w`]`(j)`; the inner
+/// ones (`0 < j < n − 1`) go through `inner`, which must give the numbers
+/// of `omega` there (a variant with a test left out that is an identity on
+/// the inner points).
 #[inline(always)]
-fn first_max(pv: &PowerVector, n: usize, omega: impl Fn(f32) -> f32) -> (usize, f32) {
+fn first_max(
+    pv: &PowerVector,
+    n: usize,
+    omega: impl Fn(f32) -> f32,
+    inner: impl Fn(f32) -> f32,
+) -> (usize, f32) {
     let last = n - 1;
     let lo = pv.mg_lo_w;
     let step = pv.grid_step_w();
@@ -320,7 +335,7 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl Fn(f32) -> f32) -> (usize, 
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
     while j < last {
-        let w = omega(lo + step * jf);
+        let w = inner(lo + step * jf);
         if w > best {
             best = w;
             best_j = j;
@@ -371,13 +386,34 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
             max(pv.grid_mg_w(0), pv.mg_lo_w + step),
             max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
         );
-        if g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3 {
-            Some(first_max(pv, n, |p| g.omega::<false>(p)))
-        } else {
-            Some(first_max(pv, n, |p| g.omega::<true>(p)))
-        }
+        // Likewise the MGs' zero-torque test (electric power 0 at P_MG = 0)
+        // is left out of the inner points when none of them is 0 W (the
+        // usual case; an end point often is, and keeps the test).
+        let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
+        Some(match (unguarded, pv.inner_grid_has_zero()) {
+            (true, false) => first_max(
+                pv,
+                n,
+                |p| g.omega::<false, false>(p),
+                |p| g.omega::<false, true>(p),
+            ),
+            (true, true) => {
+                let f = |p| g.omega::<false, false>(p);
+                first_max(pv, n, f, f)
+            }
+            (false, false) => first_max(
+                pv,
+                n,
+                |p| g.omega::<true, false>(p),
+                |p| g.omega::<true, true>(p),
+            ),
+            (false, true) => {
+                let f = |p| g.omega::<true, false>(p);
+                first_max(pv, n, f, f)
+            }
+        })
     } else {
-        Some(first_max(pv, n, |p_mg| {
+        let f = |p_mg| {
             let c = Candidate {
                 p_ice_w: pv.p_d_w - p_mg,
                 p_mg_w: p_mg,
@@ -386,7 +422,8 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
                 engine_on: true,
             };
             omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
-        }))
+        };
+        Some(first_max(pv, n, f, f))
     }
 }
 
