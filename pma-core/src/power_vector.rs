@@ -683,4 +683,57 @@ mod tests {
             "{h:?}"
         );
     }
+
+    #[test]
+    fn inner_grid_zero_found_exactly() {
+        // against the plain scan of the inner points, on grids built to
+        // hit 0 W exactly and on random ones
+        let scan = |pv: &PowerVector| {
+            let step = pv.grid_step_w();
+            (1..pv.grid_points.saturating_sub(1)).any(|j| pv.mg_lo_w + step * j as f32 == 0.0)
+        };
+        let grid = |lo: f32, hi: f32, k: usize| PowerVector {
+            mg_lo_w: lo,
+            mg_hi_w: hi,
+            grid_points: k,
+            ..PowerVector::default()
+        };
+        // by hand: −100 kW … 100 kW in 3 and 5 points has 0 W inside; in 4
+        // points (step 66.7 kW) it has not; 0 W as an end point is not inner
+        assert!(grid(-1e5, 1e5, 3).inner_grid_has_zero());
+        assert!(grid(-1e5, 1e5, 5).inner_grid_has_zero());
+        assert!(!grid(-1e5, 1e5, 4).inner_grid_has_zero());
+        assert!(!grid(0.0, 1e5, 64).inner_grid_has_zero());
+        assert!(!grid(-1e5, 0.0, 64).inner_grid_has_zero());
+        assert!(grid(0.0, 0.0, 64).inner_grid_has_zero());
+        assert!(!grid(0.0, 0.0, 2).inner_grid_has_zero());
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut zeros = 0;
+        for case in 0..20_000 {
+            let k = 1 + (next() % 80) as usize;
+            let pv = if case % 2 == 0 {
+                // an exact multiple of a step below and above 0 W
+                let step = (1 + next() % 4000) as f32 * 25.0;
+                let below = (next() % k as u64) as f32;
+                grid(-below * step, (k as f32 - 1.0 - below) * step, k)
+            } else {
+                let lo = -((next() % 600_000) as f32) * 1.37;
+                let hi = ((next() % 600_000) as f32) * 0.91;
+                grid(lo, hi, k)
+            };
+            let want = scan(&pv);
+            zeros += want as usize;
+            assert_eq!(pv.inner_grid_has_zero(), want, "case {case}: {pv:?}");
+        }
+        assert!(
+            zeros > 1000,
+            "grids with 0 W inside are exercised ({zeros})"
+        );
+    }
 }

@@ -706,6 +706,51 @@ mod tests {
             }
         }
         assert!(guarded > 50, "the guarded loop is exercised ({guarded})");
+        // A grid with 0 W exactly at an inner point (the MGs' zero-torque
+        // test kept there) and the same grid shifted off it: the loop
+        // against the plain argmax, bit for bit.
+        let w = 1500.0 * core::f32::consts::PI / 30.0;
+        let model = SystemModel {
+            engine: EngineAtSpeed::new(&VT, w),
+            engine_idle: EngineAtSpeed::new(&VT, 62.8),
+            engines: 2,
+            mg: MgGroup::new(&VT, w, 2),
+            battery: BatteryAtSoc::new(&VT, 0.55, 181.0, 12.07, 2.0),
+            aux_w: 30e3,
+            individual: false,
+            engine_single_max_w: 390e3,
+        };
+        for (lo, hi, k, zero) in [
+            (-1e5f32, 1e5f32, 5usize, true),
+            (-1e5, 1e5, 65, true),
+            (-1e5, 1e5, 64, false),
+            (-99e3, 1e5, 5, false),
+        ] {
+            let pv = PowerVector {
+                p_d_w: 250e3,
+                traction_w: 230e3,
+                pto_w: 20e3,
+                mg_lo_w: lo,
+                mg_hi_w: hi,
+                grid_points: k,
+                ..PowerVector::default()
+            };
+            assert_eq!(pv.inner_grid_has_zero(), zero);
+            for rho in [1.0f32, 0.5, 0.2] {
+                let mut best: Option<(Candidate, f32)> = None;
+                for i in 0..pv.len() {
+                    let c = pv.candidate(i).unwrap();
+                    let w = omega(&c, &model.evaluate(&c), model.aux_w, rho);
+                    if best.is_none_or(|(_, b)| w > b) {
+                        best = Some((c, w));
+                    }
+                }
+                let (closed, _) = argmax_by_clutch(&pv, &model, rho);
+                let (g, (c, w)) = (closed.unwrap(), best.unwrap());
+                assert_eq!(g.candidate, c, "{lo} {hi} {k} {rho}");
+                assert_eq!(g.omega_max.to_bits(), w.to_bits());
+            }
+        }
         // Nothing consumed anywhere on the grid (no fuel offset, no PTO, no
         // auxiliaries, P_D = 0): Ω = 0 by the guard, the first point wins.
         let mut engine = EngineAtSpeed::new(&VT, 150.0);

@@ -23,10 +23,13 @@
 //! `step` has no failure path: every arithmetic result is finite for finite
 //! sanitised inputs, and a last guard replaces any non-finite output by 0.
 //! Every stage function is called once per step and inlined into it. The
-//! step owns the sanitised inputs, the battery arrays and the aggregate, and
-//! hands them to the stages by reference; a stage returns only a flag, a
-//! split with its mode, or the unit commands with their sums, so no stage
-//! copies the inputs on the way (`cargo xtask wcet` shows what a copy costs).
+//! inputs are sanitised in place ([`Pma::step`] copies the caller's once,
+//! [`Pma::step_in_place`] not at all); the step owns the battery arrays and
+//! the aggregate, and hands them and the inputs to the stages by reference;
+//! a stage returns only a flag, a split with its mode, or the unit commands
+//! with their sums, so no stage copies the inputs on the way (on the ECU a
+//! copy of `Inputs` is a 300-byte `memcpy`, ≈ 250 instructions: `cargo
+//! xtask wcet` shows it).
 
 mod accounts;
 mod aggregate;
@@ -258,6 +261,25 @@ impl<const K: usize> Pma<K> {
     /// place (afterwards they hold the values the step used), which saves
     /// the copy of `Inputs` that `step` makes (on the ECU a 300-byte
     /// `memcpy`). The outputs are those of `step` bit for bit.
+    ///
+    /// ```
+    /// use pma_core::{params::Params, signals::Inputs, Pma};
+    /// let p = Params::vt642().validate().unwrap();
+    /// let (mut a, mut b): (Pma, Pma) = (Pma::new(p.clone()), Pma::new(p));
+    /// for (k, req) in [2e5f32, f32::NAN, 9e5, -4e5, f32::INFINITY].into_iter().enumerate() {
+    ///     let mut x = Inputs::default();
+    ///     x.traction_power_request_w = req;
+    ///     x.vehicle_speed_mps = 5.0 * k as f32;
+    ///     for b in x.batteries.iter_mut() {
+    ///         (b.soc, b.voltage_v, b.connected) = (0.55, 650.0, true);
+    ///         (b.max_discharge_current_a, b.max_charge_current_a) = (300.0, 300.0);
+    ///     }
+    ///     let want = a.step(&x);
+    ///     let got = b.step_in_place(&mut x);
+    ///     assert_eq!(format!("{got:?}"), format!("{want:?}"));
+    ///     assert!(x.traction_power_request_w.is_finite()); // sanitised
+    /// }
+    /// ```
     pub fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
         step_impl::<K>(&self.p, &mut self.s, inputs)
     }
