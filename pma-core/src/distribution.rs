@@ -121,8 +121,7 @@ fn gearbox_overloaded(
 #[inline(always)]
 fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
     let y = if x >= lo { x } else { lo };
-    #[allow(clippy::eq_op)] // `hi != hi`: NaN
-    if y < hi || hi != hi {
+    if y < hi || hi.is_nan() {
         y
     } else {
         hi
