@@ -290,14 +290,21 @@ impl CoupledGrid<'_> {
     /// leaves out the clamp of the fuel power at 0 and the zero-consumption
     /// guard of Ω: only for a grid whose every fuel power is above 1 mW
     /// (then both are identities, see [`scan_grid`]).
+    /// `NONZERO`: `p_mg` is known not to be 0 (the MGs' zero-torque test
+    /// left out, [`MgGroup::electric_power_nonzero_w`]).
     #[inline(always)]
-    fn omega<const GUARDED: bool>(&self, p_mg: f32) -> f32 {
+    fn omega<const GUARDED: bool, const NONZERO: bool>(&self, p_mg: f32) -> f32 {
         let p_ice = self.p_d_w - p_mg;
         let mut fuel = self.fuel_w(p_ice);
         if GUARDED {
             fuel = if fuel > 0.0 { fuel } else { 0.0 };
         }
-        let pt = self.model.mg.electric_power_w(p_mg) + self.aux_w;
+        let pe = if NONZERO {
+            self.model.mg.electric_power_nonzero_w(p_mg)
+        } else {
+            self.model.mg.electric_power_w(p_mg)
+        };
+        let pt = pe + self.aux_w;
         let internal = self.model.battery.internal_power_w(pt);
         let (num, den) = omega_terms(p_ice + p_mg, internal, fuel, self.aux_w, self.inv_rho);
         if GUARDED {
@@ -309,9 +316,17 @@ impl CoupledGrid<'_> {
 }
 
 /// First largest of `omega(p_mg)` over the grid of `pv` (`n ≥ 1` points):
-/// index and Ω. The points are [`PowerVector::grid_mg_w`]`(j)`.
+/// index and Ω. The points are [`PowerVector::grid_mg_w`]`(j)`; the inner
+/// ones (`0 < j < n − 1`) go through `inner`, which must give the numbers
+/// of `omega` there (a variant with a test left out that is an identity on
+/// the inner points).
 #[inline(always)]
-fn first_max(pv: &PowerVector, n: usize, omega: impl Fn(f32) -> f32) -> (usize, f32) {
+fn first_max(
+    pv: &PowerVector,
+    n: usize,
+    omega: impl Fn(f32) -> f32,
+    inner: impl Fn(f32) -> f32,
+) -> (usize, f32) {
     let last = n - 1;
     let lo = pv.mg_lo_w;
     let step = pv.grid_step_w();
@@ -320,7 +335,7 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl Fn(f32) -> f32) -> (usize, 
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
     while j < last {
-        let w = omega(lo + step * jf);
+        let w = inner(lo + step * jf);
         if w > best {
             best = w;
             best_j = j;
@@ -371,13 +386,34 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
             max(pv.grid_mg_w(0), pv.mg_lo_w + step),
             max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
         );
-        if g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3 {
-            Some(first_max(pv, n, |p| g.omega::<false>(p)))
-        } else {
-            Some(first_max(pv, n, |p| g.omega::<true>(p)))
-        }
+        // Likewise the MGs' zero-torque test (electric power 0 at P_MG = 0)
+        // is left out of the inner points when none of them is 0 W (the
+        // usual case; an end point often is, and keeps the test).
+        let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
+        Some(match (unguarded, pv.inner_grid_has_zero()) {
+            (true, false) => first_max(
+                pv,
+                n,
+                |p| g.omega::<false, false>(p),
+                |p| g.omega::<false, true>(p),
+            ),
+            (true, true) => {
+                let f = |p| g.omega::<false, false>(p);
+                first_max(pv, n, f, f)
+            }
+            (false, false) => first_max(
+                pv,
+                n,
+                |p| g.omega::<true, false>(p),
+                |p| g.omega::<true, true>(p),
+            ),
+            (false, true) => {
+                let f = |p| g.omega::<true, false>(p);
+                first_max(pv, n, f, f)
+            }
+        })
     } else {
-        Some(first_max(pv, n, |p_mg| {
+        let f = |p_mg| {
             let c = Candidate {
                 p_ice_w: pv.p_d_w - p_mg,
                 p_mg_w: p_mg,
@@ -386,7 +422,8 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
                 engine_on: true,
             };
             omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
-        }))
+        };
+        Some(first_max(pv, n, f, f))
     }
 }
 
@@ -669,6 +706,51 @@ mod tests {
             }
         }
         assert!(guarded > 50, "the guarded loop is exercised ({guarded})");
+        // A grid with 0 W exactly at an inner point (the MGs' zero-torque
+        // test kept there) and the same grid shifted off it: the loop
+        // against the plain argmax, bit for bit.
+        let w = 1500.0 * core::f32::consts::PI / 30.0;
+        let model = SystemModel {
+            engine: EngineAtSpeed::new(&VT, w),
+            engine_idle: EngineAtSpeed::new(&VT, 62.8),
+            engines: 2,
+            mg: MgGroup::new(&VT, w, 2),
+            battery: BatteryAtSoc::new(&VT, 0.55, 181.0, 12.07, 2.0),
+            aux_w: 30e3,
+            individual: false,
+            engine_single_max_w: 390e3,
+        };
+        for (lo, hi, k, zero) in [
+            (-1e5f32, 1e5f32, 5usize, true),
+            (-1e5, 1e5, 65, true),
+            (-1e5, 1e5, 64, false),
+            (-99e3, 1e5, 5, false),
+        ] {
+            let pv = PowerVector {
+                p_d_w: 250e3,
+                traction_w: 230e3,
+                pto_w: 20e3,
+                mg_lo_w: lo,
+                mg_hi_w: hi,
+                grid_points: k,
+                ..PowerVector::default()
+            };
+            assert_eq!(pv.inner_grid_has_zero(), zero);
+            for rho in [1.0f32, 0.5, 0.2] {
+                let mut best: Option<(Candidate, f32)> = None;
+                for i in 0..pv.len() {
+                    let c = pv.candidate(i).unwrap();
+                    let w = omega(&c, &model.evaluate(&c), model.aux_w, rho);
+                    if best.is_none_or(|(_, b)| w > b) {
+                        best = Some((c, w));
+                    }
+                }
+                let (closed, _) = argmax_by_clutch(&pv, &model, rho);
+                let (g, (c, w)) = (closed.unwrap(), best.unwrap());
+                assert_eq!(g.candidate, c, "{lo} {hi} {k} {rho}");
+                assert_eq!(g.omega_max.to_bits(), w.to_bits());
+            }
+        }
         // Nothing consumed anywhere on the grid (no fuel offset, no PTO, no
         // auxiliaries, P_D = 0): Ω = 0 by the guard, the first point wins.
         let mut engine = EngineAtSpeed::new(&VT, 150.0);
