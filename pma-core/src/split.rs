@@ -724,6 +724,7 @@ mod tests {
             aux_w: 30e3,
             individual: false,
             engine_single_max_w: 390e3,
+            spare_engines_stopped: false,
         };
         for (lo, hi, k, zero) in [
             (-1e5f32, 1e5f32, 5usize, true),
