@@ -31,6 +31,7 @@
 //! moved to another unit keeps its shaft power (that unit carries its own
 //! PTO on top).
 
+use crate::distribution::UnitShare;
 use crate::efficiency::EngineAtSpeed;
 use crate::params::{StartStop, Topology};
 use crate::power_vector::Candidate;
@@ -69,6 +70,48 @@ pub fn coupled_fuel_w(
     } else {
         running + idle * (engine_idle.slope * pto_each + engine_idle.offset_w)
     }
+}
+
+/// The summed engine limit, W, for the halt rule
+/// ([`crate::power_vector::halt`]) in neutral, where each MG generates
+/// only with its own engine and the MGs keep equal shares: the limit at
+/// which the MG share of every unit with an MG stays within its own engine's
+/// `(1 − reserve)·P_ICE^max` less its own PTO (of the first `n` `shares`).
+/// An engine just restarted at idle reports less than one that ran on, so
+/// the sum of the engines' limits (the individual driving limit) would ask
+/// that unit's MG for more than its engine gives: it drags the engine below
+/// idle. A unit with an MG but no engine caps the shares at 0.
+#[inline]
+pub fn halt_engine_limit_w(shares: &[UnitShare; MAX_UNITS], n: usize, reserve: f32) -> f32 {
+    let n = if n > MAX_UNITS { MAX_UNITS } else { n };
+    let mut mgs = 0usize;
+    let mut cap = f32::INFINITY;
+    let mut pto = 0.0f32;
+    let mut i = 0;
+    while i < n {
+        let sh = &shares[i];
+        if sh.engine {
+            pto += sh.pto_w;
+        }
+        if sh.mg {
+            mgs += 1;
+            let own = if sh.engine {
+                (1.0 - reserve) * sh.engine_max_w - sh.pto_w
+            } else {
+                0.0
+            };
+            if own < cap {
+                cap = own;
+            }
+        }
+        i += 1;
+    }
+    let gen = if mgs > 0 && cap > 0.0 {
+        mgs as f32 * cap
+    } else {
+        0.0
+    };
+    (gen + pto) / (1.0 - reserve)
 }
 
 /// Preference of unit `u`'s engine for a running role: running, spinning
@@ -424,5 +467,84 @@ mod tests {
         assign_engines(&mut out, &x, 2, 1, true);
         assert!(out[0].clutch_closed && !out[1].engine_on);
         assert_eq!(out[0].engine_power_w, 93_270.0);
+    }
+
+    /// The halt limit by hand, reserve 0.1, 10 kW of PTO per engine, at the
+    /// halt rule's worst case: unit 0's engine just restarted and still
+    /// below idle speed reports 30 kW, unit 1's 150 kW.
+    /// * Each MG may generate `min(0.9·30 − 10, 0.9·150 − 10) = min(17, 125)
+    ///   = 17 kW`; two MGs 34 kW, the limit `(34 + 20)/0.9 = 60 kW` (the
+    ///   summed limits, 180 kW, would let the MGs generate `0.9·180 − 20 =
+    ///   142 kW: the 130 kW electric wanted, about 139 kW mechanical, fits
+    ///   under it, and unit 0's engine is asked for about 80 kW of its 30 kW).
+    /// * With that limit the halt rule charging 100 kW on 30 kW of
+    ///   auxiliaries generates 34 kW mechanical at the MGs, the engines
+    ///   give `0.9·60 = 54 kW`, and unit 0's engine carries `10 + 17 = 27 kW
+    ///   = 0.9·30 kW`.
+    /// * Both at 150 kW: `(2·125 + 20)/0.9 = 300 kW`, the summed limits.
+    /// * Unit 1's MG out: only unit 0's generates, `(17 + 20)/0.9 =
+    ///   41.111 kW`.
+    /// * Unit 1's engine out (its MG has no engine to generate with): no MG
+    ///   generates, `10/0.9 = 11.111 kW` (unit 0's PTO only).
+    /// * The restarted engine at 5 kW, below its PTO/0.9: no generation,
+    ///   `20/0.9 = 22.222 kW`.
+    #[test]
+    fn halt_limit_is_the_weakest_units_share() {
+        use crate::power_vector::{halt, Limits};
+        let s = UnitShare {
+            engine: true,
+            engine_max_w: 150e3,
+            pto_w: 10e3,
+            mg: true,
+            ..UnitShare::default()
+        };
+        let mut sh = [s; MAX_UNITS];
+        sh[0].engine_max_w = 30e3;
+        let close = |a: f32, b: f32| (a - b).abs() < 0.5;
+        let l = halt_engine_limit_w(&sh, 2, 0.1);
+        assert!(close(l, 60e3), "{l}");
+        let lim = Limits {
+            ice_max_w: l,
+            pto_w: 20e3,
+            aux_w: 30e3,
+            mg_motor_max_w: 600e3,
+            mg_generator_max_w: 600e3,
+            mg_electric_max_w: 370e3,
+            mg_electric_min_w: -430e3,
+            gearbox_max_w: 1.2e6,
+            gearbox_min_w: -1.2e6,
+            ..Limits::default()
+        };
+        let mg = MgGroup::new(&VT, W6, 2);
+        let h = halt(&lim, 100e3, true, &mg);
+        assert!(close(h.p_mg_w, -34e3) && close(h.p_ice_w, 54e3), "{h:?}");
+        let unit0 = s.pto_w - h.p_mg_w / 2.0;
+        assert!(close(unit0, 27e3) && unit0 <= 0.9 * 30e3 + 0.5, "{unit0}");
+        // the summed limits would have overloaded unit 0's engine
+        let h = halt(
+            &Limits {
+                ice_max_w: 180e3,
+                ..lim
+            },
+            100e3,
+            true,
+            &mg,
+        );
+        let unit0 = s.pto_w - h.p_mg_w / 2.0;
+        assert!(-h.p_mg_w < 142e3 && unit0 > 2.0 * 30e3, "{h:?}");
+
+        let full = [s; MAX_UNITS];
+        assert!(close(halt_engine_limit_w(&full, 2, 0.1), 300e3));
+        let mut no_mg = sh;
+        no_mg[1].mg = false;
+        assert!(close(halt_engine_limit_w(&no_mg, 2, 0.1), 41_111.1));
+        let mut no_engine = sh;
+        no_engine[1].engine = false;
+        assert!(close(halt_engine_limit_w(&no_engine, 2, 0.1), 11_111.1));
+        let mut weak = sh;
+        weak[0].engine_max_w = 5e3;
+        assert!(close(halt_engine_limit_w(&weak, 2, 0.1), 22_222.2));
+        // only the first `n` units count
+        assert!(close(halt_engine_limit_w(&sh, 1, 0.1), (17e3 + 10e3) / 0.9));
     }
 }

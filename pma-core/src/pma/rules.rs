@@ -3,9 +3,10 @@
 //! (start/stop) switches the engines off.
 
 use super::{Decision, Situation};
+use crate::individual;
 use crate::modes::{halt_mode, ModeSet};
-use crate::params::StartStop;
-use crate::power_vector::{self, Candidate};
+use crate::params::{StartStop, Topology};
+use crate::power_vector::{self, Candidate, Limits, HALT_GOVERNOR_RESERVE};
 use crate::signals::Mode;
 
 /// Deceleration: recuperation, the engines idling declutched (or kept off
@@ -29,7 +30,18 @@ pub(super) fn halt(
     trigger: bool,
     discharge_locked: bool,
 ) -> Decision {
-    let (p, lim, mg) = (sit.p, &sit.a.lim, &sit.model.mg);
+    let (p, mg) = (sit.p, &sit.model.mg);
+    // In neutral each MG generates with its own engine only: individual
+    // units, whose engines may report unequal limits (one just restarted),
+    // are limited as equal shares of the weakest ([`individual`]).
+    let lim = &Limits {
+        ice_max_w: if p.topology == Topology::Individual {
+            individual::halt_engine_limit_w(&sit.a.shares, p.units, HALT_GOVERNOR_RESERVE)
+        } else {
+            sit.a.lim.ice_max_w
+        },
+        ..sit.a.lim
+    };
     let (all_running, electric, pto_running) = (sit.all_running, sit.electric, sit.pto_running);
     let hm = halt_mode(set, trigger, discharge_locked);
     let cand = match hm {
