@@ -2,8 +2,9 @@
 //! spare engines stopped) on a whole journey, against synchronous
 //! operation with the same start/stop variant: no fault and no safe mode,
 //! every unit's engine carrying its own MG's generation at halts (where an
-//! engine just restarted reports less than one that ran on), charge
-//! sustained, FC_Cor near synchronous operation's.
+//! engine just restarted reports less than one that ran on), no stopped
+//! spare started to idle through a braking, charge sustained, FC_Cor near
+//! synchronous operation's.
 //!
 //! The short `alsternordbahn` (15.1 km, 13 stops: many restarts) keeps it
 //! quick in the release profile.
@@ -33,6 +34,11 @@ struct Seen {
     unequal_halts: u64,
     /// Driving steps with one engine coupled and the other stopped.
     one_stopped: u64,
+    /// Braking steps with more engines on than were running (at least one):
+    /// a stopped spare started to idle through the braking.
+    braking_starts: u64,
+    /// Braking steps with one engine idling and the other stopped.
+    braking_one: u64,
 }
 
 fn scenario() -> Scenario {
@@ -72,7 +78,12 @@ fn observe(seen: &mut Seen, i: &Inputs, o: &Outputs) {
     if halt && coupled(0) && coupled(1) && (a - b).abs() > 0.1 * a.max(b) {
         seen.unequal_halts += 1;
     }
-    if !halt && (coupled(0) != coupled(1)) && !(o.units[0].engine_on && o.units[1].engine_on) {
+    let on = (0..2).filter(|&k| o.units[k].engine_on).count();
+    if o.mode == Mode::Recuperation {
+        let running = (0..2).filter(|&k| i.units[k].engine_running).count();
+        seen.braking_starts += u64::from(on > running.max(1));
+        seen.braking_one += u64::from(on == 1);
+    } else if !halt && (coupled(0) != coupled(1)) && on == 1 {
         seen.one_stopped += 1;
     }
 }
@@ -115,19 +126,21 @@ fn individual_with_start_stop_runs_without_fault_and_near_synchronous() {
         assert_eq!(seen.faults, 0, "{ss:?}");
         assert_eq!(seen.safe, 0, "{ss:?}");
         assert_eq!(seen.over_limits, 0, "{ss:?}");
+        assert_eq!(seen.braking_starts, 0, "{ss:?}");
         assert_eq!(ind.constraint_violations, 0, "{ss:?}");
         assert_eq!(ind.speed_limit_violations, 0, "{ss:?}");
         assert!(ind.energy_balance_rel_error < 0.005, "{ss:?}");
         // the journey exercised both things individual operation adds
         assert!(seen.unequal_halts > 0, "{ss:?}: {seen:?}");
         assert!(seen.one_stopped > 1000, "{ss:?}: {seen:?}");
+        assert!(seen.braking_one > 1000, "{ss:?}: {seen:?}");
         // charge-sustaining, within 1 percentage point of the start
         assert!(
             (ind.soc_end - ind.soc_start).abs() < 0.01,
             "{ss:?}: {}",
             ind.soc_end
         );
-        // measured −0.62 % (halt), +1.62 % (always); the failed runs
+        // measured −2.00 % (halt), +0.56 % (always); the failed runs
         // ended at +77 % and +83 %
         assert!(d_fc.abs() < 0.03, "{ss:?}: {d_fc}");
     }

@@ -62,7 +62,7 @@ pub(super) fn command(
     };
     let mut units = distribute(&cand, coupled, &a.shares, n, topology, gear, &mg.at);
     if topology == Topology::Individual {
-        // (braking, decided by rules, keeps every engine as distributed)
+        // (a halt, decided by rules, keeps every engine as distributed)
         let wanted = d.engines_wanted as usize;
         let stop = model.spare_engines_stopped && !safe && wanted > 0;
         individual::assign_engines(&mut units, &x.units, n, wanted, stop);

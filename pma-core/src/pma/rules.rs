@@ -10,7 +10,10 @@ use crate::power_vector::{self, Candidate, Limits, HALT_GOVERNOR_RESERVE};
 use crate::signals::Mode;
 
 /// Deceleration: recuperation, the engines idling declutched (or kept off
-/// when start/stop has them off).
+/// when start/stop has them off). Individual units with the spare engines
+/// stopped keep only the engines already running idling (at least one when
+/// the engines are on): braking needs no engine, so a stopped spare is not
+/// started for it.
 #[inline(always)]
 pub(super) fn deceleration(sit: &Situation, charge_ok: bool) -> Decision {
     let (p, a, lim, mg) = (sit.p, sit.a, &sit.a.lim, &sit.model.mg);
@@ -19,7 +22,15 @@ pub(super) fn deceleration(sit: &Situation, charge_ok: bool) -> Decision {
     // (the friction share is recomputed below from the clamped outputs)
     let (c, _friction) =
         power_vector::recuperation(sit.p_req, lim, charge_ok, sit.electric, on, mg);
-    Decision::rule(Mode::Recuperation, c)
+    let engines_wanted = if on && sit.model.spare_engines_stopped {
+        a.engines_running.max(1).min(a.engines) as u8
+    } else {
+        0
+    };
+    Decision {
+        engines_wanted,
+        ..Decision::rule(Mode::Recuperation, c)
+    }
 }
 
 /// Halt: normal halt, halt charge (the SOC-control trigger) or start/stop.
