@@ -20,6 +20,7 @@
 //! | gear selection | [`gear`] | §3.1.3 |
 //! | distribution over the units | [`distribution`] | §4.3 |
 //! | corrected fuel, λ | [`corrected_fuel`] | 17–19 |
+//! | route preview and SOC plan (`pma-route`, beyond the publication) | [`route`] | — |
 //! | faults and bad input | [`faults`] | — |
 //! | component maps, interpolation | [`maps`], [`interp`] | 13, 14, 24 |
 //! | parameters | [`params`] | Tables 1, 2 |
@@ -87,6 +88,7 @@ pub mod modes;
 pub mod params;
 mod pma;
 pub mod power_vector;
+pub mod route;
 pub mod signals;
 pub mod soc_control;
 pub mod split;

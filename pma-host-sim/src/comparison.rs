@@ -13,8 +13,8 @@ use anyhow::Result;
 pub type NamedSeries = (String, Vec<Sample>);
 
 /// Every strategy of `compare` on one scenario, in the table's order:
-/// conventional, rule, pma, ecms, aecms, dp, the strategies that have a
-/// start/stop variant (pma, ecms, aecms, dp: their candidate splits at halt
+/// conventional, rule, pma, pma-route, ecms, aecms, dp, the strategies that have a
+/// start/stop variant (pma, pma-route, ecms, aecms, dp: their candidate splits at halt
 /// and, with `always`, in pure electric) with `start_stop`. Returns the
 /// comparison and each run's time series.
 ///
@@ -48,6 +48,9 @@ pub fn compare(
     // The pma run also records the DP's profile.
     let plan = plan_dp(sc, &params, settings)?;
     outs.push(plan.pma_run.clone());
+    let mut st = crate::strategies::build(&StrategySpec::PmaRoute(start_stop), sc, None)?;
+    let b = bar("pma-route");
+    outs.push(sim::run(sc, &mut st, b.as_ref())?);
     let tuning = tune_ecms(sc, &params)?;
     let ecms_factor = tuning.best.s;
     let ecms_tried = tuning.tried.clone();

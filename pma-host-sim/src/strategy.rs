@@ -170,6 +170,8 @@ pub enum StrategyName {
     Conventional,
     /// The publication's PMA.
     Pma,
+    /// The route-aware PMA: the SOC target planned from a preview of the route ahead.
+    PmaRoute,
     /// Rule-based SOC-window power follower.
     Rule,
     /// ECMS with a constant equivalence factor tuned over the journey (non-causal).
@@ -186,6 +188,7 @@ impl StrategyName {
         match self {
             StrategyName::Conventional => "conventional",
             StrategyName::Pma => "pma",
+            StrategyName::PmaRoute => "pma-route",
             StrategyName::Rule => "rule",
             StrategyName::Ecms => "ecms",
             StrategyName::Aecms => "aecms",
@@ -201,6 +204,8 @@ pub enum StrategySpec {
     Conventional,
     /// The publication's PMA with a start/stop variant.
     Pma(StartStop),
+    /// The route-aware PMA with a start/stop variant.
+    PmaRoute(StartStop),
     /// Rule-based SOC-window power follower.
     Rule,
     /// A baseline by name (`ecms`, `aecms`, `dp`) with the start/stop
@@ -236,13 +241,17 @@ impl StrategySpec {
         let spec = match name {
             StrategyName::Conventional => StrategySpec::Conventional,
             StrategyName::Pma => StrategySpec::Pma(start_stop),
+            StrategyName::PmaRoute => StrategySpec::PmaRoute(start_stop),
             StrategyName::Rule => StrategySpec::Rule,
             StrategyName::Ecms | StrategyName::Aecms | StrategyName::Dp => {
                 StrategySpec::Baseline(name.as_str().to_string(), start_stop)
             }
         };
         if start_stop != StartStop::Off
-            && !matches!(spec, StrategySpec::Pma(_) | StrategySpec::Baseline(..))
+            && !matches!(
+                spec,
+                StrategySpec::Pma(_) | StrategySpec::PmaRoute(_) | StrategySpec::Baseline(..)
+            )
         {
             bail!(
                 "--start-stop {} applies to pma, ecms, aecms and dp only, not `{}`",
@@ -257,6 +266,7 @@ impl StrategySpec {
         match self {
             StrategySpec::Conventional => "conventional",
             StrategySpec::Pma(_) => "pma",
+            StrategySpec::PmaRoute(_) => "pma-route",
             StrategySpec::Rule => "rule",
             StrategySpec::Baseline(n, _) => n,
         }

@@ -44,6 +44,7 @@ use crate::gear::GearSelector;
 use crate::modes::{feasible, ModeState, SocWindow};
 use crate::params::{Topology, ValidParams};
 use crate::power_vector::{self, Candidate};
+use crate::route::{PreviewError, RouteConfig, RoutePlanner, RoutePreview};
 use crate::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs, MAX_UNITS};
 use crate::soc_control::SocControl;
 use crate::split::SystemModel;
@@ -88,6 +89,8 @@ struct State {
     prev_clutch_closed: bool,
     /// Willans line at idle speed (a parameter: built once).
     engine_idle: EngineAtSpeed,
+    /// The route planner (`pma-route`; off: the publication's PMA).
+    route: RoutePlanner,
 }
 
 impl State {
@@ -110,6 +113,7 @@ impl State {
             prev_traction_split: false,
             prev_clutch_closed: true,
             engine_idle: EngineAtSpeed::new(&p.maps, p.engine_idle_speed_radps),
+            route: RoutePlanner::new(p),
         }
     }
 }
@@ -149,9 +153,36 @@ impl<const K: usize> Pma<K> {
         }
     }
 
-    /// Back to the initial state.
+    /// Back to the initial state (the route mode stays as set, its plan
+    /// is cleared).
     pub fn reset(&mut self) {
+        let (enabled, config) = (self.s.route.enabled, self.s.route.config);
         self.s = State::new(&self.p);
+        self.s.route.enabled = enabled;
+        self.s.route.config = config;
+    }
+
+    /// Route mode (`pma-route`, [`crate::route`]): `Some` plans the SOC
+    /// target from the route previews with these departures, `None` is the
+    /// publication's PMA (the default).
+    pub fn set_route_mode(&mut self, config: Option<RouteConfig>) {
+        self.s.route.enabled = config.is_some();
+        self.s.route.config = config.unwrap_or(RouteConfig::PLAN_ONLY);
+    }
+
+    /// A new route preview (at a low rate, off the step frame): checked and
+    /// planned; a refused one clears the plan (fixed SOC_Trg until the next
+    /// valid one).
+    ///
+    /// # Errors
+    /// The field and rule the preview broke.
+    pub fn update_route(&mut self, preview: &RoutePreview) -> Result<(), PreviewError> {
+        self.s.route.update(preview)
+    }
+
+    /// The route planner (its status, plan and odometer).
+    pub fn route(&self) -> &RoutePlanner {
+        &self.s.route
     }
 
     /// New parameters and the initial state, in place (no second controller
@@ -357,6 +388,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         i += 1;
     }
     let event = s.events.update(p_req, v);
+    let route_on = s.route.enabled;
+    if route_on {
+        s.soc_ctl.soc_target = s.route.step(v, p.ts_s, lim.aux_w);
+    }
     let soc_out = s.soc_ctl.update(event, v, x.grade_rad, a.soc_mean);
     let ms = ModeState {
         discharge_ok: s.window.discharge_ok(),
@@ -368,7 +403,16 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
         start_stop_soc_ok: a.soc_lowest > p.start_stop_soc_min && lim.mg_electric_max_w >= 0.0,
         safe,
     };
-    let set = feasible(event, &ms);
+    let mut set = feasible(event, &ms);
+    if route_on
+        && s.route.config.charge_in_acceleration
+        && event == DriveEvent::Acceleration
+        && set.contains(Mode::PureIce)
+        && a.mgs > 0
+        && ms.charge_ok
+    {
+        set.insert(Mode::Charge);
+    }
     let coupled_speed = fmax(a.mg_speed_radps, p.engine_idle_speed_radps);
     let model = SystemModel {
         engine: EngineAtSpeed::new(&p.maps, coupled_speed),
@@ -418,7 +462,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
                 traction::split::<K>(&sit, s, set, &ms, &soc_out, mg_range, &mut flags)
             }
             DriveEvent::Deceleration => rules::deceleration(&sit, s.window.charge_ok()),
-            DriveEvent::Halt => rules::halt(&sit, set, soc_out.trigger, s.window.discharge_locked),
+            DriveEvent::Halt => {
+                let trigger = soc_out.trigger && !(route_on && s.route.config.no_halt_charging);
+                rules::halt(&sit, set, trigger, s.window.discharge_locked)
+            }
         }
     };
 

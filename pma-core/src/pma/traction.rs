@@ -27,7 +27,12 @@ pub(super) fn split<const K: usize>(
     let (p, a, lim, model, mg) = (sit.p, sit.a, &sit.a.lim, sit.model, &sit.model.mg);
     let (event, p_req, pto_running) = (sit.event, sit.p_req, sit.pto_running);
     let (all_running, electric) = (sit.all_running, sit.electric);
-    let rho = s.rho.rho;
+    let route = &s.route;
+    let rho = if route.enabled {
+        route.rho(s.rho.rho, a.soc_mean, s.soc_ctl.soc_target)
+    } else {
+        s.rho.rho
+    };
     let mut omega_max = 0.0f32;
     let mut evaluated = 0u16;
     let forced = soc_out.trigger && event == DriveEvent::Cruising && set.contains(Mode::Charge);
@@ -38,7 +43,7 @@ pub(super) fn split<const K: usize>(
         pure_electric: set.contains(Mode::PureElectric),
         engine_off_in_pure_electric: (p.start_stop == StartStop::Always && ms.start_stop_soc_ok)
             || a.engines == 0,
-        forced_charge_w: if forced {
+        forced_charge_w: if forced && !(route.enabled && route.config.no_forced_charge_floor) {
             p.charge_mode_min_power_w
         } else {
             0.0

@@ -3,6 +3,7 @@
 //! * [`conventional`]: pure ICE, conventional drive strategy, auxiliaries from
 //!   an engine-driven generator (the publication's reference case);
 //! * [`pma`]: the publication's PMA (generic over its controller);
+//! * [`pma_route`]: the route-aware PMA (`pma-route`, the core's route mode);
 //! * [`rule`]: a rule-based SOC-window thermostat / power follower.
 //!
 //! The baselines (`ecms`, `aecms`, `dp`) live in [`crate::baselines`] and are
@@ -10,6 +11,7 @@
 
 pub mod conventional;
 pub mod pma;
+pub mod pma_route;
 pub mod rule;
 
 use crate::sim::Scenario;
@@ -55,6 +57,11 @@ pub fn build(
         StrategySpec::Conventional => Box::new(conventional::Conventional::new(&base)),
         StrategySpec::Pma(ss) => Box::new(pma::PmaStrategy::host(pma_params(&base, *ss)?)),
         StrategySpec::Rule => Box::new(rule::Rule::new(&base)),
+        StrategySpec::PmaRoute(ss) => Box::new(pma_route::PmaRoute::new(
+            pma_params(&base, *ss)?,
+            pma_route::config_from_env()?,
+            scenario.track.clone(),
+        )),
         StrategySpec::Baseline(name, ss) => {
             let mut p: Params = *base.params();
             p.start_stop = *ss;

@@ -1,0 +1,713 @@
+//! The route-aware PMA (`pma-route`): a bounded preview of the route ahead
+//! from the ECU's route database and the planning law that turns it into a
+//! SOC target along the route, handed to the SOC control (the charge
+//! trigger's SOC_Trg) and, optionally, to the Ω optimisation (a SOC feedback
+//! on ϱ). Everything else is the publication's PMA.
+//!
+//! # The preview ([`RoutePreview`])
+//! Fixed-size arrays with counts, distances measured from the position at
+//! which the route database produced the preview (the controller integrates
+//! its own odometer `s += v·Ts` from there, so the 10 ms [`crate::signals::Inputs`]
+//! frame stays as it is): up to [`PREVIEW_POINTS`] profile points (distance
+//! ahead, m, ascending from 0; altitude, m; speed limit from that point on,
+//! m/s) and up to [`PREVIEW_HALTS`] halts (distance ahead, m, ascending, all
+//! within the profile). It arrives at a low rate (the host sends one a
+//! second) through [`crate::Pma::update_route`], never in the step frame.
+//!
+//! # Sanitising ([`RoutePreview::check`])
+//! A preview with a count beyond its array, a non-finite value, distances
+//! not strictly ascending, a first point not at 0, an altitude outside
+//! ±[`ALTITUDE_LIMIT_M`], a speed limit outside `0..=`[`SPEED_LIMIT_MAX_MPS`]
+//! or a halt outside the profile is refused with a [`PreviewError`] naming
+//! the field and the rule: the plan is cleared ([`RouteStatus::Refused`])
+//! and the controller runs on the fixed SOC_Trg, as the publication's PMA,
+//! until a valid preview arrives. Nothing is clamped. A plan the train has
+//! driven past (odometer beyond the last point) expires the same way
+//! ([`RouteStatus::Expired`]).
+//!
+//! # The planning law ([`RoutePlan`])
+//! Per profile interval `i` (from point `i` to `i+1`, length `Δs`, altitude
+//! change `Δh`, speed limit `v_i`), with the vehicle mass `m`, the driving
+//! resistance `F_res(v)` of eq. (1) on the level, and the recuperation
+//! chain's efficiency `η = Pe_Rec^mean / P_b` (battery intake per brake
+//! power, the calibration's):
+//! * a descent returns `R_i = η·max(0, m·g·(−Δh) − F_res(v_i)·Δs)` to the
+//!   battery (the potential energy the resistance does not consume);
+//! * a climb needs `C_i = m·g·Δh / η` from the battery if the battery is to
+//!   carry it (the same chain backwards);
+//! * the net of the interval is `n_i = R_i − C_i` (level: 0).
+//!
+//! The battery must arrive at point `i` with room for the largest surplus
+//! the route ahead will return before it needs it again:
+//! `M_i = max(0, n_i + M_{i+1})`, `M_last = 0` (nothing planned beyond the
+//! horizon), and the SOC target at point `i` is
+//! `SOC_plan,i = SOC_Trg − M_i / E_BAT^100`, no lower than
+//! `soc_min + soc_trigger_band` (the window's floor with the trigger's band,
+//! so the trigger never asks for a SOC the window forbids). Between points
+//! the target is interpolated linearly on the odometer. The target at each
+//! coming halt ([`RoutePlan::halt_targets`]) is the plan at that distance:
+//! the SOC target per sequence. Kinetic energy is not in the plan: the
+//! publication's prediction SOC_Rec^calc (eq. 32) already lowers the
+//! trigger's threshold by the braking to a halt from the present speed.
+//! On a level line every `n_i = 0`, so the plan is SOC_Trg everywhere and
+//! `pma-route` without departures is the publication's PMA.
+//!
+//! # Departures from Table 3 ([`RouteConfig`])
+//! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
+//! * `charge_in_acceleration`: Charge mode (the engine charging the battery
+//!   while it drives) is also feasible while accelerating, where the engines
+//!   run near full load (Table 3 allows it only while cruising);
+//! * `no_forced_charge_floor`: the charge trigger no longer forces a charge
+//!   of at least `charge_mode_min_power_w` while cruising; the SOC feedback
+//!   on ϱ pulls the SOC to the plan instead;
+//! * `no_halt_charging`: the trigger does not charge at halts (the window's
+//!   discharge lock still does);
+//! * `soc_feedback_gain` (> 0 on): Ω uses `ϱ·clamp(1 + k·(SOC − SOC_plan),
+//!   `[`RHO_SCALE_MIN`]`, `[`RHO_SCALE_MAX`]`)`: above the plan the battery's
+//!   energy is cheaper, below dearer.
+
+/// Profile points of a preview.
+pub const PREVIEW_POINTS: usize = 32;
+/// Halts of a preview.
+pub const PREVIEW_HALTS: usize = 8;
+/// Largest altitude magnitude a preview may carry, m.
+pub const ALTITUDE_LIMIT_M: f32 = 9_000.0;
+/// Largest speed limit a preview may carry, m/s.
+pub const SPEED_LIMIT_MAX_MPS: f32 = 100.0;
+/// Largest distance ahead a preview may carry, m.
+pub const DISTANCE_MAX_M: f32 = 1.0e6;
+/// Bounds of the SOC feedback's factor on ϱ.
+pub const RHO_SCALE_MIN: f32 = 0.25;
+/// Upper bound of the SOC feedback's factor on ϱ.
+pub const RHO_SCALE_MAX: f32 = 4.0;
+/// Gravity, m/s².
+const G_MPS2: f32 = 9.80665;
+
+/// The route ahead, from the ECU's route database (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoutePreview {
+    /// Profile points in use.
+    pub point_count: u8,
+    /// Distance of each point ahead of where the preview was taken, m
+    /// (strictly ascending, the first 0).
+    pub point_distance_m: [f32; PREVIEW_POINTS],
+    /// Altitude at each point, m.
+    pub altitude_m: [f32; PREVIEW_POINTS],
+    /// Speed limit from each point to the next, m/s.
+    pub speed_limit_mps: [f32; PREVIEW_POINTS],
+    /// Halts in use.
+    pub halt_count: u8,
+    /// Distance of each coming halt ahead, m (strictly ascending, within
+    /// the profile).
+    pub halt_distance_m: [f32; PREVIEW_HALTS],
+}
+
+impl Default for RoutePreview {
+    fn default() -> Self {
+        RoutePreview {
+            point_count: 0,
+            point_distance_m: [0.0; PREVIEW_POINTS],
+            altitude_m: [0.0; PREVIEW_POINTS],
+            speed_limit_mps: [0.0; PREVIEW_POINTS],
+            halt_count: 0,
+            halt_distance_m: [0.0; PREVIEW_HALTS],
+        }
+    }
+}
+
+/// The field of a preview that broke a rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PreviewField {
+    /// `point_count`.
+    PointCount,
+    /// `point_distance_m[i]`.
+    PointDistance(u8),
+    /// `altitude_m[i]`.
+    Altitude(u8),
+    /// `speed_limit_mps[i]`.
+    SpeedLimit(u8),
+    /// `halt_count`.
+    HaltCount,
+    /// `halt_distance_m[i]`.
+    HaltDistance(u8),
+}
+
+/// The rule it broke.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PreviewRule {
+    /// Count beyond the array, or fewer than 2 points.
+    Count,
+    /// NaN or infinite.
+    NotFinite,
+    /// Not strictly ascending (or the first point not at 0).
+    Unsorted,
+    /// Outside its range.
+    OutOfRange,
+}
+
+/// Why a preview was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PreviewError {
+    /// The field.
+    pub field: PreviewField,
+    /// The rule.
+    pub rule: PreviewRule,
+}
+
+impl core::fmt::Display for PreviewError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let rule = match self.rule {
+            PreviewRule::Count => "count beyond the array (or fewer than 2 points)",
+            PreviewRule::NotFinite => "not finite",
+            PreviewRule::Unsorted => "not strictly ascending from 0",
+            PreviewRule::OutOfRange => "out of range",
+        };
+        match self.field {
+            PreviewField::PointCount => write!(f, "route preview point_count: {rule}"),
+            PreviewField::PointDistance(i) => {
+                write!(f, "route preview point_distance_m[{i}]: {rule}")
+            }
+            PreviewField::Altitude(i) => write!(f, "route preview altitude_m[{i}]: {rule}"),
+            PreviewField::SpeedLimit(i) => write!(f, "route preview speed_limit_mps[{i}]: {rule}"),
+            PreviewField::HaltCount => write!(f, "route preview halt_count: {rule}"),
+            PreviewField::HaltDistance(i) => {
+                write!(f, "route preview halt_distance_m[{i}]: {rule}")
+            }
+        }
+    }
+}
+
+fn err(field: PreviewField, rule: PreviewRule) -> Result<(), PreviewError> {
+    Err(PreviewError { field, rule })
+}
+
+impl RoutePreview {
+    /// Checks every rule of the module docs.
+    ///
+    /// # Errors
+    /// The first field that breaks a rule.
+    pub fn check(&self) -> Result<(), PreviewError> {
+        use PreviewField as F;
+        use PreviewRule as R;
+        let n = self.point_count as usize;
+        if !(2..=PREVIEW_POINTS).contains(&n) {
+            return err(F::PointCount, R::Count);
+        }
+        let mut i = 0;
+        while i < n && i < PREVIEW_POINTS {
+            let (d, h, v) = (
+                self.point_distance_m[i],
+                self.altitude_m[i],
+                self.speed_limit_mps[i],
+            );
+            let k = i as u8;
+            if !d.is_finite() {
+                return err(F::PointDistance(k), R::NotFinite);
+            }
+            if (i == 0 && d != 0.0) || (i > 0 && d <= self.point_distance_m[i - 1]) {
+                return err(F::PointDistance(k), R::Unsorted);
+            }
+            if d > DISTANCE_MAX_M {
+                return err(F::PointDistance(k), R::OutOfRange);
+            }
+            if !h.is_finite() {
+                return err(F::Altitude(k), R::NotFinite);
+            }
+            if h.abs() > ALTITUDE_LIMIT_M {
+                return err(F::Altitude(k), R::OutOfRange);
+            }
+            if !v.is_finite() {
+                return err(F::SpeedLimit(k), R::NotFinite);
+            }
+            if !(0.0..=SPEED_LIMIT_MAX_MPS).contains(&v) {
+                return err(F::SpeedLimit(k), R::OutOfRange);
+            }
+            i += 1;
+        }
+        let nh = self.halt_count as usize;
+        if nh > PREVIEW_HALTS {
+            return err(F::HaltCount, R::Count);
+        }
+        let end = self.point_distance_m[n - 1];
+        let mut j = 0;
+        while j < nh && j < PREVIEW_HALTS {
+            let d = self.halt_distance_m[j];
+            let k = j as u8;
+            if !d.is_finite() {
+                return err(F::HaltDistance(k), R::NotFinite);
+            }
+            if j > 0 && d <= self.halt_distance_m[j - 1] {
+                return err(F::HaltDistance(k), R::Unsorted);
+            }
+            if !(0.0..=end).contains(&d) {
+                return err(F::HaltDistance(k), R::OutOfRange);
+            }
+            j += 1;
+        }
+        Ok(())
+    }
+}
+
+/// The departures from Table 3 and the SOC feedback (module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RouteConfig {
+    /// Charge mode also while accelerating.
+    pub charge_in_acceleration: bool,
+    /// No forced minimum charge power while the trigger is set.
+    pub no_forced_charge_floor: bool,
+    /// The trigger does not charge at halts.
+    pub no_halt_charging: bool,
+    /// Gain k of the SOC feedback on ϱ, 1/fraction (0: off).
+    pub soc_feedback_gain: f32,
+}
+
+impl RouteConfig {
+    /// The plan only: every departure off, no feedback.
+    pub const PLAN_ONLY: RouteConfig = RouteConfig {
+        charge_in_acceleration: false,
+        no_forced_charge_floor: false,
+        no_halt_charging: false,
+        soc_feedback_gain: 0.0,
+    };
+}
+
+/// The planner's state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RouteStatus {
+    /// No preview received yet: fixed SOC_Trg.
+    #[default]
+    NoPreview,
+    /// A valid plan in use.
+    Planned,
+    /// The last preview was refused: fixed SOC_Trg.
+    Refused(PreviewError),
+    /// The train drove past the plan's last point: fixed SOC_Trg.
+    Expired,
+}
+
+/// What the planning law needs of the vehicle (from the parameters).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanModel {
+    /// Vehicle mass m, kg.
+    pub mass_kg: f32,
+    /// Rolling resistance, N.
+    pub rolling_n: f32,
+    /// Aerodynamic coefficient, N/(m/s)².
+    pub aero_n_per_mps2: f32,
+    /// Pe_Rec^mean, W: the battery's intake at P_b net of the calibration's
+    /// auxiliaries.
+    pub recuperation_mean_w: f32,
+    /// The MGs' brake power P_b, W: the most the chain moves per second.
+    pub chain_power_w: f32,
+    /// E_BAT^100 of all batteries, J.
+    pub energy_100_j: f32,
+    /// SOC_Trg, fraction.
+    pub soc_target: f32,
+    /// Lowest planned SOC (soc_min + trigger band), fraction.
+    pub soc_floor: f32,
+}
+
+impl PlanModel {
+    /// From the parameters.
+    pub fn new(p: &crate::params::ValidParams) -> Self {
+        let v = crate::drive_event::VehicleModel::new(p);
+        PlanModel {
+            mass_kg: v.mass_kg,
+            rolling_n: v.rolling_n,
+            aero_n_per_mps2: v.aero_n_per_mps2,
+            recuperation_mean_w: p.recuperation_power_mean_w,
+            chain_power_w: p.recuperation_brake_power_w,
+            energy_100_j: p.battery_energy_100_total_j(),
+            soc_target: p.soc_target,
+            soc_floor: p.soc_min + p.soc_trigger_band,
+        }
+    }
+
+    /// Net energy interval `a → b` returns to the battery, J (+ returned,
+    /// − needed): `R − C` of the module docs.
+    pub fn interval_net_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> f32 {
+        let pot = self.mass_kg * G_MPS2 * dh_m;
+        let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
+        // the chain without the auxiliaries: Pe_Rec^mean is net of those
+        // the calibration assumed; the present ones are subtracted below
+        let eta = if self.chain_power_w > 0.0 {
+            ((self.recuperation_mean_w + aux_w) / self.chain_power_w).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        // what the chain can move at P_b over the interval at the limit
+        let cap = self.chain_power_w * t;
+        if dh_m < 0.0 {
+            let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
+            let r = eta * (-pot - res).min(cap) - aux_w * t;
+            if r > 0.0 {
+                r
+            } else {
+                0.0
+            }
+        } else if eta > 0.0 {
+            -pot.min(cap) / eta
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The plan of one preview: the SOC target at each profile point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoutePlan {
+    /// Points in use.
+    pub count: usize,
+    /// Distance of each point from where the preview was taken, m.
+    pub distance_m: [f32; PREVIEW_POINTS],
+    /// SOC target at each point, fraction.
+    pub target: [f32; PREVIEW_POINTS],
+    /// Halts in use.
+    pub halt_count: usize,
+    /// SOC target at each coming halt (the target per sequence), fraction.
+    pub halt_targets: [f32; PREVIEW_HALTS],
+}
+
+impl RoutePlan {
+    /// The planning law over a checked preview (bounded: two passes over
+    /// the points, one over the halts).
+    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32) -> Self {
+        let n = (r.point_count as usize).min(PREVIEW_POINTS);
+        let mut plan = RoutePlan {
+            count: n,
+            distance_m: r.point_distance_m,
+            target: [m.soc_target; PREVIEW_POINTS],
+            halt_count: (r.halt_count as usize).min(PREVIEW_HALTS),
+            halt_targets: [m.soc_target; PREVIEW_HALTS],
+        };
+        let e = if m.energy_100_j > 0.0 {
+            m.energy_100_j
+        } else {
+            return plan;
+        };
+        let mut surplus = 0.0f32;
+        let mut i = n;
+        while i >= 2 {
+            i -= 1;
+            // interval i-1 → i
+            let a = i - 1;
+            let net = m.interval_net_j(
+                r.point_distance_m[i] - r.point_distance_m[a],
+                r.altitude_m[i] - r.altitude_m[a],
+                r.speed_limit_mps[a],
+                aux_w,
+            );
+            surplus = (net + surplus).max(0.0);
+            plan.target[a] = (m.soc_target - surplus / e).max(m.soc_floor);
+        }
+        let mut j = 0;
+        while j < plan.halt_count {
+            plan.halt_targets[j] = plan.target_at(r.halt_distance_m[j]).unwrap_or(m.soc_target);
+            j += 1;
+        }
+        plan
+    }
+
+    /// The target at `s_m` ahead of where the preview was taken; `None`
+    /// beyond the last point (or before the first).
+    pub fn target_at(&self, s_m: f32) -> Option<f32> {
+        let n = self.count.min(PREVIEW_POINTS);
+        if n < 2 || s_m.is_nan() || s_m < 0.0 || s_m > self.distance_m[n - 1] {
+            return None;
+        }
+        let mut i = 1;
+        while i < n - 1 && self.distance_m[i] < s_m {
+            i += 1;
+        }
+        let (d0, d1) = (self.distance_m[i - 1], self.distance_m[i]);
+        let w = (s_m - d0) / (d1 - d0);
+        Some(self.target[i - 1] + w * (self.target[i] - self.target[i - 1]))
+    }
+}
+
+/// The route planner inside the controller: the plan, the odometer since
+/// the preview, the configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoutePlanner {
+    /// Route mode on (`pma-route`); off: the publication's PMA.
+    pub enabled: bool,
+    /// Departures and feedback.
+    pub config: RouteConfig,
+    /// The vehicle for the law.
+    pub model: PlanModel,
+    /// The plan in use (when `status` is `Planned`).
+    pub plan: RoutePlan,
+    /// Distance driven since the preview was taken, m.
+    pub odometer_m: f32,
+    /// State.
+    pub status: RouteStatus,
+    /// The auxiliaries' electric power of the last step, W (for the next plan).
+    pub aux_w: f32,
+}
+
+impl RoutePlanner {
+    /// Off (the publication's PMA).
+    pub fn new(p: &crate::params::ValidParams) -> Self {
+        let model = PlanModel::new(p);
+        RoutePlanner {
+            enabled: false,
+            config: RouteConfig::PLAN_ONLY,
+            model,
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0),
+            aux_w: 0.0,
+            odometer_m: 0.0,
+            status: RouteStatus::NoPreview,
+        }
+    }
+
+    /// A new preview: checked, planned, the odometer reset. A refused one
+    /// clears the plan.
+    ///
+    /// # Errors
+    /// The rule the preview broke.
+    pub fn update(&mut self, r: &RoutePreview) -> Result<(), PreviewError> {
+        match r.check() {
+            Ok(()) => {
+                self.plan = RoutePlan::new(&self.model, r, self.aux_w);
+                self.odometer_m = 0.0;
+                self.status = RouteStatus::Planned;
+                Ok(())
+            }
+            Err(e) => {
+                self.status = RouteStatus::Refused(e);
+                Err(e)
+            }
+        }
+    }
+
+    /// One period at the (sanitised) speed `v_mps`: the SOC target to use.
+    pub fn step(&mut self, v_mps: f32, ts_s: f32, aux_w: f32) -> f32 {
+        self.aux_w = aux_w;
+        if self.status != RouteStatus::Planned {
+            return self.model.soc_target;
+        }
+        self.odometer_m += v_mps * ts_s;
+        match self.plan.target_at(self.odometer_m) {
+            Some(t) => t,
+            None => {
+                self.status = RouteStatus::Expired;
+                self.model.soc_target
+            }
+        }
+    }
+
+    /// The SOC feedback's ϱ for Ω.
+    pub fn rho(&self, rho: f32, soc: f32, target: f32) -> f32 {
+        let k = self.config.soc_feedback_gain;
+        if k.is_nan() || k <= 0.0 {
+            return rho;
+        }
+        let f = (1.0 + k * (soc - target)).clamp(RHO_SCALE_MIN, RHO_SCALE_MAX);
+        rho * f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Round numbers for hand calculation: m = 100 t, rolling 1 kN, no
+    /// aerodynamic drag, Pe_Rec^mean 320 kW at P_b = 400 kW (η = 0.8 with
+    /// no auxiliaries), E_BAT^100 = 400 MJ, SOC_Trg 0.55, floor 0.305.
+    fn model() -> PlanModel {
+        PlanModel {
+            mass_kg: 100_000.0,
+            rolling_n: 1_000.0,
+            aero_n_per_mps2: 0.0,
+            recuperation_mean_w: 320e3,
+            chain_power_w: 400e3,
+            energy_100_j: 400e6,
+            soc_target: 0.55,
+            soc_floor: 0.305,
+        }
+    }
+
+    fn preview(d: &[f32], h: &[f32], v: f32, halts: &[f32]) -> RoutePreview {
+        let mut r = RoutePreview {
+            point_count: d.len() as u8,
+            halt_count: halts.len() as u8,
+            ..RoutePreview::default()
+        };
+        r.point_distance_m[..d.len()].copy_from_slice(d);
+        r.altitude_m[..h.len()].copy_from_slice(h);
+        r.speed_limit_mps[..d.len()].iter_mut().for_each(|x| *x = v);
+        r.halt_distance_m[..halts.len()].copy_from_slice(halts);
+        r
+    }
+
+    fn close(a: f32, b: f32) {
+        assert!((a - b).abs() < 2e-6, "{a} vs {b}");
+    }
+
+    #[test]
+    fn level_line_plans_the_fixed_target() {
+        // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
+        let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
+        assert_eq!(r.check(), Ok(()));
+        let p = RoutePlan::new(&model(), &r, 0.0);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+        assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
+    }
+
+    #[test]
+    fn descent_into_the_last_stop_lowers_the_target_before_it() {
+        // 0 → 1000 m level, 1000 → 2000 m down 20 m at 20 m/s, halts at
+        // 1000 m and at the last stop (2000 m).
+        // Interval 1: m·g·20 = 100 000·9.80665·20 = 19.6133 MJ, resistance
+        // 1 kN·1000 m = 1 MJ, t = 50 s, cap P_b·t = 20 MJ (not reached):
+        // R = 0.8·18.6133 = 14.89064 MJ = 0.03722660 of 400 MJ.
+        // Point 1: 0.55 − 0.0372266 = 0.5127734; interval 0 is level, so
+        // point 0 too; the last stop: 0.55.
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 180.0],
+            20.0,
+            &[1000.0, 2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0);
+        close(p.target[0], 0.512_773_4);
+        close(p.target[1], 0.512_773_4);
+        assert_eq!(p.target[2], 0.55);
+        close(p.halt_targets[0], 0.512_773_4);
+        close(p.halt_targets[1], 0.55);
+        // half-way down: linear between the points
+        close(p.target_at(1500.0).unwrap(), 0.531_386_7);
+        // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
+        // 20 MJ: R = 0.8·20 MJ = 16 MJ = 0.04: target 0.51
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 150.0],
+            20.0,
+            &[2000.0],
+        );
+        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.51);
+        // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
+        // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ:
+        // 0.55 − 0.03687993 = 0.5131201
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 180.0],
+            20.0,
+            &[2000.0],
+        );
+        close(RoutePlan::new(&model(), &r, 40e3).target[1], 0.513_120_1);
+        // 1000 m down: the target stops at the floor soc_min + band
+        let r = preview(
+            &[0.0, 10_000.0, 20_000.0],
+            &[2000.0, 2000.0, 1000.0],
+            20.0,
+            &[],
+        );
+        assert_eq!(RoutePlan::new(&model(), &r, 0.0).target[1], 0.305);
+    }
+
+    #[test]
+    fn summit_spends_on_the_climb_what_the_descent_returns() {
+        // up 10 m, up 10 m, down 20 m (1000 m each, 20 m/s), the last stop
+        // at 3000 m.
+        // Interval 2 (down 20 m): R = 14.89064 MJ (as above).
+        // Interval 1 (up 10 m): C = m·g·10/η = 9.80665 MJ/0.8 = 12.25831 MJ.
+        // M_2 = 14.89064 MJ → point 2 (summit): 0.55 − 0.0372266 = 0.5127734
+        // M_1 = max(0, −12.25831 + 14.89064) = 2.63233 MJ → 0.55 − 0.00658082
+        //     = 0.5434192
+        // M_0 = max(0, −12.25831 + 2.63233) = 0 → 0.55 (the battery arrives
+        //     full enough to carry the climb and empties towards the summit)
+        let r = preview(
+            &[0.0, 1000.0, 2000.0, 3000.0],
+            &[100.0, 110.0, 120.0, 100.0],
+            20.0,
+            &[3000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0);
+        close(p.target[0], 0.55);
+        close(p.target[1], 0.543_419_2);
+        close(p.target[2], 0.512_773_4);
+        assert_eq!(p.target[3], 0.55);
+        close(p.halt_targets[0], 0.55);
+        assert!(p.target_at(3000.1).is_none());
+    }
+
+    #[test]
+    fn a_bad_preview_is_refused_by_field_and_rule_and_nothing_is_clamped() {
+        let good = preview(&[0.0, 1000.0, 2000.0], &[0.0; 3], 20.0, &[2000.0]);
+        let e = |f, r| Err(PreviewError { field: f, rule: r });
+        let mut r = good;
+        r.altitude_m[1] = f32::NAN;
+        assert_eq!(
+            r.check(),
+            e(PreviewField::Altitude(1), PreviewRule::NotFinite)
+        );
+        let mut r = good;
+        r.point_distance_m[2] = 500.0;
+        assert_eq!(
+            r.check(),
+            e(PreviewField::PointDistance(2), PreviewRule::Unsorted)
+        );
+        let mut r = good;
+        r.point_distance_m[0] = 1.0;
+        assert_eq!(
+            r.check(),
+            e(PreviewField::PointDistance(0), PreviewRule::Unsorted)
+        );
+        let mut r = good;
+        r.speed_limit_mps[0] = -1.0;
+        assert_eq!(
+            r.check(),
+            e(PreviewField::SpeedLimit(0), PreviewRule::OutOfRange)
+        );
+        let mut r = good;
+        r.point_count = PREVIEW_POINTS as u8 + 1;
+        assert_eq!(r.check(), e(PreviewField::PointCount, PreviewRule::Count));
+        let mut r = good;
+        r.halt_distance_m[0] = 2500.0;
+        assert_eq!(
+            r.check(),
+            e(PreviewField::HaltDistance(0), PreviewRule::OutOfRange)
+        );
+        let mut r = good;
+        r.halt_count = PREVIEW_HALTS as u8 + 1;
+        assert_eq!(r.check(), e(PreviewField::HaltCount, PreviewRule::Count));
+
+        // the planner: refused → fixed target and the flag; a good one plans;
+        // driving past its end expires it
+        let p = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&p);
+        let mut bad = good;
+        bad.altitude_m[2] = f32::INFINITY;
+        assert!(pl.update(&bad).is_err());
+        assert!(matches!(pl.status, RouteStatus::Refused(_)));
+        assert_eq!(pl.step(20.0, 0.01, 0.0), p.soc_target);
+        let mut down = good;
+        down.altitude_m = [0.0; PREVIEW_POINTS];
+        down.altitude_m[0] = 20.0;
+        down.altitude_m[1] = 20.0;
+        assert!(pl.update(&down).is_ok());
+        assert!(pl.step(0.0, 0.01, 0.0) < p.soc_target);
+        let mut k = 0;
+        while pl.status == RouteStatus::Planned && k < 10_000 {
+            pl.step(30.0, 0.1, 0.0);
+            k += 1;
+        }
+        // 2000 m at 3 m per step: expired after ⌈2000/3⌉ = 667 steps
+        assert_eq!(k, 667);
+        assert_eq!(pl.status, RouteStatus::Expired);
+        assert_eq!(pl.step(30.0, 0.1, 0.0), p.soc_target);
+    }
+
+    #[test]
+    fn soc_feedback_scales_rho_within_its_bounds() {
+        let p = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&p);
+        assert_eq!(pl.rho(0.8, 0.6, 0.5), 0.8); // gain 0: off
+        pl.config.soc_feedback_gain = 10.0;
+        close(pl.rho(0.8, 0.55, 0.5), 0.8 * 1.5);
+        close(pl.rho(0.8, 0.45, 0.5), 0.8 * 0.5);
+        close(pl.rho(0.8, 0.0, 0.5), 0.8 * RHO_SCALE_MIN);
+        close(pl.rho(0.8, 1.0, 0.5), 0.8 * RHO_SCALE_MAX);
+    }
+}

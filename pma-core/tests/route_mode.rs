@@ -1,0 +1,83 @@
+//! The route mode in the controller: with a level preview and no
+//! departures it is the publication's PMA bit for bit; a descent ahead
+//! lowers the SOC target the charge trigger uses.
+
+mod common;
+
+use common::*;
+use pma_core::efficiency::BatteryAtSoc;
+use pma_core::route::{RouteConfig, RoutePreview, RouteStatus, PREVIEW_POINTS};
+use pma_core::signals::Mode;
+use pma_core::Pma;
+
+fn preview(drop_m: f32) -> RoutePreview {
+    let mut r = RoutePreview {
+        point_count: PREVIEW_POINTS as u8,
+        ..RoutePreview::default()
+    };
+    for i in 0..PREVIEW_POINTS {
+        r.point_distance_m[i] = 500.0 * i as f32;
+        // level, then the last 5 km fall by `drop_m`
+        let f = ((i as f32 - 21.0) / 10.0).clamp(0.0, 1.0);
+        r.altitude_m[i] = 500.0 - drop_m * f;
+    }
+    r.speed_limit_mps = [25.0; PREVIEW_POINTS];
+    r
+}
+
+#[test]
+fn level_preview_without_departures_is_the_publications_pma() {
+    let p = params();
+    let mut a: Pma = Pma::new(p);
+    let mut b: Pma = Pma::new(p);
+    b.set_route_mode(Some(RouteConfig::PLAN_ONLY));
+    b.update_route(&preview(0.0)).unwrap();
+    let (mut current, mut soc) = (0.0f32, 0.40f32);
+    let cap_as = p.battery_capacity_ah * 3600.0;
+    let mut gear = [0u8; 2];
+    let mut charged = 0;
+    for k in 0..3000 {
+        let t = k as f32 * 0.01;
+        let v = (5.0 + t).min(20.0);
+        let req = if t < 10.0 { 700e3 } else { 150e3 };
+        let bat = BatteryAtSoc::new(&VT, soc, 181.0, p.battery_resistance_scale, 1.0);
+        let mut x = nominal(v, req, soc);
+        for i in 0..2 {
+            x.units[i].gear = gear[i];
+            x.batteries[i].current_a = current;
+            x.batteries[i].voltage_v = bat.terminal_voltage_v(current);
+        }
+        let (oa, ob) = (a.step(&x), b.step(&x));
+        assert_eq!(format!("{oa:?}"), format!("{ob:?}"), "step {k}");
+        assert_ne!(oa.mode, Mode::Safe, "step {k}");
+        gear = [oa.units[0].gear_request, oa.units[1].gear_request];
+        current = bat.current_exact_a(oa.diagnostics.battery_power_w / 2.0);
+        soc -= current * 0.01 / cap_as;
+        charged += usize::from(oa.mode == Mode::Charge);
+    }
+    assert_eq!(b.route().status, RouteStatus::Planned);
+    // the case exercises the trigger: 0.40 is below 0.55 − SOC_Rec − band
+    assert!(charged > 0);
+}
+
+#[test]
+fn a_descent_ahead_lowers_the_trigger_target() {
+    let p = params();
+    let mut b: Pma = Pma::new(p);
+    b.set_route_mode(Some(RouteConfig::PLAN_ONLY));
+    // 150 m down: m·g·h ≈ 83 t·9.81·150 = 122 MJ, well over a few points
+    // of the 438 MJ battery even after the chain's losses and the resistance
+    b.update_route(&preview(150.0)).unwrap();
+    let x = nominal(20.0, 150e3, 0.52);
+    b.step(&x);
+    let t = b.soc_control().soc_target;
+    assert!(t < p.soc_target - 0.05, "{t}");
+    // so 0.52 no longer triggers charging
+    assert!(!b.step(&x).mode.eq(&Mode::Charge));
+    // a refused preview falls back to SOC_Trg at the next step
+    let mut bad = preview(150.0);
+    bad.speed_limit_mps[3] = f32::NAN;
+    assert!(b.update_route(&bad).is_err());
+    b.step(&x);
+    assert_eq!(b.soc_control().soc_target, p.soc_target);
+}

@@ -1,0 +1,196 @@
+//! `pma-route`: the publication's PMA in route mode ([`pma_core::route`]).
+//! The route database is the track (pma-plant): every
+//! [`PREVIEW_PERIOD_S`] of simulated time the strategy sends the core a
+//! preview taken at the train's present position (the next
+//! [`PREVIEW_HORIZON_M`] sampled at [`pma_core::route::PREVIEW_POINTS`]
+//! uniformly spaced points: altitude and speed limit; the coming halts
+//! within it). Causal except for the route database: nothing of the
+//! journey's future speed, power or timetable enters.
+
+use super::pma::PmaStrategy;
+use crate::strategy::{Identity, Request, StepInfo, Strategy};
+use pma_core::params::ValidParams;
+use pma_core::route::{RouteConfig, RoutePreview, PREVIEW_HALTS, PREVIEW_POINTS};
+use pma_plant::{Track, TrainCommand, TrainMeasurements};
+
+/// Distance ahead the preview covers, m.
+pub const PREVIEW_HORIZON_M: f64 = 50_000.0;
+/// Period at which a new preview is sent, s.
+pub const PREVIEW_PERIOD_S: f64 = 1.0;
+/// Shortest remaining distance for which a preview is still sent, m.
+pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
+
+/// The departures `pma-route` runs with by default (README "pma-route":
+/// of the four measured only `no_halt_charging` lowers FC_Cor and fuel on
+/// the default journey and the summit line).
+pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
+    charge_in_acceleration: false,
+    no_forced_charge_floor: false,
+    no_halt_charging: true,
+    soc_feedback_gain: 0.0,
+};
+
+/// The environment variable that overrides [`DEFAULT_CONFIG`].
+pub const DEPARTURES_ENV: &str = "PMA_ROUTE_DEPARTURES";
+
+/// The preview of `track` at `position_m` (`None` within
+/// [`PREVIEW_MIN_REMAINING_M`] of the last stop).
+pub fn preview_at(track: &Track, position_m: f64) -> Option<RoutePreview> {
+    let end = track.length_m();
+    let horizon = (end - position_m).min(PREVIEW_HORIZON_M);
+    if !(horizon > PREVIEW_MIN_REMAINING_M) {
+        return None;
+    }
+    let mut r = RoutePreview {
+        point_count: PREVIEW_POINTS as u8,
+        ..RoutePreview::default()
+    };
+    let ds = horizon / (PREVIEW_POINTS - 1) as f64;
+    for i in 0..PREVIEW_POINTS {
+        let d = ds * i as f64;
+        let x = position_m + d;
+        r.point_distance_m[i] = d as f32;
+        r.altitude_m[i] = track.altitude_m(x) as f32;
+        r.speed_limit_mps[i] = track.speed_limit_mps(x) as f32;
+    }
+    let far = r.point_distance_m[PREVIEW_POINTS - 1];
+    let mut n = 0;
+    for s in &track.stops {
+        let d = (s.position_m - position_m) as f32;
+        if n < PREVIEW_HALTS && d > 1.0 && d <= far {
+            r.halt_distance_m[n] = d;
+            n += 1;
+        }
+    }
+    r.halt_count = n as u8;
+    Some(r)
+}
+
+/// The route-aware PMA as a [`Strategy`].
+#[derive(Debug, Clone)]
+pub struct PmaRoute {
+    inner: PmaStrategy<pma_core::Pma>,
+    track: Track,
+    next_preview_s: f64,
+    refused: u64,
+}
+
+impl PmaRoute {
+    /// The host core with `params` in route mode with `config` on `track`.
+    pub fn new(params: ValidParams, config: RouteConfig, track: Track) -> Self {
+        let mut inner = PmaStrategy::host(params);
+        inner.controller_mut().set_route_mode(Some(config));
+        PmaRoute {
+            inner,
+            track,
+            next_preview_s: f64::NEG_INFINITY,
+            refused: 0,
+        }
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &pma_core::Pma {
+        self.inner.controller()
+    }
+
+    /// Previews the core refused (0 on a valid track).
+    pub fn refused(&self) -> u64 {
+        self.refused
+    }
+}
+
+impl Strategy for PmaRoute {
+    fn identity(&self) -> Identity {
+        Identity {
+            name: "pma-route",
+            ..self.inner.identity()
+        }
+    }
+    fn command(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        dt_s: f64,
+    ) -> (TrainCommand, StepInfo) {
+        if m.time_s >= self.next_preview_s {
+            self.next_preview_s = m.time_s + PREVIEW_PERIOD_S;
+            if let Some(r) = preview_at(&self.track, m.position_m) {
+                if let Err(e) = self.inner.controller_mut().update_route(&r) {
+                    if self.refused == 0 {
+                        eprintln!(
+                            "pma-route: {e} at {:.0} m (fixed SOC target until the next preview)",
+                            m.position_m
+                        );
+                    }
+                    self.refused += 1;
+                }
+            }
+        }
+        self.inner.command(m, request, dt_s)
+    }
+}
+
+/// The departures of `pma-route`: [`DEFAULT_CONFIG`], or the comma-separated
+/// list in [`DEPARTURES_ENV`] (`none`, or any of `charge-in-acceleration`,
+/// `no-forced-charge-floor`, `no-halt-charging`, `soc-feedback=K` with the
+/// gain K in 1/fraction; every switch not named is off).
+///
+/// # Errors
+/// A word that is none of these, or a gain that is not a finite number ≥ 0.
+pub fn config_from_env() -> anyhow::Result<RouteConfig> {
+    let Ok(v) = std::env::var(DEPARTURES_ENV) else {
+        return Ok(DEFAULT_CONFIG);
+    };
+    parse_departures(&v)
+}
+
+/// Parses a departure list (see [`config_from_env`]).
+///
+/// # Errors
+/// As [`config_from_env`].
+pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
+    let mut c = RouteConfig::PLAN_ONLY;
+    for w in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+        match w {
+            "none" => {}
+            "charge-in-acceleration" => c.charge_in_acceleration = true,
+            "no-forced-charge-floor" => c.no_forced_charge_floor = true,
+            "no-halt-charging" => c.no_halt_charging = true,
+            x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
+                Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
+                _ => anyhow::bail!(
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0)"
+                ),
+            },
+        }
+    }
+    Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn departures_parse_and_refuse() {
+        assert_eq!(parse_departures("none").unwrap(), RouteConfig::PLAN_ONLY);
+        let c = parse_departures("no-halt-charging, soc-feedback=20").unwrap();
+        assert!(c.no_halt_charging && !c.charge_in_acceleration && c.soc_feedback_gain == 20.0);
+        assert!(parse_departures("halt").is_err());
+        assert!(parse_departures("soc-feedback=-1").is_err());
+        assert!(parse_departures("soc-feedback=NaN").is_err());
+    }
+
+    #[test]
+    fn preview_of_the_default_track_is_valid_and_ends_at_the_last_stop() {
+        let t = Track::embedded("staudenbahn").unwrap();
+        let r = preview_at(&t, 0.0).unwrap();
+        assert_eq!(r.check(), Ok(()));
+        assert_eq!(r.halt_count as usize, PREVIEW_HALTS);
+        let end = t.length_m();
+        let r = preview_at(&t, end - 1000.0).unwrap();
+        assert_eq!(r.check(), Ok(()));
+        assert!((r.point_distance_m[PREVIEW_POINTS - 1] - 1000.0).abs() < 1e-3);
+        assert!(preview_at(&t, end - 5.0).is_none());
+    }
+}
