@@ -42,8 +42,8 @@ fn level_preview_without_departures_is_the_publications_pma() {
         let req = if t < 10.0 { 700e3 } else { 150e3 };
         let bat = BatteryAtSoc::new(&VT, soc, 181.0, p.battery_resistance_scale, 1.0);
         let mut x = nominal(v, req, soc);
-        for i in 0..2 {
-            x.units[i].gear = gear[i];
+        for (i, g) in gear.iter().enumerate() {
+            x.units[i].gear = *g;
             x.batteries[i].current_a = current;
             x.batteries[i].voltage_v = bat.terminal_voltage_v(current);
         }

@@ -73,7 +73,15 @@ fn dp_has_the_lowest_corrected_fuel() {
     let names: Vec<&str> = c.rows.iter().map(|r| r.strategy.as_str()).collect();
     assert_eq!(
         names,
-        ["conventional", "rule", "pma", "ecms", "aecms", "dp"]
+        [
+            "conventional",
+            "rule",
+            "pma",
+            "pma-route",
+            "ecms",
+            "aecms",
+            "dp"
+        ]
     );
     let dp = c.row("dp").unwrap();
     for r in c.rows.iter().filter(|r| r.strategy != "dp") {

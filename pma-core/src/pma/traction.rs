@@ -35,7 +35,12 @@ pub(super) fn split<const K: usize>(
     };
     let mut omega_max = 0.0f32;
     let mut evaluated = 0u16;
-    let forced = soc_out.trigger && event == DriveEvent::Cruising && set.contains(Mode::Charge);
+    // route mode may charge while accelerating too (a departure from Table 3)
+    let charge_event = event == DriveEvent::Cruising
+        || (route.enabled
+            && route.config.charge_in_acceleration
+            && event == DriveEvent::Acceleration);
+    let forced = soc_out.trigger && charge_event && set.contains(Mode::Charge);
     let perm = Permissions {
         engine: a.engines > 0,
         discharge: electric && s.window.discharge_ok(),

@@ -21,10 +21,11 @@ pub const PREVIEW_PERIOD_S: f64 = 1.0;
 pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 
 /// The departures `pma-route` runs with by default (README "pma-route":
-/// of the four measured only `no_halt_charging` lowers FC_Cor and fuel on
-/// the default journey and the summit line).
+/// of the four measured, `charge_in_acceleration` and `no_halt_charging`
+/// together give the lowest FC_Cor on the default journey and the summit
+/// line).
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
-    charge_in_acceleration: false,
+    charge_in_acceleration: true,
     no_forced_charge_floor: false,
     no_halt_charging: true,
     soc_feedback_gain: 0.0,
@@ -38,7 +39,7 @@ pub const DEPARTURES_ENV: &str = "PMA_ROUTE_DEPARTURES";
 pub fn preview_at(track: &Track, position_m: f64) -> Option<RoutePreview> {
     let end = track.length_m();
     let horizon = (end - position_m).min(PREVIEW_HORIZON_M);
-    if !(horizon > PREVIEW_MIN_REMAINING_M) {
+    if horizon.is_nan() || horizon <= PREVIEW_MIN_REMAINING_M {
         return None;
     }
     let mut r = RoutePreview {
