@@ -23,10 +23,13 @@
 //! `step` has no failure path: every arithmetic result is finite for finite
 //! sanitised inputs, and a last guard replaces any non-finite output by 0.
 //! Every stage function is called once per step and inlined into it. The
-//! step owns the sanitised inputs, the battery arrays and the aggregate, and
-//! hands them to the stages by reference; a stage returns only a flag, a
-//! split with its mode, or the unit commands with their sums, so no stage
-//! copies the inputs on the way (`cargo xtask wcet` shows what a copy costs).
+//! inputs are sanitised in place ([`Pma::step`] copies the caller's once,
+//! [`Pma::step_in_place`] not at all); the step owns the battery arrays and
+//! the aggregate, and hands them and the inputs to the stages by reference;
+//! a stage returns only a flag, a split with its mode, or the unit commands
+//! with their sums, so no stage copies the inputs on the way (on the ECU a
+//! copy of `Inputs` is a 300-byte `memcpy`, ≈ 250 instructions: `cargo
+//! xtask wcet` shows it).
 
 mod accounts;
 mod aggregate;
@@ -281,6 +284,34 @@ impl<const K: usize> Pma<K> {
     /// One controller period. Never fails, never panics; every output is
     /// finite and every demand inside the limits the inputs reported.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
+        let mut x = *inputs;
+        step_impl::<K>(&self.p, &mut self.s, &mut x)
+    }
+
+    /// [`Pma::step`] on inputs the caller gives up: they are sanitised in
+    /// place (afterwards they hold the values the step used), which saves
+    /// the copy of `Inputs` that `step` makes (on the ECU a 300-byte
+    /// `memcpy`). The outputs are those of `step` bit for bit.
+    ///
+    /// ```
+    /// use pma_core::{params::Params, signals::Inputs, Pma};
+    /// let p = Params::vt642().validate().unwrap();
+    /// let (mut a, mut b): (Pma, Pma) = (Pma::new(p.clone()), Pma::new(p));
+    /// for (k, req) in [2e5f32, f32::NAN, 9e5, -4e5, f32::INFINITY].into_iter().enumerate() {
+    ///     let mut x = Inputs::default();
+    ///     x.traction_power_request_w = req;
+    ///     x.vehicle_speed_mps = 5.0 * k as f32;
+    ///     for b in x.batteries.iter_mut() {
+    ///         (b.soc, b.voltage_v, b.connected) = (0.55, 650.0, true);
+    ///         (b.max_discharge_current_a, b.max_charge_current_a) = (300.0, 300.0);
+    ///     }
+    ///     let want = a.step(&x);
+    ///     let got = b.step_in_place(&mut x);
+    ///     assert_eq!(format!("{got:?}"), format!("{want:?}"));
+    ///     assert!(x.traction_power_request_w.is_finite()); // sanitised
+    /// }
+    /// ```
+    pub fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
         step_impl::<K>(&self.p, &mut self.s, inputs)
     }
 }
@@ -327,7 +358,7 @@ struct Situation<'a> {
     pto_running: f32,
 }
 
-fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Outputs {
+fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> Outputs {
     // bounded by MAX_UNITS for the optimiser too (validated, but provably so here)
     let n = if p.units < MAX_UNITS {
         p.units
@@ -342,15 +373,15 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     let n_ser = p.battery_cells_series as f32;
 
     // 1., 2. inputs, battery health and Safe mode
-    let clean = s.sanitizer.sanitize(raw, n, nb);
-    let x = clean.inputs;
+    let clean = s.sanitizer.sanitize(x, n, nb);
+    let x = &*x;
     let mut flags = clean.flags;
     let mut h = Health {
         models: [BatteryAtSoc::default(); MAX_UNITS],
         bat_ok: [false; MAX_UNITS],
         bat_on_link: [false; MAX_UNITS],
     };
-    let safe_cause = inputs::check(p, s, &x, &clean, n, nb, &mut h, &mut flags);
+    let safe_cause = inputs::check(p, s, x, &clean, n, nb, &mut h, &mut flags);
     let safe = safe_mode::latch(p, s, safe_cause);
 
     // 3. aggregate
@@ -360,7 +391,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     // auxiliaries, so no battery is charged or drained on an estimate the
     // controller cannot trust.
     let mg_bat = if safe { h.bat_on_link } else { h.bat_ok };
-    let mut a = aggregate(p, s, &x, &h.bat_ok, &mg_bat, &h.models, &mut flags);
+    let mut a = aggregate(p, s, x, &h.bat_ok, &mg_bat, &h.models, &mut flags);
     let lim = a.lim;
     let all_running = a.engines > 0 && a.engines_running == a.engines;
 
@@ -470,6 +501,6 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, raw: &Inputs) -> Ou
     };
 
     // 7. gear, distribution, limits; predictions, ϱ, outputs
-    let cmd = commands::command(&sit, s, &x, &d, n, safe, &mut flags);
-    accounts::settle(&sit, s, &x, &h, &d, &cmd, &soc_out, nb, safe, flags)
+    let cmd = commands::command(&sit, s, x, &d, n, safe, &mut flags);
+    accounts::settle(&sit, s, x, &h, &d, &cmd, &soc_out, nb, safe, flags)
 }
