@@ -34,13 +34,29 @@ pub fn inputs_from_measurements(
     traction_request_w: f64,
     grade_rad: f64,
 ) -> Inputs {
-    let mut inputs = Inputs {
-        traction_power_request_w: traction_request_w as f32,
-        vehicle_speed_mps: m.speed_mps as f32,
-        grade_rad: grade_rad as f32,
-        ..Inputs::default()
-    };
-    for (dst, u) in inputs.units.iter_mut().zip(m.units.iter()) {
+    let mut inputs = Inputs::default();
+    inputs_into(m, traction_request_w, grade_rad, &mut inputs);
+    inputs
+}
+
+/// [`inputs_from_measurements`] written into `inputs` (every field; the
+/// entries beyond the train's units and batteries become the defaults), so
+/// that the closed loop fills the controller's record in place.
+#[inline]
+pub fn inputs_into(
+    m: &TrainMeasurements,
+    traction_request_w: f64,
+    grade_rad: f64,
+    inputs: &mut Inputs,
+) {
+    inputs.traction_power_request_w = traction_request_w as f32;
+    inputs.vehicle_speed_mps = m.speed_mps as f32;
+    inputs.grade_rad = grade_rad as f32;
+    for (k, dst) in inputs.units.iter_mut().enumerate() {
+        let Some(u) = m.units.get(k) else {
+            *dst = UnitInputs::default();
+            continue;
+        };
         *dst = UnitInputs {
             engine_speed_radps: u.engine_speed_radps as f32,
             mg_speed_radps: u.mg_speed_radps as f32,
@@ -59,7 +75,11 @@ pub fn inputs_from_measurements(
             clutch_closed: u.clutch_closed,
         };
     }
-    for (dst, b) in inputs.batteries.iter_mut().zip(m.batteries.iter()) {
+    for (k, dst) in inputs.batteries.iter_mut().enumerate() {
+        let Some(b) = m.batteries.get(k) else {
+            *dst = BatteryInputs::default();
+            continue;
+        };
         *dst = BatteryInputs {
             soc: b.soc as f32,
             voltage_v: b.voltage_v as f32,
@@ -71,7 +91,6 @@ pub fn inputs_from_measurements(
             aux_power_w: b.aux_power_w as f32,
         };
     }
-    inputs
 }
 
 /// Speed below which the train counts as standing for [`engine_limit_w`], m/s.
@@ -89,9 +108,18 @@ pub fn engine_limit_w(m: &TrainMeasurements, u: &UnitMeasurements) -> f64 {
 /// The plant command for the controller's outputs, for a train of `units`
 /// power units (`units <= MAX_UNITS`).
 pub fn command_from_outputs(o: &Outputs, units: usize) -> TrainCommand {
-    TrainCommand {
-        units: o
-            .units
+    let mut cmd = TrainCommand::default();
+    command_into(o, units, &mut cmd);
+    cmd
+}
+
+/// [`command_from_outputs`] written into `cmd` (its vector reused: no
+/// allocation once it has held `units` entries).
+#[inline]
+pub fn command_into(o: &Outputs, units: usize, cmd: &mut TrainCommand) {
+    cmd.units.clear();
+    cmd.units.extend(
+        o.units
             .iter()
             .take(units.min(MAX_UNITS))
             .map(|u| UnitCommand {
@@ -100,9 +128,8 @@ pub fn command_from_outputs(o: &Outputs, units: usize) -> TrainCommand {
                 mg_power_w: f64::from(u.mg_power_w),
                 clutch_closed: u.clutch_closed,
                 gear: u.gear_request,
-            })
-            .collect(),
-        friction_brake_power_w: f64::from(o.friction_brake_power_w),
-        friction_brake_force_n: 0.0,
-    }
+            }),
+    );
+    cmd.friction_brake_power_w = f64::from(o.friction_brake_power_w);
+    cmd.friction_brake_force_n = 0.0;
 }

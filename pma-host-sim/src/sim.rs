@@ -277,6 +277,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
 
     let mut m = TrainMeasurements::default();
     let mut grade_cache = pma_plant::SegmentCache::default();
+    let mut cmd = TrainCommand::default();
     while !driver.finished() {
         plant_hook(&mut train);
         train.measurements_into(&mut m);
@@ -302,7 +303,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
             grade_rad: grade,
             drive_event: crate::plant_glue::drive_event_of(d.phase),
         };
-        let (mut cmd, info) = strategy.command(&m, &request, dt);
+        let info = strategy.command_into(&m, &request, dt, &mut cmd);
         if check_command(&m, &cmd, request.traction_power_w, info.demand_infeasible) {
             constraint_violations += 1;
         }

@@ -131,6 +131,20 @@ pub trait Strategy {
         request: &Request,
         dt_s: f64,
     ) -> (TrainCommand, StepInfo);
+    /// [`Strategy::command`] written into `cmd` (the closed loop calls this
+    /// one with the same command every period, so that a strategy that fills
+    /// it in place allocates nothing per step). The default calls `command`.
+    fn command_into(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        dt_s: f64,
+        cmd: &mut TrainCommand,
+    ) -> StepInfo {
+        let (c, info) = self.command(m, request, dt_s);
+        *cmd = c;
+        info
+    }
     /// Name for reports (`conventional`, `pma`, `rule`, ...).
     fn name(&self) -> &'static str {
         self.identity().name
@@ -160,6 +174,15 @@ impl<S: Strategy + ?Sized> Strategy for Box<S> {
         dt_s: f64,
     ) -> (TrainCommand, StepInfo) {
         (**self).command(m, request, dt_s)
+    }
+    fn command_into(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        dt_s: f64,
+        cmd: &mut TrainCommand,
+    ) -> StepInfo {
+        (**self).command_into(m, request, dt_s, cmd)
     }
 }
 

@@ -20,7 +20,7 @@
 //! nominal at 3.68 V), 15 in parallel (6 Ah × 15 = 90 Ah).
 
 use crate::check::positive_finite;
-use crate::table::Table1;
+use crate::table::{SegmentHint, Table1};
 use serde::{Deserialize, Serialize};
 
 /// Range a cell resistance table value must lie in, Ω (checked by
@@ -190,6 +190,8 @@ pub struct Battery {
     /// `(U_OC, R_dis, R_chg)` at the present SOC (kept current by
     /// [`Battery::set_soc`]).
     circuit: (f64, f64, f64),
+    /// Where the SOC lay last on the OCV and the two resistance axes.
+    hints: [SegmentHint; 3],
 }
 
 /// Present current and DC-power limits of a battery.
@@ -216,6 +218,7 @@ impl Battery {
             voltage_v: v,
             fault: false,
             circuit: (0.0, 0.0, 0.0),
+            hints: [SegmentHint::default(); 3],
         };
         b.set_soc(soc0);
         b
@@ -225,11 +228,16 @@ impl Battery {
     #[inline]
     pub fn set_soc(&mut self, soc: f64) {
         self.soc = soc.clamp(0.0, 1.0);
+        // the tables of `ocv_v` and `resistance_ohm`, each searched from the
+        // segment of the last SOC (the same values)
         let c = &self.cfg;
+        let [ho, hd, hc] = &mut self.hints;
+        let series = c.cells_in_series as f64;
+        let parallel = c.cells_in_parallel as f64;
         self.circuit = (
-            c.ocv_v(self.soc),
-            c.resistance_ohm(self.soc, true),
-            c.resistance_ohm(self.soc, false),
+            series * c.cell_ocv.eval_near(self.soc, ho),
+            c.cell_resistance_discharge.eval_near(self.soc, hd) * series / parallel,
+            c.cell_resistance_charge.eval_near(self.soc, hc) * series / parallel,
         );
     }
 

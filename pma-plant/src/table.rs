@@ -17,6 +17,12 @@ pub struct Table1 {
     pub y: Vec<f64>,
 }
 
+/// The segment of an axis where the last lookup of a slowly moving argument
+/// landed ([`Table1::eval_near`]); one per table and argument. The default
+/// holds no segment (the first lookup searches).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SegmentHint(usize);
+
 /// A 2-D table `z(x, y)`, bilinear, clamped at the edges; `z[i][j]` is the
 /// value at `x[i]`, `y[j]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,6 +53,21 @@ fn locate(axis: &[f64], v: f64) -> (usize, f64) {
     // branches (the axes are short).
     let i = axis[1..n - 1].iter().filter(|&&a| a <= v).count();
     let w = (v - axis[i]) / (axis[i + 1] - axis[i]);
+    (i, w)
+}
+
+/// [`locate`] starting from the segment `*hint` (the one found last time):
+/// when `v` still lies in it, no search; else [`locate`], and `*hint` becomes
+/// the segment found. Returns exactly what [`locate`] returns.
+#[inline(always)]
+fn locate_near(axis: &[f64], v: f64, hint: &mut usize) -> (usize, f64) {
+    let n = axis.len();
+    let i = *hint;
+    if i + 1 < n && axis[i] <= v && v < axis[i + 1] {
+        return (i, (v - axis[i]) / (axis[i + 1] - axis[i]));
+    }
+    let (i, w) = locate(axis, v);
+    *hint = i;
     (i, w)
 }
 
@@ -84,6 +105,15 @@ impl Table1 {
     #[inline(always)]
     pub fn eval(&self, v: f64) -> f64 {
         let (i, w) = locate(&self.x, v);
+        self.y[i] + (self.y[i + 1] - self.y[i]) * w
+    }
+
+    /// [`Table1::eval`] with the segment search started at `*hint` (see
+    /// [`SegmentHint`]): the same value, bit for bit; cheaper when the argument
+    /// moves slowly (a SOC, a speed), as it mostly stays in one segment.
+    #[inline(always)]
+    pub fn eval_near(&self, v: f64, hint: &mut SegmentHint) -> f64 {
+        let (i, w) = locate_near(&self.x, v, &mut hint.0);
         self.y[i] + (self.y[i + 1] - self.y[i]) * w
     }
 

@@ -6,7 +6,7 @@
 //! core ([`pma_core::Pma`]) or the firmware over a link (processor-in-the-loop).
 
 use crate::controller::CoreController;
-use crate::mapping::{command_from_outputs, inputs_from_measurements};
+use crate::mapping::{command_into, inputs_into};
 use crate::strategy::{DriveStyle, Identity, Request, StartStop, StepInfo, Strategy};
 use pma_core::params::ValidParams;
 use pma_core::signals::{Inputs, Outputs};
@@ -76,17 +76,25 @@ impl<C: CoreController> Strategy for PmaStrategy<C> {
         &mut self,
         m: &TrainMeasurements,
         request: &Request,
-        _dt_s: f64,
+        dt_s: f64,
     ) -> (TrainCommand, StepInfo) {
+        let mut cmd = TrainCommand::default();
+        let info = self.command_into(m, request, dt_s, &mut cmd);
+        (cmd, info)
+    }
+    fn command_into(
+        &mut self,
+        m: &TrainMeasurements,
+        request: &Request,
+        _dt_s: f64,
+        cmd: &mut TrainCommand,
+    ) -> StepInfo {
         // the inputs are built in, and the outputs written to, the record of
         // the last step (no copies of either per step)
-        let (inputs, out) = self.last.insert((
-            inputs_from_measurements(m, request.traction_power_w, request.grade_rad),
-            Outputs::default(),
-        ));
+        let (inputs, out) = self.last.get_or_insert_with(Default::default);
+        inputs_into(m, request.traction_power_w, request.grade_rad, inputs);
         *out = self.controller.step(inputs);
-        let out = &*out;
-        let info = StepInfo::from_outputs(out, Some(f64::from(out.diagnostics.charge_factor)));
-        (command_from_outputs(out, self.units), info)
+        command_into(out, self.units, cmd);
+        StepInfo::from_outputs(out, Some(f64::from(out.diagnostics.charge_factor)))
     }
 }

@@ -94,7 +94,8 @@ impl Train {
             let bm = &mut self.bat_meas[b];
             bm.soc = bat.soc;
             bm.voltage_v = bat.voltage_v;
-            bm.ocv_v = bat.cfg.ocv_v(bat.soc);
+            // the OCV at the present SOC, looked up when the SOC was set
+            bm.ocv_v = bat.circuit().0;
             bm.current_a = bat.current_a;
             bm.max_discharge_current_a = lim.max_discharge_current_a;
             bm.max_charge_current_a = lim.max_charge_current_a;

@@ -437,8 +437,9 @@ impl Train {
         let h = dt_s / nsub as f64;
         let mut mg_loss = [0.0; MAX_UNITS];
         let v_start = self.speed;
+        let mut s = [substep::Scratch::default(); MAX_UNITS];
         for _ in 0..nsub {
-            let s = self.substep(h, &cmds, grade, fb_cmd);
+            self.substep(h, &cmds, grade, fb_cmd, &mut s);
             for k in 0..n {
                 mg_loss[k] += s[k].mg_loss_j;
             }

@@ -60,10 +60,11 @@ impl Train {
         cmds: &[UnitCommand; MAX_UNITS],
         grade: f64,
         fb_cmd: f64,
-    ) -> [Scratch; MAX_UNITS] {
-        let mut s = self.torques(cmds);
-        let dc = self.dc_link_limits(&mut s);
-        let (f_raw, m_eff) = self.driveline_forces(&mut s, h);
+        s: &mut [Scratch; MAX_UNITS],
+    ) {
+        self.torques(cmds, s);
+        let dc = self.dc_link_limits(s);
+        let (f_raw, m_eff) = self.driveline_forces(s, h);
         let f_adh = self.cfg.vehicle.max_tractive_force_n;
         let f_drive = if f_raw > f_adh { f_adh } else { f_raw };
 
@@ -100,20 +101,20 @@ impl Train {
         self.position += dist;
 
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
-        self.advance_shafts(&mut s, cmds, h, mo.speed_mps, dist, recuperating);
-        self.book_batteries(&s, &dc, h);
-        s
+        self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating);
+        self.book_batteries(s, &dc, h);
     }
 
     /// Torques from the commands at the present speeds within the limits of
-    /// the converter, the MG, the engine's governor and the gearbox.
-    fn torques(&mut self, cmds: &[UnitCommand; MAX_UNITS]) -> [Scratch; MAX_UNITS] {
+    /// the converter, the MG, the engine's governor and the gearbox, written
+    /// into `s` (every entry reset first).
+    fn torques(&mut self, cmds: &[UnitCommand; MAX_UNITS], s: &mut [Scratch; MAX_UNITS]) {
         let n = self.units.len();
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
         let v0 = self.speed;
         let f_share = veh.max_tractive_force_n / self.engaged_units() as f64;
-        let mut s = [Scratch::default(); MAX_UNITS];
+        *s = [Scratch::default(); MAX_UNITS];
         let gen_eff = self.cfg.auxiliaries.generator_efficiency;
         for k in 0..n {
             let c = cmds[k];
@@ -176,7 +177,6 @@ impl Train {
                 sc.pe = mc.electric_power_w(ws, sc.mm * ws);
             }
         }
-        s
     }
 
     /// Gearbox input torques, the converter shafts (semi-implicit) and the
