@@ -12,7 +12,7 @@
 //!   rectifier). That shaft power is reported inside `pto_power_w` so that
 //!   `P_D = P_Trac + P_PTO` holds for every topology.
 
-use crate::table::Table1;
+use crate::table::{SegmentHint, Table1};
 use serde::{Deserialize, Serialize};
 
 /// Mechanical auxiliaries (PTO) of one engine.
@@ -41,6 +41,16 @@ impl PtoConfig {
             0.0
         } else {
             self.power.eval(speed_radps)
+        }
+    }
+
+    /// [`PtoConfig::power_w`] searched from `hint` (the same value).
+    #[inline]
+    pub fn power_near_w(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
+        if speed_radps <= 0.0 {
+            0.0
+        } else {
+            self.power.eval_near(speed_radps, hint)
         }
     }
 }

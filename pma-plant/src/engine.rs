@@ -22,7 +22,7 @@
 //! ≈ 190 g/kWh at rated power (FC_CI330: 189.5 g/kWh).
 
 use crate::check::positive_finite;
-use crate::table::{Table1, Table2};
+use crate::table::{SegmentHint, Table1, Table2};
 use serde::{Deserialize, Serialize};
 
 /// Revolutions per minute to rad/s.
@@ -111,16 +111,45 @@ impl EngineConfig {
         }
     }
 
+    /// [`EngineConfig::full_load_torque_nm`] searched from `hint` (the same value).
+    #[inline]
+    pub fn full_load_torque_near_nm(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
+        if speed_radps > self.max_speed_radps {
+            0.0
+        } else {
+            self.full_load_torque.eval_near(speed_radps, hint).max(0.0)
+        }
+    }
+
     /// Full-load brake power at `speed_radps`, W.
     #[inline]
     pub fn full_load_power_w(&self, speed_radps: f64) -> f64 {
         self.full_load_torque_nm(speed_radps) * speed_radps.max(0.0)
     }
 
+    /// [`EngineConfig::full_load_power_w`] searched from `hint` (the same value).
+    #[inline]
+    pub fn full_load_power_near_w(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
+        self.full_load_torque_near_nm(speed_radps, hint) * speed_radps.max(0.0)
+    }
+
     /// Fuel mass flow at a brake torque and speed, kg/s (eq. 3 integrand).
     #[inline]
     pub fn fuel_rate_kgps(&self, speed_radps: f64, torque_nm: f64) -> f64 {
         self.fuel_map.eval(speed_radps, torque_nm).max(0.0)
+    }
+
+    /// [`EngineConfig::fuel_rate_kgps`] searched from `hints` (the same value).
+    #[inline]
+    pub fn fuel_rate_near_kgps(
+        &self,
+        speed_radps: f64,
+        torque_nm: f64,
+        hints: &mut [SegmentHint; 2],
+    ) -> f64 {
+        self.fuel_map
+            .eval_near(speed_radps, torque_nm, hints)
+            .max(0.0)
     }
 
     /// Brake-specific fuel consumption, g/kWh (∞ at zero power).
@@ -237,7 +266,20 @@ impl EngineConfig {
         power_w: f64,
         idle_hold: Option<(f64, f64)>,
     ) -> (f64, bool) {
-        let m_fl = self.full_load_torque_nm(speed_radps);
+        self.coupled_torque_near_nm(speed_radps, power_w, idle_hold, &mut SegmentHint::default())
+    }
+
+    /// [`EngineConfig::coupled_torque_nm`] with the full-load curve searched
+    /// from `hint` (the same values).
+    #[inline]
+    pub fn coupled_torque_near_nm(
+        &self,
+        speed_radps: f64,
+        power_w: f64,
+        idle_hold: Option<(f64, f64)>,
+        hint: &mut SegmentHint,
+    ) -> (f64, bool) {
+        let m_fl = self.full_load_torque_near_nm(speed_radps, hint);
         let req = crate::shaft::torque_for_power_nm(power_w, speed_radps);
         let saturated = req > m_fl * (1.0 + 1e-9) + 1e-6;
         let mut m = req.clamp(0.0, m_fl);

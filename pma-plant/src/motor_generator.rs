@@ -31,7 +31,7 @@
 //! plant interpolates (bilinear, clamped).
 
 use crate::check::positive_finite;
-use crate::table::Table2;
+use crate::table::{SegmentHint, Table2};
 use serde::{Deserialize, Serialize};
 
 /// MG parameters.
@@ -138,6 +138,25 @@ impl MotorGeneratorConfig {
             return 0.0;
         }
         mech_power_w + self.loss_w(speed_radps, mech_power_w / speed_radps)
+    }
+
+    /// [`MotorGeneratorConfig::electric_power_w`] with the loss map searched
+    /// from `hints` (the same value).
+    #[inline]
+    pub fn electric_power_near_w(
+        &self,
+        speed_radps: f64,
+        mech_power_w: f64,
+        hints: &mut [SegmentHint; 2],
+    ) -> f64 {
+        if mech_power_w == 0.0 || speed_radps <= 0.0 {
+            return 0.0;
+        }
+        let torque_nm = mech_power_w / speed_radps;
+        mech_power_w
+            + self
+                .loss_map
+                .eval_near(speed_radps.abs(), torque_nm.abs(), hints)
     }
 
     /// Motor-mode efficiency `P/(P + P_loss)` at a speed and torque, -.

@@ -7,6 +7,8 @@
 use crate::config::PowerUnitConfig;
 use crate::engine::EngineState;
 use crate::motor_generator::MgThermal;
+use crate::table::SegmentHint;
+use crate::torque_converter::ConverterHints;
 
 /// What the controller commands to one power unit (pma-core `UnitOutputs`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -123,6 +125,28 @@ pub struct PowerUnit {
     pub mg_fault: bool,
     /// Last measurements.
     pub meas: UnitMeasurements,
+    /// Where this unit's table lookups landed last (the plant's step starts
+    /// each search there).
+    pub(crate) hints: UnitHints,
+}
+
+/// The segments of a unit's tables where the step's lookups landed last
+/// ([`crate::table::SegmentHint`]): the speeds and torques move little from
+/// one step to the next.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct UnitHints {
+    /// Full-load curve at the engine speed.
+    pub full_load_engine: SegmentHint,
+    /// Full-load curve at the gearbox input speed (the clutch-closed limit).
+    pub full_load_shaft: SegmentHint,
+    /// PTO curve at the engine speed.
+    pub pto: SegmentHint,
+    /// Fuel map (speed, torque).
+    pub fuel: [SegmentHint; 2],
+    /// MG loss map (speed, torque).
+    pub mg_loss: [SegmentHint; 2],
+    /// The converter's tables.
+    pub converter: ConverterHints,
 }
 
 impl PowerUnit {
@@ -140,6 +164,7 @@ impl PowerUnit {
             engine_fault: cfg.engine.is_none(),
             mg_fault: cfg.motor_generator.is_none(),
             meas: UnitMeasurements::default(),
+            hints: UnitHints::default(),
         }
     }
 

@@ -148,6 +148,17 @@ impl Table2 {
         a + (b - a) * wu
     }
 
+    /// [`Table2::eval`] with the searches started at `hints` (first axis,
+    /// second axis; see [`SegmentHint`]): the same value, bit for bit.
+    #[inline(always)]
+    pub fn eval_near(&self, u: f64, v: f64, hints: &mut [SegmentHint; 2]) -> f64 {
+        let (i, wu) = locate_near(&self.x, u, &mut hints[0].0);
+        let (j, wv) = locate_near(&self.y, v, &mut hints[1].0);
+        let a = self.z[i][j] + (self.z[i][j + 1] - self.z[i][j]) * wv;
+        let b = self.z[i + 1][j] + (self.z[i + 1][j + 1] - self.z[i + 1][j]) * wv;
+        a + (b - a) * wu
+    }
+
     /// Checks the rules: strictly increasing finite axes, `x.len()` rows of
     /// `y.len()` finite values in `[min, max]`.
     pub fn check(&self, min: f64, max: f64) -> Result<(), String> {

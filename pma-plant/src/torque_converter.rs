@@ -16,8 +16,18 @@
 //! same capacity with the roles swapped, `M = −(ω_Turb / K(1/ν))²` on both
 //! shafts (torque ratio 1). Documented simplification.
 
-use crate::table::Table1;
+use crate::table::{SegmentHint, Table1};
 use serde::{Deserialize, Serialize};
+
+/// Where the speed ratio lay last on the converter's two tables
+/// ([`TorqueConverterConfig::torques_near_nm`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ConverterHints {
+    /// On the capacity-factor axis.
+    pub capacity: SegmentHint,
+    /// On the torque-ratio axis.
+    pub torque_ratio: SegmentHint,
+}
 
 /// Torque converter parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,6 +59,24 @@ impl TorqueConverterConfig {
     /// doc). Both speeds are `>= 0`.
     #[inline]
     pub fn torques_nm(&self, impeller_radps: f64, turbine_radps: f64) -> (f64, f64) {
+        self.torques_near_nm(
+            impeller_radps,
+            turbine_radps,
+            &mut ConverterHints::default(),
+        )
+    }
+
+    /// [`TorqueConverterConfig::torques_nm`] with the table searches started
+    /// from the segments of the last call through `hints` (the same values,
+    /// bit for bit; cheaper while the speed ratio moves little, e.g. in a
+    /// bisection).
+    #[inline]
+    pub fn torques_near_nm(
+        &self,
+        impeller_radps: f64,
+        turbine_radps: f64,
+        hints: &mut ConverterHints,
+    ) -> (f64, f64) {
         let wi = impeller_radps.max(0.0);
         let wt = turbine_radps.max(0.0);
         if wi <= 0.0 && wt <= 0.0 {
@@ -56,10 +84,13 @@ impl TorqueConverterConfig {
         }
         if wt <= wi {
             let nu = wt / wi;
-            let m_imp = self.capacity_torque_nm(wi, nu);
-            (m_imp, self.torque_ratio.eval(nu) * m_imp)
+            let m_imp = self.capacity_torque_nm(wi, nu, &mut hints.capacity);
+            (
+                m_imp,
+                self.torque_ratio.eval_near(nu, &mut hints.torque_ratio) * m_imp,
+            )
         } else {
-            let m = self.capacity_torque_nm(wt, wi / wt);
+            let m = self.capacity_torque_nm(wt, wi / wt, &mut hints.capacity);
             (-m, -m)
         }
     }
@@ -68,9 +99,9 @@ impl TorqueConverterConfig {
     /// `driving_radps` and the speed ratio `nu <= 1` (driven over driving),
     /// faded linearly to zero between the last capacity point and ν = 1, N·m.
     #[inline]
-    fn capacity_torque_nm(&self, driving_radps: f64, nu: f64) -> f64 {
+    fn capacity_torque_nm(&self, driving_radps: f64, nu: f64, hint: &mut SegmentHint) -> f64 {
         let last = *self.capacity_factor.x.last().unwrap_or(&1.0);
-        let k = self.capacity_factor.eval(nu);
+        let k = self.capacity_factor.eval_near(nu, hint);
         let mut m = (driving_radps / k) * (driving_radps / k);
         if nu > last && last < 1.0 {
             m *= (1.0 - nu) / (1.0 - last);
@@ -156,13 +187,16 @@ impl TorqueConverterConfig {
             return self.torques_nm(wi, 0.0).0 * wi;
         }
         let lo = (wt / max_impeller_radps).min(1.0);
-        let nu = if self.torques_nm(wt / lo, wt).1 <= mt {
+        let mut hints = ConverterHints::default();
+        let nu = if self.torques_near_nm(wt / lo, wt, &mut hints).1 <= mt {
             lo
         } else {
-            crate::bisection::bisect(lo, 1.0, 24, |nu| self.torques_nm(wt / nu, wt).1 > mt)
+            crate::bisection::bisect(lo, 1.0, 24, |nu| {
+                self.torques_near_nm(wt / nu, wt, &mut hints).1 > mt
+            })
         };
         let wi = wt / nu;
-        self.torques_nm(wi, wt).0 * wi
+        self.torques_near_nm(wi, wt, &mut hints).0 * wi
     }
 }
 

@@ -27,20 +27,23 @@ impl Train {
             m.gear = u.gear;
             m.clutch_closed = u.clutch_closed;
             if let (Some(e), true) = (&u.cfg.engine, running) {
-                m.engine_max_power_w = e.full_load_power_w(u.engine_speed_radps);
+                let hints = &mut u.hints;
+                m.engine_max_power_w =
+                    e.full_load_power_near_w(u.engine_speed_radps, &mut hints.full_load_engine);
                 m.engine_max_power_at_mg_speed_w = crate::clutch::engine_max_power_closed_w(
                     e,
                     u.engine_speed_radps,
                     u.shaft_speed_radps,
                     m.engine_max_power_w,
+                    &mut hints.full_load_shaft,
                 );
                 m.aux_generator_shaft_power_w = if u.cfg.aux_generator {
                     self.aux_per_generator_w / self.cfg.auxiliaries.generator_efficiency
                 } else {
                     0.0
                 };
-                m.pto_power_w =
-                    u.cfg.pto.power_w(u.engine_speed_radps) + m.aux_generator_shaft_power_w;
+                m.pto_power_w = u.cfg.pto.power_near_w(u.engine_speed_radps, &mut hints.pto)
+                    + m.aux_generator_shaft_power_w;
             } else {
                 m.engine_max_power_w = 0.0;
                 m.engine_max_power_at_mg_speed_w = 0.0;

@@ -64,7 +64,7 @@ impl Train {
             };
             // engine
             if let (Some(e), true) = (&u.cfg.engine, u.engine_running()) {
-                let mdot = e.fuel_rate_kgps(we0, sc.me);
+                let mdot = e.fuel_rate_near_kgps(we0, sc.me, &mut u.hints.fuel);
                 let chem = mdot * e.lower_heating_value_jpkg * h;
                 let brake = sc.me * we_mean * h;
                 l.fuel_kg += mdot * h;

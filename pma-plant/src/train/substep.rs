@@ -129,7 +129,10 @@ impl Train {
             // converter torques (depend on speeds only)
             if gear == 1 {
                 let wt = v0 * ratio / r;
-                let (mi, mt) = u.cfg.torque_converter.torques_nm(ws, wt);
+                let (mi, mt) =
+                    u.cfg
+                        .torque_converter
+                        .torques_near_nm(ws, wt, &mut u.hints.converter);
                 sc.mimp = mi;
                 sc.mturb = mt;
             }
@@ -143,7 +146,7 @@ impl Train {
             }
             // engine and its auxiliaries
             if let (Some(e), true) = (&u.cfg.engine, u.engine_running()) {
-                sc.mpto = torque_for_power_nm(u.cfg.pto.power_w(we), we);
+                sc.mpto = torque_for_power_nm(u.cfg.pto.power_near_w(we, &mut u.hints.pto), we);
                 if u.cfg.aux_generator {
                     sc.ag_elec_w = self.aux_per_generator_w;
                     sc.mag = torque_for_power_nm(self.aux_per_generator_w / gen_eff, we);
@@ -151,7 +154,12 @@ impl Train {
                 if u.clutch_closed {
                     let hold = (gear <= 1)
                         .then(|| (sc.mpto + sc.mag + sc.mimp - sc.mm, u.shaft_inertia_kgm2()));
-                    let (m, cut) = e.coupled_torque_nm(we, c.engine_power_w, hold);
+                    let (m, cut) = e.coupled_torque_near_nm(
+                        we,
+                        c.engine_power_w,
+                        hold,
+                        &mut u.hints.full_load_engine,
+                    );
                     u.meas.engine_saturated |= cut;
                     sc.me = m;
                 } else {
@@ -174,7 +182,7 @@ impl Train {
                 }
             }
             if let Some(mc) = &u.cfg.motor_generator {
-                sc.pe = mc.electric_power_w(ws, sc.mm * ws);
+                sc.pe = mc.electric_power_near_w(ws, sc.mm * ws, &mut u.hints.mg_loss);
             }
         }
     }
