@@ -8,8 +8,10 @@
 //!   target, cruising), chosen by timing each before the measurement;
 //! * `plant_step/hybrid`: one 10 ms step of the two-unit hybrid train;
 //! * `journey/<strategy>_staudenbahn`: the whole default journey with each
-//!   causal strategy (conventional, pma, rule, ecms, aecms); the DP's
-//!   backward pass is timed by the `dp` bench.
+//!   causal strategy (conventional, pma, rule, ecms, aecms), and the pma
+//!   journey per step (`journey/pma_staudenbahn#step`: the closed-loop step,
+//!   driver + plant + PMA + bookkeeping, against 0.5 µs = 20,000× real
+//!   time); the DP's backward pass is timed by the `dp` bench.
 //!
 //! Run with `cargo xtask bench` (prints each figure against its budget) or
 //! `cargo bench -p pma-host-sim --bench realtime`. The budgets are written to
@@ -29,6 +31,8 @@ use std::time::Duration;
 
 /// One loop period's budget, ns: Ts / 10,000.
 const STEP_BUDGET_NS: f64 = 0.010 / 10_000.0 * 1e9;
+/// The closed-loop step's target, ns: 20,000× real time at Ts = 10 ms.
+const CLOSED_LOOP_STEP_BUDGET_NS: f64 = 500.0;
 const RPM: f32 = core::f32::consts::PI / 30.0;
 
 fn criterion_dir() -> PathBuf {
@@ -247,7 +251,18 @@ fn journey(c: &mut Criterion) {
             &format!(
                 "whole journey, {id} ({duration_s:.0} s simulated, {steps} steps) ≥ 10,000× real time"
             ),
+            None,
         );
+        if id == "pma" {
+            // the same runs per step: the closed-loop step (driver + plant +
+            // PMA + bookkeeping) against its 20,000× target
+            write_budget(
+                &format!("journey/{id}_staudenbahn#step"),
+                CLOSED_LOOP_STEP_BUDGET_NS,
+                &format!("closed-loop step, {id} (the journey's mean / {steps} steps) ≥ 20,000× real time"),
+                Some(steps),
+            );
+        }
         // The strategy is built outside the timed part.
         g.bench_function(format!("{id}_staudenbahn"), |b| {
             b.iter_batched(
@@ -263,8 +278,9 @@ fn journey(c: &mut Criterion) {
     g.finish();
 }
 
-/// Appends (or replaces) one budget line of `pma-budgets.tsv`.
-fn write_budget(id: &str, budget_ns: f64, what: &str) {
+/// Appends (or replaces) one budget line of `pma-budgets.tsv`; `per`: the
+/// estimate of `id`'s part before `#` is divided by it (a per-step figure).
+fn write_budget(id: &str, budget_ns: f64, what: &str, per: Option<u64>) {
     let dir = criterion_dir();
     let path = dir.join("pma-budgets.tsv");
     let _ = std::fs::create_dir_all(&dir);
@@ -274,7 +290,10 @@ fn write_budget(id: &str, budget_ns: f64, what: &str) {
         .filter(|l| !l.starts_with(&format!("{id}\t")))
         .map(String::from)
         .collect();
-    lines.push(format!("{id}\t{budget_ns}\t{what}"));
+    lines.push(match per {
+        Some(n) => format!("{id}\t{budget_ns}\t{what}\t{n}"),
+        None => format!("{id}\t{budget_ns}\t{what}"),
+    });
     let _ = std::fs::write(&path, lines.join("\n") + "\n");
 }
 
@@ -285,16 +304,19 @@ fn main() {
         "core_step/typical",
         STEP_BUDGET_NS,
         "one loop period (Ts/10,000) for the core alone, cruising",
+        None,
     );
     write_budget(
         "core_step/worst",
         STEP_BUDGET_NS,
         "one loop period (Ts/10,000) for the core alone, worst case",
+        None,
     );
     write_budget(
         "plant_step/hybrid",
         STEP_BUDGET_NS,
         "one loop period (Ts/10,000) for the plant alone",
+        None,
     );
     benches();
     Criterion::default().configure_from_args().final_summary();

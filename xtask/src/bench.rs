@@ -12,7 +12,10 @@
 //! The benches write their budgets beside criterion's output in
 //! `<target>/criterion/pma-budgets.tsv`, one `id<TAB>budget_ns<TAB>what` per
 //! line, because only the bench knows, e.g., the simulated duration of the
-//! journey it ran (the budget of a journey is its duration / 10,000).
+//! journey it ran (the budget of a journey is its duration / 10,000). A
+//! fourth column `per` divides the estimate (a figure per step of a journey:
+//! the journey's mean / its steps); such an id names its estimate before a
+//! `#` (`journey/pma_staudenbahn#step`).
 
 use crate::util::{cargo, root, run};
 use std::path::{Path, PathBuf};
@@ -94,8 +97,21 @@ pub fn run_bench(args: &[String]) -> Result<(), String> {
         let budget_ns: f64 = budget
             .parse()
             .map_err(|e| format!("{}: bad budget `{budget}`: {e}", budgets.display()))?;
-        let est = dir.join(id).join("new").join("estimates.json");
-        let mean = mean_ns(&est)?;
+        let per: f64 = match f.next() {
+            None => 1.0,
+            Some(p) => match p.parse::<f64>() {
+                Ok(v) if v > 0.0 => v,
+                _ => {
+                    return Err(format!(
+                        "{}: bad divisor `{p}` (a positive number)",
+                        budgets.display()
+                    ))
+                }
+            },
+        };
+        let estimate_id = id.split('#').next().unwrap_or(id);
+        let est = dir.join(estimate_id).join("new").join("estimates.json");
+        let mean = mean_ns(&est)? / per;
         let margin = budget_ns / mean;
         println!(
             "| {id} | {} | {} | {:.1}× | {what} |",

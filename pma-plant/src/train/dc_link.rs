@@ -13,6 +13,8 @@ pub(super) struct DcLink {
     aux_served_w: [f64; MAX_UNITS],
     /// `(U_OC, R_discharge, R_charge)` per battery at the sub-step's start.
     circuit: [(f64, f64, f64); MAX_UNITS],
+    /// MG electric power on each battery after the cuts, W.
+    mg_power_w: [f64; MAX_UNITS],
 }
 
 impl Train {
@@ -34,12 +36,15 @@ impl Train {
         let mut dc = DcLink {
             aux_served_w: [0.0; MAX_UNITS],
             circuit: [(0.0, 0.0, 0.0); MAX_UNITS],
+            mg_power_w: [0.0; MAX_UNITS],
         };
         for b in 0..nb {
             dc.circuit[b] = self.batteries[b].circuit();
             let (uo, rd, rc) = dc.circuit[b];
             let lim = self.batteries[b].limits_with(uo, rd, rc);
             let aux = self.aux_per_battery_w;
+            // the MG power of `s` as it stands (`None` after a cut)
+            let mut fresh = None;
             for _ in 0..4 {
                 let p_mg = self.mg_power_on_battery_w(s, b);
                 let p = p_mg + aux;
@@ -48,6 +53,7 @@ impl Train {
                 } else if p < lim.min_power_w && p_mg < 0.0 {
                     lim.min_power_w - aux
                 } else {
+                    fresh = Some(p_mg);
                     break;
                 };
                 self.bat_meas[b].saturated = true;
@@ -68,7 +74,8 @@ impl Train {
                     }
                 }
             }
-            let p_mg = self.mg_power_on_battery_w(s, b);
+            let p_mg = fresh.unwrap_or_else(|| self.mg_power_on_battery_w(s, b));
+            dc.mg_power_w[b] = p_mg;
             dc.aux_served_w[b] = aux.min((lim.max_power_w - p_mg).max(0.0));
             if dc.aux_served_w[b] < aux {
                 self.bat_meas[b].saturated = true;
@@ -78,10 +85,11 @@ impl Train {
     }
 
     /// Battery currents, voltages and SOC over the sub-step `h` s and their
-    /// ledger entries.
-    pub(super) fn book_batteries(&mut self, s: &[Scratch; MAX_UNITS], dc: &DcLink, h: f64) {
+    /// ledger entries (the MG powers as the limits stage left them: nothing
+    /// changes them in between).
+    pub(super) fn book_batteries(&mut self, dc: &DcLink, h: f64) {
         for b in 0..self.batteries.len() {
-            let p_mg = self.mg_power_on_battery_w(s, b);
+            let p_mg = dc.mg_power_w[b];
             let aux = self.aux_per_battery_w;
             let served = dc.aux_served_w[b];
             let p = p_mg + served;

@@ -77,7 +77,10 @@ impl Train {
                 let ws = crate::shaft::torque_speed_radps(u.shaft_speed_radps);
                 let wt = v * ratio / r;
                 let nu = if ws > 0.0 { (wt / ws).min(1.0) } else { 0.0 };
-                u.cfg.torque_converter.torque_ratio.eval(nu)
+                u.cfg
+                    .torque_converter
+                    .torque_ratio
+                    .eval_near(nu, &mut u.hints.converter.torque_ratio)
             } else {
                 1.0
             };

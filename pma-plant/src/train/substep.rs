@@ -102,7 +102,7 @@ impl Train {
 
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
         self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating);
-        self.book_batteries(s, &dc, h);
+        self.book_batteries(&dc, h);
     }
 
     /// Torques from the commands at the present speeds within the limits of
