@@ -230,6 +230,37 @@ mod tests {
     }
 
     #[test]
+    fn lookups_from_a_hint_are_the_plain_ones() {
+        let t = Table1::new(
+            &[0.0, 0.1, 0.2, 5.0, 9.0, 10.0],
+            &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0],
+        );
+        let m = Table2 {
+            x: vec![0.0, 2.0, 3.0],
+            y: vec![-1.0, 0.0, 1.0, 4.0],
+            z: vec![
+                vec![0.0, 1.0, 2.0, 3.0],
+                vec![2.0, 5.0, 1.0, 0.5],
+                vec![7.0, 1.0, 3.0, 9.0],
+            ],
+        };
+        // a slow sweep (the hint mostly right), jumps back and forth (mostly
+        // wrong), the axis points, the ends and beyond, NaN
+        let mut xs: Vec<f64> = (-40..=440).map(|k| k as f64 * 0.025).collect();
+        xs.extend([9.7, 0.05, 10.0, -3.0, 5.0, 0.1, 0.2, 11.0, 4.99, f64::NAN, 0.15]);
+        let (mut h1, mut h2) = (SegmentHint::default(), [SegmentHint::default(); 2]);
+        for &x in &xs {
+            assert_eq!(t.eval_near(x, &mut h1).to_bits(), t.eval(x).to_bits(), "{x}");
+            let y = 4.5 - x;
+            assert_eq!(
+                m.eval_near(x * 0.35, y, &mut h2).to_bits(),
+                m.eval(x * 0.35, y).to_bits(),
+                "{x}"
+            );
+        }
+    }
+
+    #[test]
     fn check_names_the_rule() {
         let t = Table1::new(&[0.0, 0.0], &[1.0, 1.0]);
         assert!(t
