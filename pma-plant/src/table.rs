@@ -247,10 +247,26 @@ mod tests {
         // a slow sweep (the hint mostly right), jumps back and forth (mostly
         // wrong), the axis points, the ends and beyond, NaN
         let mut xs: Vec<f64> = (-40..=440).map(|k| k as f64 * 0.025).collect();
-        xs.extend([9.7, 0.05, 10.0, -3.0, 5.0, 0.1, 0.2, 11.0, 4.99, f64::NAN, 0.15]);
+        xs.extend([
+            9.7,
+            0.05,
+            10.0,
+            -3.0,
+            5.0,
+            0.1,
+            0.2,
+            11.0,
+            4.99,
+            f64::NAN,
+            0.15,
+        ]);
         let (mut h1, mut h2) = (SegmentHint::default(), [SegmentHint::default(); 2]);
         for &x in &xs {
-            assert_eq!(t.eval_near(x, &mut h1).to_bits(), t.eval(x).to_bits(), "{x}");
+            assert_eq!(
+                t.eval_near(x, &mut h1).to_bits(),
+                t.eval(x).to_bits(),
+                "{x}"
+            );
             let y = 4.5 - x;
             assert_eq!(
                 m.eval_near(x * 0.35, y, &mut h2).to_bits(),
