@@ -27,20 +27,23 @@ impl Train {
             m.gear = u.gear;
             m.clutch_closed = u.clutch_closed;
             if let (Some(e), true) = (&u.cfg.engine, running) {
-                m.engine_max_power_w = e.full_load_power_w(u.engine_speed_radps);
+                let hints = &mut u.hints;
+                m.engine_max_power_w =
+                    e.full_load_power_near_w(u.engine_speed_radps, &mut hints.full_load_engine);
                 m.engine_max_power_at_mg_speed_w = crate::clutch::engine_max_power_closed_w(
                     e,
                     u.engine_speed_radps,
                     u.shaft_speed_radps,
                     m.engine_max_power_w,
+                    &mut hints.full_load_shaft,
                 );
                 m.aux_generator_shaft_power_w = if u.cfg.aux_generator {
                     self.aux_per_generator_w / self.cfg.auxiliaries.generator_efficiency
                 } else {
                     0.0
                 };
-                m.pto_power_w =
-                    u.cfg.pto.power_w(u.engine_speed_radps) + m.aux_generator_shaft_power_w;
+                m.pto_power_w = u.cfg.pto.power_near_w(u.engine_speed_radps, &mut hints.pto)
+                    + m.aux_generator_shaft_power_w;
             } else {
                 m.engine_max_power_w = 0.0;
                 m.engine_max_power_at_mg_speed_w = 0.0;
@@ -74,7 +77,10 @@ impl Train {
                 let ws = crate::shaft::torque_speed_radps(u.shaft_speed_radps);
                 let wt = v * ratio / r;
                 let nu = if ws > 0.0 { (wt / ws).min(1.0) } else { 0.0 };
-                u.cfg.torque_converter.torque_ratio.eval(nu)
+                u.cfg
+                    .torque_converter
+                    .torque_ratio
+                    .eval_near(nu, &mut u.hints.converter.torque_ratio)
             } else {
                 1.0
             };
@@ -94,7 +100,8 @@ impl Train {
             let bm = &mut self.bat_meas[b];
             bm.soc = bat.soc;
             bm.voltage_v = bat.voltage_v;
-            bm.ocv_v = bat.cfg.ocv_v(bat.soc);
+            // the OCV at the present SOC, looked up when the SOC was set
+            bm.ocv_v = bat.circuit().0;
             bm.current_a = bat.current_a;
             bm.max_discharge_current_a = lim.max_discharge_current_a;
             bm.max_charge_current_a = lim.max_charge_current_a;
