@@ -17,6 +17,12 @@ pub struct Table1 {
     pub y: Vec<f64>,
 }
 
+/// The segment of an axis where the last lookup of a slowly moving argument
+/// landed ([`Table1::eval_near`]); one per table and argument. The default
+/// holds no segment (the first lookup searches).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SegmentHint(usize);
+
 /// A 2-D table `z(x, y)`, bilinear, clamped at the edges; `z[i][j]` is the
 /// value at `x[i]`, `y[j]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,6 +53,21 @@ fn locate(axis: &[f64], v: f64) -> (usize, f64) {
     // branches (the axes are short).
     let i = axis[1..n - 1].iter().filter(|&&a| a <= v).count();
     let w = (v - axis[i]) / (axis[i + 1] - axis[i]);
+    (i, w)
+}
+
+/// [`locate`] starting from the segment `*hint` (the one found last time):
+/// when `v` still lies in it, no search; else [`locate`], and `*hint` becomes
+/// the segment found. Returns exactly what [`locate`] returns.
+#[inline(always)]
+fn locate_near(axis: &[f64], v: f64, hint: &mut usize) -> (usize, f64) {
+    let n = axis.len();
+    let i = *hint;
+    if i + 1 < n && axis[i] <= v && v < axis[i + 1] {
+        return (i, (v - axis[i]) / (axis[i + 1] - axis[i]));
+    }
+    let (i, w) = locate(axis, v);
+    *hint = i;
     (i, w)
 }
 
@@ -87,6 +108,15 @@ impl Table1 {
         self.y[i] + (self.y[i + 1] - self.y[i]) * w
     }
 
+    /// [`Table1::eval`] with the segment search started at `*hint` (see
+    /// [`SegmentHint`]): the same value, bit for bit; cheaper when the argument
+    /// moves slowly (a SOC, a speed), as it mostly stays in one segment.
+    #[inline(always)]
+    pub fn eval_near(&self, v: f64, hint: &mut SegmentHint) -> f64 {
+        let (i, w) = locate_near(&self.x, v, &mut hint.0);
+        self.y[i] + (self.y[i + 1] - self.y[i]) * w
+    }
+
     /// Checks the rules: ≥ 2 points, strictly increasing finite axis, one
     /// finite value per point, every value in `[min, max]`.
     pub fn check(&self, min: f64, max: f64) -> Result<(), String> {
@@ -113,6 +143,17 @@ impl Table2 {
     pub fn eval(&self, u: f64, v: f64) -> f64 {
         let (i, wu) = locate(&self.x, u);
         let (j, wv) = locate(&self.y, v);
+        let a = self.z[i][j] + (self.z[i][j + 1] - self.z[i][j]) * wv;
+        let b = self.z[i + 1][j] + (self.z[i + 1][j + 1] - self.z[i + 1][j]) * wv;
+        a + (b - a) * wu
+    }
+
+    /// [`Table2::eval`] with the searches started at `hints` (first axis,
+    /// second axis; see [`SegmentHint`]): the same value, bit for bit.
+    #[inline(always)]
+    pub fn eval_near(&self, u: f64, v: f64, hints: &mut [SegmentHint; 2]) -> f64 {
+        let (i, wu) = locate_near(&self.x, u, &mut hints[0].0);
+        let (j, wv) = locate_near(&self.y, v, &mut hints[1].0);
         let a = self.z[i][j] + (self.z[i][j + 1] - self.z[i][j]) * wv;
         let b = self.z[i + 1][j] + (self.z[i + 1][j + 1] - self.z[i + 1][j]) * wv;
         a + (b - a) * wu
@@ -185,6 +226,53 @@ mod tests {
             (5.0, 3.0),
         ] {
             assert!((t.eval(v) - want).abs() < 1e-12, "{v}");
+        }
+    }
+
+    #[test]
+    fn lookups_from_a_hint_are_the_plain_ones() {
+        let t = Table1::new(
+            &[0.0, 0.1, 0.2, 5.0, 9.0, 10.0],
+            &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0],
+        );
+        let m = Table2 {
+            x: vec![0.0, 2.0, 3.0],
+            y: vec![-1.0, 0.0, 1.0, 4.0],
+            z: vec![
+                vec![0.0, 1.0, 2.0, 3.0],
+                vec![2.0, 5.0, 1.0, 0.5],
+                vec![7.0, 1.0, 3.0, 9.0],
+            ],
+        };
+        // a slow sweep (the hint mostly right), jumps back and forth (mostly
+        // wrong), the axis points, the ends and beyond, NaN
+        let mut xs: Vec<f64> = (-40..=440).map(|k| k as f64 * 0.025).collect();
+        xs.extend([
+            9.7,
+            0.05,
+            10.0,
+            -3.0,
+            5.0,
+            0.1,
+            0.2,
+            11.0,
+            4.99,
+            f64::NAN,
+            0.15,
+        ]);
+        let (mut h1, mut h2) = (SegmentHint::default(), [SegmentHint::default(); 2]);
+        for &x in &xs {
+            assert_eq!(
+                t.eval_near(x, &mut h1).to_bits(),
+                t.eval(x).to_bits(),
+                "{x}"
+            );
+            let y = 4.5 - x;
+            assert_eq!(
+                m.eval_near(x * 0.35, y, &mut h2).to_bits(),
+                m.eval(x * 0.35, y).to_bits(),
+                "{x}"
+            );
         }
     }
 

@@ -60,10 +60,11 @@ impl Train {
         cmds: &[UnitCommand; MAX_UNITS],
         grade: f64,
         fb_cmd: f64,
-    ) -> [Scratch; MAX_UNITS] {
-        let mut s = self.torques(cmds);
-        let dc = self.dc_link_limits(&mut s);
-        let (f_raw, m_eff) = self.driveline_forces(&mut s, h);
+        s: &mut [Scratch; MAX_UNITS],
+    ) {
+        self.torques(cmds, s);
+        let dc = self.dc_link_limits(s);
+        let (f_raw, m_eff) = self.driveline_forces(s, h);
         let f_adh = self.cfg.vehicle.max_tractive_force_n;
         let f_drive = if f_raw > f_adh { f_adh } else { f_raw };
 
@@ -100,20 +101,20 @@ impl Train {
         self.position += dist;
 
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
-        self.advance_shafts(&mut s, cmds, h, mo.speed_mps, dist, recuperating);
-        self.book_batteries(&s, &dc, h);
-        s
+        self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating);
+        self.book_batteries(&dc, h);
     }
 
     /// Torques from the commands at the present speeds within the limits of
-    /// the converter, the MG, the engine's governor and the gearbox.
-    fn torques(&mut self, cmds: &[UnitCommand; MAX_UNITS]) -> [Scratch; MAX_UNITS] {
+    /// the converter, the MG, the engine's governor and the gearbox, written
+    /// into `s` (every entry reset first).
+    fn torques(&mut self, cmds: &[UnitCommand; MAX_UNITS], s: &mut [Scratch; MAX_UNITS]) {
         let n = self.units.len();
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
         let v0 = self.speed;
         let f_share = veh.max_tractive_force_n / self.engaged_units() as f64;
-        let mut s = [Scratch::default(); MAX_UNITS];
+        *s = [Scratch::default(); MAX_UNITS];
         let gen_eff = self.cfg.auxiliaries.generator_efficiency;
         for k in 0..n {
             let c = cmds[k];
@@ -128,7 +129,10 @@ impl Train {
             // converter torques (depend on speeds only)
             if gear == 1 {
                 let wt = v0 * ratio / r;
-                let (mi, mt) = u.cfg.torque_converter.torques_nm(ws, wt);
+                let (mi, mt) =
+                    u.cfg
+                        .torque_converter
+                        .torques_near_nm(ws, wt, &mut u.hints.converter);
                 sc.mimp = mi;
                 sc.mturb = mt;
             }
@@ -142,7 +146,7 @@ impl Train {
             }
             // engine and its auxiliaries
             if let (Some(e), true) = (&u.cfg.engine, u.engine_running()) {
-                sc.mpto = torque_for_power_nm(u.cfg.pto.power_w(we), we);
+                sc.mpto = torque_for_power_nm(u.cfg.pto.power_near_w(we, &mut u.hints.pto), we);
                 if u.cfg.aux_generator {
                     sc.ag_elec_w = self.aux_per_generator_w;
                     sc.mag = torque_for_power_nm(self.aux_per_generator_w / gen_eff, we);
@@ -150,7 +154,12 @@ impl Train {
                 if u.clutch_closed {
                     let hold = (gear <= 1)
                         .then(|| (sc.mpto + sc.mag + sc.mimp - sc.mm, u.shaft_inertia_kgm2()));
-                    let (m, cut) = e.coupled_torque_nm(we, c.engine_power_w, hold);
+                    let (m, cut) = e.coupled_torque_near_nm(
+                        we,
+                        c.engine_power_w,
+                        hold,
+                        &mut u.hints.full_load_engine,
+                    );
                     u.meas.engine_saturated |= cut;
                     sc.me = m;
                 } else {
@@ -173,10 +182,9 @@ impl Train {
                 }
             }
             if let Some(mc) = &u.cfg.motor_generator {
-                sc.pe = mc.electric_power_w(ws, sc.mm * ws);
+                sc.pe = mc.electric_power_near_w(ws, sc.mm * ws, &mut u.hints.mg_loss);
             }
         }
-        s
     }
 
     /// Gearbox input torques, the converter shafts (semi-implicit) and the
