@@ -142,3 +142,35 @@ fn the_pma_refuses_a_train_without_battery() {
         .unwrap_or_default();
     assert!(e.contains("needs a hybrid vehicle"), "{e}");
 }
+
+/// The baselines with one engine removed (the harness's candidates fit each
+/// unit's own gearbox, its MG shares are rebalanced like the PMA's): the
+/// non-causal ecms and the DP finish the one-way journey inside every limit
+/// and charge-sustaining (before, the dp replay ended in the PMA's safe mode
+/// with an empty battery, and equal MG shares overloaded the engine unit's
+/// gearbox in first gear).
+#[test]
+fn baselines_run_with_one_engine_removed_inside_every_limit() {
+    let sc = scenario("vt642-one-engine");
+    for name in ["ecms", "dp"] {
+        let spec = StrategySpec::Baseline(name.into(), StartStop::Off);
+        let mut st = match strategies::build(&spec, &sc, None) {
+            Ok(s) => s,
+            Err(e) => panic!("{name}: {e:#}"),
+        };
+        let s = match sim::run(&sc, &mut st, None) {
+            Ok(o) => o.summary,
+            Err(e) => panic!("{name}: {e:#}"),
+        };
+        assert_eq!(s.constraint_violations, 0, "{name}");
+        assert_eq!(s.speed_limit_violations, 0, "{name}");
+        assert!(s.energy_balance_rel_error < 0.005, "{name}");
+        assert!(
+            (s.soc_end - s.soc_start).abs() <= 0.01,
+            "{name}: SOC {} -> {}",
+            s.soc_start,
+            s.soc_end
+        );
+        assert!(s.soc_min > 0.3, "{name}: SOC fell to {}", s.soc_min);
+    }
+}

@@ -26,14 +26,17 @@
 //! limits say so). A chosen split that needs an engine still off or
 //! cranking requests the start and meanwhile the chooser picks among the
 //! splits without a coupled engine. Units share the demand equally
-//! (synchronous units or a shared battery); other topologies are refused by
-//! [`check_topology`].
+//! (synchronous units or a shared battery); with one engine removed the
+//! engine power goes to the engine that is there and the MG shares are moved
+//! between the units where equal shares would overload one unit's gearbox.
+//! Individual operation is refused by [`check_topology`].
 
+use pma_core::distribution;
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
 use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::{self, Candidate, Limits, Permissions};
-use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs};
+use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs, MAX_UNITS};
 use pma_core::split::{Evaluation, SystemModel};
 
 /// Grid points of the baselines' power vector: the PMA's default `K`.
@@ -68,16 +71,17 @@ pub struct CandidateSet {
 /// Refuses topologies the baselines do not distribute for.
 ///
 /// # Errors
-/// Individually operated units (the candidates would need unequal splits
-/// between the units) and one engine removed: the candidates and the shares
-/// are planned for it ([`planned_inputs`], [`apply`]), but the closed loop
-/// does not work yet (the dp replay on `vt642-one-engine` ends in the PMA's
-/// safe mode with an empty battery).
+/// Individually operated units (the candidates would need unequal engine
+/// splits between the units and the DP an engine state per unit). One
+/// engine removed is taken: the candidates are planned without the missing
+/// engine ([`planned_inputs`]), a split must fit each unit's own gearbox
+/// with the MG shares moved between the units ([`limits`], `mg_shares`),
+/// and the MGs' electric power is evaluated at those shares.
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
     match p.topology {
-        Topology::Synchronous | Topology::SharedBattery => Ok(()),
+        Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved => Ok(()),
         t => anyhow::bail!(
-            "the baselines (ecms, aecms, dp) split the demand equally over the engines and over the MGs; topology {t:?} is not supported"
+            "the baselines (ecms, aecms, dp) do not take topology {t:?}: they split the engine power equally over the engines, and individually operated units would need unequal engine splits (and the DP an engine state per unit)"
         ),
     }
 }
@@ -119,8 +123,29 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
             l.mg_motor_max_w += u.mg_max_motor_power_w.max(0.0);
             l.mg_generator_max_w += u.mg_max_generator_power_w.max(0.0);
         }
-        l.gearbox_max_w += u.gearbox_max_power_w.max(0.0);
-        l.gearbox_min_w += u.gearbox_min_power_w.min(0.0);
+        let (gb_max, gb_min) = (
+            u.gearbox_max_power_w.max(0.0),
+            u.gearbox_min_power_w.min(0.0),
+        );
+        // What the unit's gearbox can be asked to carry: its own limit, and
+        // no more than its machines that take part put through it (as the
+        // PMA aggregates): a unit without engine carries only its MG's
+        // power, one without MG only its engine's traction. Summing the
+        // bare limits let the other unit's shares overload one gearbox.
+        let (cap_max, cap_min) = match (!u.engine_fault, !u.mg_fault) {
+            (true, true) => (gb_max, gb_min),
+            (false, true) => (
+                gb_max.min(u.mg_max_motor_power_w.max(0.0)),
+                gb_min.max(-u.mg_max_generator_power_w.max(0.0)),
+            ),
+            (true, false) => (
+                gb_max.min((u.engine_max_power_w - u.pto_power_w).max(0.0)),
+                0.0,
+            ),
+            (false, false) => (0.0, 0.0),
+        };
+        l.gearbox_max_w += cap_max;
+        l.gearbox_min_w += cap_min;
     }
     // Battery terminal-power limits at the current limits (eq. 12). With one
     // battery per synchronous unit every battery carries an equal share, so
@@ -266,8 +291,23 @@ pub fn options_with(
         mg_speed_radps: units.first().map_or(0.0, |u| u.mg_speed_radps),
         aux_w: model.aux_w,
     };
-    let mut push = |c: Candidate, mode: Option<Mode>| {
-        let e = model.evaluate(&c);
+    // Unequal MG shares `x` (one engine removed): the MGs' electric power
+    // is the sum of each unit's MG at its own share (one machine's loss
+    // map), not the group's at equal shares, and the battery sees that sum.
+    let mg_one = MgGroup::new(&p.maps, out.mg_speed_radps, 1);
+    let mut push = |c: Candidate, mode: Option<Mode>, x: Option<&[f32; MAX_UNITS]>| {
+        let mut e = model.evaluate(&c);
+        if let Some(x) = x {
+            let mut pe = 0.0f32;
+            for (k, u) in units.iter().enumerate() {
+                if !u.mg_fault {
+                    pe += mg_one.electric_power_w(x[k]);
+                }
+            }
+            e.mg_electric_w = pe;
+            e.battery_terminal_w = pe + model.aux_w;
+            e.battery_internal_w = model.battery.internal_power_w(e.battery_terminal_w);
+        }
         let mode =
             mode.unwrap_or_else(|| modes::classify_split(c.clutch_closed, e.battery_terminal_w));
         out.list.push(Evaluated {
@@ -305,10 +345,21 @@ pub fn options_with(
                 .map(|u| u.engine_max_power_w.max(0.0))
                 .sum();
             let all_running = units.iter().all(|u| u.engine_fault || u.engine_running);
+            // With unequal units (one engine removed) a split the totals
+            // allow may not fit the units' own gearboxes (at a launch in
+            // first gear the engine's unit cannot take the whole engine
+            // power): such splits are left out, as the plant would cut them.
+            let unequal = p.topology == Topology::OneEngineRemoved;
             for i in 0..pv.len() {
                 if let Some(c) = pv.candidate(i) {
                     if !c.clutch_closed || !all_running || c.p_ice_w <= coupled_max_w + 1.0 {
-                        push(c, None);
+                        if !unequal {
+                            push(c, None, None);
+                        } else if let Some(x) =
+                            mg_shares(c.p_ice_w, c.p_mg_w, c.clutch_closed, inputs, n)
+                        {
+                            push(c, None, Some(&x));
+                        }
                     }
                 }
             }
@@ -319,12 +370,14 @@ pub fn options_with(
                 push(
                     power_vector::halt(&lim, 0.0, electric, &model.mg),
                     Some(Mode::NormalHalt),
+                    None,
                 );
             }
             if set.contains(Mode::HaltCharge) {
                 push(
                     power_vector::halt(&lim, p.halt_charge_power_w, electric, &model.mg),
                     Some(Mode::HaltCharge),
+                    None,
                 );
             }
             if set.contains(Mode::StartStop) {
@@ -337,6 +390,7 @@ pub fn options_with(
                         engine_on: false,
                     },
                     Some(Mode::StartStop),
+                    None,
                 );
             }
         }
@@ -414,22 +468,102 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
     } else {
         0.0
     };
-    for (u, i) in out.units[..n].iter_mut().zip(&inputs.units[..n]) {
+    let c = &o.candidate;
+    let shares = mg_shares(c.p_ice_w, c.p_mg_w, c.clutch_closed, inputs, n);
+    for (k, (u, i)) in out.units[..n]
+        .iter_mut()
+        .zip(&inputs.units[..n])
+        .enumerate()
+    {
         let engine = !i.engine_fault;
-        u.engine_power_w = if engine {
-            o.candidate.p_ice_w * inv_engines
-        } else {
-            0.0
+        u.engine_power_w = if engine { c.p_ice_w * inv_engines } else { 0.0 };
+        u.mg_power_w = match shares {
+            Some(x) if !i.mg_fault => x[k],
+            _ => c.p_mg_w * inv,
         };
-        u.mg_power_w = o.candidate.p_mg_w * inv;
-        u.engine_on = engine && o.candidate.engine_on;
-        u.clutch_closed = o.candidate.clutch_closed;
+        u.engine_on = engine && c.engine_on;
+        u.clutch_closed = c.clutch_closed;
+    }
+    if shares.is_none() {
+        // No shares fit: the PMA's last guard cuts each unit into its
+        // gearbox limits, MG first, and the demand is flagged infeasible,
+        // as the PMA does.
+        let mut free = [false; MAX_UNITS];
+        for (f, i) in free.iter_mut().zip(&inputs.units[..n]) {
+            *f = !i.mg_fault;
+        }
+        if distribution::enforce_gearbox_limits(&mut out.units, &inputs.units, &free, n) {
+            out.faults.insert(FaultFlags::DEMAND_INFEASIBLE);
+        }
     }
     out.friction_brake_power_w = o.friction_brake_w;
     out.propelling_demand_w = o.candidate.p_d_w();
     out.mode = o.mode;
     out.diagnostics.psi = o.candidate.psi();
     out.diagnostics.candidates = 0;
+}
+
+/// Slack of the per-unit gearbox check in [`rebalance_mg_shares`], W.
+const GEARBOX_SLACK_W: f32 = 1.0;
+
+/// The MG shares of a split with engine power `p_ice_w` and MG power
+/// `p_mg_w` over the first `n` units of `inputs` (the planned inputs),
+/// W: equal shares, as [`apply`] gives them, unless they put a unit beyond
+/// its own gearbox limit. That happens when the units do not carry the same
+/// machines (one engine removed: the unit with the engine carries all the
+/// engine power, although the totals fit the summed capacities of
+/// [`limits`]); the MG shares are then moved between the units with the
+/// total unchanged, each inside its unit's MG limits and the gearbox room
+/// its engine share leaves (pma-core's water-filling
+/// [`distribution::fill`], as the PMA's distribution does). `None`: no
+/// shares fit.
+fn mg_shares(
+    p_ice_w: f32,
+    p_mg_w: f32,
+    clutch_closed: bool,
+    inputs: &Inputs,
+    n: usize,
+) -> Option<[f32; MAX_UNITS]> {
+    let n = n.clamp(1, MAX_UNITS);
+    let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
+    let inv_engines = if engines > 0 {
+        1.0 / engines as f32
+    } else {
+        0.0
+    };
+    let nominal = p_mg_w * (1.0 / n as f32);
+    let (mut nom, mut lo, mut hi) = (
+        [0.0f32; MAX_UNITS],
+        [0.0f32; MAX_UNITS],
+        [0.0f32; MAX_UNITS],
+    );
+    let mut active = [false; MAX_UNITS];
+    let mut outside = false;
+    for (k, i) in inputs.units[..n].iter().enumerate() {
+        let engine_traction_w = if clutch_closed && !i.engine_fault {
+            p_ice_w * inv_engines - i.pto_power_w
+        } else {
+            0.0
+        };
+        let traction_w = engine_traction_w + nominal;
+        outside |= traction_w > i.gearbox_max_power_w + GEARBOX_SLACK_W
+            || traction_w < i.gearbox_min_power_w - GEARBOX_SLACK_W;
+        nom[k] = nominal;
+        if !i.mg_fault {
+            active[k] = true;
+            lo[k] = (-i.mg_max_generator_power_w.max(0.0))
+                .max(i.gearbox_min_power_w - engine_traction_w);
+            hi[k] = i
+                .mg_max_motor_power_w
+                .max(0.0)
+                .min(i.gearbox_max_power_w - engine_traction_w);
+        }
+    }
+    if !outside {
+        return Some(nom);
+    }
+    let total = nominal * n as f32;
+    distribution::fill(total, &nom, &lo, &hi, &active)
 }
 
 /// What tells the baselines apart: how one candidate is chosen.
@@ -608,5 +742,96 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         }
         self.t_s += dt;
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pma_core::signals::UnitInputs;
+
+    /// Two units, the second without engine (one engine removed, planned
+    /// inputs), in first gear: each gearbox takes 180 kW.
+    fn one_engine_in_first_gear() -> Inputs {
+        let mut i = Inputs::default();
+        let u = UnitInputs {
+            gearbox_max_power_w: 180e3,
+            gearbox_min_power_w: -250e3,
+            mg_max_motor_power_w: 300e3,
+            mg_max_generator_power_w: 300e3,
+            ..UnitInputs::default()
+        };
+        i.units[0] = UnitInputs {
+            engine_running: true,
+            engine_max_power_w: 390e3,
+            pto_power_w: 15e3,
+            ..u
+        };
+        i.units[1] = UnitInputs {
+            engine_fault: true,
+            ..u
+        };
+        i
+    }
+
+    #[test]
+    fn mg_shares_move_the_mg_power_to_the_unit_without_engine() {
+        let i = one_engine_in_first_gear();
+        // engine 300 kW through unit 0: 285 kW of traction there, 105 kW
+        // over its 180 kW; the MG total 60 kW. By hand: unit 0's MG at
+        // most 180 − 285 = −105 kW, unit 1's within [−250, 180] kW; equal
+        // offsets from the equal shares 30/30 kW: −105 and +165 kW.
+        let x = mg_shares(300e3, 60e3, true, &i, 2).unwrap();
+        assert!((x[0] + 105e3).abs() < 1.0, "{x:?}");
+        assert!((x[1] - 165e3).abs() < 1.0, "{x:?}");
+        // inside both gearboxes: the equal shares, exactly
+        let x = mg_shares(100e3, 60e3, true, &i, 2).unwrap();
+        assert_eq!((x[0], x[1]), (30e3, 30e3));
+        // declutched: no engine traction, equal shares
+        let x = mg_shares(300e3, 60e3, false, &i, 2).unwrap();
+        assert_eq!((x[0], x[1]), (30e3, 30e3));
+        // 390 − 15 = 375 kW through unit 0: its MG at most −195 kW, unit
+        // 1's at most 180 kW, so the MGs together at most −15 kW
+        assert!(mg_shares(390e3, 200e3, true, &i, 2).is_none());
+        assert!(mg_shares(390e3, -15e3 - 10.0, true, &i, 2).is_some());
+    }
+
+    #[test]
+    fn apply_cuts_into_the_gearbox_when_no_shares_fit() {
+        let i = one_engine_in_first_gear();
+        let mut out = Outputs::default();
+        out.units[0].gear_request = 1;
+        out.units[1].gear_request = 1;
+        let c = Candidate {
+            p_ice_w: 390e3,
+            p_mg_w: 200e3,
+            pto_w: 15e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let e = Evaluated {
+            candidate: c,
+            evaluation: Evaluation {
+                fuel_power_w: 0.0,
+                mg_electric_w: 0.0,
+                battery_terminal_w: 0.0,
+                battery_internal_w: 0.0,
+                engines_coupled: 1,
+            },
+            mode: Mode::Combined,
+            friction_brake_w: 0.0,
+        };
+        apply(&mut out, &e, &i, 2);
+        assert!(out.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
+        for k in 0..2 {
+            let u = &out.units[k];
+            let engine = if u.clutch_closed && k == 0 {
+                u.engine_power_w - 15e3
+            } else {
+                0.0
+            };
+            assert!(engine + u.mg_power_w <= 180e3 + 1.0, "unit {k}: {u:?}");
+        }
+        assert_eq!(out.units[1].engine_power_w, 0.0);
     }
 }
