@@ -152,7 +152,12 @@ pub fn assign_engines(
         let mut i = 0;
         while i < n {
             let o = &out[i];
-            if o.engine_on && 2 * readiness(&x[i]) + o.clutch_closed as u8 == rank {
+            // (each unit has one rank: `engines` stays below MAX_UNITS; the
+            // bound keeps the store free of a panic path)
+            if o.engine_on
+                && 2 * readiness(&x[i]) + o.clutch_closed as u8 == rank
+                && engines < MAX_UNITS
+            {
                 order[engines] = i;
                 engines += 1;
             }
@@ -184,9 +189,13 @@ pub fn assign_engines(
     };
     let mut r = 0;
     while r < engines {
+        // (`order` holds unit indices below `n`; `get` keeps the release
+        // firmware free of a bounds-check panic)
         let u = order[r];
-        let o = &mut out[u];
-        let pto = x[u].pto_power_w;
+        let (Some(o), Some(xu)) = (out.get_mut(u), x.get(u)) else {
+            break;
+        };
+        let pto = xu.pto_power_w;
         if r < coupled {
             o.engine_power_w = pto + shaft[r];
             o.clutch_closed = true;

@@ -420,9 +420,18 @@ impl RoutePlan {
         while i < n - 1 && self.distance_m[i] < s_m {
             i += 1;
         }
-        let (d0, d1) = (self.distance_m[i - 1], self.distance_m[i]);
+        // (`1 ≤ i < n ≤ PREVIEW_POINTS`; `get` keeps the release firmware
+        // free of a bounds-check panic where the optimiser loses that)
+        let (Some(&d0), Some(&d1), Some(&t0), Some(&t1)) = (
+            self.distance_m.get(i - 1),
+            self.distance_m.get(i),
+            self.target.get(i - 1),
+            self.target.get(i),
+        ) else {
+            return None;
+        };
         let w = (s_m - d0) / (d1 - d0);
-        Some(self.target[i - 1] + w * (self.target[i] - self.target[i - 1]))
+        Some(t0 + w * (t1 - t0))
     }
 }
 
