@@ -86,6 +86,7 @@ const G_MPS2: f32 = 9.80665;
 
 /// The route ahead, from the ECU's route database (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RoutePreview {
     /// Profile points in use.
     pub point_count: u8,
@@ -118,6 +119,8 @@ impl Default for RoutePreview {
 
 /// The field of a preview that broke a rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum PreviewField {
     /// `point_count`.
     PointCount,
@@ -135,6 +138,8 @@ pub enum PreviewField {
 
 /// The rule it broke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum PreviewRule {
     /// Count beyond the array, or fewer than 2 points.
     Count,
@@ -148,6 +153,8 @@ pub enum PreviewRule {
 
 /// Why a preview was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PreviewError {
     /// The field.
     pub field: PreviewField,
@@ -229,7 +236,9 @@ impl RoutePreview {
         if nh > PREVIEW_HALTS {
             return err(F::HaltCount, R::Count);
         }
-        let end = self.point_distance_m[n - 1];
+        // n is within 2..=PREVIEW_POINTS (checked above); the bound is
+        // restated so that the index provably cannot panic
+        let end = self.point_distance_m[(n - 1).min(PREVIEW_POINTS - 1)];
         let mut j = 0;
         while j < nh && j < PREVIEW_HALTS {
             let d = self.halt_distance_m[j];
@@ -251,6 +260,7 @@ impl RoutePreview {
 
 /// The departures from Table 3 and the SOC feedback (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RouteConfig {
     /// Charge mode also while accelerating.
     pub charge_in_acceleration: bool,
@@ -274,6 +284,8 @@ impl RouteConfig {
 
 /// The planner's state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum RouteStatus {
     /// No preview received yet: fixed SOC_Trg.
     #[default]
@@ -389,8 +401,9 @@ impl RoutePlan {
         let mut surplus = 0.0f32;
         let mut i = n;
         while i >= 2 {
-            i -= 1;
-            // interval i-1 → i
+            // interval i-1 → i (i < n <= PREVIEW_POINTS; restated for the
+            // optimiser, which must prove the indices in bounds)
+            i = (i - 1).min(PREVIEW_POINTS - 1);
             let a = i - 1;
             let net = m.interval_net_j(
                 r.point_distance_m[i] - r.point_distance_m[a],
@@ -402,7 +415,7 @@ impl RoutePlan {
             plan.target[a] = (m.soc_target - surplus / e).max(m.soc_floor);
         }
         let mut j = 0;
-        while j < plan.halt_count {
+        while j < plan.halt_count && j < PREVIEW_HALTS {
             plan.halt_targets[j] = plan.target_at(r.halt_distance_m[j]).unwrap_or(m.soc_target);
             j += 1;
         }
@@ -420,6 +433,8 @@ impl RoutePlan {
         while i < n - 1 && self.distance_m[i] < s_m {
             i += 1;
         }
+        // 1 <= i <= n - 1 < PREVIEW_POINTS; restated for the optimiser
+        let i = i.min(PREVIEW_POINTS - 1);
         let (d0, d1) = (self.distance_m[i - 1], self.distance_m[i]);
         let w = (s_m - d0) / (d1 - d0);
         Some(self.target[i - 1] + w * (self.target[i] - self.target[i - 1]))

@@ -42,13 +42,14 @@ pub mod ethernet;
 pub mod retained;
 
 use crate::params::Params;
+use crate::route::{RouteConfig, RoutePreview, RouteStatus};
 use crate::signals::{FaultFlags, Inputs, Mode, Outputs, UnitOutputs};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// Version of this protocol, reported in [`TargetMsg::Hello`]. Bump it on any
 /// change of the message types.
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// Largest frame on the wire, bytes, including the `0x00` delimiter. The
 /// largest messages ([`HostMsg::Configure`], [`HostMsg::Step`]) encode to fewer bytes (tested).
@@ -121,6 +122,27 @@ pub enum HostMsg {
         /// How it fails.
         fault: EcuFault,
     },
+    /// Route mode of the controller ([`crate::Pma::set_route_mode`]):
+    /// `Some` plans the SOC target from the route previews with these
+    /// departures, `None` is the publication's PMA (the mode after boot).
+    /// The mode survives a [`HostMsg::Configure`] (its plan does not);
+    /// answered with [`TargetMsg::RouteMode`].
+    RouteMode {
+        /// Sequence number.
+        seq: u32,
+        /// The departures, or `None` for route mode off.
+        config: Option<RouteConfig>,
+    },
+    /// A route preview for [`crate::Pma::update_route`] (at a low rate,
+    /// between steps): checked and planned, or refused (the plan cleared);
+    /// answered with [`TargetMsg::Route`].
+    Route {
+        /// Sequence number.
+        seq: u32,
+        /// The route ahead (fixed size: [`crate::route::PREVIEW_POINTS`]
+        /// points, [`crate::route::PREVIEW_HALTS`] halts).
+        preview: RoutePreview,
+    },
 }
 
 /// How [`HostMsg::EcuFault`] makes the control unit fail.
@@ -175,7 +197,9 @@ impl HostMsg {
             | HostMsg::Calibrate { seq, .. }
             | HostMsg::Stats { seq }
             | HostMsg::Shutdown { seq }
-            | HostMsg::EcuFault { seq, .. } => seq,
+            | HostMsg::EcuFault { seq, .. }
+            | HostMsg::RouteMode { seq, .. }
+            | HostMsg::Route { seq, .. } => seq,
         }
     }
 }
@@ -380,6 +404,25 @@ pub enum TargetMsg {
     Bye {
         /// Sequence number of the request.
         seq: u32,
+    },
+    /// Answer to [`HostMsg::RouteMode`].
+    RouteMode {
+        /// Sequence number of the request.
+        seq: u32,
+        /// Route mode is on.
+        enabled: bool,
+    },
+    /// Answer to [`HostMsg::Route`]: the planner's status after the preview
+    /// ([`RouteStatus::Planned`]: accepted; [`RouteStatus::Refused`]: refused,
+    /// with the field and rule it broke).
+    Route {
+        /// Sequence number of the request.
+        seq: u32,
+        /// The planner's status.
+        status: RouteStatus,
+        /// Execution time of `update_route` alone, in the unit of
+        /// [`Hello::counter`] (instructions under QEMU).
+        update_count: u32,
     },
 }
 
@@ -706,6 +749,80 @@ mod tests {
         inputs
     }
 
+    /// A full preview with every float at its largest magnitude.
+    fn worst_preview() -> RoutePreview {
+        RoutePreview {
+            point_count: u8::MAX,
+            point_distance_m: [f32::MAX; crate::route::PREVIEW_POINTS],
+            altitude_m: [-f32::MAX; crate::route::PREVIEW_POINTS],
+            speed_limit_mps: [f32::NAN; crate::route::PREVIEW_POINTS],
+            halt_count: u8::MAX,
+            halt_distance_m: [f32::INFINITY; crate::route::PREVIEW_HALTS],
+        }
+    }
+
+    /// The route frames are appended to both enums: the variant index of
+    /// every older frame, and so its bytes, stays as it was; a preview and
+    /// the refusal travel bit for bit (NaN included).
+    #[test]
+    fn route_frames_round_trip_and_leave_older_frames_alone() {
+        let mut a = [0u8; MAX_PAYLOAD_LEN];
+        let tag = |m: &HostMsg, a: &mut [u8; MAX_PAYLOAD_LEN]| postcard::to_slice(m, a).unwrap()[0];
+        assert_eq!(tag(&HostMsg::Stats { seq: 1 }, &mut a), 3);
+        assert_eq!(
+            tag(
+                &HostMsg::EcuFault {
+                    seq: 1,
+                    fault: EcuFault::Hang
+                },
+                &mut a
+            ),
+            5
+        );
+        assert_eq!(
+            tag(
+                &HostMsg::RouteMode {
+                    seq: 1,
+                    config: None
+                },
+                &mut a
+            ),
+            6
+        );
+        let preview = worst_preview();
+        let msg = HostMsg::Route { seq: 9, preview };
+        assert_eq!(tag(&msg, &mut a), 7);
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let n = encode(&msg, &mut frame).unwrap();
+        let got = feed::<HostMsg>(&mut FrameDecoder::new(), &frame[..n]);
+        let Some(Ok(HostMsg::Route { seq: 9, preview: p })) = got[0] else {
+            panic!("no route frame decoded: {got:?}");
+        };
+        assert!(p.speed_limit_mps.iter().all(|v| v.is_nan()));
+        assert_eq!(p.point_distance_m, preview.point_distance_m);
+        assert_eq!((p.point_count, p.halt_count), (u8::MAX, u8::MAX));
+        let refused = TargetMsg::Route {
+            seq: 9,
+            status: RouteStatus::Refused(crate::route::PreviewError {
+                field: crate::route::PreviewField::HaltDistance(7),
+                rule: crate::route::PreviewRule::OutOfRange,
+            }),
+            update_count: 1234,
+        };
+        let n = encode(&refused, &mut frame).unwrap();
+        let got = feed::<TargetMsg>(&mut FrameDecoder::new(), &frame[..n]);
+        assert_eq!(got[0], Some(Ok(refused)));
+        let mode = TargetMsg::RouteMode {
+            seq: 3,
+            enabled: true,
+        };
+        let n = encode(&mode, &mut frame).unwrap();
+        assert_eq!(
+            feed::<TargetMsg>(&mut FrameDecoder::new(), &frame[..n])[0],
+            Some(Ok(mode))
+        );
+    }
+
     #[test]
     fn schema_fingerprint_is_stable_and_sensitive() {
         assert_eq!(schema_fingerprint(), schema_fingerprint());
@@ -786,6 +903,11 @@ mod tests {
             params: Params::vt642(),
         };
         assert!(encode(&cfg, &mut frame).unwrap() <= MAX_FRAME_LEN);
+        let route = HostMsg::Route {
+            seq: u32::MAX,
+            preview: worst_preview(),
+        };
+        assert!(encode(&route, &mut frame).unwrap() <= MAX_FRAME_LEN);
         let mut out = Outputs {
             mode: Mode::Safe,
             ..Outputs::default()

@@ -4,7 +4,9 @@
 //!
 //! Deadline: one [`HostMsg::Step`] is answered within the controller period
 //! `Ts` (10 ms); the step itself is measured by the board's counter
-//! ([`Board::now`]) and reported in the answer.
+//! ([`Board::now`]) and reported in the answer. A route preview
+//! ([`HostMsg::Route`], at a low rate between steps) is measured the same
+//! way and must fit the same budget, so that it never delays the next step.
 //!
 //! Reset and watchdog: the link loop feeds the board's watchdog
 //! ([`Board::watchdog_start`]); after every step the learnt state is written
@@ -22,6 +24,7 @@ use core::ptr::addr_of_mut;
 use embedded_io::{Read, ReadReady, Write};
 use pma_core::learnt::{LearntError, LearntState};
 use pma_core::params::Params;
+use pma_core::route::{RouteConfig, RoutePreview};
 use pma_core::signals::Outputs;
 use pma_core::wire::{
     encode, link_safe_outputs, BootInfo, EcuFault, FirmwareStats, FrameDecoder, Hello, HostMsg,
@@ -57,6 +60,10 @@ pub struct Link<B: Board> {
     /// by a [`HostMsg::Configure`] before it).
     restored: Option<LearntState>,
     retain_count_max: u32,
+    /// The last route preview received ([`HostMsg::Route`]), in static RAM
+    /// with the rest of the link: copied here from the frame, it does not
+    /// keep the decoded message alive on the stack.
+    preview: RoutePreview,
 }
 
 impl<B: Board> Link<B> {
@@ -122,6 +129,7 @@ impl<B: Board> Link<B> {
             addr_of_mut!((*p).boot).write(boot);
             addr_of_mut!((*p).restored).write(restored);
             addr_of_mut!((*p).retain_count_max).write(0);
+            addr_of_mut!((*p).preview).write(RoutePreview::default());
             &mut *p
         }
     }
@@ -266,6 +274,13 @@ impl<B: Board> Link<B> {
                 });
             }
             HostMsg::EcuFault { fault, .. } => self.fail(fault),
+            // out of line and by reference: the route frames must not
+            // enlarge this frame, which every step passes through
+            HostMsg::RouteMode { seq, config } => self.route_mode(seq, config),
+            HostMsg::Route { seq, preview } => {
+                self.preview = preview;
+                self.route(seq);
+            }
             HostMsg::Shutdown { seq } => {
                 defmt::info!("shutdown after {} steps", self.steps);
                 self.send(&TargetMsg::Bye { seq });
@@ -307,6 +322,44 @@ impl<B: Board> Link<B> {
         };
         defmt::info!("configure: accepted = {}", accepted);
         self.send(&TargetMsg::Configured { seq, accepted });
+    }
+
+    /// Sets the controller's route mode; answers. Out of line, like
+    /// [`Link::route`].
+    #[inline(never)]
+    fn route_mode(&mut self, seq: u32, config: Option<RouteConfig>) {
+        self.pma.set_route_mode(config);
+        defmt::info!("route mode: {}", config.is_some());
+        self.send(&TargetMsg::RouteMode {
+            seq,
+            enabled: config.is_some(),
+        });
+    }
+
+    /// Hands the route preview just received (`self.preview`) to the
+    /// controller ([`Pma::update_route`]:
+    /// checked and planned, or refused and the plan cleared), measured like
+    /// a step (interrupts masked, the board's counter around the call
+    /// alone); answers with the planner's status. Out of line, like
+    /// [`Link::configure`]: the preview and its plan stay off the frame of
+    /// the step path.
+    #[inline(never)]
+    fn route(&mut self, seq: u32) {
+        let ticks = cortex_m::interrupt::free(|_| {
+            let t0 = self.board.now();
+            // the outcome is read back from the planner's status below
+            let _ = self.pma.update_route(&self.preview);
+            let t1 = self.board.now();
+            B::elapsed(t0, t1)
+        });
+        let update_count = self.counts(ticks);
+        let status = self.pma.route().status;
+        defmt::debug!("route preview: {}", status);
+        self.send(&TargetMsg::Route {
+            seq,
+            status,
+            update_count,
+        });
     }
 
     /// Runs `iterations` turns of a two-instruction loop (`subs`, `bne`)

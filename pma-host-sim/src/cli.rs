@@ -5,7 +5,7 @@
 //! pma-host-sim run --strategy S [--start-stop off|halt|always] [--track T]
 //!                  [--vehicle V] [--config FILE] [--out DIR] [--json FILE]
 //! pma-host-sim compare [--track T] [--vehicle V] [--out DIR] [--json FILE]
-//! pma-host-sim pil [--track T] [--json FILE]
+//! pma-host-sim pil [--track T] [--strategy pma|pma-route] [--json FILE]
 //! pma-host-sim tracks [--export NAME] | vehicles [--export NAME] | params [--vehicle V]
 //! pma-host-sim sweep GRID.toml [--json FILE] [--csv FILE] [--threads N]
 //! pma-host-sim fit-battery --log FILE.csv [--battery N] [--vehicle V] [--out FILE.toml]
@@ -206,9 +206,17 @@ pub struct PilArgs {
     /// QEMU binary (default: $PMA_QEMU, else qemu-system-arm on PATH).
     #[arg(long)]
     pub qemu: Option<PathBuf>,
+    /// The strategy of the journey: pma, or pma-route (the firmware in
+    /// route mode, sent the route previews the host strategy sends).
+    #[arg(long, value_enum, default_value = "pma")]
+    pub strategy: crate::pil::PilStrategy,
     /// Also runs the adversarial input set (for the WCET).
     #[arg(long)]
     pub adversarial: bool,
+    /// Also runs the adversarial input set in route mode with the
+    /// adversarial route previews (for the WCET of pma-route).
+    #[arg(long)]
+    pub adversarial_route: bool,
     /// Skips the journey.
     #[arg(long)]
     pub no_journey: bool,
@@ -222,6 +230,8 @@ impl PilArgs {
     /// The PiL run these arguments describe.
     pub fn options(&self) -> PilOptions {
         PilOptions {
+            strategy: self.strategy,
+            adversarial_route: self.adversarial_route,
             track: self.track.clone(),
             vehicle: self.vehicle.clone(),
             firmware: self.firmware.clone(),
@@ -319,5 +329,10 @@ mod tests {
         assert!(o.adversarial && !o.journey && o.link == LinkKind::Uart);
         let o = pil(&[]).unwrap().options();
         assert_eq!(o, PilOptions::default());
+        assert!(pil(&["--strategy", "ecms"]).is_err());
+        let o = pil(&["--strategy", "pma-route", "--adversarial-route"])
+            .unwrap()
+            .options();
+        assert!(o.strategy == crate::pil::PilStrategy::PmaRoute && o.adversarial_route);
     }
 }

@@ -6,6 +6,7 @@
 //! ([`crate::strategies::pma::PmaStrategy`]) is generic over it, and
 //! [`Recording`] keeps every `(Inputs, Outputs)` pair of a journey.
 
+use pma_core::route::{PreviewError, RouteConfig, RoutePreview};
 use pma_core::signals::{Inputs, Outputs};
 
 /// A fixed-step controller with the PMA's signal contract ([`pma_core::signals`]).
@@ -17,6 +18,38 @@ pub trait CoreController {
 impl<const K: usize> CoreController for pma_core::Pma<K> {
     fn step(&mut self, inputs: &Inputs) -> Outputs {
         pma_core::Pma::step(self, inputs)
+    }
+}
+
+/// A [`CoreController`] with the core's route mode (`pma-route`,
+/// [`pma_core::route`]): the mode and the route previews arrive at a low
+/// rate, outside the step's [`Inputs`].
+pub trait RouteController: CoreController {
+    /// Route mode on with these departures (`Some`) or off (`None`).
+    fn set_route_mode(&mut self, config: Option<RouteConfig>);
+    /// A new route preview: checked and planned, or refused (the plan
+    /// cleared).
+    ///
+    /// # Errors
+    /// The field and rule the preview broke.
+    fn update_route(&mut self, preview: &RoutePreview) -> Result<(), PreviewError>;
+}
+
+impl<const K: usize> RouteController for pma_core::Pma<K> {
+    fn set_route_mode(&mut self, config: Option<RouteConfig>) {
+        pma_core::Pma::set_route_mode(self, config);
+    }
+    fn update_route(&mut self, preview: &RoutePreview) -> Result<(), PreviewError> {
+        pma_core::Pma::update_route(self, preview)
+    }
+}
+
+impl<C: RouteController + ?Sized> RouteController for &mut C {
+    fn set_route_mode(&mut self, config: Option<RouteConfig>) {
+        (**self).set_route_mode(config);
+    }
+    fn update_route(&mut self, preview: &RoutePreview) -> Result<(), PreviewError> {
+        (**self).update_route(preview)
     }
 }
 

@@ -1,10 +1,15 @@
 //! The adversarial input set of the PiL (for the WCET): every drive event
-//! and mode, every limit at its edge, non-finite inputs, random bit patterns.
+//! and mode, every limit at its edge, non-finite inputs, random bit patterns;
+//! and for the route mode the same set with adversarial route previews
+//! loaded ([`adversarial_previews`]: steep descents, a saw-tooth, every halt,
+//! points bunched so that the plan lookup scans them all, a plan that
+//! expires within a few steps, and refused ones).
 
 use super::controller::{PilController, PilFigures};
 use crate::controller::CoreController;
 use anyhow::{Context, Result};
 use pma_core::params::{Params, ValidParams};
+use pma_core::route::{RouteConfig, RoutePreview, ALTITUDE_LIMIT_M, PREVIEW_HALTS, PREVIEW_POINTS};
 use pma_core::signals::{BatteryInputs, Inputs, Outputs, UnitInputs, MAX_UNITS};
 
 /// A plausible two-unit input set: the base of [`adversarial_inputs`].
@@ -354,12 +359,16 @@ impl BatteryLoop {
 }
 
 /// Runs every case of [`adversarial_cases`] through `ctl`, each from a fresh
-/// controller on both sides; returns their figures.
+/// controller on both sides (the route mode off, if it was on); returns
+/// their figures.
 ///
 /// # Errors
 /// Link failures.
 pub fn run_adversarial(ctl: &mut PilController) -> Result<PilFigures> {
     let params = ctl.params;
+    if ctl.route_mode().is_some() {
+        ctl.try_set_route_mode(None)?;
+    }
     ctl.reset_figures();
     for case in adversarial_cases(params.params()) {
         ctl.restart()
@@ -377,6 +386,186 @@ pub fn run_adversarial(ctl: &mut PilController) -> Result<PilFigures> {
             return Err(e.context(format!("adversarial case `{}`", case.name)));
         }
     }
+    Ok(ctl.reset_figures())
+}
+
+/// One adversarial route preview.
+#[derive(Clone, Debug)]
+pub struct AdversarialPreview {
+    /// What it exercises.
+    pub name: &'static str,
+    /// The preview.
+    pub preview: RoutePreview,
+}
+
+/// Every profile point and halt in use, each halt near the far end (the
+/// plan's lookup scans all points for each halt), `altitude(i)` at point `i`
+/// and `speed(i)` from it, points `spacing_m` apart.
+fn full_preview(
+    spacing_m: f32,
+    altitude: impl Fn(usize) -> f32,
+    speed: impl Fn(usize) -> f32,
+) -> RoutePreview {
+    let mut r = RoutePreview {
+        point_count: PREVIEW_POINTS as u8,
+        halt_count: PREVIEW_HALTS as u8,
+        ..RoutePreview::default()
+    };
+    for i in 0..PREVIEW_POINTS {
+        r.point_distance_m[i] = spacing_m * i as f32;
+        r.altitude_m[i] = altitude(i);
+        r.speed_limit_mps[i] = speed(i);
+    }
+    let end = r.point_distance_m[PREVIEW_POINTS - 1];
+    for j in 0..PREVIEW_HALTS {
+        r.halt_distance_m[j] = end - spacing_m * 0.5 * (PREVIEW_HALTS - 1 - j) as f32 / 8.0;
+    }
+    r
+}
+
+/// Adversarial route previews for the WCET of the route mode: the largest
+/// previews (32 points, 8 halts at the far end) with descents all the way
+/// (within and beyond what the recuperation chain can carry: the target at
+/// its floor), a saw-tooth of climbs and descents, a level line, a
+/// standstill speed limit; 31 points bunched in the first 0.31 m so that
+/// every later step's lookup scans all of them; a two-point plan that
+/// expires within a few steps at speed; and previews refused at their last
+/// field (every rule checked before the refusal) or at their first.
+pub fn adversarial_previews() -> Vec<AdversarialPreview> {
+    let n = (PREVIEW_POINTS - 1) as f32;
+    let descent = |i: usize| ALTITUDE_LIMIT_M - 2.0 * ALTITUDE_LIMIT_M * i as f32 / n;
+    let mut out = vec![
+        AdversarialPreview {
+            name: "steep descent, every halt at the far end",
+            preview: full_preview(1_000.0, descent, |_| 40.0),
+        },
+        AdversarialPreview {
+            name: "gentle descent (within the chain's power)",
+            preview: full_preview(1_600.0, |i| 500.0 - 3.0 * i as f32, |_| 22.0),
+        },
+        AdversarialPreview {
+            name: "saw-tooth of climbs and descents",
+            preview: full_preview(
+                1_500.0,
+                |i| if i % 2 == 0 { 300.0 } else { 260.0 },
+                |i| 10.0 + i as f32,
+            ),
+        },
+        AdversarialPreview {
+            name: "level line",
+            preview: full_preview(1_600.0, |_| 120.0, |_| 33.0),
+        },
+        AdversarialPreview {
+            name: "speed limit 0 (standstill) on a descent",
+            preview: full_preview(1_000.0, descent, |_| 0.0),
+        },
+    ];
+    // 31 points in the first 0.31 m, the last at 50 km; the halts at the end
+    let mut bunched = full_preview(1.0, descent, |_| 30.0);
+    for i in 0..PREVIEW_POINTS - 1 {
+        bunched.point_distance_m[i] = 0.01 * i as f32;
+    }
+    bunched.point_distance_m[PREVIEW_POINTS - 1] = 50_000.0;
+    for j in 0..PREVIEW_HALTS {
+        bunched.halt_distance_m[j] = 49_000.0 + 100.0 * j as f32;
+    }
+    out.push(AdversarialPreview {
+        name: "points bunched at the start (the lookup scans them all)",
+        preview: bunched,
+    });
+    let mut expiring = RoutePreview {
+        point_count: 2,
+        halt_count: 1,
+        ..RoutePreview::default()
+    };
+    expiring.point_distance_m[1] = 0.5;
+    expiring.altitude_m = [10.0; PREVIEW_POINTS];
+    expiring.altitude_m[1] = 0.0;
+    expiring.speed_limit_mps = [20.0; PREVIEW_POINTS];
+    expiring.halt_distance_m[0] = 0.5;
+    out.push(AdversarialPreview {
+        name: "two points over 0.5 m (expires within a few steps at speed)",
+        preview: expiring,
+    });
+    let mut last_halt_nan = full_preview(1_000.0, descent, |_| 40.0);
+    last_halt_nan.halt_distance_m[PREVIEW_HALTS - 1] = f32::NAN;
+    out.push(AdversarialPreview {
+        name: "refused at the last halt (NaN)",
+        preview: last_halt_nan,
+    });
+    let mut unsorted = full_preview(1_000.0, descent, |_| 40.0);
+    unsorted.point_distance_m[PREVIEW_POINTS - 1] = 0.0;
+    out.push(AdversarialPreview {
+        name: "refused at the last point (unsorted)",
+        preview: unsorted,
+    });
+    out.push(AdversarialPreview {
+        name: "refused at once (point count beyond the array)",
+        preview: RoutePreview {
+            point_count: u8::MAX,
+            ..RoutePreview::default()
+        },
+    });
+    out
+}
+
+/// The departures the route-mode set cycles through, case by case: the
+/// plan alone, `pma-route`'s default, and every departure with the SOC
+/// feedback on ϱ.
+pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
+    RouteConfig::PLAN_ONLY,
+    crate::strategies::pma_route::DEFAULT_CONFIG,
+    RouteConfig {
+        charge_in_acceleration: true,
+        no_forced_charge_floor: true,
+        no_halt_charging: true,
+        soc_feedback_gain: 20.0,
+    },
+];
+
+/// The route mode on the adversarial set: every case of
+/// [`adversarial_cases`] once with each of [`adversarial_previews`], from a
+/// fresh controller in route mode (the departures of
+/// [`ADVERSARIAL_ROUTE_CONFIGS`] in turn); the preview is sent before the
+/// first step and again after it (planned then with the auxiliaries the
+/// first step measured). Returns their figures, the `update_route` counts
+/// among them; the route mode is left off.
+///
+/// # Errors
+/// Link failures.
+pub fn run_adversarial_route(ctl: &mut PilController) -> Result<PilFigures> {
+    let params = ctl.params;
+    ctl.reset_figures();
+    let cases = adversarial_cases(params.params());
+    let mut k = 0usize;
+    for p in adversarial_previews() {
+        for case in &cases {
+            let config = ADVERSARIAL_ROUTE_CONFIGS[k % ADVERSARIAL_ROUTE_CONFIGS.len()];
+            k += 1;
+            let what = || format!("case `{}` with preview `{}`", case.name, p.name);
+            ctl.try_set_route_mode(Some(config)).with_context(what)?;
+            ctl.restart().with_context(what)?;
+            let Some((first, _)) = case.steps.first() else {
+                continue;
+            };
+            // refused previews belong to the set: both sides' statuses are
+            // compared inside, the outcome itself is not needed here
+            let _ = ctl.try_update_route(&p.preview).with_context(what)?;
+            let mut battery = BatteryLoop::new(first);
+            let mut last = Outputs::default();
+            for (n, (t, e)) in case.steps.iter().enumerate() {
+                let i = battery.finish(t, *e, &last, &params);
+                last = ctl.step(&i);
+                if n == 0 {
+                    let _ = ctl.try_update_route(&p.preview).with_context(what)?;
+                }
+            }
+            if let Some(e) = ctl.take_error() {
+                return Err(e.context(what()));
+            }
+        }
+    }
+    ctl.try_set_route_mode(None)?;
     Ok(ctl.reset_figures())
 }
 
@@ -398,6 +587,46 @@ mod tests {
         let w = adversarial_inputs(&p);
         assert_eq!(v.len(), w.len());
         assert!(v.iter().zip(&w).all(|(a, b)| compare_inputs_bits(a, b)));
+    }
+
+    /// The set holds what it says: the accepted previews pass the core's
+    /// check, the refused ones fail it where their names say, the bunched
+    /// one makes the lookup scan to the last interval after 0.31 m, the
+    /// short one expires after 0.5 m.
+    #[test]
+    fn adversarial_previews_are_what_they_claim() {
+        use pma_core::route::{PreviewField, RoutePlanner, RouteStatus};
+        let v = adversarial_previews();
+        let by = |name: &str| &v.iter().find(|p| p.name.starts_with(name)).unwrap().preview;
+        for p in &v[..7] {
+            assert_eq!(p.preview.check(), Ok(()), "{}", p.name);
+        }
+        let e = by("refused at the last halt").check().unwrap_err();
+        assert_eq!(e.field, PreviewField::HaltDistance(PREVIEW_HALTS as u8 - 1));
+        let e = by("refused at the last point").check().unwrap_err();
+        assert_eq!(
+            e.field,
+            PreviewField::PointDistance(PREVIEW_POINTS as u8 - 1)
+        );
+        let e = by("refused at once").check().unwrap_err();
+        assert_eq!(e.field, PreviewField::PointCount);
+        let steep = by("steep descent");
+        assert_eq!(steep.altitude_m[0], ALTITUDE_LIMIT_M);
+        assert_eq!(steep.altitude_m[PREVIEW_POINTS - 1], -ALTITUDE_LIMIT_M);
+        let p = Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&p);
+        pl.update(steep).unwrap();
+        // beyond the chain's power all the way: the target at its floor
+        assert_eq!(pl.plan.target[0], p.soc_min + p.soc_trigger_band);
+        pl.update(by("two points")).unwrap();
+        let mut steps = 0;
+        while pl.status == RouteStatus::Planned {
+            pl.step(20.0, p.ts_s, 0.0);
+            steps += 1;
+        }
+        // 0.2 m per step: past 0.5 m at the third step
+        assert_eq!(steps, 3);
+        assert_eq!(pl.status, RouteStatus::Expired);
     }
 
     fn compare_inputs_bits(a: &Inputs, b: &Inputs) -> bool {

@@ -5,11 +5,12 @@
 
 use super::ecu_fault::{EcuFaultKind, EcuFaultSpec, BOOT_S};
 use super::target::{Corruption, StepResult, Target};
-use crate::controller::CoreController;
+use crate::controller::{CoreController, RouteController};
 use anyhow::{bail, Result};
 use pma_core::fields::{self, Kind, OUTPUTS};
 use pma_core::learnt::LearntState;
 use pma_core::params::ValidParams;
+use pma_core::route::{PreviewError, RouteConfig, RoutePreview, RouteStatus};
 use pma_core::signals::{FaultFlags, Inputs, Outputs};
 use pma_core::wire::{encode, link_safe_outputs, EcuFault, MAX_FRAME_LEN};
 use serde::Serialize;
@@ -72,8 +73,23 @@ pub struct PilFigures {
     pub modes: BTreeMap<String, u64>,
     /// Steps per drive event.
     pub drive_events: BTreeMap<String, u64>,
+    /// Route previews sent (route mode: [`HostMsg::Route`] frames).
+    ///
+    /// [`HostMsg::Route`]: pma_core::wire::HostMsg::Route
+    pub route_updates: u64,
+    /// Route previews the firmware refused.
+    pub route_refused: u64,
+    /// Route previews whose status on the firmware differed from the host
+    /// core's (accepted on one side only, or refused for another reason).
+    pub route_mismatches: u64,
+    /// Largest `update_route` instruction count.
+    pub route_update_instructions_max: u32,
+    /// Mean `update_route` instruction count.
+    pub route_update_instructions_mean: f64,
     #[serde(skip)]
     count_sum: u64,
+    #[serde(skip)]
+    route_count_sum: u64,
 }
 
 impl PilFigures {
@@ -97,6 +113,20 @@ impl PilFigures {
             .drive_events
             .entry(firmware.drive_event.name().into())
             .or_default() += 1;
+    }
+
+    fn record_route(&mut self, firmware: RouteStatus, reference: RouteStatus, count: u32) {
+        if firmware != reference {
+            self.route_mismatches += 1;
+        }
+        if matches!(firmware, RouteStatus::Refused(_)) {
+            self.route_refused += 1;
+        }
+        self.route_update_instructions_max = self.route_update_instructions_max.max(count);
+        self.route_count_sum += u64::from(count);
+        self.route_updates += 1;
+        self.route_update_instructions_mean =
+            self.route_count_sum as f64 / self.route_updates as f64;
     }
 }
 
@@ -146,6 +176,8 @@ pub struct PilController {
     /// The parameters both sides run.
     pub params: ValidParams,
     reference: pma_core::Pma,
+    /// The route mode both sides run (`None`: the publication's PMA).
+    route: Option<RouteConfig>,
     last: Outputs,
     error: Option<anyhow::Error>,
     /// The comparison and timing figures so far.
@@ -180,6 +212,7 @@ impl PilController {
             ecu: EcuFigures::default(),
             params,
             reference: pma_core::Pma::new(params),
+            route: None,
             last: Outputs::default(),
             error: None,
             figures: PilFigures::default(),
@@ -187,7 +220,10 @@ impl PilController {
     }
 
     /// Restarts both controllers (firmware: [`HostMsg::Configure`]; host: a new
-    /// core) with the same parameters.
+    /// core) with the same parameters. The route mode stays as set on both
+    /// sides, its plan is cleared.
+    ///
+    /// [`HostMsg::Configure`]: pma_core::wire::HostMsg::Configure
     ///
     /// # Errors
     /// The link fails or the firmware rejects the parameters.
@@ -196,8 +232,50 @@ impl PilController {
             bail!("the firmware rejected the controller parameters");
         }
         self.reference = pma_core::Pma::new(self.params);
+        self.reference.set_route_mode(self.route);
         self.last = Outputs::default();
         Ok(())
+    }
+
+    /// The route mode both sides run (`None`: off, the publication's PMA).
+    pub fn route_mode(&self) -> Option<RouteConfig> {
+        self.route
+    }
+
+    /// Sets the route mode on both sides.
+    ///
+    /// # Errors
+    /// The link fails, or the firmware reports another mode.
+    pub fn try_set_route_mode(&mut self, config: Option<RouteConfig>) -> Result<()> {
+        let enabled = self.target.set_route_mode(config)?;
+        if enabled != config.is_some() {
+            bail!(
+                "the firmware reports route mode {} after being asked for {}",
+                if enabled { "on" } else { "off" },
+                if config.is_some() { "on" } else { "off" }
+            );
+        }
+        self.reference.set_route_mode(config);
+        self.route = config;
+        Ok(())
+    }
+
+    /// Sends `preview` to the firmware and hands it to the host core; the
+    /// two statuses are compared ([`PilFigures::route_mismatches`]) and the
+    /// firmware's `update_route` count recorded. Returns the host core's
+    /// result and the firmware's count.
+    ///
+    /// # Errors
+    /// The link fails.
+    pub fn try_update_route(
+        &mut self,
+        preview: &RoutePreview,
+    ) -> Result<(Result<(), PreviewError>, u32)> {
+        let (status, count) = self.target.update_route(preview)?;
+        let result = self.reference.update_route(preview);
+        self.figures
+            .record_route(status, self.reference.route().status, count);
+        Ok((result, count))
     }
 
     /// Makes the control unit fail as `faults` say from the next step on
@@ -269,8 +347,17 @@ impl PilController {
                 if !self.target.configure(self.params.params())? {
                     bail!("the firmware rejected the controller parameters after its reset");
                 }
+                // The route mode is not retained: set it again on the
+                // firmware; its plan is gone on both sides.
+                if self.route.is_some() {
+                    let enabled = self.target.set_route_mode(self.route)?;
+                    if !enabled {
+                        bail!("the firmware did not take route mode after its reset");
+                    }
+                }
                 // The host core goes through the same reset and restore.
                 self.reference = pma_core::Pma::new(self.params);
+                self.reference.set_route_mode(self.route);
                 if boot.refused.is_none() {
                     self.reference
                         .restore(&learnt)
@@ -373,6 +460,32 @@ impl CoreController for PilController {
             Err(e) => {
                 self.error = Some(e);
                 link_safe_outputs(&self.last)
+            }
+        }
+    }
+}
+
+/// The PiL link in route mode: a failure of the link is kept like a step's
+/// ([`PilController::take_error`]); while the control unit is absent (reset,
+/// hang, outage) a preview reaches neither side.
+impl RouteController for PilController {
+    fn set_route_mode(&mut self, config: Option<RouteConfig>) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Err(e) = self.try_set_route_mode(config) {
+            self.error = Some(e);
+        }
+    }
+    fn update_route(&mut self, preview: &RoutePreview) -> Result<(), PreviewError> {
+        if self.error.is_some() || self.absence.is_some() {
+            return preview.check();
+        }
+        match self.try_update_route(preview) {
+            Ok((result, _)) => result,
+            Err(e) => {
+                self.error = Some(e);
+                Ok(())
             }
         }
     }

@@ -13,7 +13,11 @@
 //!   link and the host core side by side, counting mismatches (bit-exact
 //!   comparison of the whole [`pma_core::signals::Outputs`]) and the largest difference.
 //! * [`adversarial_inputs`]: every drive event and mode, every limit at its
-//!   edge, non-finite inputs, random bit patterns, for the WCET.
+//!   edge, non-finite inputs, random bit patterns, for the WCET; with
+//!   [`adversarial_previews`] loaded, the same for the route mode.
+//! * [`PilStrategy`]: the journey with `pma` or with `pma-route` (the
+//!   firmware in route mode, sent the same route previews at the same steps
+//!   as the host strategy sends its core).
 //! * [`run_pil`]: the whole run with its [`PilOptions`] (the command
 //!   `pma-host-sim pil` sets them), a progress bar on a terminal and the
 //!   [`result_table`]. It builds nothing (`cargo xtask pil` builds the
@@ -38,8 +42,9 @@ pub mod report;
 pub mod target;
 
 pub use adversarial::{
-    adversarial_cases, adversarial_inputs, float_input_mut, nominal_inputs, run_adversarial,
-    AdversarialCase, Edit, FLOAT_INPUTS,
+    adversarial_cases, adversarial_inputs, adversarial_previews, float_input_mut, nominal_inputs,
+    run_adversarial, run_adversarial_route, AdversarialCase, AdversarialPreview, Edit,
+    ADVERSARIAL_ROUTE_CONFIGS, FLOAT_INPUTS,
 };
 pub use controller::{compare_outputs, EcuFigures, PilController, PilFigures};
 pub use ecu_fault::{parse_ecu_fault, EcuFaultKind, EcuFaultSpec, ECU_FAULT_HELP};
@@ -50,5 +55,6 @@ pub use qemu::{
 };
 pub use report::{
     calibrate, result_table, run_pil, Calibration, LinkErrorCounters, PilOptions, PilReport,
+    PilStrategy,
 };
 pub use target::{Corruption, StepResult, Target, STEP_ATTEMPTS};

@@ -2,7 +2,7 @@
 //! with the firmware as the controller, the step counter's calibration, the
 //! link's counters, the JSON document and the result table.
 
-use super::adversarial::run_adversarial;
+use super::adversarial::{run_adversarial, run_adversarial_route};
 use super::controller::{EcuFigures, PilController, PilFigures};
 use super::ecu_fault::EcuFaultSpec;
 use super::link::LinkKind;
@@ -55,6 +55,8 @@ pub struct PilReport {
     pub firmware: String,
     /// Candidate splits `K` of the firmware.
     pub candidates: u16,
+    /// The strategy of the journey (`pma` or `pma-route`).
+    pub strategy: PilStrategy,
     /// Journey steps (0 with `--no-journey`).
     pub steps: u64,
     /// Journey steps whose outputs differed from the host core's (which goes
@@ -107,6 +109,9 @@ pub struct PilReport {
     pub journey: PilFigures,
     /// The adversarial set's figures (with `--adversarial`).
     pub adversarial: Option<PilFigures>,
+    /// The adversarial set in route mode with the adversarial previews
+    /// loaded (with `--adversarial-route`), `update_route` counts included.
+    pub adversarial_route: Option<PilFigures>,
     /// The step counter's calibration.
     pub calibration: Calibration,
     /// Firmware statistics at the end (stack high-water mark, counters).
@@ -131,9 +136,38 @@ pub struct LinkErrorCounters {
     pub host: LinkCounters,
 }
 
+/// The strategy of the PiL journey.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PilStrategy {
+    /// The publication's PMA.
+    #[default]
+    Pma,
+    /// `pma-route`: the firmware in route mode (departures as
+    /// [`crate::strategies::pma_route::config_from_env`]), a route preview
+    /// from the track sent over the link once a second, as the host
+    /// strategy sends its core.
+    PmaRoute,
+}
+
+impl PilStrategy {
+    /// The strategy's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PilStrategy::Pma => "pma",
+            PilStrategy::PmaRoute => "pma-route",
+        }
+    }
+}
+
 /// What a PiL run does and with what.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PilOptions {
+    /// The strategy of the journey.
+    pub strategy: PilStrategy,
+    /// Also runs the adversarial set in route mode with the adversarial
+    /// route previews.
+    pub adversarial_route: bool,
     /// Track: an embedded name or a TOML file.
     pub track: String,
     /// Vehicle: an embedded name or a TOML file.
@@ -155,6 +189,8 @@ pub struct PilOptions {
 impl Default for PilOptions {
     fn default() -> Self {
         PilOptions {
+            strategy: PilStrategy::Pma,
+            adversarial_route: false,
             track: crate::scenario::DEFAULT_TRACK.to_string(),
             vehicle: crate::scenario::DEFAULT_VEHICLE.to_string(),
             firmware: None,
@@ -203,8 +239,22 @@ pub fn run_pil(o: &PilOptions) -> Result<PilReport> {
             &format!("pil ({})", o.link.name()),
         );
         let tj = Instant::now();
-        let mut strategy = crate::strategies::pma::PmaStrategy::new(&mut ctl, &params);
-        let out = crate::sim::run(&sc, &mut strategy, Some(&bar))?;
+        let out = match o.strategy {
+            PilStrategy::Pma => {
+                let mut strategy = crate::strategies::pma::PmaStrategy::new(&mut ctl, &params);
+                crate::sim::run(&sc, &mut strategy, Some(&bar))?
+            }
+            PilStrategy::PmaRoute => {
+                let config = crate::strategies::pma_route::config_from_env()?;
+                let mut strategy = crate::strategies::pma_route::PmaRoute::with_controller(
+                    &mut ctl,
+                    &params,
+                    config,
+                    sc.track.clone(),
+                );
+                crate::sim::run(&sc, &mut strategy, Some(&bar))?
+            }
+        };
         journey_wall_s = tj.elapsed().as_secs_f64();
         distance_m = out.summary.distance_m;
         duration_s = out.summary.duration_s;
@@ -233,6 +283,11 @@ pub fn run_pil(o: &PilOptions) -> Result<PilReport> {
     } else {
         None
     };
+    let adversarial_route = if o.adversarial_route {
+        Some(run_adversarial_route(&mut ctl).context("PiL adversarial set in route mode")?)
+    } else {
+        None
+    };
     let (mut target, _) = ctl.into_parts();
     let firmware_stats = target.stats()?;
     let link_timeouts = target.timeouts;
@@ -252,6 +307,7 @@ pub fn run_pil(o: &PilOptions) -> Result<PilReport> {
         vehicle: sc.vehicle_name.clone(),
         firmware: elf.display().to_string(),
         candidates,
+        strategy: o.strategy,
         steps: journey.steps,
         mismatches: journey.mismatches,
         ecu_faults: o.ecu_faults.iter().map(|f| f.text.clone()).collect(),
@@ -277,6 +333,7 @@ pub fn run_pil(o: &PilOptions) -> Result<PilReport> {
         wcet_resolution_instructions: resolution,
         journey,
         adversarial,
+        adversarial_route,
         calibration,
         firmware_stats,
         distance_m,
@@ -298,9 +355,10 @@ pub fn result_table(r: &PilReport) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "PiL {} / {}: firmware K = {} in QEMU mps2-an386 (-icount shift=0), link {}",
+        "PiL {} / {} ({}): firmware K = {} in QEMU mps2-an386 (-icount shift=0), link {}",
         r.track,
         r.vehicle,
+        r.strategy.name(),
         r.candidates,
         r.link.name()
     );
@@ -317,6 +375,19 @@ pub fn result_table(r: &PilReport) -> String {
         ),
     );
     row("mismatches (bit-exact outputs)", r.mismatches.to_string());
+    if r.journey.route_updates > 0 {
+        row(
+            "route previews",
+            format!(
+                "{} sent, {} refused, {} status mismatches; update_route max {} / mean {:.0} instructions",
+                r.journey.route_updates,
+                r.journey.route_refused,
+                r.journey.route_mismatches,
+                r.journey.route_update_instructions_max,
+                r.journey.route_update_instructions_mean
+            ),
+        );
+    }
     if !r.ecu_faults.is_empty() {
         row("ECU faults", r.ecu_faults.join(" · "));
         row(
@@ -383,6 +454,31 @@ pub fn result_table(r: &PilReport) -> String {
                 a.wcet_instructions_max,
                 a.wcet_mode,
                 a.wcet_instructions_mean
+            ),
+        );
+    }
+    if let Some(a) = &r.adversarial_route {
+        row(
+            "adversarial set, route mode",
+            format!(
+                "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
+                a.steps,
+                a.mismatches,
+                a.max_abs_diff,
+                a.wcet_instructions_max,
+                a.wcet_mode,
+                a.wcet_instructions_mean
+            ),
+        );
+        row(
+            "  route previews",
+            format!(
+                "{} sent, {} refused, {} status mismatches; update_route max {} / mean {:.0} instructions",
+                a.route_updates,
+                a.route_refused,
+                a.route_mismatches,
+                a.route_update_instructions_max,
+                a.route_update_instructions_mean
             ),
         );
     }

@@ -7,6 +7,7 @@ use super::link::{link_packet, LinkKind};
 use super::qemu::{hello, qemu_args, qemu_args_ethernet, tail, QEMU_EXTRA_ARGS_ENV, REPLY_WAIT_S};
 use anyhow::{anyhow, bail, Context, Result};
 use pma_core::params::Params;
+use pma_core::route::{RouteConfig, RoutePreview, RouteStatus};
 use pma_core::signals::{Inputs, Outputs};
 use pma_core::wire::ethernet;
 use pma_core::wire::{
@@ -559,6 +560,40 @@ impl Target {
         match self.transact(|seq| HostMsg::Configure { seq, params })? {
             (seq, TargetMsg::Configured { seq: s, accepted }) if s == seq => Ok(accepted),
             (seq, other) => bail!("configure {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// Sets the firmware's route mode ([`HostMsg::RouteMode`]); true when it
+    /// reports route mode on.
+    ///
+    /// # Errors
+    /// Link failures or an unexpected reply.
+    pub fn set_route_mode(&mut self, config: Option<RouteConfig>) -> Result<bool> {
+        match self.transact(|seq| HostMsg::RouteMode { seq, config })? {
+            (seq, TargetMsg::RouteMode { seq: s, enabled }) if s == seq => Ok(enabled),
+            (seq, other) => bail!("route mode {seq}: unexpected reply {other:?}"),
+        }
+    }
+
+    /// Sends a route preview ([`HostMsg::Route`]); returns the firmware's
+    /// planner status after it ([`RouteStatus::Planned`] or
+    /// [`RouteStatus::Refused`]) and the count of `update_route` alone (in
+    /// the unit of the step counter).
+    ///
+    /// # Errors
+    /// Link failures or an unexpected reply.
+    pub fn update_route(&mut self, preview: &RoutePreview) -> Result<(RouteStatus, u32)> {
+        let preview = *preview;
+        match self.transact(|seq| HostMsg::Route { seq, preview })? {
+            (
+                seq,
+                TargetMsg::Route {
+                    seq: s,
+                    status,
+                    update_count,
+                },
+            ) if s == seq => Ok((status, update_count)),
+            (seq, other) => bail!("route preview {seq}: unexpected reply {other:?}"),
         }
     }
 

@@ -8,6 +8,7 @@
 //! journey's future speed, power or timetable enters.
 
 use super::pma::PmaStrategy;
+use crate::controller::RouteController;
 use crate::strategy::{Identity, Request, StepInfo, Strategy};
 use pma_core::params::ValidParams;
 use pma_core::route::{RouteConfig, RoutePreview, PREVIEW_HALTS, PREVIEW_POINTS};
@@ -67,22 +68,36 @@ pub fn preview_at(track: &Track, position_m: f64) -> Option<RoutePreview> {
     Some(r)
 }
 
-/// The route-aware PMA as a [`Strategy`].
+/// The route-aware PMA as a [`Strategy`], generic over the controller
+/// like [`PmaStrategy`]: the host core, or the firmware over the PiL link
+/// (which receives the same previews at the same steps).
 #[derive(Debug, Clone)]
-pub struct PmaRoute {
-    inner: PmaStrategy<pma_core::Pma>,
+pub struct PmaRoute<C = pma_core::Pma> {
+    inner: PmaStrategy<C>,
     track: Track,
     next_preview_s: f64,
     refused: u64,
 }
 
-impl PmaRoute {
+impl PmaRoute<pma_core::Pma> {
     /// The host core with `params` in route mode with `config` on `track`.
     pub fn new(params: ValidParams, config: RouteConfig, track: Track) -> Self {
-        let mut inner = PmaStrategy::host(params);
-        inner.controller_mut().set_route_mode(Some(config));
+        Self::with_controller(pma_core::Pma::new(params), &params, config, track)
+    }
+}
+
+impl<C: RouteController> PmaRoute<C> {
+    /// `controller` (running with `params`) put in route mode with `config`
+    /// on `track`.
+    pub fn with_controller(
+        mut controller: C,
+        params: &ValidParams,
+        config: RouteConfig,
+        track: Track,
+    ) -> Self {
+        controller.set_route_mode(Some(config));
         PmaRoute {
-            inner,
+            inner: PmaStrategy::new(controller, params),
             track,
             next_preview_s: f64::NEG_INFINITY,
             refused: 0,
@@ -90,7 +105,7 @@ impl PmaRoute {
     }
 
     /// The controller.
-    pub fn controller(&self) -> &pma_core::Pma {
+    pub fn controller(&self) -> &C {
         self.inner.controller()
     }
 
@@ -100,7 +115,7 @@ impl PmaRoute {
     }
 }
 
-impl Strategy for PmaRoute {
+impl<C: RouteController> Strategy for PmaRoute<C> {
     fn identity(&self) -> Identity {
         Identity {
             name: "pma-route",
