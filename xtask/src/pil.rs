@@ -9,10 +9,14 @@
 //!   `--short` the CI line [`SHORT_TRACK`]; `--track T` any track; further
 //!   arguments go to `pma-host-sim pil`. The run must have zero mismatches
 //!   and zero link errors.
+//!   `--strategy pma-route` runs the route mode (the firmware sent the
+//!   route previews the host strategy sends; their statuses must match too).
 //! * [`pil_short`] (`cargo xtask pil --ci`, for `cargo xtask ci`): the QEMU
-//!   link tests (`tests/tests/pil_link.rs`, with [`REQUIRE_QEMU_ENV`] set so
+//!   link tests (`tests/tests/pil_link.rs` and `tests/tests/pil_route.rs`,
+//!   with [`REQUIRE_QEMU_ENV`] set so
 //!   that a missing QEMU or ELF fails instead of skipping) and the short
-//!   journey on both links, each with zero mismatches and zero link errors;
+//!   journey on both links, each with zero mismatches and zero link errors,
+//!   and once more with `pma-route`;
 //!   then the short journey once per kind of ECU fault ([`ECU_FAULTS`], on
 //!   the Ethernet link): it completes with zero constraint violations and
 //!   zero mismatches, each reset counted and its learnt state restored.
@@ -73,9 +77,17 @@ pub fn pil_short() -> Result<(), String> {
     build_mps2()?;
     build_debug_panic()?;
     run(
-        "PiL link tests in QEMU (corrupt frames, timeout, calibration, debug panic)",
+        "PiL link tests in QEMU (corrupt frames, timeout, calibration, debug panic, route frames)",
         cargo()
-            .args(["test", "-p", "pma-tests", "--test", "pil_link"])
+            .args([
+                "test",
+                "-p",
+                "pma-tests",
+                "--test",
+                "pil_link",
+                "--test",
+                "pil_route",
+            ])
             .env(REQUIRE_QEMU_ENV, "1")
             .env("PMA_FIRMWARE_ELF", firmware_elf())
             .env("PMA_FIRMWARE_PANIC_ELF", debug_panic_elf()),
@@ -89,6 +101,13 @@ pub fn pil_short() -> Result<(), String> {
         )?;
         check_clean(&parse_json(&text)?)?;
     }
+    let json = root().join("target/pil-short-route.json");
+    let text = host_sim_pil(
+        &short_track().display().to_string(),
+        &["--strategy", "pma-route"],
+        &json,
+    )?;
+    check_clean(&parse_json(&text)?)?;
     pil_ecu_faults()
 }
 
@@ -164,6 +183,13 @@ fn check_clean(doc: &serde_json::Value) -> Result<(), String> {
             "PiL: {mismatches} mismatching steps and {errors} link errors in {steps} steps (both must be 0)"
         ));
     }
+    // route mode: the firmware's status after each preview is the host core's
+    let route_mismatches = json_number(doc, &["journey", "route_mismatches"]).unwrap_or(0.0);
+    if route_mismatches != 0.0 {
+        return Err(format!(
+            "PiL: {route_mismatches} route previews with another status on the firmware than on the host core (must be 0)"
+        ));
+    }
     let timeouts = get("link_timeouts").unwrap_or(0.0);
     eprintln!("PiL: {steps} steps, 0 mismatches, 0 link errors ({timeouts} link timeouts)");
     Ok(())
@@ -224,5 +250,11 @@ mod tests {
             r#"{"steps": 10, "mismatches": 0, "link_errors": 2}"#
         ));
         assert!(!clean(r#"{"steps": 0, "mismatches": 0, "link_errors": 0}"#));
+        assert!(clean(
+            r#"{"steps": 10, "mismatches": 0, "link_errors": 0, "journey": {"route_mismatches": 0}}"#
+        ));
+        assert!(!clean(
+            r#"{"steps": 10, "mismatches": 0, "link_errors": 0, "journey": {"route_mismatches": 1}}"#
+        ));
     }
 }

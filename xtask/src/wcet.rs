@@ -4,6 +4,12 @@
 //! * Step instructions (max and mean) over a PiL journey and over the
 //!   adversarial input set, measured on the target under `-icount shift=0`
 //!   (deterministic; resolution 40 instructions, one SysTick tick).
+//! * The route mode (`pma-route`): a second PiL run, the journey with
+//!   `--strategy pma-route` (a route preview sent once a second) and the
+//!   adversarial set in route mode with the adversarial route previews
+//!   loaded (`--adversarial-route`): its step instructions and those of
+//!   `update_route` itself (full previews, refused ones too), each against
+//!   the step budget; the firmware's route statuses equal the host core's.
 //! * Stack high-water mark (stack painting, reported by the firmware).
 //! * Flash and static RAM from the release ELF's section headers.
 //! * The step counter's calibration: a loop of exactly 2·10⁵ instructions
@@ -92,6 +98,31 @@ pub fn wcet_check_on(track: &str) -> Result<(), String> {
     let resolution = num(&["wcet_resolution_instructions"])?;
     let loop_instructions = num(&["calibration", "loop_instructions"])?;
     let measured = num(&["calibration", "measured"])?;
+    let route_json = root().join("target/pil-wcet-route.json");
+    let route = parse_json(&host_sim_pil(
+        track,
+        &["--strategy", "pma-route", "--adversarial-route"],
+        &route_json,
+    )?)?;
+    let rnum = |path: &[&str]| json_number(&route, path);
+    let rj_max = rnum(&["journey", "wcet_instructions_max"])?;
+    let rj_mean = rnum(&["journey", "wcet_instructions_mean"])?;
+    let rj_steps = rnum(&["journey", "steps"])?;
+    let ra_max = rnum(&["adversarial_route", "wcet_instructions_max"])?;
+    let ra_mean = rnum(&["adversarial_route", "wcet_instructions_mean"])?;
+    let ra_steps = rnum(&["adversarial_route", "steps"])?;
+    let ru_j_max = rnum(&["journey", "route_update_instructions_max"])?;
+    let ru_j_n = rnum(&["journey", "route_updates"])?;
+    let ru_a_max = rnum(&["adversarial_route", "route_update_instructions_max"])?;
+    let ru_a_mean = rnum(&["adversarial_route", "route_update_instructions_mean"])?;
+    let ru_a_n = rnum(&["adversarial_route", "route_updates"])?;
+    let ru_a_refused = rnum(&["adversarial_route", "route_refused"])?;
+    let route_mismatches = rnum(&["journey", "mismatches"])?
+        + rnum(&["adversarial_route", "mismatches"])?
+        + rnum(&["journey", "route_mismatches"])?
+        + rnum(&["adversarial_route", "route_mismatches"])?;
+    let link_errors = link_errors + rnum(&["link_errors"])?;
+    let stack = stack.max(rnum(&["firmware_stats", "stack_high_water_bytes"])?);
     let elf = firmware_elf();
     let sizes = elf_sizes(&elf)?;
     let stm32 = elf_sizes(&stm32_elf()).ok();
@@ -121,6 +152,34 @@ pub fn wcet_check_on(track: &str) -> Result<(), String> {
         format!("journey {j_mean:.0} ({j_steps:.0} steps), adversarial {a_mean:.0} ({a_steps:.0} steps)"),
         "-".into(),
         true,
+    );
+    let r_worst = rj_max.max(ra_max);
+    row(
+        "pma-route step, worst case (QEMU instructions)",
+        format!("{r_worst:.0} (journey {rj_max:.0}, adversarial with previews {ra_max:.0}; ±{resolution:.0})"),
+        format!("≤ {BUDGET_STEP_INSTRUCTIONS:.0}"),
+        r_worst <= BUDGET_STEP_INSTRUCTIONS,
+    );
+    row(
+        "pma-route step, mean (QEMU instructions)",
+        format!("journey {rj_mean:.0} ({rj_steps:.0} steps), adversarial {ra_mean:.0} ({ra_steps:.0} steps)"),
+        "-".into(),
+        true,
+    );
+    let u_worst = ru_j_max.max(ru_a_max);
+    row(
+        "update_route, worst case (QEMU instructions)",
+        format!(
+            "{u_worst:.0} (journey {ru_j_max:.0} over {ru_j_n:.0} previews, adversarial {ru_a_max:.0} over {ru_a_n:.0} of which {ru_a_refused:.0} refused, mean {ru_a_mean:.0}; ±{resolution:.0})"
+        ),
+        format!("≤ {BUDGET_STEP_INSTRUCTIONS:.0}"),
+        u_worst <= BUDGET_STEP_INSTRUCTIONS,
+    );
+    row(
+        "pma-route PiL outputs and route statuses ≠ host core",
+        format!("{route_mismatches:.0}"),
+        "0".into(),
+        route_mismatches == 0.0,
     );
     row(
         "flash",
