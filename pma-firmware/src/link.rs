@@ -274,8 +274,9 @@ impl<B: Board> Link<B> {
                 });
             }
             HostMsg::EcuFault { fault, .. } => self.fail(fault),
-            // out of line and by reference: the route frames must not
-            // enlarge this frame, which every step passes through
+            // out of line, the preview copied into the link's static state:
+            // the route frames must enlarge this frame, which every step
+            // passes through, as little as they can
             HostMsg::RouteMode { seq, config } => self.route_mode(seq, config),
             HostMsg::Route { seq, preview } => {
                 self.preview = preview;
