@@ -260,6 +260,20 @@ pub struct RouteConfig {
     pub no_halt_charging: bool,
     /// Gain k of the SOC feedback on ϱ, 1/fraction (0: off).
     pub soc_feedback_gain: f32,
+    /// No launch boost: while accelerating with the engines coupled, the
+    /// MGs discharge only for the power the engines cannot deliver.
+    pub no_launch_boost: bool,
+    /// With `no_launch_boost`: the launch boost is back while the SOC is
+    /// more than this above the plan, fraction (∞: never).
+    pub boost_above_plan: f32,
+    /// The trigger's charge while accelerating runs the engines at full
+    /// load (the MGs take the rest), not at the forced minimum.
+    pub charge_at_full_load: bool,
+    /// Factor on ϱ while accelerating (1: off).
+    pub acceleration_rho_scale: f32,
+    /// Charge mode only while the charge trigger is set (Ω does not
+    /// charge of its own accord above the trigger's threshold).
+    pub charge_only_on_trigger: bool,
 }
 
 impl RouteConfig {
@@ -269,6 +283,11 @@ impl RouteConfig {
         no_forced_charge_floor: false,
         no_halt_charging: false,
         soc_feedback_gain: 0.0,
+        no_launch_boost: false,
+        boost_above_plan: f32::INFINITY,
+        charge_at_full_load: false,
+        acceleration_rho_scale: 1.0,
+        charge_only_on_trigger: false,
     };
 }
 

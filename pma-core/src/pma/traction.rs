@@ -28,8 +28,14 @@ pub(super) fn split<const K: usize>(
     let (event, p_req, pto_running) = (sit.event, sit.p_req, sit.pto_running);
     let (all_running, electric) = (sit.all_running, sit.electric);
     let route = &s.route;
+    let accelerating = event == DriveEvent::Acceleration;
     let rho = if route.enabled {
-        route.rho(s.rho.rho, a.soc_mean, s.soc_ctl.soc_target)
+        let r = route.rho(s.rho.rho, a.soc_mean, s.soc_ctl.soc_target);
+        if accelerating {
+            r * route.config.acceleration_rho_scale
+        } else {
+            r
+        }
     } else {
         s.rho.rho
     };
@@ -54,7 +60,23 @@ pub(super) fn split<const K: usize>(
             0.0
         },
     };
-    let pv: PowerVector = power_vector::define_with_range(p_req, lim, &perm, mg, mg_range, K);
+    let mut pv: PowerVector = power_vector::define_with_range(p_req, lim, &perm, mg, mg_range, K);
+    if route.enabled && accelerating && !pv.is_empty() && pv.mg_hi_w >= pv.mg_lo_w {
+        if forced && route.config.charge_at_full_load {
+            // the engines at full load, the MGs take the rest (as much
+            // charge as the limits allow): a departure from Table 3
+            pv.mg_hi_w = pv.mg_lo_w;
+            pv.pure_electric = None;
+            pv.pure_ice = None;
+        } else if route.config.no_launch_boost
+            && a.mgs > 0
+            && !(a.soc_mean > s.soc_ctl.soc_target + route.config.boost_above_plan)
+        {
+            // the MGs discharge only for what the engines cannot deliver
+            let p_mg_ice = mg.mechanical_power_w(-lim.aux_w);
+            pv.mg_hi_w = fmin(pv.mg_hi_w, fmax(pv.mg_lo_w, p_mg_ice));
+        }
+    }
     let planned_traction = Some(pv.traction_w);
     if pv.limited {
         flags.insert(FaultFlags::DEMAND_INFEASIBLE);

@@ -29,6 +29,11 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     no_forced_charge_floor: false,
     no_halt_charging: true,
     soc_feedback_gain: 0.0,
+    no_launch_boost: false,
+    boost_above_plan: f32::INFINITY,
+    charge_at_full_load: false,
+    acceleration_rho_scale: 1.0,
+    charge_only_on_trigger: false,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -157,6 +162,25 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "charge-in-acceleration" => c.charge_in_acceleration = true,
             "no-forced-charge-floor" => c.no_forced_charge_floor = true,
             "no-halt-charging" => c.no_halt_charging = true,
+            "no-launch-boost" => c.no_launch_boost = true,
+            "charge-at-full-load" => c.charge_at_full_load = true,
+            "charge-only-on-trigger" => c.charge_only_on_trigger = true,
+            x if x.starts_with("boost-above-plan=") => {
+                match x["boost-above-plan=".len()..].parse::<f32>() {
+                    Ok(f) if f >= 0.0 => c.boost_above_plan = f,
+                    _ => anyhow::bail!(
+                        "{DEPARTURES_ENV}: `{x}`: the SOC margin must be a number >= 0 (inf: never)"
+                    ),
+                }
+            }
+            x if x.starts_with("acceleration-rho=") => {
+                match x["acceleration-rho=".len()..].parse::<f32>() {
+                    Ok(f) if f.is_finite() && f > 0.0 => c.acceleration_rho_scale = f,
+                    _ => anyhow::bail!(
+                        "{DEPARTURES_ENV}: `{x}`: the factor on rho must be a finite number > 0"
+                    ),
+                }
+            }
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
