@@ -65,7 +65,23 @@
 //!   discharge lock still does);
 //! * `soc_feedback_gain` (> 0 on): Ω uses `ϱ·clamp(1 + k·(SOC − SOC_plan),
 //!   `[`RHO_SCALE_MIN`]`, `[`RHO_SCALE_MAX`]`)`: above the plan the battery's
-//!   energy is cheaper, below dearer.
+//!   energy is cheaper, below dearer;
+//! * `no_launch_boost`: while accelerating with the engines coupled, the MGs
+//!   discharge only for the power the engines cannot deliver (the upper end
+//!   of the power vector's MG range is cut to the pure-ICE point, or to its
+//!   lower end where the engines are at their limit); pure electric stays a
+//!   candidate. The publication's Ω boosts launches from the battery (the
+//!   battery saves the second engine's offset) and the trigger then
+//!   recharges at part load while cruising; the DP does neither;
+//! * `boost_above_plan` (with `no_launch_boost`): the boost is back while
+//!   the SOC is more than this margin above the plan (0: as soon as it is
+//!   above; ∞: never), so a surplus the plan did not foresee is spent;
+//! * `charge_at_full_load`: the trigger's charge while accelerating (with
+//!   `charge_in_acceleration`) runs the engines at full load, the MGs taking
+//!   the rest (the Willans line's best efficiency), instead of Ω's choice
+//!   above the forced minimum;
+//! * `acceleration_rho_scale`: a factor on Ω's ϱ while accelerating (1:
+//!   off).
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -271,9 +287,6 @@ pub struct RouteConfig {
     pub charge_at_full_load: bool,
     /// Factor on ϱ while accelerating (1: off).
     pub acceleration_rho_scale: f32,
-    /// Charge mode only while the charge trigger is set (Ω does not
-    /// charge of its own accord above the trigger's threshold).
-    pub charge_only_on_trigger: bool,
 }
 
 impl RouteConfig {
@@ -287,7 +300,6 @@ impl RouteConfig {
         boost_above_plan: f32::INFINITY,
         charge_at_full_load: false,
         acceleration_rho_scale: 1.0,
-        charge_only_on_trigger: false,
     };
 }
 

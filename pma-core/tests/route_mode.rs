@@ -81,3 +81,56 @@ fn a_descent_ahead_lowers_the_trigger_target() {
     b.step(&x);
     assert_eq!(b.soc_control().soc_target, p.soc_target);
 }
+
+/// Counts the steps of a 3 s launch (500 kW, below the two engines' 700
+/// kW, from 5 m/s) at `soc` in each mode, with `config` and a level preview.
+fn launch_modes(config: RouteConfig, soc: f32) -> (usize, usize) {
+    let p = params();
+    let mut b: Pma = Pma::new(p);
+    b.set_route_mode(Some(config));
+    b.update_route(&preview(0.0)).unwrap();
+    let bat = BatteryAtSoc::new(&VT, soc, 181.0, p.battery_resistance_scale, 1.0);
+    let mut gear = [0u8; 2];
+    let (mut combined, mut steps) = (0, 0);
+    for k in 0..300 {
+        let v = 5.0 + 0.01 * k as f32;
+        let mut x = nominal(v, 500e3, soc);
+        for (i, g) in gear.iter().enumerate() {
+            x.units[i].gear = *g;
+            x.batteries[i].voltage_v = bat.terminal_voltage_v(0.0);
+        }
+        let o = b.step(&x);
+        gear = [o.units[0].gear_request, o.units[1].gear_request];
+        if o.drive_event == pma_core::signals::DriveEvent::Acceleration {
+            steps += 1;
+            combined += usize::from(o.mode == Mode::Combined);
+        }
+    }
+    (combined, steps)
+}
+
+#[test]
+fn no_launch_boost_leaves_the_launch_to_the_engines_unless_above_the_plan() {
+    // the publication's Ω boosts this launch from the battery
+    let (c, n) = launch_modes(RouteConfig::PLAN_ONLY, 0.55);
+    assert!(n > 200 && c > n / 2, "{c} of {n}");
+    let no_boost = RouteConfig {
+        no_launch_boost: true,
+        ..RouteConfig::PLAN_ONLY
+    };
+    // the engines can deliver 500 kW: never Combined
+    let (c, n) = launch_modes(no_boost, 0.55);
+    assert!(n > 200 && c == 0, "{c} of {n}");
+    // the boost is back above the plan (SOC 0.60 against the level plan's
+    // 0.55) with the margin 0, not with the margin ∞ (the default)
+    let (c, _) = launch_modes(no_boost, 0.60);
+    assert_eq!(c, 0);
+    let above = RouteConfig {
+        boost_above_plan: 0.0,
+        ..no_boost
+    };
+    let (c, n) = launch_modes(above, 0.60);
+    assert!(c > n / 2, "{c} of {n}");
+    let (c, _) = launch_modes(above, 0.54);
+    assert_eq!(c, 0);
+}

@@ -444,9 +444,6 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> 
     {
         set.insert(Mode::Charge);
     }
-    if route_on && s.route.config.charge_only_on_trigger && !soc_out.trigger {
-        set.remove(Mode::Charge);
-    }
     let coupled_speed = fmax(a.mg_speed_radps, p.engine_idle_speed_radps);
     let model = SystemModel {
         engine: EngineAtSpeed::new(&p.maps, coupled_speed),

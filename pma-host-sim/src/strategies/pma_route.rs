@@ -20,20 +20,25 @@ pub const PREVIEW_PERIOD_S: f64 = 1.0;
 /// Shortest remaining distance for which a preview is still sent, m.
 pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 
-/// The departures `pma-route` runs with by default (README "pma-route":
-/// of the four measured, `charge_in_acceleration` and `no_halt_charging`
-/// together give the lowest FC_Cor on the default journey and the summit
-/// line).
+/// The departures `pma-route` runs with by default (README "pma-route"):
+/// `no_launch_boost` with the boost back above the plan (`boost_above_plan`
+/// = 0), `no_halt_charging`, `charge_in_acceleration` with
+/// `charge_at_full_load`. Chosen once on the default journey (Staudenbahn):
+/// of the switch combinations measured with the margin 0 this one has the
+/// lowest FC_Cor there with start/stop off, halt and always; then applied
+/// unchanged to every line. A margin above 0 lowers the default journey's
+/// FC_Cor further by leaving more SOC at the end of other lines (not
+/// charge-sustaining on the summit line and Alsternordbahn at 0.03), so it
+/// is not tuned.
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_in_acceleration: true,
     no_forced_charge_floor: false,
     no_halt_charging: true,
     soc_feedback_gain: 0.0,
-    no_launch_boost: false,
-    boost_above_plan: f32::INFINITY,
-    charge_at_full_load: false,
+    no_launch_boost: true,
+    boost_above_plan: 0.0,
+    charge_at_full_load: true,
     acceleration_rho_scale: 1.0,
-    charge_only_on_trigger: false,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -139,10 +144,13 @@ impl Strategy for PmaRoute {
 /// The departures of `pma-route`: [`DEFAULT_CONFIG`], or the comma-separated
 /// list in [`DEPARTURES_ENV`] (`none`, or any of `charge-in-acceleration`,
 /// `no-forced-charge-floor`, `no-halt-charging`, `soc-feedback=K` with the
-/// gain K in 1/fraction; every switch not named is off).
+/// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
+/// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
+/// `acceleration-rho=F`; every switch not named is off).
 ///
 /// # Errors
-/// A word that is none of these, or a gain that is not a finite number ≥ 0.
+/// A word that is none of these, a gain that is not a finite number ≥ 0, a
+/// margin that is not a number ≥ 0, or a factor that is not finite and > 0.
 pub fn config_from_env() -> anyhow::Result<RouteConfig> {
     let Ok(v) = std::env::var(DEPARTURES_ENV) else {
         return Ok(DEFAULT_CONFIG);
@@ -164,7 +172,6 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "no-halt-charging" => c.no_halt_charging = true,
             "no-launch-boost" => c.no_launch_boost = true,
             "charge-at-full-load" => c.charge_at_full_load = true,
-            "charge-only-on-trigger" => c.charge_only_on_trigger = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -184,7 +191,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0)"
                 ),
             },
         }
@@ -204,6 +211,20 @@ mod tests {
         assert!(parse_departures("halt").is_err());
         assert!(parse_departures("soc-feedback=-1").is_err());
         assert!(parse_departures("soc-feedback=NaN").is_err());
+        let c = parse_departures("no-launch-boost,boost-above-plan=0.03").unwrap();
+        assert!(c.no_launch_boost && c.boost_above_plan == 0.03);
+        assert_eq!(
+            parse_departures("no-launch-boost")
+                .unwrap()
+                .boost_above_plan,
+            f32::INFINITY
+        );
+        assert!(parse_departures("boost-above-plan=-0.01").is_err());
+        assert!(parse_departures("boost-above-plan=NaN").is_err());
+        assert!(parse_departures("acceleration-rho=0").is_err());
+        assert!(parse_departures("acceleration-rho=inf").is_err());
+        let c = parse_departures("charge-at-full-load,acceleration-rho=1.5").unwrap();
+        assert!(c.charge_at_full_load && c.acceleration_rho_scale == 1.5);
     }
 
     #[test]
