@@ -70,7 +70,7 @@ pub(super) fn split<const K: usize>(
             pv.pure_ice = None;
         } else if route.config.no_launch_boost
             && a.mgs > 0
-            && !(a.soc_mean > s.soc_ctl.soc_target + route.config.boost_above_plan)
+            && a.soc_mean <= s.soc_ctl.soc_target + route.config.boost_above_plan
         {
             // the MGs discharge only for what the engines cannot deliver
             let p_mg_ice = mg.mechanical_power_w(-lim.aux_w);
