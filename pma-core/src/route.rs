@@ -57,7 +57,9 @@
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
 //!   while it drives) is also feasible while accelerating, where the engines
 //!   run near full load, and the charge trigger forces its charge there too
-//!   (Table 3 allows Charge mode only while cruising);
+//!   where that leaves the traction as it is (not where the engines cannot
+//!   carry the launch and the charge: one engine removed, a first-gear
+//!   climb) (Table 3 allows Charge mode only while cruising);
 //! * `no_forced_charge_floor`: the charge trigger no longer forces a charge
 //!   of at least `charge_mode_min_power_w` while cruising; the SOC feedback
 //!   on ϱ pulls the SOC to the plan instead;

@@ -55,3 +55,40 @@ fn pma_route_is_charge_sustaining_and_its_gap_to_dp_is_as_measured() {
         pma.fc_cor_l
     );
 }
+
+/// With one engine removed the engines cannot carry a launch and the
+/// trigger's charge together: the forced charge while accelerating must not
+/// take the traction (before, on a climb in first gear it did, the train
+/// never left first gear, the journey took twice its schedule and the
+/// battery ran empty into safe mode). pma-route with start/stop off on the
+/// one-way journey keeps to its timetable like pma and stays
+/// charge-sustaining.
+#[test]
+fn pma_route_with_one_engine_keeps_its_timetable_and_its_soc() {
+    let sc = Scenario::load(&ScenarioSpec {
+        track: "staudenbahn-oneway".into(),
+        vehicle: "vt642-one-engine".into(),
+        ..ScenarioSpec::default()
+    })
+    .expect("one-way journey, one engine");
+    let run = |spec: StrategySpec| {
+        let mut st = pma_host_sim::strategies::build(&spec, &sc, None).expect("strategy");
+        sim::run(&sc, &mut st, None).expect("run").summary
+    };
+    let pma = run(StrategySpec::Pma(StartStop::Off));
+    let r = run(StrategySpec::PmaRoute(StartStop::Off));
+    assert!(
+        r.duration_s <= pma.duration_s + 2.0,
+        "pma-route {} s, pma {} s",
+        r.duration_s,
+        pma.duration_s
+    );
+    assert!(
+        (r.soc_end - r.soc_start).abs() <= 0.01 && r.soc_min > 0.4,
+        "SOC {} → {} (min {})",
+        r.soc_start,
+        r.soc_end,
+        r.soc_min
+    );
+    assert_eq!(r.constraint_violations, 0);
+}

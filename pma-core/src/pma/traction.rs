@@ -46,7 +46,7 @@ pub(super) fn split<const K: usize>(
         || (route.enabled
             && route.config.charge_in_acceleration
             && event == DriveEvent::Acceleration);
-    let forced = soc_out.trigger && charge_event && set.contains(Mode::Charge);
+    let mut forced = soc_out.trigger && charge_event && set.contains(Mode::Charge);
     let perm = Permissions {
         engine: a.engines > 0,
         discharge: electric && s.window.discharge_ok(),
@@ -61,6 +61,22 @@ pub(super) fn split<const K: usize>(
         },
     };
     let mut pv: PowerVector = power_vector::define_with_range(p_req, lim, &perm, mg, mg_range, K);
+    if route.enabled && accelerating && perm.forced_charge_w > 0.0 {
+        // The trigger's charge while accelerating only where it leaves the
+        // traction as it is: where the engines cannot carry the launch and
+        // the charge (one engine removed, a climb in first gear), the
+        // forced charge would take traction and the train could not
+        // accelerate out of the gear.
+        let free = Permissions {
+            forced_charge_w: 0.0,
+            ..perm
+        };
+        let pv_free = power_vector::define_with_range(p_req, lim, &free, mg, mg_range, K);
+        if pv.traction_w < pv_free.traction_w - 1.0 {
+            pv = pv_free;
+            forced = false;
+        }
+    }
     if route.enabled && accelerating && !pv.is_empty() && pv.mg_hi_w >= pv.mg_lo_w {
         if forced && route.config.charge_at_full_load {
             // the engines at full load, the MGs take the rest (as much

@@ -510,8 +510,8 @@ pub fn adversarial_previews() -> Vec<AdversarialPreview> {
 }
 
 /// The departures the route-mode set cycles through, case by case: the
-/// plan alone, `pma-route`'s default, and every departure with the SOC
-/// feedback on ϱ.
+/// plan alone, `pma-route`'s default, and every departure at once (the SOC
+/// feedback on ϱ and ϱ halved while accelerating).
 pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
     RouteConfig::PLAN_ONLY,
     crate::strategies::pma_route::DEFAULT_CONFIG,
@@ -520,6 +520,10 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         no_forced_charge_floor: true,
         no_halt_charging: true,
         soc_feedback_gain: 20.0,
+        no_launch_boost: true,
+        boost_above_plan: 0.0,
+        charge_at_full_load: true,
+        acceleration_rho_scale: 0.5,
     },
 ];
 
