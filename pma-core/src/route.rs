@@ -57,7 +57,9 @@
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
 //!   while it drives) is also feasible while accelerating, where the engines
 //!   run near full load, and the charge trigger forces its charge there too
-//!   (Table 3 allows Charge mode only while cruising);
+//!   where that leaves the traction as it is (not where the engines cannot
+//!   carry the launch and the charge: one engine removed, a first-gear
+//!   climb) (Table 3 allows Charge mode only while cruising);
 //! * `no_forced_charge_floor`: the charge trigger no longer forces a charge
 //!   of at least `charge_mode_min_power_w` while cruising; the SOC feedback
 //!   on ϱ pulls the SOC to the plan instead;
@@ -65,7 +67,23 @@
 //!   discharge lock still does);
 //! * `soc_feedback_gain` (> 0 on): Ω uses `ϱ·clamp(1 + k·(SOC − SOC_plan),
 //!   `[`RHO_SCALE_MIN`]`, `[`RHO_SCALE_MAX`]`)`: above the plan the battery's
-//!   energy is cheaper, below dearer.
+//!   energy is cheaper, below dearer;
+//! * `no_launch_boost`: while accelerating with the engines coupled, the MGs
+//!   discharge only for the power the engines cannot deliver (the upper end
+//!   of the power vector's MG range is cut to the pure-ICE point, or to its
+//!   lower end where the engines are at their limit); pure electric stays a
+//!   candidate. The publication's Ω boosts launches from the battery (the
+//!   battery saves the second engine's offset) and the trigger then
+//!   recharges at part load while cruising; the DP does neither;
+//! * `boost_above_plan` (with `no_launch_boost`): the boost is back while
+//!   the SOC is more than this margin above the plan (0: as soon as it is
+//!   above; ∞: never), so a surplus the plan did not foresee is spent;
+//! * `charge_at_full_load`: the trigger's charge while accelerating (with
+//!   `charge_in_acceleration`) runs the engines at full load, the MGs taking
+//!   the rest (the Willans line's best efficiency), instead of Ω's choice
+//!   above the forced minimum;
+//! * `acceleration_rho_scale`: a factor on Ω's ϱ while accelerating (1:
+//!   off).
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -86,6 +104,7 @@ const G_MPS2: f32 = 9.80665;
 
 /// The route ahead, from the ECU's route database (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RoutePreview {
     /// Profile points in use.
     pub point_count: u8,
@@ -118,6 +137,8 @@ impl Default for RoutePreview {
 
 /// The field of a preview that broke a rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum PreviewField {
     /// `point_count`.
     PointCount,
@@ -135,6 +156,8 @@ pub enum PreviewField {
 
 /// The rule it broke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum PreviewRule {
     /// Count beyond the array, or fewer than 2 points.
     Count,
@@ -148,6 +171,8 @@ pub enum PreviewRule {
 
 /// Why a preview was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PreviewError {
     /// The field.
     pub field: PreviewField,
@@ -229,7 +254,9 @@ impl RoutePreview {
         if nh > PREVIEW_HALTS {
             return err(F::HaltCount, R::Count);
         }
-        let end = self.point_distance_m[n - 1];
+        // n is within 2..=PREVIEW_POINTS (checked above); the bound is
+        // restated so that the index provably cannot panic
+        let end = self.point_distance_m[(n - 1).min(PREVIEW_POINTS - 1)];
         let mut j = 0;
         while j < nh && j < PREVIEW_HALTS {
             let d = self.halt_distance_m[j];
@@ -251,6 +278,7 @@ impl RoutePreview {
 
 /// The departures from Table 3 and the SOC feedback (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RouteConfig {
     /// Charge mode also while accelerating.
     pub charge_in_acceleration: bool,
@@ -260,6 +288,17 @@ pub struct RouteConfig {
     pub no_halt_charging: bool,
     /// Gain k of the SOC feedback on ϱ, 1/fraction (0: off).
     pub soc_feedback_gain: f32,
+    /// No launch boost: while accelerating with the engines coupled, the
+    /// MGs discharge only for the power the engines cannot deliver.
+    pub no_launch_boost: bool,
+    /// With `no_launch_boost`: the launch boost is back while the SOC is
+    /// more than this above the plan, fraction (∞: never).
+    pub boost_above_plan: f32,
+    /// The trigger's charge while accelerating runs the engines at full
+    /// load (the MGs take the rest), not at the forced minimum.
+    pub charge_at_full_load: bool,
+    /// Factor on ϱ while accelerating (1: off).
+    pub acceleration_rho_scale: f32,
 }
 
 impl RouteConfig {
@@ -269,11 +308,17 @@ impl RouteConfig {
         no_forced_charge_floor: false,
         no_halt_charging: false,
         soc_feedback_gain: 0.0,
+        no_launch_boost: false,
+        boost_above_plan: f32::INFINITY,
+        charge_at_full_load: false,
+        acceleration_rho_scale: 1.0,
     };
 }
 
 /// The planner's state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum RouteStatus {
     /// No preview received yet: fixed SOC_Trg.
     #[default]
@@ -389,8 +434,9 @@ impl RoutePlan {
         let mut surplus = 0.0f32;
         let mut i = n;
         while i >= 2 {
-            i -= 1;
-            // interval i-1 → i
+            // interval i-1 → i (i < n <= PREVIEW_POINTS; restated for the
+            // optimiser, which must prove the indices in bounds)
+            i = (i - 1).min(PREVIEW_POINTS - 1);
             let a = i - 1;
             let net = m.interval_net_j(
                 r.point_distance_m[i] - r.point_distance_m[a],
@@ -402,7 +448,7 @@ impl RoutePlan {
             plan.target[a] = (m.soc_target - surplus / e).max(m.soc_floor);
         }
         let mut j = 0;
-        while j < plan.halt_count {
+        while j < plan.halt_count && j < PREVIEW_HALTS {
             plan.halt_targets[j] = plan.target_at(r.halt_distance_m[j]).unwrap_or(m.soc_target);
             j += 1;
         }
@@ -420,18 +466,11 @@ impl RoutePlan {
         while i < n - 1 && self.distance_m[i] < s_m {
             i += 1;
         }
-        // (`1 ≤ i < n ≤ PREVIEW_POINTS`; `get` keeps the release firmware
-        // free of a bounds-check panic where the optimiser loses that)
-        let (Some(&d0), Some(&d1), Some(&t0), Some(&t1)) = (
-            self.distance_m.get(i - 1),
-            self.distance_m.get(i),
-            self.target.get(i - 1),
-            self.target.get(i),
-        ) else {
-            return None;
-        };
+        // 1 <= i <= n - 1 < PREVIEW_POINTS; restated for the optimiser
+        let i = i.min(PREVIEW_POINTS - 1);
+        let (d0, d1) = (self.distance_m[i - 1], self.distance_m[i]);
         let w = (s_m - d0) / (d1 - d0);
-        Some(t0 + w * (t1 - t0))
+        Some(self.target[i - 1] + w * (self.target[i] - self.target[i - 1]))
     }
 }
 

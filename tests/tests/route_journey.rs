@@ -1,9 +1,12 @@
 //! `pma-route` against the DP on a short embedded line (alsternordbahn,
 //! 15 km, 13 stops, start/stop off): charge-sustaining, below the
 //! publication's PMA, and its gaps to the DP where they were measured
-//! (README "pma-route": +2.27 % in FC_Cor and +1.65 % in fuel with the
-//! default departures, `compare`'s DP settings, used here too), within
-//! ±0.3 points.
+//! (README "pma-route": +0.22 % in FC_Cor and +0.76 % in fuel with the
+//! default departures `no-launch-boost,boost-above-plan=0,
+//! no-halt-charging,charge-in-acceleration,charge-at-full-load` against
+//! `compare`'s DP settings, used here too; +2.27 % and +1.65 % with the
+//! earlier default `charge-in-acceleration,no-halt-charging`), within ±0.3
+//! points.
 
 use pma_host_sim::baselines::dp::DpOptions;
 use pma_host_sim::baselines::run::{self, DpSettings};
@@ -43,12 +46,49 @@ fn pma_route_is_charge_sustaining_and_its_gap_to_dp_is_as_measured() {
     );
     let gap = |x: f64, d: f64| 100.0 * (x / d - 1.0);
     let (g_cor, g_fuel) = (gap(r.fc_cor_l, dp.fc_cor_l), gap(r.fuel_l, dp.fuel_l));
-    assert!((g_cor - 2.27).abs() <= 0.3, "FC_Cor gap {g_cor:+.2} %");
-    assert!((g_fuel - 1.65).abs() <= 0.3, "fuel gap {g_fuel:+.2} %");
+    assert!((g_cor - 0.22).abs() <= 0.3, "FC_Cor gap {g_cor:+.2} %");
+    assert!((g_fuel - 0.76).abs() <= 0.3, "fuel gap {g_fuel:+.2} %");
     assert!(
         r.fc_cor_l < pma.fc_cor_l,
         "{} vs pma {}",
         r.fc_cor_l,
         pma.fc_cor_l
     );
+}
+
+/// With one engine removed the engines cannot carry a launch and the
+/// trigger's charge together: the forced charge while accelerating must not
+/// take the traction (before, on a climb in first gear it did, the train
+/// never left first gear, the journey took twice its schedule and the
+/// battery ran empty into safe mode). pma-route with start/stop off on the
+/// one-way journey keeps to its timetable like pma and stays
+/// charge-sustaining.
+#[test]
+fn pma_route_with_one_engine_keeps_its_timetable_and_its_soc() {
+    let sc = Scenario::load(&ScenarioSpec {
+        track: "staudenbahn-oneway".into(),
+        vehicle: "vt642-one-engine".into(),
+        ..ScenarioSpec::default()
+    })
+    .expect("one-way journey, one engine");
+    let run = |spec: StrategySpec| {
+        let mut st = pma_host_sim::strategies::build(&spec, &sc, None).expect("strategy");
+        sim::run(&sc, &mut st, None).expect("run").summary
+    };
+    let pma = run(StrategySpec::Pma(StartStop::Off));
+    let r = run(StrategySpec::PmaRoute(StartStop::Off));
+    assert!(
+        r.duration_s <= pma.duration_s + 2.0,
+        "pma-route {} s, pma {} s",
+        r.duration_s,
+        pma.duration_s
+    );
+    assert!(
+        (r.soc_end - r.soc_start).abs() <= 0.01 && r.soc_min > 0.4,
+        "SOC {} → {} (min {})",
+        r.soc_start,
+        r.soc_end,
+        r.soc_min
+    );
+    assert_eq!(r.constraint_violations, 0);
 }
