@@ -443,33 +443,22 @@ pub fn result_table(r: &PilReport) -> String {
             r.wcet_resolution_instructions
         ),
     );
+    let set_figures = |a: &PilFigures| {
+        format!(
+            "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
+            a.steps,
+            a.mismatches,
+            a.max_abs_diff,
+            a.wcet_instructions_max,
+            a.wcet_mode,
+            a.wcet_instructions_mean
+        )
+    };
     if let Some(a) = &r.adversarial {
-        row(
-            "adversarial set",
-            format!(
-                "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
-                a.steps,
-                a.mismatches,
-                a.max_abs_diff,
-                a.wcet_instructions_max,
-                a.wcet_mode,
-                a.wcet_instructions_mean
-            ),
-        );
+        row("adversarial set", set_figures(a));
     }
     if let Some(a) = &r.adversarial_route {
-        row(
-            "adversarial set, route mode",
-            format!(
-                "{} steps, {} mismatches (max |diff| {:e}), max {} instructions (mode {}), mean {:.0}",
-                a.steps,
-                a.mismatches,
-                a.max_abs_diff,
-                a.wcet_instructions_max,
-                a.wcet_mode,
-                a.wcet_instructions_mean
-            ),
-        );
+        row("adversarial set, route mode", set_figures(a));
         row(
             "  route previews",
             format!(
