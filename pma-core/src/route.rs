@@ -83,7 +83,12 @@
 //!   the rest (the Willans line's best efficiency), instead of Ω's choice
 //!   above the forced minimum;
 //! * `acceleration_rho_scale`: a factor on Ω's ϱ while accelerating (1:
-//!   off).
+//!   off);
+//! * `stop_in_braking` (start/stop `always` only, and only while its SOC
+//!   condition holds): the engines stop while braking; the MGs recuperate
+//!   and the battery carries the auxiliaries. Table 3's braking keeps the
+//!   engines as they are, so a cruising charge just before a braking left
+//!   both engines idling through it (and the DP is held to that rule).
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -299,6 +304,9 @@ pub struct RouteConfig {
     pub charge_at_full_load: bool,
     /// Factor on ϱ while accelerating (1: off).
     pub acceleration_rho_scale: f32,
+    /// With start/stop `always`: the engines stop while braking (Table 3
+    /// and the DP keep them as they are).
+    pub stop_in_braking: bool,
 }
 
 impl RouteConfig {
@@ -312,6 +320,7 @@ impl RouteConfig {
         boost_above_plan: f32::INFINITY,
         charge_at_full_load: false,
         acceleration_rho_scale: 1.0,
+        stop_in_braking: false,
     };
 }
 

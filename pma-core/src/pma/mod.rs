@@ -498,7 +498,10 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> 
             DriveEvent::Acceleration | DriveEvent::Cruising => {
                 traction::split::<K>(&sit, s, set, &ms, &soc_out, mg_range, &mut flags)
             }
-            DriveEvent::Deceleration => rules::deceleration(&sit, s.window.charge_ok()),
+            DriveEvent::Deceleration => {
+                let stop = route_on && s.route.config.stop_in_braking && ms.start_stop_soc_ok;
+                rules::deceleration(&sit, s.window.charge_ok(), stop)
+            }
             DriveEvent::Halt => {
                 let trigger = soc_out.trigger && !(route_on && s.route.config.no_halt_charging);
                 rules::halt(&sit, set, trigger, s.window.discharge_locked)

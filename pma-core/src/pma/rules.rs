@@ -15,9 +15,11 @@ use crate::signals::Mode;
 /// the engines are on): braking needs no engine, so a stopped spare is not
 /// started for it.
 #[inline(always)]
-pub(super) fn deceleration(sit: &Situation, charge_ok: bool) -> Decision {
+pub(super) fn deceleration(sit: &Situation, charge_ok: bool, stop: bool) -> Decision {
     let (p, a, lim, mg) = (sit.p, sit.a, &sit.a.lim, &sit.model.mg);
-    let keep_off = p.start_stop == StartStop::Always && a.engines_running == 0;
+    // `stop`: route mode's `stop_in_braking` (start/stop `always`, its SOC
+    // condition met): the engines stop instead of staying as they are
+    let keep_off = p.start_stop == StartStop::Always && (a.engines_running == 0 || stop);
     let on = a.engines > 0 && !keep_off;
     // (the friction share is recomputed below from the clamped outputs)
     let (c, _friction) =

@@ -524,6 +524,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         boost_above_plan: 0.0,
         charge_at_full_load: true,
         acceleration_rho_scale: 0.5,
+        stop_in_braking: true,
     },
 ];
 

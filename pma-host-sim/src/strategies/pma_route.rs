@@ -40,6 +40,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     boost_above_plan: 0.0,
     charge_at_full_load: true,
     acceleration_rho_scale: 1.0,
+    stop_in_braking: true,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -161,7 +162,7 @@ impl<C: RouteController> Strategy for PmaRoute<C> {
 /// `no-forced-charge-floor`, `no-halt-charging`, `soc-feedback=K` with the
 /// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
 /// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
-/// `acceleration-rho=F`; every switch not named is off).
+/// `acceleration-rho=F`, `stop-in-braking`; every switch not named is off).
 ///
 /// # Errors
 /// A word that is none of these, a gain that is not a finite number ≥ 0, a
@@ -187,6 +188,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "no-halt-charging" => c.no_halt_charging = true,
             "no-launch-boost" => c.no_launch_boost = true,
             "charge-at-full-load" => c.charge_at_full_load = true,
+            "stop-in-braking" => c.stop_in_braking = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -206,7 +208,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking)"
                 ),
             },
         }
