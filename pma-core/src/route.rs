@@ -360,6 +360,8 @@ pub struct PlanModel {
     pub soc_target: f32,
     /// Lowest planned SOC (soc_min + trigger band), fraction.
     pub soc_floor: f32,
+    /// Effective mass k_rot·m (with the rotating masses), kg.
+    pub effective_mass_kg: f32,
 }
 
 impl PlanModel {
@@ -375,7 +377,32 @@ impl PlanModel {
             energy_100_j: p.battery_energy_100_total_j(),
             soc_target: p.soc_target,
             soc_floor: p.soc_min + p.soc_trigger_band,
+            effective_mass_kg: v.effective_mass_kg,
         }
+    }
+
+    /// The chain's efficiency without the auxiliaries,
+    /// `η = (Pe_Rec^mean + Pe_AUX)/P_b` within 0..=1.
+    fn eta(&self, aux_w: f32) -> f32 {
+        if self.chain_power_w > 0.0 {
+            ((self.recuperation_mean_w + aux_w) / self.chain_power_w).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// Whether interval `a → b` is a braking descent: gravity exceeds the
+    /// resistance at the limit, `m·g·(−Δh) > F_res(v)·Δs`, so the train
+    /// brakes to hold the speed and drives nothing from the battery.
+    pub fn braking_descent(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
+        let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
+        -self.mass_kg * G_MPS2 * dh_m > res
+    }
+
+    /// The kinetic return of a braking to a halt from `v_mps`, J:
+    /// `K = η·½·k_rot·m·v²`.
+    pub fn kinetic_return_j(&self, v_mps: f32, aux_w: f32) -> f32 {
+        self.eta(aux_w) * 0.5 * self.effective_mass_kg * v_mps * v_mps
     }
 
     /// Net energy interval `a → b` returns to the battery, J (+ returned,
@@ -385,11 +412,7 @@ impl PlanModel {
         let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
         // the chain without the auxiliaries: Pe_Rec^mean is net of those
         // the calibration assumed; the present ones are subtracted below
-        let eta = if self.chain_power_w > 0.0 {
-            ((self.recuperation_mean_w + aux_w) / self.chain_power_w).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let eta = self.eta(aux_w);
         // what the chain can move at P_b over the interval at the limit
         let cap = self.chain_power_w * t;
         if dh_m < 0.0 {
@@ -441,20 +464,36 @@ impl RoutePlan {
             return plan;
         };
         let mut surplus = 0.0f32;
+        // the kinetic return of the braking into the last stop, carried
+        // back over braking descents only (module docs); the last stop is a
+        // halt at the profile's last point
+        let mut kinetic = 0.0f32;
+        let nh = plan.halt_count;
+        let terminal = nh > 0
+            && nh <= PREVIEW_HALTS
+            && n >= 2
+            && r.halt_distance_m[nh - 1] == r.point_distance_m[n - 1];
         let mut i = n;
         while i >= 2 {
             // interval i-1 → i (i < n <= PREVIEW_POINTS; restated for the
             // optimiser, which must prove the indices in bounds)
             i = (i - 1).min(PREVIEW_POINTS - 1);
             let a = i - 1;
-            let net = m.interval_net_j(
-                r.point_distance_m[i] - r.point_distance_m[a],
+            let (d0, d1) = (r.point_distance_m[a], r.point_distance_m[i]);
+            let (ds, dh, v) = (
+                d1 - d0,
                 r.altitude_m[i] - r.altitude_m[a],
                 r.speed_limit_mps[a],
-                aux_w,
             );
+            let net = m.interval_net_j(ds, dh, v, aux_w);
+            if terminal && i + 1 == n {
+                kinetic = m.kinetic_return_j(v, aux_w);
+            }
+            if !m.braking_descent(ds, dh, v) {
+                kinetic = 0.0;
+            }
             surplus = (net + surplus).max(0.0);
-            plan.target[a] = (m.soc_target - surplus / e).max(m.soc_floor);
+            plan.target[a] = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
         }
         let mut j = 0;
         while j < plan.halt_count && j < PREVIEW_HALTS {
@@ -582,6 +621,7 @@ mod tests {
             energy_100_j: 400e6,
             soc_target: 0.55,
             soc_floor: 0.305,
+            effective_mass_kg: 100_000.0,
         }
     }
 
@@ -619,8 +659,13 @@ mod tests {
         // Interval 1: m·g·20 = 100 000·9.80665·20 = 19.6133 MJ, resistance
         // 1 kN·1000 m = 1 MJ, t = 50 s, cap P_b·t = 20 MJ (not reached):
         // R = 0.8·18.6133 = 14.89064 MJ = 0.03722660 of 400 MJ.
-        // Point 1: 0.55 − 0.0372266 = 0.5127734; interval 0 is level, so
-        // point 0 too; the last stop: 0.55.
+        // Gravity 19.6133 MJ > resistance 1 MJ: a braking descent into the
+        // last stop (the halt at the last point), so its kinetic return
+        // K = η·½·k_rot·m·v² = 0.8·½·100 t·(20 m/s)² = 16 MJ = 0.04 is
+        // planned too: point 1: 0.55 − 0.0372266 − 0.04 = 0.4727734.
+        // Interval 0 is level: K is not carried over it (the trigger's
+        // SOC_Rec^calc covers a braking from a level approach), point 0:
+        // 0.55 − 0.0372266 = 0.5127734; the last stop: 0.55.
         let r = preview(
             &[0.0, 1000.0, 2000.0],
             &[200.0, 200.0, 180.0],
@@ -629,31 +674,40 @@ mod tests {
         );
         let p = RoutePlan::new(&model(), &r, 0.0);
         close(p.target[0], 0.512_773_4);
-        close(p.target[1], 0.512_773_4);
+        close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
-        close(p.halt_targets[0], 0.512_773_4);
+        close(p.halt_targets[0], 0.472_773_4);
         close(p.halt_targets[1], 0.55);
-        // half-way down: linear between the points
-        close(p.target_at(1500.0).unwrap(), 0.531_386_7);
+        // half-way down: linear between the points, (0.4727734 + 0.55)/2
+        close(p.target_at(1500.0).unwrap(), 0.511_386_7);
+        // the same descent with its last halt short of the last point (no
+        // last stop in the preview): no kinetic term, point 1 0.5127734
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 180.0],
+            20.0,
+            &[1000.0],
+        );
+        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.512_773_4);
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
-        // 20 MJ: R = 0.8·20 MJ = 16 MJ = 0.04: target 0.51
+        // 20 MJ: R = 0.8·20 MJ = 16 MJ = 0.04, K = 0.04: target 0.47
         let r = preview(
             &[0.0, 1000.0, 2000.0],
             &[200.0, 200.0, 150.0],
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.51);
+        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.47);
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
-        // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ:
-        // 0.55 − 0.03687993 = 0.5131201
+        // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ,
+        // K = 0.9·½·100 t·400 = 18 MJ: 0.55 − 0.03687993 − 0.045 = 0.4681201
         let r = preview(
             &[0.0, 1000.0, 2000.0],
             &[200.0, 200.0, 180.0],
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 40e3).target[1], 0.513_120_1);
+        close(RoutePlan::new(&model(), &r, 40e3).target[1], 0.468_120_1);
         // 1000 m down: the target stops at the floor soc_min + band
         let r = preview(
             &[0.0, 10_000.0, 20_000.0],
@@ -668,9 +722,11 @@ mod tests {
     fn summit_spends_on_the_climb_what_the_descent_returns() {
         // up 10 m, up 10 m, down 20 m (1000 m each, 20 m/s), the last stop
         // at 3000 m.
-        // Interval 2 (down 20 m): R = 14.89064 MJ (as above).
+        // Interval 2 (down 20 m): R = 14.89064 MJ (as above), a braking
+        // descent into the last stop: K = 16 MJ (as above).
         // Interval 1 (up 10 m): C = m·g·10/η = 9.80665 MJ/0.8 = 12.25831 MJ.
-        // M_2 = 14.89064 MJ → point 2 (summit): 0.55 − 0.0372266 = 0.5127734
+        // M_2 = 14.89064 MJ → point 2 (summit): 0.55 − 0.0372266 − 0.04
+        //     = 0.4727734 (K is not carried over the climb)
         // M_1 = max(0, −12.25831 + 14.89064) = 2.63233 MJ → 0.55 − 0.00658082
         //     = 0.5434192
         // M_0 = max(0, −12.25831 + 2.63233) = 0 → 0.55 (the battery arrives
@@ -684,7 +740,7 @@ mod tests {
         let p = RoutePlan::new(&model(), &r, 0.0);
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
-        close(p.target[2], 0.512_773_4);
+        close(p.target[2], 0.472_773_4);
         assert_eq!(p.target[3], 0.55);
         close(p.halt_targets[0], 0.55);
         assert!(p.target_at(3000.1).is_none());
