@@ -40,17 +40,36 @@
 //! The battery must arrive at point `i` with room for the largest surplus
 //! the route ahead will return before it needs it again:
 //! `M_i = max(0, n_i + M_{i+1})`, `M_last = 0` (nothing planned beyond the
-//! horizon), and the SOC target at point `i` is
-//! `SOC_plan,i = SOC_Trg − M_i / E_BAT^100`, no lower than
+//! horizon).
+//!
+//! **The braking into the last stop.** When the preview ends at the last
+//! stop (its last halt at its last point), the braking into it returns the
+//! kinetic energy `K = η·½·k_rot·m·v²` at the limit `v` of the last
+//! interval. Before a level or climbing approach the battery spends such a
+//! return anyway (pure-electric cruising pulls the SOC to the trigger's
+//! threshold, which SOC_Rec^calc lowers by the braking from the present
+//! speed), but over a braking descent (`m·g·(−Δh) > F_res(v)·Δs`: the
+//! train brakes to hold the limit and draws nothing) nothing spends it, and
+//! the SOC would end the line that much high. So `K` is carried back from
+//! the last point over the braking descents before it, `K_i = K` while
+//! every interval from `i` to the last stop is a braking descent, else 0.
+//! Kinetic energy at the other halts is not in the plan: after each, a
+//! launch and a cruise follow, and SOC_Rec^calc (eq. 32) covers it.
+//!
+//! The SOC target at point `i` is
+//! `SOC_plan,i = SOC_Trg − (M_i + K_i) / E_BAT^100`, no lower than
 //! `soc_min + soc_trigger_band` (the window's floor with the trigger's band,
 //! so the trigger never asks for a SOC the window forbids). Between points
 //! the target is interpolated linearly on the odometer. The target at each
 //! coming halt ([`RoutePlan::halt_targets`]) is the plan at that distance:
-//! the SOC target per sequence. Kinetic energy is not in the plan: the
-//! publication's prediction SOC_Rec^calc (eq. 32) already lowers the
-//! trigger's threshold by the braking to a halt from the present speed.
-//! On a level line every `n_i = 0`, so the plan is SOC_Trg everywhere and
-//! `pma-route` without departures is the publication's PMA.
+//! the SOC target per sequence. The charge trigger gets the target with
+//! its kinetic part `K_i/E_BAT^100` ([`RoutePlan::kinetic`]) and subtracts
+//! only what SOC_Rec^calc predicts beyond it (`crate::soc_control`), so the
+//! final braking is counted once: by the plan where it holds room for it,
+//! by SOC_Rec^calc elsewhere.
+//! On a level line every `n_i = 0` and no interval is a braking descent, so
+//! the plan is SOC_Trg everywhere and `pma-route` without departures is the
+//! publication's PMA.
 //!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
@@ -440,6 +459,10 @@ pub struct RoutePlan {
     pub distance_m: [f32; PREVIEW_POINTS],
     /// SOC target at each point, fraction.
     pub target: [f32; PREVIEW_POINTS],
+    /// The part of the target's lowering at each point that is the
+    /// kinetic return of the braking into the last stop, fraction (the
+    /// charge trigger subtracts only what SOC_Rec^calc predicts beyond it).
+    pub kinetic: [f32; PREVIEW_POINTS],
     /// Halts in use.
     pub halt_count: usize,
     /// SOC target at each coming halt (the target per sequence), fraction.
@@ -455,6 +478,7 @@ impl RoutePlan {
             count: n,
             distance_m: r.point_distance_m,
             target: [m.soc_target; PREVIEW_POINTS],
+            kinetic: [0.0; PREVIEW_POINTS],
             halt_count: (r.halt_count as usize).min(PREVIEW_HALTS),
             halt_targets: [m.soc_target; PREVIEW_HALTS],
         };
@@ -493,7 +517,10 @@ impl RoutePlan {
                 kinetic = 0.0;
             }
             surplus = (net + surplus).max(0.0);
-            plan.target[a] = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
+            let t = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
+            plan.target[a] = t;
+            // what of the lowering is kinetic (the floor may cut it)
+            plan.kinetic[a] = (kinetic / e).min(m.soc_target - surplus / e - t).max(0.0);
         }
         let mut j = 0;
         while j < plan.halt_count && j < PREVIEW_HALTS {
@@ -506,6 +533,16 @@ impl RoutePlan {
     /// The target at `s_m` ahead of where the preview was taken; `None`
     /// beyond the last point (or before the first).
     pub fn target_at(&self, s_m: f32) -> Option<f32> {
+        self.interpolate(&self.target, s_m)
+    }
+
+    /// The kinetic part of the target at `s_m` (see [`RoutePlan::kinetic`]);
+    /// `None` where [`RoutePlan::target_at`] is.
+    pub fn kinetic_at(&self, s_m: f32) -> Option<f32> {
+        self.interpolate(&self.kinetic, s_m)
+    }
+
+    fn interpolate(&self, y: &[f32; PREVIEW_POINTS], s_m: f32) -> Option<f32> {
         let n = self.count.min(PREVIEW_POINTS);
         if n < 2 || s_m.is_nan() || s_m < 0.0 || s_m > self.distance_m[n - 1] {
             return None;
@@ -518,7 +555,7 @@ impl RoutePlan {
         let i = i.min(PREVIEW_POINTS - 1);
         let (d0, d1) = (self.distance_m[i - 1], self.distance_m[i]);
         let w = (s_m - d0) / (d1 - d0);
-        Some(self.target[i - 1] + w * (self.target[i] - self.target[i - 1]))
+        Some(y[i - 1] + w * (y[i] - y[i - 1]))
     }
 }
 
@@ -540,6 +577,9 @@ pub struct RoutePlanner {
     pub status: RouteStatus,
     /// The auxiliaries' electric power of the last step, W (for the next plan).
     pub aux_w: f32,
+    /// The kinetic part of the last step's target, fraction (0 without a
+    /// plan).
+    pub kinetic: f32,
 }
 
 impl RoutePlanner {
@@ -552,6 +592,7 @@ impl RoutePlanner {
             model,
             plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0),
             aux_w: 0.0,
+            kinetic: 0.0,
             odometer_m: 0.0,
             status: RouteStatus::NoPreview,
         }
@@ -580,12 +621,16 @@ impl RoutePlanner {
     /// One period at the (sanitised) speed `v_mps`: the SOC target to use.
     pub fn step(&mut self, v_mps: f32, ts_s: f32, aux_w: f32) -> f32 {
         self.aux_w = aux_w;
+        self.kinetic = 0.0;
         if self.status != RouteStatus::Planned {
             return self.model.soc_target;
         }
         self.odometer_m += v_mps * ts_s;
         match self.plan.target_at(self.odometer_m) {
-            Some(t) => t,
+            Some(t) => {
+                self.kinetic = self.plan.kinetic_at(self.odometer_m).unwrap_or(0.0);
+                t
+            }
             None => {
                 self.status = RouteStatus::Expired;
                 self.model.soc_target
@@ -680,6 +725,10 @@ mod tests {
         close(p.halt_targets[1], 0.55);
         // half-way down: linear between the points, (0.4727734 + 0.55)/2
         close(p.target_at(1500.0).unwrap(), 0.511_386_7);
+        // the kinetic part (for the trigger): 0.04 at point 1, none at 0
+        close(p.kinetic[1], 0.04);
+        assert_eq!(p.kinetic[0], 0.0);
+        close(p.kinetic_at(1500.0).unwrap(), 0.02);
         // the same descent with its last halt short of the last point (no
         // last stop in the preview): no kinetic term, point 1 0.5127734
         let r = preview(

@@ -27,6 +27,11 @@
 //! * **Trigger** (finite-state machine): `Idle → Charging` when
 //!   `SOC < SOC_Trg − SOC_Rec^calc − band`, `Charging → Idle` when
 //!   `SOC ≥ SOC_Trg − SOC_Rec^calc` (the publication's "until" condition).
+//!   In route mode SOC_Trg is the plan's target, and where the plan already
+//!   holds room for a recuperation (`planned_rec`: the kinetic return of
+//!   the braking into the last stop) the threshold subtracts only what
+//!   SOC_Rec^calc predicts beyond it, `max(0, SOC_Rec^calc − planned_rec)`,
+//!   so nothing is counted twice.
 
 use crate::interp::Uniform2;
 use crate::params::{Params, F_REC_MAX, F_REC_MIN};
@@ -159,6 +164,11 @@ pub struct SocControl {
     pub f_rec: f32,
     /// Trigger state.
     pub state: TriggerState,
+    /// Recuperation already in `soc_target` (route mode: the plan's
+    /// kinetic return of the braking into the last stop), fraction: the
+    /// threshold subtracts only what SOC_Rec^calc predicts beyond it
+    /// (0: the publication's trigger).
+    pub planned_rec: f32,
     /// A braking to a halt is being observed.
     pub observing: bool,
     /// SOC at its start.
@@ -183,6 +193,7 @@ impl SocControl {
             brake: BrakePrediction::new(p),
             f_rec: p.f_rec_initial,
             state: TriggerState::Idle,
+            planned_rec: 0.0,
             observing: false,
             soc_at_brake_start: 0.0,
             base_at_brake_start: 0.0,
@@ -240,7 +251,14 @@ impl SocControl {
         }
         self.prev_event = event;
         let calc = self.f_rec * base;
-        let threshold = self.soc_target - calc;
+        // route mode: what the plan already holds room for is not
+        // subtracted twice (planned_rec 0: the publication's threshold)
+        let threshold = if self.planned_rec > 0.0 {
+            let beyond = calc - self.planned_rec;
+            self.soc_target - if beyond > 0.0 { beyond } else { 0.0 }
+        } else {
+            self.soc_target - calc
+        };
         if !self.enabled {
             self.state = TriggerState::Idle;
         } else {
@@ -304,6 +322,38 @@ mod tests {
         let t = c.brake.time_s(20.0, 0.0);
         assert!((c.rate_per_s - 404e3 / 400e6).abs() < 1e-9);
         assert!((c.base_prediction(20.0, 0.0) - t * 1.01e-3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn planned_recuperation_is_not_subtracted_twice() {
+        // at 20 m/s on the level: calc = F_Rec·t_Rec·rate; with the plan's
+        // target 0.50 the publication's threshold is 0.50 − calc, with
+        // planned_rec = calc it is 0.50, with calc/2 it is 0.50 − calc/2
+        let p = Params::vt642();
+        let fresh = |planned: f32| {
+            let mut c = SocControl::new(&p, 400e6);
+            c.enabled = true;
+            c.soc_target = 0.50;
+            c.planned_rec = planned;
+            c
+        };
+        let c = fresh(0.0);
+        let calc = c.f_rec * c.base_prediction(20.0, 0.0);
+        assert!(calc > 0.01, "{calc}");
+        let band = c.band;
+        let go = |planned: f32, soc: f32| {
+            fresh(planned)
+                .update(DriveEvent::Cruising, 20.0, 0.0, soc)
+                .trigger
+        };
+        let soc = 0.50 - band - 0.0005;
+        assert!(!go(0.0, soc)); // above 0.50 − calc − band
+        assert!(go(calc, soc)); // below 0.50 − band
+        assert!(go(calc / 2.0, 0.50 - calc / 2.0 - band - 0.0005));
+        assert!(!go(calc / 2.0, 0.50 - calc / 2.0 - band + 0.0005));
+        // more planned than predicted: the threshold is the target itself
+        assert!(go(2.0 * calc, soc));
+        assert!(!go(2.0 * calc, 0.50 - band + 0.0005));
     }
 
     #[test]

@@ -427,6 +427,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> 
     let route_on = s.route.enabled;
     if route_on {
         s.soc_ctl.soc_target = s.route.step(v, p.ts_s, lim.aux_w);
+        s.soc_ctl.planned_rec = s.route.kinetic;
     }
     let soc_out = s.soc_ctl.update(event, v, x.grade_rad, a.soc_mean);
     let ms = ModeState {
