@@ -3,7 +3,10 @@
 //! publication's PMA, and its gaps to the DP where they were measured
 //! (README "pma-route": +0.22 % in FC_Cor and +0.76 % in fuel with the
 //! default departures `no-launch-boost,boost-above-plan=0,
-//! no-halt-charging,charge-in-acceleration,charge-at-full-load` against
+//! no-halt-charging,charge-in-acceleration,charge-at-full-load,
+//! stop-in-braking` (the last acts with start/stop `always` only, and the
+//! final braking in the plan over braking descents only: neither moves
+//! these figures) against
 //! `compare`'s DP settings, used here too; +2.27 % and +1.65 % with the
 //! earlier default `charge-in-acceleration,no-halt-charging`), within ±0.3
 //! points.
