@@ -134,3 +134,37 @@ fn no_launch_boost_leaves_the_launch_to_the_engines_unless_above_the_plan() {
     let (c, _) = launch_modes(above, 0.54);
     assert_eq!(c, 0);
 }
+
+/// The engines' `engine_on` commands after 0.5 s of braking (−300 kW from
+/// 20 m/s, both engines running, SOC 0.50) with `start_stop` and the
+/// route mode's `stop_in_braking` set to `stop`.
+fn braking_engines_on(start_stop: pma_core::params::StartStop, stop: bool) -> [bool; 2] {
+    let mut q = pma_core::params::Params::vt642();
+    q.start_stop = start_stop;
+    let p = q.validate().unwrap();
+    let mut b: Pma = Pma::new(p);
+    b.set_route_mode(Some(RouteConfig {
+        stop_in_braking: stop,
+        ..RouteConfig::PLAN_ONLY
+    }));
+    b.update_route(&preview(0.0)).unwrap();
+    let mut o = b.step(&nominal(20.0, -300e3, 0.50));
+    for k in 1..50 {
+        o = b.step(&nominal(20.0 - 0.01 * k as f32, -300e3, 0.50));
+    }
+    assert_eq!(o.drive_event, pma_core::signals::DriveEvent::Deceleration);
+    assert_eq!(o.mode, Mode::Recuperation);
+    [o.units[0].engine_on, o.units[1].engine_on]
+}
+
+#[test]
+fn stop_in_braking_stops_running_engines_only_with_start_stop_always() {
+    use pma_core::params::StartStop;
+    // Table 3: braking keeps the running engines as they are
+    assert_eq!(braking_engines_on(StartStop::Always, false), [true, true]);
+    // the departure stops them (start/stop always, SOC 0.50 above its 0.35)
+    assert_eq!(braking_engines_on(StartStop::Always, true), [false, false]);
+    // with start/stop off or at halts only it changes nothing
+    assert_eq!(braking_engines_on(StartStop::Off, true), [true, true]);
+    assert_eq!(braking_engines_on(StartStop::Halt, true), [true, true]);
+}

@@ -242,6 +242,10 @@ mod tests {
         assert!(parse_departures("acceleration-rho=inf").is_err());
         let c = parse_departures("charge-at-full-load,acceleration-rho=1.5").unwrap();
         assert!(c.charge_at_full_load && c.acceleration_rho_scale == 1.5);
+        let c = parse_departures("stop-in-braking").unwrap();
+        assert!(c.stop_in_braking && !c.no_launch_boost);
+        assert!(DEFAULT_CONFIG.stop_in_braking);
+        assert!(!RouteConfig::PLAN_ONLY.stop_in_braking);
     }
 
     #[test]
