@@ -244,8 +244,7 @@ mod tests {
         assert!(c.charge_at_full_load && c.acceleration_rho_scale == 1.5);
         let c = parse_departures("stop-in-braking").unwrap();
         assert!(c.stop_in_braking && !c.no_launch_boost);
-        assert!(DEFAULT_CONFIG.stop_in_braking);
-        assert!(!RouteConfig::PLAN_ONLY.stop_in_braking);
+        assert!(!parse_departures("none").unwrap().stop_in_braking);
     }
 
     #[test]
