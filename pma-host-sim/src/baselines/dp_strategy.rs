@@ -312,15 +312,20 @@ pub fn build_stages(
                     on
                 }
                 DriveEvent::Deceleration => harness::braking(p, &r.inputs, &open, true),
+                DriveEvent::Halt if unit_without_engine(p, &r.inputs) => {
+                    harness::options_with(p, &at_idle(plant, &r.inputs), r.event, &open, K, true)
+                }
                 e => harness::options_with(p, &as_running(plant, &r.inputs), e, &open, K, true),
             };
             if set.list.is_empty() {
                 if let Some(model) = set.model {
+                    let planned = harness::planned_inputs(p, &r.inputs);
                     set.list.push(harness::Evaluated {
                         candidate: r.pma,
                         evaluation: model.evaluate(&r.pma),
                         mode: r.pma_mode,
                         friction_brake_w: 0.0,
+                        mg_shares: harness::mg_shares(&r.pma, &planned, p.units),
                     });
                 }
             }
@@ -411,6 +416,45 @@ fn as_running(plant: &PlantModel, inputs: &Inputs) -> Inputs {
     i
 }
 
+/// Whether a unit of `inputs` plans without an engine (removed, or
+/// faulted) while another has one: the units then carry different
+/// machines, and the profile run's halts are not at idle ([`at_idle`]).
+fn unit_without_engine(p: &ValidParams, inputs: &Inputs) -> bool {
+    let planned = harness::planned_inputs(p, inputs);
+    let n = p.units.min(planned.units.len());
+    let units = &planned.units[..n];
+    units.iter().any(|u| u.engine_fault) && units.iter().any(|u| !u.engine_fault)
+}
+
+/// [`as_running`] at a halt, with every engine that is not faulted at its
+/// idle speed, its limit and PTO the plant's there. At a halt (gear in
+/// neutral, clutch closed) the candidates keep the engines at the idle
+/// governor's speed: the engine power balances its PTO and the MGs, which
+/// the harness's shares put on the units that have an engine
+/// ([`harness::mg_shares`]), so the replay idles. The profile run's
+/// engines did not where a unit has no engine: the PMA's equal MG shares
+/// at a halt leave the engine's unit a surplus that spins it up through
+/// the halt (with one engine removed from ≈ 600 to 1500 rpm), and the
+/// stages would price halt charging at a speed and a full-load power the
+/// replay never has. With an engine on every unit the profile idles at
+/// halts and its stages are taken as recorded.
+fn at_idle(plant: &PlantModel, inputs: &Inputs) -> Inputs {
+    let mut i = as_running(plant, inputs);
+    let Some(idle) = plant.idle_speed_radps() else {
+        return i;
+    };
+    let (max, pto) = plant.engine_if_running_w(idle, false);
+    for u in &mut i.units {
+        if !u.engine_fault {
+            u.engine_speed_radps = idle as f32;
+            u.mg_speed_radps = idle as f32;
+            u.engine_max_power_w = max as f32;
+            u.pto_power_w = pto as f32;
+        }
+    }
+    i
+}
+
 /// `inputs` with every unit's engine running (`on`) or stopped.
 fn with_engines(inputs: &Inputs, on: bool) -> Inputs {
     let mut i = *inputs;
@@ -426,7 +470,7 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
     let w = f64::from(set.mg_speed_radps);
     (
         plant.fuel_kgps(&o.candidate, w),
-        plant.mg_electric_w(&o.candidate, w) + f64::from(set.aux_w),
+        plant.mg_electric_w(&o.candidate, &o.mg_shares, w) + f64::from(set.aux_w),
     )
 }
 

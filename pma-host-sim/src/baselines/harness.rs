@@ -53,6 +53,25 @@ pub struct Evaluated {
     pub mode: Mode,
     /// Friction-brake power that goes with it, W.
     pub friction_brake_w: f32,
+    /// How its MG power is shared over the units ([`mg_shares`]): what
+    /// [`apply`] commands, and at which shares its MG electric power is
+    /// evaluated (here with the controller's maps, in the DP's model with
+    /// the plant's).
+    pub mg_shares: MgShares,
+}
+
+/// How a split's MG power is shared over the units, as [`apply`] commands
+/// it and as the MGs' electric power is evaluated ([`mg_shares`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MgShares {
+    /// Equal shares `P_MG / n` (they fit every unit's gearbox).
+    Equal,
+    /// Moved between the units with the total unchanged, W per unit
+    /// (`None`: the unit's MG takes no part).
+    Moved([Option<f32>; MAX_UNITS]),
+    /// No shares fit: [`apply`] commands equal shares and the last guard
+    /// cuts each unit into its gearbox limits; evaluated at equal shares.
+    Infeasible,
 }
 
 /// The candidate set of one period.
@@ -292,23 +311,9 @@ pub fn options_with(
         mg_speed_radps: units.first().map_or(0.0, |u| u.mg_speed_radps),
         aux_w: model.aux_w,
     };
-    // Unequal MG shares `x` (one engine removed): the MGs' electric power
-    // is the sum of each unit's MG at its own share (one machine's loss
-    // map), not the group's at equal shares, and the battery sees that sum.
     let mg_one = MgGroup::new(&p.maps, out.mg_speed_radps, 1);
-    let mut push = |c: Candidate, mode: Option<Mode>, x: Option<&[f32; MAX_UNITS]>| {
-        let mut e = model.evaluate(&c);
-        if let Some(x) = x {
-            let mut pe = 0.0f32;
-            for (k, u) in units.iter().enumerate() {
-                if !u.mg_fault {
-                    pe += mg_one.electric_power_w(x[k]);
-                }
-            }
-            e.mg_electric_w = pe;
-            e.battery_terminal_w = pe + model.aux_w;
-            e.battery_internal_w = model.battery.internal_power_w(e.battery_terminal_w);
-        }
+    let mut push = |c: Candidate, mode: Option<Mode>, shares: MgShares| {
+        let e = evaluate_at_shares(&model, &mg_one, &c, &shares);
         let mode =
             mode.unwrap_or_else(|| modes::classify_split(c.clutch_closed, e.battery_terminal_w));
         out.list.push(Evaluated {
@@ -316,6 +321,7 @@ pub fn options_with(
             evaluation: e,
             mode,
             friction_brake_w: 0.0,
+            mg_shares: shares,
         });
     };
     match event {
@@ -354,12 +360,9 @@ pub fn options_with(
             for i in 0..pv.len() {
                 if let Some(c) = pv.candidate(i) {
                     if !c.clutch_closed || !all_running || c.p_ice_w <= coupled_max_w + 1.0 {
-                        if !unequal {
-                            push(c, None, None);
-                        } else if let Some(x) =
-                            mg_shares(c.p_ice_w, c.p_mg_w, c.clutch_closed, inputs, n)
-                        {
-                            push(c, None, Some(&x));
+                        let shares = mg_shares(&c, inputs, n);
+                        if !unequal || shares != MgShares::Infeasible {
+                            push(c, None, shares);
                         }
                     }
                 }
@@ -368,31 +371,22 @@ pub fn options_with(
         DriveEvent::Halt => {
             let electric = state.electric_available;
             if set.contains(Mode::NormalHalt) {
-                push(
-                    power_vector::halt(&lim, 0.0, electric, &model.mg),
-                    Some(Mode::NormalHalt),
-                    None,
-                );
+                let c = power_vector::halt(&lim, 0.0, electric, &model.mg);
+                push(c, Some(Mode::NormalHalt), mg_shares(&c, inputs, n));
             }
             if set.contains(Mode::HaltCharge) {
-                push(
-                    power_vector::halt(&lim, p.halt_charge_power_w, electric, &model.mg),
-                    Some(Mode::HaltCharge),
-                    None,
-                );
+                let c = power_vector::halt(&lim, p.halt_charge_power_w, electric, &model.mg);
+                push(c, Some(Mode::HaltCharge), mg_shares(&c, inputs, n));
             }
             if set.contains(Mode::StartStop) {
-                push(
-                    Candidate {
-                        p_ice_w: 0.0,
-                        p_mg_w: 0.0,
-                        pto_w: 0.0,
-                        clutch_closed: false,
-                        engine_on: false,
-                    },
-                    Some(Mode::StartStop),
-                    None,
-                );
+                let c = Candidate {
+                    p_ice_w: 0.0,
+                    p_mg_w: 0.0,
+                    pto_w: 0.0,
+                    clutch_closed: false,
+                    engine_on: false,
+                };
+                push(c, Some(Mode::StartStop), mg_shares(&c, inputs, n));
             }
         }
         DriveEvent::Deceleration => {}
@@ -426,6 +420,11 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
         .iter()
         .any(|u| !u.engine_fault && u.engine_running)
         || p.start_stop != StartStop::Always;
+    let mg_one = MgGroup::new(
+        &p.maps,
+        inputs.units.first().map_or(0.0, |u| u.mg_speed_radps),
+        1,
+    );
     let mut list = Vec::with_capacity(2);
     let options: &[bool] = if both {
         &[true, false]
@@ -441,11 +440,13 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
             engine_on,
             &model.mg,
         );
+        let shares = mg_shares(&c, inputs, n);
         list.push(Evaluated {
             candidate: c,
-            evaluation: model.evaluate(&c),
+            evaluation: evaluate_at_shares(&model, &mg_one, &c, &shares),
             mode: Mode::Recuperation,
             friction_brake_w: friction,
+            mg_shares: shares,
         });
     }
     CandidateSet {
@@ -470,7 +471,6 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         0.0
     };
     let c = &o.candidate;
-    let shares = mg_shares(c.p_ice_w, c.p_mg_w, c.clutch_closed, inputs, n);
     for (k, (u, i)) in out.units[..n]
         .iter_mut()
         .zip(&inputs.units[..n])
@@ -478,14 +478,14 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
     {
         let engine = !i.engine_fault;
         u.engine_power_w = if engine { c.p_ice_w * inv_engines } else { 0.0 };
-        u.mg_power_w = match shares {
-            Some(x) if !i.mg_fault => x[k],
+        u.mg_power_w = match o.mg_shares {
+            MgShares::Moved(x) => x[k].unwrap_or(c.p_mg_w * inv),
             _ => c.p_mg_w * inv,
         };
         u.engine_on = engine && c.engine_on;
         u.clutch_closed = c.clutch_closed;
     }
-    if shares.is_none() {
+    if o.mg_shares == MgShares::Infeasible {
         // No shares fit: the PMA's last guard cuts each unit into its
         // gearbox limits, MG first, and the demand is flagged infeasible,
         // as the PMA does.
@@ -504,35 +504,33 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
     out.diagnostics.candidates = 0;
 }
 
-/// Slack of the per-unit gearbox check in [`rebalance_mg_shares`], W.
+/// Slack of the per-unit gearbox check in [`mg_shares`], W.
 const GEARBOX_SLACK_W: f32 = 1.0;
 
-/// The MG shares of a split with engine power `p_ice_w` and MG power
-/// `p_mg_w` over the first `n` units of `inputs` (the planned inputs),
-/// W: equal shares, as [`apply`] gives them, unless they put a unit beyond
-/// its own gearbox limit. That happens when the units do not carry the same
-/// machines (one engine removed: the unit with the engine carries all the
-/// engine power, although the totals fit the summed capacities of
-/// [`limits`]); the MG shares are then moved between the units with the
-/// total unchanged, each inside its unit's MG limits and the gearbox room
-/// its engine share leaves (pma-core's water-filling
-/// [`distribution::fill`], as the PMA's distribution does). `None`: no
-/// shares fit.
-fn mg_shares(
-    p_ice_w: f32,
-    p_mg_w: f32,
-    clutch_closed: bool,
-    inputs: &Inputs,
-    n: usize,
-) -> Option<[f32; MAX_UNITS]> {
-    let n = n.clamp(1, MAX_UNITS);
+/// The MG shares of split `c` over the first `n` units of `inputs` (the
+/// planned inputs of [`planned_inputs`]): equal shares unless they put a
+/// unit beyond its own gearbox limit. That happens when the units do not
+/// carry the same machines (one engine removed: the unit with the engine
+/// carries all the engine power, although the totals fit the summed
+/// capacities of [`limits`]; at a halt in neutral the engine's unit must
+/// take all the MG power, the other unit's MG has nothing to turn it); the
+/// MG shares are then moved between the units with the total unchanged,
+/// each inside its unit's MG limits and the gearbox room its engine share
+/// leaves (pma-core's water-filling [`distribution::fill`], as the PMA's
+/// distribution does). [`MgShares::Infeasible`]: no shares fit.
+///
+/// The one place that decides the shares: the candidates carry them
+/// ([`Evaluated::mg_shares`]), [`apply`] commands them, the controller's
+/// evaluation and the DP's plant model price the MGs at them.
+pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
+    let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
     let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
     let inv_engines = if engines > 0 {
         1.0 / engines as f32
     } else {
         0.0
     };
-    let nominal = p_mg_w * (1.0 / n as f32);
+    let nominal = c.p_mg_w * (1.0 / n as f32);
     let (mut nom, mut lo, mut hi) = (
         [0.0f32; MAX_UNITS],
         [0.0f32; MAX_UNITS],
@@ -541,8 +539,8 @@ fn mg_shares(
     let mut active = [false; MAX_UNITS];
     let mut outside = false;
     for (k, i) in inputs.units[..n].iter().enumerate() {
-        let engine_traction_w = if clutch_closed && !i.engine_fault {
-            p_ice_w * inv_engines - i.pto_power_w
+        let engine_traction_w = if c.clutch_closed && !i.engine_fault {
+            c.p_ice_w * inv_engines - i.pto_power_w
         } else {
             0.0
         };
@@ -561,10 +559,45 @@ fn mg_shares(
         }
     }
     if !outside {
-        return Some(nom);
+        return MgShares::Equal;
     }
     let total = nominal * n as f32;
-    distribution::fill(total, &nom, &lo, &hi, &active)
+    match distribution::fill(total, &nom, &lo, &hi, &active) {
+        Some(x) => {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            MgShares::Moved(shares)
+        }
+        None => MgShares::Infeasible,
+    }
+}
+
+/// [`SystemModel::evaluate`] of `c` with its MG electric power at the
+/// shares `shares`: moved shares are each unit's MG at its own share
+/// (`mg_one`, one machine's loss map at the MG speed), not the group's at
+/// equal shares, and the battery sees that sum.
+pub fn evaluate_at_shares(
+    model: &SystemModel,
+    mg_one: &MgGroup,
+    c: &Candidate,
+    shares: &MgShares,
+) -> Evaluation {
+    let mut e = model.evaluate(c);
+    if let MgShares::Moved(x) = shares {
+        let pe: f32 = x
+            .iter()
+            .flatten()
+            .map(|&w| mg_one.electric_power_w(w))
+            .sum();
+        e.mg_electric_w = pe;
+        e.battery_terminal_w = pe + model.aux_w;
+        e.battery_internal_w = model.battery.internal_power_w(e.battery_terminal_w);
+    }
+    e
 }
 
 /// What tells the baselines apart: how one candidate is chosen.
@@ -775,6 +808,23 @@ mod tests {
         i
     }
 
+    fn split(p_ice_w: f32, p_mg_w: f32, clutch_closed: bool) -> Candidate {
+        Candidate {
+            p_ice_w,
+            p_mg_w,
+            pto_w: 15e3,
+            clutch_closed,
+            engine_on: true,
+        }
+    }
+
+    fn moved(s: MgShares) -> [f32; 2] {
+        match s {
+            MgShares::Moved(x) => [x[0].unwrap(), x[1].unwrap()],
+            other => panic!("not moved: {other:?}"),
+        }
+    }
+
     #[test]
     fn mg_shares_move_the_mg_power_to_the_unit_without_engine() {
         let i = one_engine_in_first_gear();
@@ -782,19 +832,55 @@ mod tests {
         // over its 180 kW; the MG total 60 kW. By hand: unit 0's MG at
         // most 180 − 285 = −105 kW, unit 1's within [−250, 180] kW; equal
         // offsets from the equal shares 30/30 kW: −105 and +165 kW.
-        let x = mg_shares(300e3, 60e3, true, &i, 2).unwrap();
+        let x = moved(mg_shares(&split(300e3, 60e3, true), &i, 2));
         assert!((x[0] + 105e3).abs() < 1.0, "{x:?}");
         assert!((x[1] - 165e3).abs() < 1.0, "{x:?}");
-        // inside both gearboxes: the equal shares, exactly
-        let x = mg_shares(100e3, 60e3, true, &i, 2).unwrap();
-        assert_eq!((x[0], x[1]), (30e3, 30e3));
+        // inside both gearboxes: the equal shares
+        assert_eq!(mg_shares(&split(100e3, 60e3, true), &i, 2), MgShares::Equal);
         // declutched: no engine traction, equal shares
-        let x = mg_shares(300e3, 60e3, false, &i, 2).unwrap();
-        assert_eq!((x[0], x[1]), (30e3, 30e3));
+        assert_eq!(
+            mg_shares(&split(300e3, 60e3, false), &i, 2),
+            MgShares::Equal
+        );
         // 390 − 15 = 375 kW through unit 0: its MG at most −195 kW, unit
         // 1's at most 180 kW, so the MGs together at most −15 kW
-        assert!(mg_shares(390e3, 200e3, true, &i, 2).is_none());
-        assert!(mg_shares(390e3, -15e3 - 10.0, true, &i, 2).is_some());
+        assert_eq!(
+            mg_shares(&split(390e3, 200e3, true), &i, 2),
+            MgShares::Infeasible
+        );
+        assert!(matches!(
+            mg_shares(&split(390e3, -15e3 - 10.0, true), &i, 2),
+            MgShares::Moved(_)
+        ));
+    }
+
+    #[test]
+    fn at_a_halt_the_engine_unit_takes_all_the_mg_power() {
+        // In neutral both gearboxes take nothing: the engine (PTO 15 kW)
+        // drives unit 0's MG, which generates 40 kW; unit 1's MG has
+        // nothing to turn it. Equal shares (−20/−20 kW) would leave unit
+        // 0's engine 20 kW with nowhere to go.
+        let mut i = one_engine_in_first_gear();
+        for u in &mut i.units[..2] {
+            u.gearbox_max_power_w = 0.0;
+            u.gearbox_min_power_w = 0.0;
+        }
+        let x = moved(mg_shares(&split(55e3, -40e3, true), &i, 2));
+        assert_eq!(x, [-40e3, 0.0]);
+        // priced at those shares: one MG at −40 kW, not two at −20 kW
+        let p = pma_core::params::Params::default().validate().unwrap();
+        let w = 600.0 * core::f32::consts::PI / 30.0;
+        let group = MgGroup::new(&p.maps, w, 2);
+        let one = MgGroup::new(&p.maps, w, 1);
+        let model = SystemModel {
+            mg: group,
+            ..system_model(&p, &i, 0.5)
+        };
+        let c = split(55e3, -40e3, true);
+        let e = evaluate_at_shares(&model, &one, &c, &mg_shares(&c, &i, 2));
+        let by_hand = one.electric_power_w(-40e3) + one.electric_power_w(0.0);
+        assert_eq!(e.mg_electric_w, by_hand);
+        assert_ne!(e.mg_electric_w, group.electric_power_w(-40e3));
     }
 
     #[test]
@@ -821,6 +907,7 @@ mod tests {
             },
             mode: Mode::Combined,
             friction_brake_w: 0.0,
+            mg_shares: mg_shares(&c, &i, 2),
         };
         apply(&mut out, &e, &i, 2);
         assert!(out.faults.contains(FaultFlags::DEMAND_INFEASIBLE));

@@ -9,6 +9,7 @@
 //! speed (Fig. 4b) on top of its traction share. Inertia, governor and
 //! torque-converter dynamics are left out (the plant replay contains them).
 
+use super::harness::MgShares;
 use super::quasi_static::BatteryModel;
 use pma_core::power_vector::Candidate;
 use pma_plant::auxiliaries::PtoConfig;
@@ -17,7 +18,8 @@ use pma_plant::engine::EngineConfig;
 use pma_plant::motor_generator::MotorGeneratorConfig;
 use pma_plant::TrainConfig;
 
-/// The plant's maps for identical units sharing the demand equally.
+/// The plant's maps for identical units: the engine power shared equally
+/// over the engines, the MG power as the harness shares it.
 #[derive(Debug, Clone)]
 pub struct PlantModel {
     engine: Option<EngineConfig>,
@@ -107,6 +109,11 @@ impl PlantModel {
         n * e.fuel_rate_kgps(speed, p_each / speed)
     }
 
+    /// The engines' idle speed, rad/s (`None` without an engine).
+    pub fn idle_speed_radps(&self) -> Option<f64> {
+        self.engine.as_ref().map(|e| e.idle_speed_radps)
+    }
+
     /// What one engine could deliver with the clutch closed if it were
     /// running now, W, as the plant reports it for a running engine (pma-plant
     /// `engine_max_power_closed_w`): the full-load power at the shaft speed
@@ -131,11 +138,21 @@ impl PlantModel {
         (max, pto)
     }
 
-    /// Electric power of all MGs for candidate `c` (W, + drawn from the DC link).
-    pub fn mg_electric_w(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
+    /// Electric power of all MGs for candidate `c` with its MG power shared
+    /// over the units as `shares` (the harness's [`super::harness::mg_shares`], what the
+    /// replay commands), W, + drawn from the DC link: each MG at its own
+    /// share where the shares were moved, else equal shares.
+    pub fn mg_electric_w(&self, c: &Candidate, shares: &MgShares, mg_speed_radps: f64) -> f64 {
         let Some(m) = &self.mg else { return 0.0 };
         if self.mgs == 0 {
             return 0.0;
+        }
+        if let MgShares::Moved(x) = shares {
+            return x
+                .iter()
+                .flatten()
+                .map(|&w| m.electric_power_w(mg_speed_radps, f64::from(w)))
+                .sum();
         }
         let n = self.mgs as f64;
         n * m.electric_power_w(mg_speed_radps, f64::from(c.p_mg_w) / n)
