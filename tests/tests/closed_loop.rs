@@ -174,3 +174,54 @@ fn baselines_run_with_one_engine_removed_inside_every_limit() {
         assert!(s.soc_min > 0.3, "{name}: SOC fell to {}", s.soc_min);
     }
 }
+
+/// With one engine removed the DP's plan is what its replay does: the
+/// quasi-static model prices the MGs at the shares the harness commands
+/// (`harness::mg_shares`: at a launch in first gear and at every halt the
+/// engine's unit takes other shares than the unit without engine) and takes
+/// the halts at idle (the profile run's engine spins up through them). The
+/// replay's corrected fuel is within 0.6 % of the forward pass's fuel plus
+/// the FC_Cor correction of its end SOC (measured 0.36 %; 0.85 % when the
+/// model priced equal shares and the profile's halts).
+#[test]
+fn dp_plan_and_replay_agree_with_one_engine_removed() {
+    use pma_host_sim::baselines::dp::DpOptions;
+    use pma_host_sim::baselines::run::{self, DpSettings};
+    let sc = scenario("vt642-one-engine");
+    let params = sc.calibration.params;
+    let settings = DpSettings {
+        options: DpOptions {
+            progress: false,
+            ..DpSettings::default().options
+        },
+        ..DpSettings::default()
+    };
+    let plan = match run::plan_dp(&sc, &params, &settings) {
+        Ok(p) => p,
+        Err(e) => panic!("DP: {e:#}"),
+    };
+    let mut st = match run::dp_strategy(&plan, &params) {
+        Ok(s) => s,
+        Err(e) => panic!("dp strategy: {e:#}"),
+    };
+    let s = match sim::run(&sc, &mut st, None) {
+        Ok(o) => o.summary,
+        Err(e) => panic!("dp replay: {e:#}"),
+    };
+    let d = &plan.report;
+    let planned_kg =
+        d.predicted_fuel_kg + d.lambda_kg_per_soc * (s.soc_start - d.predicted_soc_end);
+    let replay_kg = s.fc_cor_l * (s.fuel_kg / s.fuel_l);
+    let rel = replay_kg / planned_kg - 1.0;
+    eprintln!(
+        "dp with one engine removed: planned {planned_kg:.3} kg (λ {:.2} kg per unit SOC), replayed {replay_kg:.3} kg ({:+.2} %)",
+        d.lambda_kg_per_soc,
+        100.0 * rel
+    );
+    assert!(
+        rel.abs() < 0.006,
+        "dp replay FC_Cor {replay_kg:.3} kg vs planned {planned_kg:.3} kg ({:+.2} %)",
+        100.0 * rel
+    );
+    assert!((s.soc_end - s.soc_start).abs() <= 0.01);
+}
