@@ -677,7 +677,7 @@ impl<C: Chooser> BaselineController<C> {
     }
 
     /// Tells the wrapped PMA each battery's terminal power under the applied
-    /// option (equal MG shares, as [`apply`] writes them), so its
+    /// option (its MG electric power at the shares [`apply`] writes), so its
     /// current-sensor power balance judges the command that was sent.
     fn tell_applied(&mut self, inputs: &Inputs, o: &Evaluated) {
         let p = &self.params;
