@@ -51,7 +51,8 @@ tasks:
             under a Python master, compared bit for bit with pma-host-sim run
   dp-table  pma-host-sim compare on every embedded line with start/stop off, halt
             and always, as one Markdown table (target/dp-table/table.md;
-            --track T, --start-stop S repeatable, --out DIR)
+            --track T, --start-stop S repeatable, --out DIR; --tabulate: no runs, the
+            table from the JSONs in --out), then the findings against the DP
   setup     install the thumbv7em-none-eabihf target and qemu-system-arm if missing,
             and the Python venv target/py-venv (maturin, pytest, fmpy, dask, pandas)
 ";
