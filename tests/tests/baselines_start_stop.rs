@@ -87,16 +87,22 @@ fn start_is_charged_as_the_plant_charges() {
 }
 
 /// Braking with start/stop while cruising keeps the engines as they are
-/// (the PMA's rule-based recuperation): from running only the split with
-/// the engines on (fuelled), from stopped or cranking only the one with them
-/// off (no fuel, stopped after), and no start request while braking.
+/// (the PMA's rule-based recuperation) or stops the running ones (pma-route's
+/// `stop-in-braking`; the DP keeps every freedom a strategy uses): from
+/// running the split with the engines on (fuelled, still running after) and
+/// the one with them off (no fuel, stopped after), from stopped or cranking
+/// only the one with them off (no fuel, stopped after, a start in progress
+/// dropped), and no start request while braking.
 #[test]
-fn braking_keeps_the_engine_state() {
+fn braking_keeps_or_stops_the_engines_never_starts_them() {
     let on = split(true, false, true);
     let off = split(false, false, true);
     let crank = Some(2);
     assert_eq!(engine_step(crank, ENGINE_ON, &on), Some((ENGINE_ON, true)));
-    assert_eq!(engine_step(crank, ENGINE_ON, &off), None);
+    assert_eq!(
+        engine_step(crank, ENGINE_ON, &off),
+        Some((ENGINE_OFF, false))
+    );
     assert_eq!(
         engine_step(crank, ENGINE_OFF, &off),
         Some((ENGINE_OFF, false))
@@ -108,6 +114,7 @@ fn braking_keeps_the_engine_state() {
     );
     assert_eq!(engine_step(crank, engine_cranking(2), &on), None);
     assert_eq!(engine_step_with(crank, ENGINE_OFF, &off, true), None);
+    assert_eq!(engine_step_with(crank, ENGINE_ON, &off, true), None);
 }
 
 fn short_line() -> Scenario {

@@ -95,3 +95,52 @@ fn pma_route_with_one_engine_keeps_its_timetable_and_its_soc() {
     );
     assert_eq!(r.constraint_violations, 0);
 }
+
+/// pma-route stops the engines while braking with start/stop `always`
+/// (`stop-in-braking`); the DP may do the same (a braking split with the
+/// engines off is feasible from running), so it stays the lower bound. On
+/// the summit line, where the DP braked 1,030 engine-seconds with its
+/// engines idling when it was held to "braking keeps the engines as they
+/// are", pma-route was 1.81 % below it in FC_Cor (11.824 against 12.042 L);
+/// with the choice the DP is below pma-route, charge-sustaining, and its
+/// engines run less while braking than before (README "pma-route",
+/// fairness).
+#[test]
+fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
+    let sc = Scenario::load(&ScenarioSpec {
+        track: "allgaeu-immenstadt-lindau".into(),
+        ..ScenarioSpec::default()
+    })
+    .expect("allgaeu-immenstadt-lindau");
+    let params = {
+        let mut p = *sc.calibration.params.params();
+        p.start_stop = pma_core::params::StartStop::Always;
+        pma_host_sim::calibration::validate(&p, "controller parameters").expect("params")
+    };
+    let settings = DpSettings {
+        options: DpOptions {
+            progress: false,
+            ..DpSettings::default().options
+        },
+        ..DpSettings::default()
+    };
+    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
+    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    let mut st =
+        pma_host_sim::strategies::build(&StrategySpec::PmaRoute(StartStop::Always), &sc, None)
+            .expect("pma-route");
+    let r = sim::run(&sc, &mut st, None).expect("pma-route run").summary;
+    assert!(
+        (dp.soc_end - dp.soc_start).abs() <= 0.01,
+        "dp not charge-sustaining: {} → {}",
+        dp.soc_start,
+        dp.soc_end
+    );
+    assert!(
+        dp.fc_cor_l < r.fc_cor_l,
+        "dp {:.3} L not below pma-route {:.3} L",
+        dp.fc_cor_l,
+        r.fc_cor_l
+    );
+}

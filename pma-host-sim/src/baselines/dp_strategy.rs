@@ -302,15 +302,10 @@ pub fn build_stages(
                 r.event == DriveEvent::Deceleration || r.inputs.traction_power_request_w < 0.0;
             let follows = braking && p.start_stop == StartStop::Always;
             let mut set = match r.event {
-                _ if follows => {
-                    // The recuperation keeps the engines as they are: the
-                    // splits with the engines running and with them stopped,
-                    // whatever the profile run's engines did.
-                    let mut on = harness::braking(p, &with_engines(&r.inputs, true), &open, true);
-                    let off = harness::braking(p, &with_engines(&r.inputs, false), &open, true);
-                    on.list.extend(off.list);
-                    on
-                }
+                // The recuperation keeps the engines running or stops them:
+                // the splits with the engines running and with them stopped,
+                // whatever the profile run's engines did.
+                _ if follows => harness::braking_engine_choice(p, &r.inputs, true, None),
                 DriveEvent::Deceleration => harness::braking(p, &r.inputs, &open, true),
                 e => harness::options_with(p, &as_running(plant, &r.inputs), e, &open, K, true),
             };
@@ -411,15 +406,6 @@ fn as_running(plant: &PlantModel, inputs: &Inputs) -> Inputs {
     i
 }
 
-/// `inputs` with every unit's engine running (`on`) or stopped.
-fn with_engines(inputs: &Inputs, on: bool) -> Inputs {
-    let mut i = *inputs;
-    for u in &mut i.units {
-        u.engine_running = on;
-    }
-    i
-}
-
 /// Fuel mass flow (kg/s) and battery terminal power (W, all batteries) of
 /// candidate `o` of `set` by the plant's maps.
 pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluated) -> (f64, f64) {
@@ -475,7 +461,8 @@ impl DpChooser {
     /// `profile_m` at each stage's start) with the plant maps `plant`;
     /// `crank_stages` as the plan had it (the engine state of the search),
     /// `braking_follows_engine` with start/stop while cruising (braking keeps
-    /// the engines as they are, [`Split::follows_engine`]).
+    /// the engines running or stops them, [`Split::follows_engine`],
+    /// [`Chooser::chooses_braking`]).
     ///
     /// # Errors
     /// A train without a battery, or an odometer that is not one
@@ -553,6 +540,9 @@ impl DpChooser {
 impl Chooser for DpChooser {
     fn full_range(&self) -> bool {
         true
+    }
+    fn chooses_braking(&self) -> bool {
+        self.braking_follows_engine
     }
     fn observe_speed(&mut self, t_s: f64, speed_mps: f64, dt_s: f64) {
         if speed_mps > MOVING_MPS {

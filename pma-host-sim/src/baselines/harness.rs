@@ -456,6 +456,41 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
     }
 }
 
+/// Braking with start/stop while cruising as the DP plans and replays it
+/// ([`Chooser::chooses_braking`]): the rule-based recuperation of [`braking`]
+/// with the engines stopped and, with `running`, also with them idling on.
+/// `window`: `None` plans with and without charging (so that a braking
+/// stage near SOC_max stays feasible), `Some` charges as the window allows,
+/// as the PMA's recuperation does (the replay: the choice is then only the
+/// engines'). A chosen engine-off split stops the running engines
+/// ([`apply`]), as pma-route's `stop-in-braking` does; no braking split
+/// starts one.
+pub fn braking_engine_choice(
+    p: &ValidParams,
+    inputs: &Inputs,
+    running: bool,
+    window: Option<&SocWindow>,
+) -> CandidateSet {
+    let open = SocWindow::new(0.0, 1.0, 0.0);
+    let (window, both) = match window {
+        Some(w) => (w, false),
+        None => (&open, true),
+    };
+    let with_engines = |on: bool| {
+        let mut i = *inputs;
+        for u in &mut i.units {
+            u.engine_running = on;
+        }
+        i
+    };
+    let mut set = braking(p, &with_engines(false), window, both);
+    if running {
+        let on = braking(p, &with_engines(true), window, both);
+        set.list.splice(0..0, on.list);
+    }
+    set
+}
+
 /// Writes the chosen option into the PMA's outputs (equal shares: of the
 /// engine power over the units whose engine takes part in `inputs`, the
 /// planned inputs of [`planned_inputs`], of the MG power over all units;
@@ -591,6 +626,12 @@ pub trait Chooser {
     fn full_range(&self) -> bool {
         false
     }
+    /// With start/stop while cruising, also choose while braking whether the
+    /// running engines idle on or stop ([`braking_engine_choice`]); without
+    /// it the PMA's rule-based recuperation keeps them as they are.
+    fn chooses_braking(&self) -> bool {
+        false
+    }
 }
 
 /// The index of the smallest `cost` (the first on a tie); `cost` may be
@@ -689,20 +730,31 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
         // MG (its limits already say so; Table 3 rules out pure electric).
         let benign = FaultFlags::DEMAND_INFEASIBLE | FaultFlags::MG_DERATED;
         let safe = out.mode == Mode::Safe || out.faults.0 & !benign != 0;
+        let braking_choice = p.start_stop == StartStop::Always
+            && out.drive_event == DriveEvent::Deceleration
+            && self.chooser.chooses_braking();
         if !safe
-            && matches!(
-                out.drive_event,
-                DriveEvent::Acceleration | DriveEvent::Cruising | DriveEvent::Halt
-            )
+            && (braking_choice
+                || matches!(
+                    out.drive_event,
+                    DriveEvent::Acceleration | DriveEvent::Cruising | DriveEvent::Halt
+                ))
         {
-            let set = options_with(
-                &p,
-                inputs,
-                out.drive_event,
-                &self.window,
-                K,
-                self.chooser.full_range(),
-            );
+            let set = if braking_choice {
+                let running = planned.units[..n_units]
+                    .iter()
+                    .any(|u| !u.engine_fault && u.engine_running);
+                braking_engine_choice(&p, inputs, running, Some(&self.window))
+            } else {
+                options_with(
+                    &p,
+                    inputs,
+                    out.drive_event,
+                    &self.window,
+                    K,
+                    self.chooser.full_range(),
+                )
+            };
             if !set.list.is_empty() {
                 let i = self
                     .chooser

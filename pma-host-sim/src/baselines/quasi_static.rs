@@ -38,9 +38,11 @@
 //! twice (`u < n` as they are, `u >= n` with a start request). Braking with
 //! start/stop while cruising is the PMA's rule-based recuperation, which
 //! keeps the engines as they are (running ones idle, stopped ones stay off,
-//! a start in progress is dropped): each braking stage has its splits with
-//! the engines on and off, marked [`Split::follows_engine`], and only the one
-//! that matches the mode is feasible.
+//! a start in progress is dropped) or, as pma-route's `stop-in-braking`
+//! does, stops the running ones: each braking stage has its splits with the
+//! engines on and off, marked [`Split::follows_engine`]; from running both
+//! are feasible (the engine-off one stops the engines), from stopped or
+//! cranking only the engine-off one, and no braking split starts an engine.
 //!
 //! # End SOC
 //! `J_N(s) = λ·(s_0 − s) + w·|s − s_0|`: the first term is the FC_Cor
@@ -103,11 +105,11 @@ pub struct Split {
     pub friction_brake_w: f64,
     /// Operation mode this split is (Table 3).
     pub mode: Mode,
-    /// The engines keep their state with this split (the rule-based
-    /// recuperation with start/stop while cruising: running engines idle on,
-    /// stopped ones stay off, a start in progress is dropped): in the engine
-    /// state of the search it is feasible only from running when its engines
-    /// are on, only from stopped or cranking when they are off.
+    /// A braking split with start/stop while cruising (module docs, "Engine
+    /// state"): with its engines on it is feasible only from running (they
+    /// idle on), with them off from every mode (running engines stop,
+    /// stopped ones stay off, a start in progress is dropped); it never
+    /// starts an engine.
     pub follows_engine: bool,
 }
 
@@ -208,8 +210,11 @@ pub fn engine_step(crank: Option<usize>, mode: usize, split: &Split) -> Option<(
     if split.follows_engine {
         return match (mode == ENGINE_ON, on) {
             (true, true) => Some((ENGINE_ON, true)),
-            (false, false) => Some((ENGINE_OFF, false)),
-            _ => None,
+            // the running engines may stop while braking (pma-route's
+            // `stop-in-braking`): the yardstick keeps every freedom a
+            // strategy uses
+            (_, false) => Some((ENGINE_OFF, false)),
+            (false, true) => None,
         };
     }
     match mode {
