@@ -424,8 +424,19 @@ fn with_engines(inputs: &Inputs, on: bool) -> Inputs {
 /// candidate `o` of `set` by the plant's maps.
 pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluated) -> (f64, f64) {
     let w = f64::from(set.mg_speed_radps);
+    // (a one-engine split of individually operated units reports fewer
+    // engines coupled than it has: the closed clutch counts all of them)
+    let one_engine = o.candidate.clutch_closed
+        && o.candidate.engine_on
+        && set
+            .model
+            .is_some_and(|m| usize::from(o.evaluation.engines_coupled) < m.engines);
     (
-        plant.fuel_kgps(&o.candidate, w),
+        if one_engine {
+            plant.fuel_one_engine_kgps(&o.candidate, w)
+        } else {
+            plant.fuel_kgps(&o.candidate, w)
+        },
         plant.mg_electric_w(&o.candidate, w) + f64::from(set.aux_w),
     )
 }

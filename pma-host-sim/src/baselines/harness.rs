@@ -29,7 +29,12 @@
 //! (synchronous units or a shared battery); with one engine removed the
 //! engine power goes to the engine that is there and the MG shares are moved
 //! between the units where equal shares would overload one unit's gearbox.
-//! Individual operation is refused by [`check_topology`].
+//! Individually operated units ([`Topology::Individual`], start/stop off):
+//! every split with the clutches closed that one engine can carry comes a
+//! second time with only that engine coupled and the others idling
+//! declutched with their PTO ([`one_engine`]), the MGs at equal shares as
+//! the PMA keeps them, each unit inside its own limits; with start/stop
+//! `halt`/`always` individual operation is refused by [`check_topology`].
 
 use pma_core::distribution;
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
@@ -71,19 +76,136 @@ pub struct CandidateSet {
 /// Refuses topologies the baselines do not distribute for.
 ///
 /// # Errors
-/// Individually operated units (the candidates would need unequal engine
-/// splits between the units and the DP an engine state per unit). One
-/// engine removed is taken: the candidates are planned without the missing
-/// engine ([`planned_inputs`]), a split must fit each unit's own gearbox
-/// with the MG shares moved between the units ([`limits`], `mg_shares`),
-/// and the MGs' electric power is evaluated at those shares.
+/// Individually operated units with start/stop `halt` or `always` (the
+/// spare engine would be stopped: the DP would need an engine state per
+/// unit). One engine removed is taken: the candidates are planned without
+/// the missing engine ([`planned_inputs`]), a split must fit each unit's own
+/// gearbox with the MG shares moved between the units ([`limits`],
+/// `mg_shares`), and the MGs' electric power is evaluated at those shares.
+/// Individual operation with start/stop off is taken: the one-engine splits
+/// join the candidates ([`one_engine`]).
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
-    match p.topology {
-        Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved => Ok(()),
-        t => anyhow::bail!(
-            "the baselines (ecms, aecms, dp) do not take topology {t:?}: they split the engine power equally over the engines, and individually operated units would need unequal engine splits (and the DP an engine state per unit)"
+    match (p.topology, p.start_stop) {
+        (Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved, _) => Ok(()),
+        (Topology::Individual, StartStop::Off) => Ok(()),
+        (Topology::Individual, ss) => anyhow::bail!(
+            "the baselines (ecms, aecms, dp) take topology Individual only with start/stop off, not {ss:?}: with start/stop the spare engine is stopped, and the DP has no engine state per unit (its engine state switches the units' engines together)"
         ),
     }
+}
+
+/// The unit whose engine runs coupled in a one-engine split of
+/// individually operated units (of the first `n` of the planned
+/// `inputs`): a running engine with the largest reported limit, the first
+/// on a tie. A declutched engine idling reports less than a coupled one, so
+/// the coupled engine keeps its role from period to period. `None` without
+/// a running engine.
+pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (k, u) in inputs.units[..n.min(MAX_UNITS)].iter().enumerate() {
+        if !u.engine_fault
+            && u.engine_running
+            && best.is_none_or(|b| u.engine_max_power_w > inputs.units[b].engine_max_power_w)
+        {
+            best = Some(k);
+        }
+    }
+    best
+}
+
+/// The one-engine twin of candidate `c` (individually operated units,
+/// clutches closed, engines on): unit `j` of [`coupled_unit`] couples and
+/// carries `c.p_ice_w` less the PTO of the others, which idle declutched
+/// carrying their own PTO; the MGs keep equal shares `P_MG / n` (as the
+/// PMA keeps them). `None` when the split needs more than one engine or
+/// breaks a unit's limit: the coupled engine's traction must be `>= 0` and
+/// its gross power within the limit it reports, every unit's gearbox input
+/// (engine traction plus MG share, for the idling units the MG share alone)
+/// within its gearbox/converter limits. The evaluation is the controller's
+/// model with one engine coupled and the others idling
+/// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`.
+pub fn one_engine(
+    model: &SystemModel,
+    inputs: &Inputs,
+    n: usize,
+    c: &Candidate,
+) -> Option<Evaluation> {
+    let n = n.clamp(1, MAX_UNITS);
+    let units = &inputs.units[..n];
+    let engines = units.iter().filter(|u| !u.engine_fault).count();
+    if !(c.clutch_closed && c.engine_on) || engines < 2 {
+        return None;
+    }
+    let j = coupled_unit(inputs, n)?;
+    let others_pto: f32 = units
+        .iter()
+        .enumerate()
+        .filter(|(k, u)| *k != j && !u.engine_fault)
+        .map(|(_, u)| u.pto_power_w.max(0.0))
+        .sum();
+    let share = c.p_mg_w / n as f32;
+    let uj = &units[j];
+    let gross = c.p_ice_w - others_pto;
+    let traction = gross - uj.pto_power_w;
+    if traction < -GEARBOX_SLACK_W || gross > uj.engine_max_power_w.max(0.0) + GEARBOX_SLACK_W {
+        return None;
+    }
+    for (k, u) in units.iter().enumerate() {
+        let through = share + if k == j { traction } else { 0.0 };
+        if through > u.gearbox_max_power_w + GEARBOX_SLACK_W
+            || through < u.gearbox_min_power_w - GEARBOX_SLACK_W
+        {
+            return None;
+        }
+    }
+    let mut e = model.evaluate(c);
+    let fuel = pma_core::individual::coupled_fuel_w(
+        &model.engine,
+        &model.engine_idle,
+        model.engines,
+        1,
+        false,
+        c,
+    );
+    e.fuel_power_w = fuel.max(0.0);
+    e.engines_coupled = 1;
+    Some(e)
+}
+
+/// Whether `o` is a one-engine split of individually operated units
+/// ([`one_engine`]) among the first `n` units of `inputs`.
+pub fn is_one_engine(o: &Evaluated, inputs: &Inputs, n: usize) -> bool {
+    let engines = inputs.units[..n.min(MAX_UNITS)]
+        .iter()
+        .filter(|u| !u.engine_fault)
+        .count();
+    o.candidate.clutch_closed
+        && o.candidate.engine_on
+        && engines > 1
+        && usize::from(o.evaluation.engines_coupled) < engines
+}
+
+/// The engines' limit at a halt of individually operated units: pma-core's
+/// [`pma_core::individual::halt_engine_limit_w`] over the units' shares as
+/// [`limits`] plans them (a running engine's reported limit, the rated power
+/// of one that is off).
+fn individual_halt_limit_w(p: &ValidParams, units: &[pma_core::signals::UnitInputs]) -> f32 {
+    let mut shares = [pma_core::distribution::UnitShare::default(); MAX_UNITS];
+    for (s, u) in shares.iter_mut().zip(units) {
+        s.engine = !u.engine_fault;
+        s.engine_max_w = if u.engine_running {
+            u.engine_max_power_w.max(0.0)
+        } else {
+            p.engine_rated_power_w
+        };
+        s.pto_w = u.pto_power_w.max(0.0);
+        s.mg = !u.mg_fault;
+    }
+    pma_core::individual::halt_engine_limit_w(
+        &shares,
+        units.len(),
+        power_vector::HALT_GOVERNOR_RESERVE,
+    )
 }
 
 /// The inputs as the baselines plan with them: with one engine removed
@@ -364,9 +486,38 @@ pub fn options_with(
                     }
                 }
             }
+            if p.topology == Topology::Individual {
+                // The same splits with one engine coupled, the others
+                // idling declutched (after the synchronous ones, so that
+                // the indices of those stay as they are).
+                for i in 0..pv.len() {
+                    if let Some(c) = pv.candidate(i) {
+                        if let Some(e) = one_engine(&model, inputs, n, &c) {
+                            out.list.push(Evaluated {
+                                candidate: c,
+                                evaluation: e,
+                                mode: modes::classify_split(c.clutch_closed, e.battery_terminal_w),
+                                friction_brake_w: 0.0,
+                            });
+                        }
+                    }
+                }
+            }
         }
         DriveEvent::Halt => {
             let electric = state.electric_available;
+            // In neutral each MG generates with its own engine only: with
+            // individually operated units the engines' limit is equal MG
+            // shares of the weakest unit, as the PMA plans it
+            // ([`pma_core::individual::halt_engine_limit_w`]).
+            let lim = if p.topology == Topology::Individual {
+                Limits {
+                    ice_max_w: individual_halt_limit_w(p, units),
+                    ..lim
+                }
+            } else {
+                lim
+            };
             if set.contains(Mode::NormalHalt) {
                 push(
                     power_vector::halt(&lim, 0.0, electric, &model.mg),
@@ -470,6 +621,36 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         0.0
     };
     let c = &o.candidate;
+    if is_one_engine(o, inputs, n) {
+        if let Some(j) = coupled_unit(inputs, n) {
+            // One engine coupled (individual operation, [`one_engine`]): it
+            // carries the engine power less the others' PTO, the others
+            // idle declutched with their own PTO; equal MG shares.
+            let others_pto: f32 = inputs.units[..n]
+                .iter()
+                .enumerate()
+                .filter(|(k, i)| *k != j && !i.engine_fault)
+                .map(|(_, i)| i.pto_power_w.max(0.0))
+                .sum();
+            for (k, (u, i)) in out.units[..n]
+                .iter_mut()
+                .zip(&inputs.units[..n])
+                .enumerate()
+            {
+                let engine = !i.engine_fault;
+                u.engine_power_w = match (engine, k == j) {
+                    (false, _) => 0.0,
+                    (true, true) => c.p_ice_w - others_pto,
+                    (true, false) => i.pto_power_w.max(0.0),
+                };
+                u.mg_power_w = c.p_mg_w * inv;
+                u.engine_on = engine;
+                u.clutch_closed = engine && k == j;
+            }
+            finish(out, o);
+            return;
+        }
+    }
     let shares = mg_shares(c.p_ice_w, c.p_mg_w, c.clutch_closed, inputs, n);
     for (k, (u, i)) in out.units[..n]
         .iter_mut()
@@ -497,6 +678,11 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
             out.faults.insert(FaultFlags::DEMAND_INFEASIBLE);
         }
     }
+    finish(out, o);
+}
+
+/// The rest of [`apply`]: friction brake, demand, mode and diagnostics.
+fn finish(out: &mut Outputs, o: &Evaluated) {
     out.friction_brake_power_w = o.friction_brake_w;
     out.propelling_demand_w = o.candidate.p_d_w();
     out.mode = o.mode;
@@ -834,5 +1020,199 @@ mod tests {
             assert!(engine + u.mg_power_w <= 180e3 + 1.0, "unit {k}: {u:?}");
         }
         assert_eq!(out.units[1].engine_power_w, 0.0);
+    }
+
+    /// Two running VT642 units cruising at 1200 min⁻¹ (node 6 of the
+    /// engine map's speed axis), 10 kW of PTO each; unit 0 coupled reports
+    /// 390 kW, unit 1 declutched at idle 150 kW.
+    fn individual_cruising() -> (ValidParams, Inputs) {
+        use pma_core::signals::BatteryInputs;
+        let mut p = pma_core::params::Params::vt642();
+        p.topology = Topology::Individual;
+        let p = p.validate().unwrap();
+        let w = 125.663_7;
+        let mut x = Inputs {
+            traction_power_request_w: 360e3,
+            vehicle_speed_mps: 20.0,
+            ..Inputs::default()
+        };
+        for (k, u) in x.units.iter_mut().take(2).enumerate() {
+            *u = UnitInputs {
+                engine_speed_radps: w,
+                mg_speed_radps: w,
+                engine_running: true,
+                engine_max_power_w: if k == 0 { 390e3 } else { 150e3 },
+                pto_power_w: 10e3,
+                mg_max_motor_power_w: 300e3,
+                mg_max_generator_power_w: 300e3,
+                mg_temperature_k: 330.0,
+                gearbox_max_power_w: 700e3,
+                gearbox_min_power_w: -700e3,
+                gear: 5,
+                clutch_closed: true,
+                ..UnitInputs::default()
+            };
+        }
+        for b in x.batteries.iter_mut().take(2) {
+            *b = BatteryInputs {
+                soc: 0.55,
+                voltage_v: 670.0,
+                max_discharge_current_a: 300.0,
+                max_charge_current_a: 300.0,
+                connected: true,
+                aux_power_w: 15e3,
+                ..BatteryInputs::default()
+            };
+        }
+        (p, x)
+    }
+
+    /// The one-engine split by hand: P_ICE = 320 kW with 20 kW of PTO,
+    /// P_MG = 60 kW. Unit 0 (the larger limit) couples and carries 320 − 10
+    /// = 310 kW gross, 300 kW of traction; unit 1 idles declutched with its
+    /// 10 kW PTO; each MG 30 kW: unit 0's gearbox takes 330 kW, unit 1's
+    /// 30 kW. Fuel on the controller's Willans lines (node 6: k =
+    /// 280.23007 W/(N·m), b = 21,150 W, a = k/125.6637 = 2.22999; idle:
+    /// a_idle = 147.02654/62.831852 = 2.34002, b_idle = 10,000 W): a·310 kW
+    /// + 21.15 kW + a_idle·10 kW + 10 kW = 691.297 + 21.150 + 33.400 =
+    /// 745.847 kW, against two engines coupled a·320 kW + 2·21.15 kW =
+    /// 755.897 kW. Limits: unit 0's gearbox at 320 kW (330 kW needed), its
+    /// engine at 305 kW (310 kW needed), unit 1's gearbox at 20 kW (30 kW
+    /// of MG), a candidate below the others' PTO plus its own (15 kW: the
+    /// coupled engine would be dragged) and one beyond one engine (420 kW)
+    /// have no one-engine twin.
+    #[test]
+    fn one_engine_split_by_hand() {
+        let (p, x) = individual_cruising();
+        let model = system_model(&p, &x, 0.55);
+        let c = Candidate {
+            p_ice_w: 320e3,
+            p_mg_w: 60e3,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        assert_eq!(coupled_unit(&x, 2), Some(0));
+        let e = one_engine(&model, &x, 2, &c).expect("one engine carries 310 kW");
+        assert_eq!(e.engines_coupled, 1);
+        assert!((e.fuel_power_w - 745_847.0).abs() < 10.0, "{e:?}");
+        let two = model.evaluate(&c);
+        assert!((two.fuel_power_w - 755_897.0).abs() < 10.0, "{two:?}");
+        // the same electric flows: the MGs keep equal shares
+        assert_eq!(e.battery_terminal_w, two.battery_terminal_w);
+        let o = Evaluated {
+            candidate: c,
+            evaluation: e,
+            mode: Mode::Combined,
+            friction_brake_w: 0.0,
+        };
+        assert!(is_one_engine(&o, &x, 2));
+        let mut out = Outputs::default();
+        apply(&mut out, &o, &x, 2);
+        let (u0, u1) = (out.units[0], out.units[1]);
+        assert_eq!(
+            (u0.engine_power_w, u0.clutch_closed, u0.engine_on),
+            (310e3, true, true)
+        );
+        assert_eq!(
+            (u1.engine_power_w, u1.clutch_closed, u1.engine_on),
+            (10e3, false, true)
+        );
+        assert_eq!((u0.mg_power_w, u1.mg_power_w), (30e3, 30e3));
+        assert!(!out.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
+        // the totals are the candidate's
+        assert_eq!(u0.engine_power_w + u1.engine_power_w, c.p_ice_w);
+        // the synchronous split of the same candidate: equal engine shares
+        let sync = Evaluated {
+            evaluation: two,
+            ..o
+        };
+        assert!(!is_one_engine(&sync, &x, 2));
+        let mut out = Outputs::default();
+        apply(&mut out, &sync, &x, 2);
+        assert_eq!(out.units[0].engine_power_w, 160e3);
+        assert!(out.units[1].clutch_closed);
+        // each limit on its own
+        let mut y = x;
+        y.units[0].gearbox_max_power_w = 320e3;
+        assert!(one_engine(&model, &y, 2, &c).is_none());
+        let mut y = x;
+        y.units[0].engine_max_power_w = 305e3;
+        assert!(one_engine(&model, &y, 2, &c).is_none());
+        let mut y = x;
+        y.units[1].gearbox_max_power_w = 20e3;
+        assert!(one_engine(&model, &y, 2, &c).is_none());
+        let low = Candidate { p_ice_w: 15e3, ..c };
+        assert!(one_engine(&model, &x, 2, &low).is_none());
+        let big = Candidate {
+            p_ice_w: 420e3,
+            ..c
+        };
+        assert!(one_engine(&model, &x, 2, &big).is_none());
+        // declutched splits have no twin
+        let open = Candidate {
+            clutch_closed: false,
+            ..c
+        };
+        assert!(one_engine(&model, &x, 2, &open).is_none());
+        // the engine that is running couples, not the one stopped
+        let mut y = x;
+        y.units[0].engine_running = false;
+        assert_eq!(coupled_unit(&y, 2), Some(1));
+    }
+
+    /// The candidate set of individual operation: the synchronous set as it
+    /// is, then the one-engine twins of the clutch-closed splits that fit
+    /// one engine (390 kW) and each unit's limits; the ECMS over it takes a
+    /// twin where one engine carries the load (fuel by the Willans lines
+    /// above: one engine coupled is cheaper here by `b − a_idle·P_PTO −
+    /// b_idle` = 21.15 − 33.40 + a·10 kW ≈ 10 kW).
+    #[test]
+    fn individual_candidates_are_the_synchronous_ones_and_their_twins() {
+        let (p, x) = individual_cruising();
+        let window = SocWindow::new(0.3, 0.8, 0.02);
+        let mut ps = *p.params();
+        ps.topology = Topology::Synchronous;
+        let ps = ps.validate().unwrap();
+        let sync = options(&ps, &x, DriveEvent::Cruising, &window, K);
+        let ind = options(&p, &x, DriveEvent::Cruising, &window, K);
+        assert_eq!(ind.list[..sync.list.len()], sync.list[..]);
+        let twins = &ind.list[sync.list.len()..];
+        assert!(!twins.is_empty());
+        let fit = sync
+            .list
+            .iter()
+            .filter(|o| {
+                let c = &o.candidate;
+                c.clutch_closed && c.p_ice_w - 10e3 <= 390e3 + 1.0 && c.p_ice_w - 20e3 >= -1.0
+            })
+            .count();
+        assert_eq!(twins.len(), fit);
+        for t in twins {
+            assert_eq!(t.evaluation.engines_coupled, 1);
+            assert!(t.candidate.clutch_closed && t.candidate.engine_on);
+            let twin_of = sync
+                .list
+                .iter()
+                .find(|o| o.candidate == t.candidate)
+                .unwrap();
+            assert!(t.evaluation.fuel_power_w < twin_of.evaluation.fuel_power_w);
+            assert_eq!(
+                t.evaluation.battery_terminal_w,
+                twin_of.evaluation.battery_terminal_w
+            );
+        }
+        // where the synchronous choice fits one engine, its twin is cheaper
+        // in fuel at the same battery power: the ECMS takes a twin
+        let mut seen = 0;
+        for s in [0.5, 1.0, 1.5, 2.0, 2.5, 3.0] {
+            let j = crate::baselines::ecms::Ecms { s }.choose(&sync, 0.0, 0.55, 0.01);
+            let i = crate::baselines::ecms::Ecms { s }.choose(&ind, 0.0, 0.55, 0.01);
+            if twins.iter().any(|t| t.candidate == sync.list[j].candidate) {
+                seen += 1;
+                assert!(i >= sync.list.len(), "s {s}: {:?}", ind.list[i]);
+            }
+        }
+        assert!(seen > 0);
     }
 }

@@ -107,6 +107,25 @@ impl PlantModel {
         n * e.fuel_rate_kgps(speed, p_each / speed)
     }
 
+    /// Fuel mass flow of all engines for a one-engine split of individually
+    /// operated units (`harness::one_engine`), kg/s: one engine coupled at
+    /// the MG speed `mg_speed_radps` (at least idle) carrying the engines'
+    /// traction `c.p_ice_w − c.pto_w` plus its PTO there, the others idling
+    /// declutched with their PTO at idle (the plant's PTO map at each speed).
+    pub fn fuel_one_engine_kgps(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
+        let Some(e) = &self.engine else { return 0.0 };
+        if !c.engine_on || self.engines == 0 {
+            return 0.0;
+        }
+        let idle = e.idle_speed_radps;
+        let speed = mg_speed_radps.max(idle);
+        let pto = |w: f64| self.pto.as_ref().map_or(0.0, |p| p.power_w(w));
+        let coupled = (f64::from(c.p_ice_w) - f64::from(c.pto_w) + pto(speed)).max(0.0);
+        let spare = pto(idle).max(0.0);
+        e.fuel_rate_kgps(speed, coupled / speed)
+            + (self.engines - 1) as f64 * e.fuel_rate_kgps(idle, spare / idle)
+    }
+
     /// What one engine could deliver with the clutch closed if it were
     /// running now, W, as the plant reports it for a running engine (pma-plant
     /// `engine_max_power_closed_w`): the full-load power at the shaft speed
