@@ -8,6 +8,7 @@ use crate::report::series::Sample;
 use crate::sim::{self, RunOutput, Scenario};
 use crate::strategy::{StartStop, StrategySpec};
 use anyhow::Result;
+use pma_core::params::Topology;
 
 /// A run's time series with its strategy name.
 pub type NamedSeries = (String, Vec<Sample>);
@@ -26,9 +27,30 @@ pub fn compare(
     start_stop: StartStop,
     show_progress: bool,
 ) -> Result<(Comparison, Vec<NamedSeries>)> {
+    compare_in(sc, settings, start_stop, None, show_progress)
+}
+
+/// [`compare`] with the power units operated as `topology` (pma,
+/// pma-route, ecms, aecms and dp; conventional and rule run as the vehicle
+/// is); `None`: the vehicle's own topology.
+///
+/// # Errors
+/// Any failing run, tuning or DP; a topology the vehicle cannot run (see
+/// [`crate::calibration::check_fits`]) or the baselines refuse.
+pub fn compare_in(
+    sc: &Scenario,
+    settings: &DpSettings,
+    start_stop: StartStop,
+    topology: Option<Topology>,
+    show_progress: bool,
+) -> Result<(Comparison, Vec<NamedSeries>)> {
     let params = {
         let mut p = *sc.calibration.params.params();
         p.start_stop = start_stop;
+        if let Some(t) = topology {
+            p.topology = t;
+            crate::calibration::check_fits(&p, &sc.train, sc.dt_s, "compare --topology")?;
+        }
         crate::calibration::validate(&p, "controller parameters")?
     };
     let bar = |label: &str| {
@@ -47,8 +69,20 @@ pub fn compare(
     }
     // The pma run also records the DP's profile.
     let plan = plan_dp(sc, &params, settings)?;
-    outs.push(plan.pma_run.clone());
-    let mut st = crate::strategies::build(&StrategySpec::PmaRoute(start_stop), sc, None)?;
+    if params.topology == Topology::Individual {
+        // the DP's profile is the synchronous PMA's: pma runs as asked
+        let mut st = crate::strategies::build(&StrategySpec::Pma(start_stop), sc, Some(&params))?;
+        let b = bar("pma");
+        outs.push(sim::run(sc, &mut st, b.as_ref())?);
+    } else {
+        outs.push(plan.pma_run.clone());
+    }
+    let route_params = topology.map(|_| params);
+    let mut st = crate::strategies::build(
+        &StrategySpec::PmaRoute(start_stop),
+        sc,
+        route_params.as_ref(),
+    )?;
     let b = bar("pma-route");
     outs.push(sim::run(sc, &mut st, b.as_ref())?);
     let tuning = tune_ecms(sc, &params)?;

@@ -63,7 +63,7 @@ pub mod strategy;
 pub mod sweep;
 
 pub use case_study::{conventional_scenario, run as run_case_study, CaseStudy};
-pub use comparison::compare;
+pub use comparison::{compare, compare_in};
 pub use report::summary::{CaseStudySummary, Summary};
 pub use scenario::ScenarioSpec;
 pub use sim::{run, RunOutput, Scenario};

@@ -37,7 +37,7 @@ use super::harness::{self, argmin, CandidateSet, Chooser, K};
 use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
-use pma_core::params::{StartStop, ValidParams};
+use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::Candidate;
 use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs, MAX_UNITS};
 use std::sync::Arc;
@@ -312,7 +312,14 @@ pub fn build_stages(
                     on
                 }
                 DriveEvent::Deceleration => harness::braking(p, &r.inputs, &open, true),
-                e => harness::options_with(p, &as_running(plant, &r.inputs), e, &open, K, true),
+                e => harness::options_with(
+                    p,
+                    &as_coupled(p, &as_running(plant, &r.inputs)),
+                    e,
+                    &open,
+                    K,
+                    true,
+                ),
             };
             if set.list.is_empty() {
                 if let Some(model) = set.model {
@@ -406,6 +413,32 @@ fn as_running(plant: &PlantModel, inputs: &Inputs) -> Inputs {
             u.engine_running = true;
             u.engine_max_power_w = max as f32;
             u.pto_power_w = pto as f32;
+        }
+    }
+    i
+}
+
+/// `inputs` of individually operated units with every running engine
+/// reporting the largest limit of them (the limit of an engine coupled to
+/// the shaft). The profile run (pma) declutches the spare engine, which
+/// then reports no power below its anti-stall speed (in a launch), where a
+/// coupled engine reports its own: the DP decides which engines couple and
+/// must not inherit the profile's clutches. The replay checks the live
+/// limits of each unit. Other topologies: `inputs` as they are.
+fn as_coupled(p: &ValidParams, inputs: &Inputs) -> Inputs {
+    let mut i = *inputs;
+    if p.topology != Topology::Individual {
+        return i;
+    }
+    let n = p.units.min(i.units.len());
+    let best = i.units[..n]
+        .iter()
+        .filter(|u| !u.engine_fault && u.engine_running)
+        .map(|u| u.engine_max_power_w)
+        .fold(0.0f32, f32::max);
+    for u in &mut i.units[..n] {
+        if !u.engine_fault && u.engine_running {
+            u.engine_max_power_w = best;
         }
     }
     i

@@ -472,10 +472,28 @@ pub fn options_with(
             // allow may not fit the units' own gearboxes (at a launch in
             // first gear the engine's unit cannot take the whole engine
             // power): such splits are left out, as the plant would cut them.
-            let unequal = p.topology == Topology::OneEngineRemoved;
+            // Individually operated units: an engine may report less than
+            // the other (one just coupled again, below its anti-stall speed
+            // at a launch), so equal engine shares must fit each engine's own
+            // limit and each unit's gearbox (the MG shares moved between the
+            // units where equal ones would overload one, as the PMA does).
+            let individual = p.topology == Topology::Individual;
+            let unequal = p.topology == Topology::OneEngineRemoved || individual;
+            let (engines, share_max_w) = units
+                .iter()
+                .filter(|u| !u.engine_fault)
+                .fold((0usize, f32::INFINITY), |(k, m), u| {
+                    (k + 1, m.min(u.engine_max_power_w.max(0.0)))
+                });
+            let shares_fit = |c: &Candidate| {
+                !individual || engines == 0 || c.p_ice_w / engines as f32 <= share_max_w + 1.0
+            };
             for i in 0..pv.len() {
                 if let Some(c) = pv.candidate(i) {
-                    if !c.clutch_closed || !all_running || c.p_ice_w <= coupled_max_w + 1.0 {
+                    if !c.clutch_closed
+                        || !all_running
+                        || (c.p_ice_w <= coupled_max_w + 1.0 && shares_fit(&c))
+                    {
                         if !unequal {
                             push(c, None, None);
                         } else if let Some(x) =

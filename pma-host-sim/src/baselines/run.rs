@@ -16,7 +16,7 @@ use crate::sim::{self, RunOutput, Scenario};
 use crate::strategies::pma::PmaStrategy;
 use crate::strategy::{DriveStyle, Identity, Request, StartStop, StepInfo, Strategy};
 use anyhow::{Context, Result};
-use pma_core::params::ValidParams;
+use pma_core::params::{Topology, ValidParams};
 use pma_plant::{TrainCommand, TrainMeasurements};
 use std::sync::Arc;
 use std::time::Instant;
@@ -140,7 +140,8 @@ pub struct DpPlan {
     pub stage_s: f64,
     /// What was computed.
     pub report: DpReport,
-    /// The `pma` run that gave the profile.
+    /// The `pma` run that gave the profile (with individually operated
+    /// units the synchronous PMA's, see [`plan_dp`]).
     pub pma_run: RunOutput,
     /// The plant maps of the quasi-static model.
     pub plant: PlantModel,
@@ -174,12 +175,26 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         );
     }
     let mut rec = StageRecorder::new(per_stage as usize, sc.dt_s);
+    // Individually operated units: the profile is recorded by the PMA with
+    // the units synchronous. The DP decides itself how many engines couple;
+    // the individual PMA's profile carries its own clutches (a spare
+    // declutched at a launch cannot couple again below its anti-stall
+    // speed) into the stages' demand: on the default journey its traction
+    // energy is 1.9 % higher (167.6 against 164.5 kWh) and the DP's replay
+    // 0.07 % dearer (README, "Individually operated power units").
+    let profile_params = if params.topology == Topology::Individual {
+        let mut q = *params.params();
+        q.topology = Topology::Synchronous;
+        crate::calibration::validate(&q, "DP profile parameters")?
+    } else {
+        *params
+    };
     let pma_run = {
         let ctrl = Hooked {
-            inner: pma_core::Pma::<K>::new(*params),
+            inner: pma_core::Pma::<K>::new(profile_params),
             hook: |i: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| rec.push(i, o),
         };
-        let mut st = PmaStrategy::new(ctrl, params);
+        let mut st = PmaStrategy::new(ctrl, &profile_params);
         sim::run(sc, &mut st, None).context("DP: recording the hybrid profile (pma run)")?
     };
     let records = rec.finish();

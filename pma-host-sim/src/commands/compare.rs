@@ -3,12 +3,13 @@
 
 use crate::baselines::compare::plot_soc_over_distance;
 use crate::baselines::run::DpSettings;
-use crate::cli::CompareArgs;
-use crate::comparison::compare;
+use crate::cli::{CompareArgs, TopologyArg};
+use crate::comparison::compare_in;
 use crate::report::output::{is_stdout, write_output};
 use crate::report::series::write_csv;
 use crate::sim::Scenario;
 use anyhow::{Context, Result};
+use pma_core::params::Topology;
 
 /// `pma-host-sim compare`.
 ///
@@ -17,7 +18,17 @@ use anyhow::{Context, Result};
 pub fn run(a: &CompareArgs) -> Result<()> {
     let sc = Scenario::load(&a.scenario.spec())?;
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let (cmp, series) = compare(&sc, &DpSettings::default(), a.start_stop.into(), terminal)?;
+    let topology = a.topology.map(|t| match t {
+        TopologyArg::Synchronous => Topology::Synchronous,
+        TopologyArg::Individual => Topology::Individual,
+    });
+    let (cmp, series) = compare_in(
+        &sc,
+        &DpSettings::default(),
+        a.start_stop.into(),
+        topology,
+        terminal,
+    )?;
     if is_stdout(a.json.as_deref()) {
         eprint!("{}", cmp.table());
     } else {
