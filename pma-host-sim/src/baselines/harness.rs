@@ -1086,15 +1086,15 @@ mod tests {
     }
 
     /// The one-engine split by hand: P_ICE = 320 kW with 20 kW of PTO,
-    /// P_MG = 60 kW. Unit 0 (the larger limit) couples and carries 320 − 10
-    /// = 310 kW gross, 300 kW of traction; unit 1 idles declutched with its
-    /// 10 kW PTO; each MG 30 kW: unit 0's gearbox takes 330 kW, unit 1's
-    /// 30 kW. Fuel on the controller's Willans lines (node 6: k =
-    /// 280.23007 W/(N·m), b = 21,150 W, a = k/125.6637 = 2.22999; idle:
-    /// a_idle = 147.02654/62.831852 = 2.34002, b_idle = 10,000 W): a·310 kW
-    /// + 21.15 kW + a_idle·10 kW + 10 kW = 691.297 + 21.150 + 33.400 =
-    /// 745.847 kW, against two engines coupled a·320 kW + 2·21.15 kW =
-    /// 755.897 kW. Limits: unit 0's gearbox at 320 kW (330 kW needed), its
+    /// P_MG = 60 kW. Unit 0 (the larger limit) couples and carries
+    /// 320 − 10 = 310 kW gross, 300 kW of traction; unit 1 idles declutched
+    /// with its 10 kW PTO; each MG 30 kW: unit 0's gearbox takes 330 kW,
+    /// unit 1's 30 kW. Fuel on the controller's Willans lines (node 6:
+    /// k = 280.23007 W/(N·m), b = 21,150 W, a = k/125.6637 = 2.22999; idle:
+    /// a_idle = 147.02654/62.831852 = 2.34002, b_idle = 10,000 W): the sum
+    /// of a·310 kW, 21.15 kW, a_idle·10 kW and 10 kW, i.e. 691.297 +
+    /// 21.150 + 33.400 = 745.847 kW, against two engines coupled, a·320 kW
+    /// plus 2·21.15 kW = 755.897 kW. Limits: unit 0's gearbox at 320 kW (330 kW needed), its
     /// engine at 305 kW (310 kW needed), unit 1's gearbox at 20 kW (30 kW
     /// of MG), a candidate below the others' PTO plus its own (15 kW: the
     /// coupled engine would be dragged) and one beyond one engine (420 kW)
