@@ -1179,22 +1179,35 @@ mod tests {
         assert_eq!(coupled_unit(&y, 2), Some(1));
     }
 
-    /// The candidate set of individual operation: the synchronous set as it
-    /// is, then the one-engine twins of the clutch-closed splits that fit
-    /// one engine (390 kW) and each unit's limits; the ECMS over it takes a
-    /// twin where one engine carries the load (fuel by the Willans lines
-    /// above: one engine coupled is cheaper here by `b − a_idle·P_PTO −
-    /// b_idle` = 21.15 − 33.40 + a·10 kW ≈ 10 kW).
+    /// The candidate set of individual operation, both engines reporting
+    /// 390 kW: the synchronous splits as they are (their MG power priced
+    /// unit by unit, equal shares here: the same within 0.01 %), then the
+    /// one-engine twins of the clutch-closed splits that fit one engine
+    /// (390 kW) and each unit's limits; the ECMS over it takes a twin where
+    /// one engine carries the load (fuel by the Willans lines above: one
+    /// engine coupled is cheaper here by `b − a_idle·P_PTO − b_idle` = 21.15
+    /// − 33.40 + a·10 kW ≈ 10 kW). With unit 1's engine at 150 kW the
+    /// synchronous clutch-closed splits keep equal engine shares within
+    /// 150 kW each.
     #[test]
     fn individual_candidates_are_the_synchronous_ones_and_their_twins() {
-        let (p, x) = individual_cruising();
+        let (p, mut x) = individual_cruising();
+        x.units[1].engine_max_power_w = 390e3;
         let window = SocWindow::new(0.3, 0.8, 0.02);
         let mut ps = *p.params();
         ps.topology = Topology::Synchronous;
         let ps = ps.validate().unwrap();
         let sync = options(&ps, &x, DriveEvent::Cruising, &window, K);
         let ind = options(&p, &x, DriveEvent::Cruising, &window, K);
-        assert_eq!(ind.list[..sync.list.len()], sync.list[..]);
+        for (a, b) in ind.list.iter().zip(&sync.list) {
+            assert_eq!(a.candidate, b.candidate);
+            assert_eq!(a.evaluation.fuel_power_w, b.evaluation.fuel_power_w);
+            let (pa, pb) = (
+                a.evaluation.battery_terminal_w,
+                b.evaluation.battery_terminal_w,
+            );
+            assert!((pa - pb).abs() <= 1e-4 * pb.abs() + 1.0, "{a:?} {b:?}");
+        }
         let twins = &ind.list[sync.list.len()..];
         assert!(!twins.is_empty());
         let fit = sync
@@ -1219,6 +1232,27 @@ mod tests {
                 t.evaluation.battery_terminal_w,
                 twin_of.evaluation.battery_terminal_w
             );
+        }
+        // unit 1's engine reports 150 kW: no synchronous split gives it more
+        let mut y = x;
+        y.units[1].engine_max_power_w = 150e3;
+        let weak = options(&p, &y, DriveEvent::Cruising, &window, K);
+        let coupled: Vec<_> = weak
+            .list
+            .iter()
+            .filter(|o| o.candidate.clutch_closed && o.evaluation.engines_coupled == 2)
+            .collect();
+        assert!(!coupled.is_empty());
+        assert!(
+            coupled.len()
+                < sync
+                    .list
+                    .iter()
+                    .filter(|o| o.candidate.clutch_closed)
+                    .count()
+        );
+        for o in coupled {
+            assert!(o.candidate.p_ice_w / 2.0 <= 150e3 + 1.0, "{o:?}");
         }
         // where the synchronous choice fits one engine, its twin is cheaper
         // in fuel at the same battery power: the ECMS takes a twin
