@@ -37,7 +37,7 @@ use super::harness::{self, argmin, CandidateSet, Chooser, K};
 use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;
-use pma_core::params::{StartStop, ValidParams};
+use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::Candidate;
 use pma_core::signals::{DriveEvent, Inputs, Mode, Outputs, MAX_UNITS};
 use std::sync::Arc;
@@ -310,7 +310,14 @@ pub fn build_stages(
                 DriveEvent::Halt if unit_without_engine(p, &r.inputs) => {
                     harness::options_with(p, &at_idle(plant, &r.inputs), r.event, &open, K, true)
                 }
-                e => harness::options_with(p, &as_running(plant, &r.inputs), e, &open, K, true),
+                e => harness::options_with(
+                    p,
+                    &as_coupled(p, &as_running(plant, &r.inputs)),
+                    e,
+                    &open,
+                    K,
+                    true,
+                ),
             };
             if set.list.is_empty() {
                 if let Some(model) = set.model {
@@ -411,6 +418,32 @@ fn as_running(plant: &PlantModel, inputs: &Inputs) -> Inputs {
     i
 }
 
+/// `inputs` of individually operated units with every running engine
+/// reporting the largest limit of them (the limit of an engine coupled to
+/// the shaft). The profile run (pma) declutches the spare engine, which
+/// then reports no power below its anti-stall speed (in a launch), where a
+/// coupled engine reports its own: the DP decides which engines couple and
+/// must not inherit the profile's clutches. The replay checks the live
+/// limits of each unit. Other topologies: `inputs` as they are.
+fn as_coupled(p: &ValidParams, inputs: &Inputs) -> Inputs {
+    let mut i = *inputs;
+    if p.topology != Topology::Individual {
+        return i;
+    }
+    let n = p.units.min(i.units.len());
+    let best = i.units[..n]
+        .iter()
+        .filter(|u| !u.engine_fault && u.engine_running)
+        .map(|u| u.engine_max_power_w)
+        .fold(0.0f32, f32::max);
+    for u in &mut i.units[..n] {
+        if !u.engine_fault && u.engine_running {
+            u.engine_max_power_w = best;
+        }
+    }
+    i
+}
+
 /// Whether a unit of `inputs` plans without an engine (removed, or
 /// faulted) while another has one: the units then carry different
 /// machines, and the profile run's halts are not at idle ([`at_idle`]).
@@ -454,8 +487,19 @@ fn at_idle(plant: &PlantModel, inputs: &Inputs) -> Inputs {
 /// candidate `o` of `set` by the plant's maps.
 pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluated) -> (f64, f64) {
     let w = f64::from(set.mg_speed_radps);
+    // (a one-engine split of individually operated units reports fewer
+    // engines coupled than it has: the closed clutch counts all of them)
+    let one_engine = o.candidate.clutch_closed
+        && o.candidate.engine_on
+        && set
+            .model
+            .is_some_and(|m| usize::from(o.evaluation.engines_coupled) < m.engines);
     (
-        plant.fuel_kgps(&o.candidate, w),
+        if one_engine {
+            plant.fuel_one_engine_kgps(&o.candidate, w)
+        } else {
+            plant.fuel_kgps(&o.candidate, w)
+        },
         plant.mg_electric_w(&o.candidate, &o.mg_shares, w) + f64::from(set.aux_w),
     )
 }
