@@ -32,8 +32,9 @@
 //!    quasi-static model (speed profile, shaft speeds, converter) are
 //!    corrected by the cost-to-go instead of accumulating in SOC.
 
+use super::controller::{argmin, Chooser};
 use super::dp::DpSolution;
-use super::harness::{self, argmin, CandidateSet, Chooser, K};
+use super::harness::{self, CandidateSet, K};
 use super::plant_model::{PlantModel, PlantPack};
 use super::quasi_static::{self, BatteryModel, Split};
 use pma_core::modes::SocWindow;

@@ -12,8 +12,9 @@
 //! * [`Aecms`]: `s` adapted online from the SOC error by the PI law of
 //!   [`super::equivalence::AdaptiveFactor`]: causal.
 
+use super::controller::{argmin, Chooser};
 use super::equivalence::AdaptiveFactor;
-use super::harness::{argmin, CandidateSet, Chooser};
+use super::harness::CandidateSet;
 
 /// Equivalent power of candidate `i` with factor `s`, W.
 fn equivalent_power_w(set: &CandidateSet, i: usize, s: f64) -> f64 {

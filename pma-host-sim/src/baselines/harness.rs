@@ -3,7 +3,7 @@
 //! (pma-core's `SystemModel`: Willans engine map, MG loss map in both
 //! quadrants, battery circuit), the same drive events, gears, recuperation and
 //! fault fallback (the wrapped [`pma_core::Pma`]); only the *choice* among the
-//! candidates differs ([`Chooser`]).
+//! candidates differs ([`super::controller::Chooser`]).
 //!
 //! Every period the wrapped PMA runs first (it classifies the drive event,
 //! selects the gear, recuperates when braking and falls back to its safe mode
@@ -32,10 +32,13 @@
 //! Individually operated units ([`Topology::Individual`], start/stop off):
 //! every split with the clutches closed that one engine can carry comes a
 //! second time with only that engine coupled and the others idling
-//! declutched with their PTO ([`one_engine`]), the MGs at equal shares as
+//! declutched with their PTO ([`super::individual::one_engine`]), the MGs at equal shares as
 //! the PMA keeps them, each unit inside its own limits; with start/stop
 //! `halt`/`always` individual operation is refused by [`check_topology`].
 
+use super::individual::{
+    coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, GEARBOX_SLACK_W,
+};
 use pma_core::distribution;
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
@@ -102,7 +105,7 @@ pub struct CandidateSet {
 /// gearbox with the MG shares moved between the units ([`limits`],
 /// `mg_shares`), and the MGs' electric power is evaluated at those shares.
 /// Individual operation with start/stop off is taken: the one-engine splits
-/// join the candidates ([`one_engine`]).
+/// join the candidates ([`super::individual::one_engine`]).
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
     match (p.topology, p.start_stop) {
         (Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved, _) => Ok(()),
@@ -111,120 +114,6 @@ pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
             "the baselines (ecms, aecms, dp) take topology Individual only with start/stop off, not {ss:?}: with start/stop the spare engine is stopped, and the DP has no engine state per unit (its engine state switches the units' engines together)"
         ),
     }
-}
-
-/// The unit whose engine runs coupled in a one-engine split of
-/// individually operated units (of the first `n` of the planned
-/// `inputs`): a running engine with the largest reported limit, the first
-/// on a tie. A declutched engine idling reports less than a coupled one, so
-/// the coupled engine keeps its role from period to period. `None` without
-/// a running engine.
-pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
-    let mut best: Option<usize> = None;
-    for (k, u) in inputs.units[..n.min(MAX_UNITS)].iter().enumerate() {
-        if !u.engine_fault
-            && u.engine_running
-            && best.is_none_or(|b| u.engine_max_power_w > inputs.units[b].engine_max_power_w)
-        {
-            best = Some(k);
-        }
-    }
-    best
-}
-
-/// The one-engine twin of candidate `c` (individually operated units,
-/// clutches closed, engines on): unit `j` of [`coupled_unit`] couples and
-/// carries `c.p_ice_w` less the PTO of the others, which idle declutched
-/// carrying their own PTO; the MGs keep equal shares `P_MG / n` (as the
-/// PMA keeps them). `None` when the split needs more than one engine or
-/// breaks a unit's limit: the coupled engine's traction must be `>= 0` and
-/// its gross power within the limit it reports, every unit's gearbox input
-/// (engine traction plus MG share, for the idling units the MG share alone)
-/// within its gearbox/converter limits. The evaluation is the controller's
-/// model with one engine coupled and the others idling
-/// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`.
-pub fn one_engine(
-    model: &SystemModel,
-    inputs: &Inputs,
-    n: usize,
-    c: &Candidate,
-) -> Option<Evaluation> {
-    let n = n.clamp(1, MAX_UNITS);
-    let units = &inputs.units[..n];
-    let engines = units.iter().filter(|u| !u.engine_fault).count();
-    if !(c.clutch_closed && c.engine_on) || engines < 2 {
-        return None;
-    }
-    let j = coupled_unit(inputs, n)?;
-    let others_pto: f32 = units
-        .iter()
-        .enumerate()
-        .filter(|(k, u)| *k != j && !u.engine_fault)
-        .map(|(_, u)| u.pto_power_w.max(0.0))
-        .sum();
-    let share = c.p_mg_w / n as f32;
-    let uj = &units[j];
-    let gross = c.p_ice_w - others_pto;
-    let traction = gross - uj.pto_power_w;
-    if traction < -GEARBOX_SLACK_W || gross > uj.engine_max_power_w.max(0.0) + GEARBOX_SLACK_W {
-        return None;
-    }
-    for (k, u) in units.iter().enumerate() {
-        let through = share + if k == j { traction } else { 0.0 };
-        if through > u.gearbox_max_power_w + GEARBOX_SLACK_W
-            || through < u.gearbox_min_power_w - GEARBOX_SLACK_W
-        {
-            return None;
-        }
-    }
-    let mut e = model.evaluate(c);
-    let fuel = pma_core::individual::coupled_fuel_w(
-        &model.engine,
-        &model.engine_idle,
-        model.engines,
-        1,
-        false,
-        c,
-    );
-    e.fuel_power_w = fuel.max(0.0);
-    e.engines_coupled = 1;
-    Some(e)
-}
-
-/// Whether `o` is a one-engine split of individually operated units
-/// ([`one_engine`]) among the first `n` units of `inputs`.
-pub fn is_one_engine(o: &Evaluated, inputs: &Inputs, n: usize) -> bool {
-    let engines = inputs.units[..n.min(MAX_UNITS)]
-        .iter()
-        .filter(|u| !u.engine_fault)
-        .count();
-    o.candidate.clutch_closed
-        && o.candidate.engine_on
-        && engines > 1
-        && usize::from(o.evaluation.engines_coupled) < engines
-}
-
-/// The engines' limit at a halt of individually operated units: pma-core's
-/// [`pma_core::individual::halt_engine_limit_w`] over the units' shares as
-/// [`limits`] plans them (a running engine's reported limit, the rated power
-/// of one that is off).
-fn individual_halt_limit_w(p: &ValidParams, units: &[pma_core::signals::UnitInputs]) -> f32 {
-    let mut shares = [pma_core::distribution::UnitShare::default(); MAX_UNITS];
-    for (s, u) in shares.iter_mut().zip(units) {
-        s.engine = !u.engine_fault;
-        s.engine_max_w = if u.engine_running {
-            u.engine_max_power_w.max(0.0)
-        } else {
-            p.engine_rated_power_w
-        };
-        s.pto_w = u.pto_power_w.max(0.0);
-        s.mg = !u.mg_fault;
-    }
-    pma_core::individual::halt_engine_limit_w(
-        &shares,
-        units.len(),
-        power_vector::HALT_GOVERNOR_RESERVE,
-    )
 }
 
 /// The inputs as the baselines plan with them: with one engine removed
@@ -628,7 +517,7 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
 }
 
 /// Braking with start/stop while cruising as the DP plans and replays it
-/// ([`Chooser::chooses_braking`]): the rule-based recuperation of [`braking`]
+/// ([`super::controller::Chooser::chooses_braking`]): the rule-based recuperation of [`braking`]
 /// with the engines stopped and, with `running`, also with them idling on.
 /// `window`: `None` plans with and without charging (so that a braking
 /// stage near SOC_max stays feasible), `Some` charges as the window allows,
@@ -676,7 +565,7 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         0.0
     };
     let c = &o.candidate;
-    if is_one_engine(o, inputs, n) {
+    if is_one_engine(&o.candidate, &o.evaluation, inputs, n) {
         if let Some(j) = coupled_unit(inputs, n) {
             // One engine coupled (individual operation, [`one_engine`]): it
             // carries the engine power less the others' PTO, the others
@@ -743,9 +632,6 @@ fn finish(out: &mut Outputs, o: &Evaluated) {
     out.diagnostics.psi = o.candidate.psi();
     out.diagnostics.candidates = 0;
 }
-
-/// Slack of the per-unit gearbox check in [`mg_shares`], W.
-const GEARBOX_SLACK_W: f32 = 1.0;
 
 /// The MG shares of split `c` over the first `n` units of `inputs` (the
 /// planned inputs of [`planned_inputs`]): equal shares unless they put a
@@ -840,205 +726,10 @@ pub fn evaluate_at_shares(
     e
 }
 
-/// What tells the baselines apart: how one candidate is chosen.
-pub trait Chooser {
-    /// Index into `set.list` of the chosen candidate (`set.list` is not
-    /// empty). `t_s` is the time since the start of the journey, `soc` the
-    /// mean SOC, `dt_s` the period.
-    fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, dt_s: f64) -> usize;
-    /// Called every period, also when no choice is made (e.g. to adapt a
-    /// factor on the SOC).
-    fn observe(&mut self, _t_s: f64, _soc: f64, _dt_s: f64) {}
-    /// Called every period at time `t_s` with the measured vehicle speed
-    /// (m/s), before [`Chooser::choose`] (e.g. to keep an odometer).
-    fn observe_speed(&mut self, _t_s: f64, _speed_mps: f64, _dt_s: f64) {}
-    /// Called every period before [`Chooser::choose`] with whether every
-    /// engine that is not faulted is running (fuelled and turning).
-    fn observe_engines(&mut self, _all_running: bool) {}
-    /// The equivalence factor in use, if the chooser has one (reports).
-    fn factor(&self) -> Option<f64> {
-        None
-    }
-    /// Choose over the whole split range the limits allow (see
-    /// [`options_with`]) instead of the PMA's Table 3 modes.
-    fn full_range(&self) -> bool {
-        false
-    }
-    /// With start/stop while cruising, also choose while braking whether the
-    /// running engines idle on or stop ([`braking_engine_choice`]); without
-    /// it the PMA's rule-based recuperation keeps them as they are.
-    fn chooses_braking(&self) -> bool {
-        false
-    }
-}
-
-/// The index of the smallest `cost` (the first on a tie); `cost` may be
-/// `+inf` for forbidden candidates, and then the first finite one wins.
-pub fn argmin(n: usize, mut cost: impl FnMut(usize) -> f64) -> Option<usize> {
-    let mut best: Option<(usize, f64)> = None;
-    for i in 0..n {
-        let c = cost(i);
-        if c.is_finite() && best.is_none_or(|b| c < b.1) {
-            best = Some((i, c));
-        }
-    }
-    best.map(|b| b.0)
-}
-
-/// A baseline as a controller with the PMA's signal contract: the wrapped PMA
-/// plus the candidate choice of `C`.
-#[derive(Debug, Clone)]
-pub struct BaselineController<C> {
-    pma: pma_core::Pma<K>,
-    params: ValidParams,
-    window: SocWindow,
-    chooser: C,
-    t_s: f64,
-    /// Periods in which the PMA's command was kept because the chosen split
-    /// needs an engine that is still starting and no split without it was
-    /// feasible.
-    pub pma_kept: u64,
-    /// Periods in which the chosen split needed an engine that was off or
-    /// starting: the start was requested and a split without the engine
-    /// chosen meanwhile.
-    pub starting: u64,
-}
-
-impl<C: Chooser> BaselineController<C> {
-    /// A controller with `params` and `chooser`.
-    pub fn new(params: ValidParams, chooser: C) -> Self {
-        BaselineController {
-            pma: pma_core::Pma::new(params),
-            params,
-            window: SocWindow::new(params.soc_min, params.soc_max, params.soc_hysteresis),
-            chooser,
-            t_s: 0.0,
-            pma_kept: 0,
-            starting: 0,
-        }
-    }
-    /// The chooser.
-    pub fn chooser(&self) -> &C {
-        &self.chooser
-    }
-
-    /// Tells the wrapped PMA each battery's terminal power under the applied
-    /// option (its MG electric power at the shares [`apply`] writes), so its
-    /// current-sensor power balance judges the command that was sent.
-    fn tell_applied(&mut self, inputs: &Inputs, o: &Evaluated) {
-        let p = &self.params;
-        let n = p.units.clamp(1, inputs.units.len()) as f32;
-        let nb = p.batteries.min(inputs.batteries.len());
-        let shared = p.topology.shared_battery();
-        let mg_w = o.evaluation.mg_electric_w;
-        for (j, b) in inputs.batteries[..nb].iter().enumerate() {
-            let share = if shared { mg_w } else { mg_w / n };
-            self.pma.applied_battery_power(j, b.aux_power_w + share);
-        }
-    }
-}
-
-impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
-    fn step(&mut self, inputs: &Inputs) -> Outputs {
-        let p = self.params;
-        let dt = f64::from(p.ts_s);
-        let mut out = self.pma.step(inputs);
-        let nb = p.batteries.clamp(1, inputs.batteries.len());
-        let (lo, hi) = inputs.batteries[..nb]
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), b| {
-                (lo.min(b.soc), hi.max(b.soc))
-            });
-        self.window.update(lo, hi);
-        let soc = f64::from(mean_soc(&p, inputs));
-        self.chooser.observe(self.t_s, soc, dt);
-        self.chooser
-            .observe_speed(self.t_s, f64::from(inputs.vehicle_speed_mps), dt);
-        let planned = planned_inputs(&p, inputs);
-        let n_units = p.units.min(inputs.units.len());
-        self.chooser.observe_engines(
-            planned.units[..n_units]
-                .iter()
-                .all(|u| u.engine_fault || u.engine_running),
-        );
-        // Faults hand the period to the PMA's fallback. Two flags are not
-        // faults: a demand above the limits (at every launch the converter
-        // and the adhesion cap the gearbox input; the candidates are cut to
-        // the same limits, so the choice stays the chooser's) and a derated
-        // MG (its limits already say so; Table 3 rules out pure electric).
-        let benign = FaultFlags::DEMAND_INFEASIBLE | FaultFlags::MG_DERATED;
-        let safe = out.mode == Mode::Safe || out.faults.0 & !benign != 0;
-        let braking_choice = p.start_stop == StartStop::Always
-            && out.drive_event == DriveEvent::Deceleration
-            && self.chooser.chooses_braking();
-        if !safe
-            && (braking_choice
-                || matches!(
-                    out.drive_event,
-                    DriveEvent::Acceleration | DriveEvent::Cruising | DriveEvent::Halt
-                ))
-        {
-            let set = if braking_choice {
-                let running = planned.units[..n_units]
-                    .iter()
-                    .any(|u| !u.engine_fault && u.engine_running);
-                braking_engine_choice(&p, inputs, running, Some(&self.window))
-            } else {
-                options_with(
-                    &p,
-                    inputs,
-                    out.drive_event,
-                    &self.window,
-                    K,
-                    self.chooser.full_range(),
-                )
-            };
-            if !set.list.is_empty() {
-                let i = self
-                    .chooser
-                    .choose(&set, self.t_s, soc, dt)
-                    .min(set.list.len() - 1);
-                let chosen = set.list[i];
-                let n = p.units.min(inputs.units.len());
-                let all_running = planned.units[..n]
-                    .iter()
-                    .all(|u| u.engine_fault || u.engine_running);
-                if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
-                    // The chosen split needs the engines coupled, but they
-                    // are off or still cranking (start/stop): request the
-                    // start and meanwhile choose among the splits that need
-                    // no coupled engine (the MGs drive, the battery carries
-                    // the auxiliaries). Without one, keep the PMA's own
-                    // command (it starts the engines as well).
-                    let mut now = set.clone();
-                    now.list.retain(|o| !o.candidate.clutch_closed);
-                    if now.list.is_empty() {
-                        self.pma_kept += 1;
-                    } else {
-                        let j = self
-                            .chooser
-                            .choose(&now, self.t_s, soc, dt)
-                            .min(now.list.len() - 1);
-                        let mut o = now.list[j];
-                        o.candidate.engine_on = true;
-                        apply(&mut out, &o, &planned, p.units);
-                        self.tell_applied(inputs, &o);
-                        self.starting += 1;
-                    }
-                } else {
-                    apply(&mut out, &chosen, &planned, p.units);
-                    self.tell_applied(inputs, &chosen);
-                }
-            }
-        }
-        self.t_s += dt;
-        out
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::baselines::controller::Chooser;
     use pma_core::signals::UnitInputs;
 
     /// Two units, the second without engine (one engine removed, planned
@@ -1265,7 +956,7 @@ mod tests {
             friction_brake_w: 0.0,
             mg_shares: MgShares::Equal,
         };
-        assert!(is_one_engine(&o, &x, 2));
+        assert!(is_one_engine(&o.candidate, &o.evaluation, &x, 2));
         let mut out = Outputs::default();
         apply(&mut out, &o, &x, 2);
         let (u0, u1) = (out.units[0], out.units[1]);
@@ -1286,7 +977,7 @@ mod tests {
             evaluation: two,
             ..o
         };
-        assert!(!is_one_engine(&sync, &x, 2));
+        assert!(!is_one_engine(&sync.candidate, &sync.evaluation, &x, 2));
         let mut out = Outputs::default();
         apply(&mut out, &sync, &x, 2);
         assert_eq!(out.units[0].engine_power_w, 160e3);

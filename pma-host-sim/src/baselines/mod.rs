@@ -22,11 +22,13 @@
 //! ```
 
 pub mod compare;
+pub mod controller;
 pub mod dp;
 pub mod dp_strategy;
 pub mod ecms;
 pub mod equivalence;
 pub mod harness;
+pub mod individual;
 pub mod plant_model;
 pub mod quasi_static;
 pub mod run;

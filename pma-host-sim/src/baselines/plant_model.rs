@@ -115,7 +115,7 @@ impl PlantModel {
     }
 
     /// Fuel mass flow of all engines for a one-engine split of individually
-    /// operated units (`harness::one_engine`), kg/s: one engine coupled at
+    /// operated units (`individual::one_engine`), kg/s: one engine coupled at
     /// the MG speed `mg_speed_radps` (at least idle) carrying the engines'
     /// traction `c.p_ice_w − c.pto_w` plus its PTO there, the others idling
     /// declutched with their PTO at idle (the plant's PTO map at each speed).

@@ -3,11 +3,12 @@
 //! [`crate::strategies::build`].
 
 use super::compare::DpReport;
+use super::controller::{BaselineController, Chooser};
 use super::dp::{self, DpOptions, DpSolution, SocGrid};
 use super::dp_strategy::{build_stages, DpChooser, StageRecorder};
 use super::ecms::{Aecms, Ecms};
 use super::equivalence::{tune_constant_factor, AdaptiveFactor, Tuning};
-use super::harness::{check_topology, BaselineController, Chooser, K};
+use super::harness::{check_topology, K};
 use super::plant_model::PlantModel;
 use super::quasi_static::QsProblem;
 use crate::controller::{CoreController, Hooked};

@@ -1,0 +1,128 @@
+//! Individually operated units in the baselines ([`Topology::Individual`],
+//! start/stop off): the one-engine twin of a coupled split (one engine
+//! coupled carrying the engine power, the others idling declutched with
+//! their PTO, the MGs at equal shares as the PMA keeps them, each unit
+//! inside its own limits), and the engines' limit at a halt.
+//!
+//! [`Topology::Individual`]: pma_core::params::Topology::Individual
+
+use pma_core::params::ValidParams;
+use pma_core::power_vector::{self, Candidate};
+use pma_core::signals::{Inputs, MAX_UNITS};
+use pma_core::split::{Evaluation, SystemModel};
+
+/// Slack of the per-unit gearbox checks (here and in the harness's MG
+/// shares, `harness::mg_shares`), W.
+pub const GEARBOX_SLACK_W: f32 = 1.0;
+
+/// The unit whose engine runs coupled in a one-engine split of
+/// individually operated units (of the first `n` of the planned
+/// `inputs`): a running engine with the largest reported limit, the first
+/// on a tie. A declutched engine idling reports less than a coupled one, so
+/// the coupled engine keeps its role from period to period. `None` without
+/// a running engine.
+pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (k, u) in inputs.units[..n.min(MAX_UNITS)].iter().enumerate() {
+        if !u.engine_fault
+            && u.engine_running
+            && best.is_none_or(|b| u.engine_max_power_w > inputs.units[b].engine_max_power_w)
+        {
+            best = Some(k);
+        }
+    }
+    best
+}
+
+/// The one-engine twin of candidate `c` (individually operated units,
+/// clutches closed, engines on): unit `j` of [`coupled_unit`] couples and
+/// carries `c.p_ice_w` less the PTO of the others, which idle declutched
+/// carrying their own PTO; the MGs keep equal shares `P_MG / n` (as the
+/// PMA keeps them). `None` when the split needs more than one engine or
+/// breaks a unit's limit: the coupled engine's traction must be `>= 0` and
+/// its gross power within the limit it reports, every unit's gearbox input
+/// (engine traction plus MG share, for the idling units the MG share alone)
+/// within its gearbox/converter limits. The evaluation is the controller's
+/// model with one engine coupled and the others idling
+/// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`.
+pub fn one_engine(
+    model: &SystemModel,
+    inputs: &Inputs,
+    n: usize,
+    c: &Candidate,
+) -> Option<Evaluation> {
+    let n = n.clamp(1, MAX_UNITS);
+    let units = &inputs.units[..n];
+    let engines = units.iter().filter(|u| !u.engine_fault).count();
+    if !(c.clutch_closed && c.engine_on) || engines < 2 {
+        return None;
+    }
+    let j = coupled_unit(inputs, n)?;
+    let others_pto: f32 = units
+        .iter()
+        .enumerate()
+        .filter(|(k, u)| *k != j && !u.engine_fault)
+        .map(|(_, u)| u.pto_power_w.max(0.0))
+        .sum();
+    let share = c.p_mg_w / n as f32;
+    let uj = &units[j];
+    let gross = c.p_ice_w - others_pto;
+    let traction = gross - uj.pto_power_w;
+    if traction < -GEARBOX_SLACK_W || gross > uj.engine_max_power_w.max(0.0) + GEARBOX_SLACK_W {
+        return None;
+    }
+    for (k, u) in units.iter().enumerate() {
+        let through = share + if k == j { traction } else { 0.0 };
+        if through > u.gearbox_max_power_w + GEARBOX_SLACK_W
+            || through < u.gearbox_min_power_w - GEARBOX_SLACK_W
+        {
+            return None;
+        }
+    }
+    let mut e = model.evaluate(c);
+    let fuel = pma_core::individual::coupled_fuel_w(
+        &model.engine,
+        &model.engine_idle,
+        model.engines,
+        1,
+        false,
+        c,
+    );
+    e.fuel_power_w = fuel.max(0.0);
+    e.engines_coupled = 1;
+    Some(e)
+}
+
+/// Whether candidate `c` with its evaluation `e` is a one-engine split of
+/// individually operated units ([`one_engine`]) among the first `n` units
+/// of `inputs`.
+pub fn is_one_engine(c: &Candidate, e: &Evaluation, inputs: &Inputs, n: usize) -> bool {
+    let engines = inputs.units[..n.min(MAX_UNITS)]
+        .iter()
+        .filter(|u| !u.engine_fault)
+        .count();
+    c.clutch_closed && c.engine_on && engines > 1 && usize::from(e.engines_coupled) < engines
+}
+
+/// The engines' limit at a halt of individually operated units: pma-core's
+/// [`pma_core::individual::halt_engine_limit_w`] over the units' shares as
+/// [`limits`] plans them (a running engine's reported limit, the rated power
+/// of one that is off).
+pub fn individual_halt_limit_w(p: &ValidParams, units: &[pma_core::signals::UnitInputs]) -> f32 {
+    let mut shares = [pma_core::distribution::UnitShare::default(); MAX_UNITS];
+    for (s, u) in shares.iter_mut().zip(units) {
+        s.engine = !u.engine_fault;
+        s.engine_max_w = if u.engine_running {
+            u.engine_max_power_w.max(0.0)
+        } else {
+            p.engine_rated_power_w
+        };
+        s.pto_w = u.pto_power_w.max(0.0);
+        s.mg = !u.mg_fault;
+    }
+    pma_core::individual::halt_engine_limit_w(
+        &shares,
+        units.len(),
+        power_vector::HALT_GOVERNOR_RESERVE,
+    )
+}
