@@ -107,7 +107,8 @@
 //!   condition holds): the engines stop while braking; the MGs recuperate
 //!   and the battery carries the auxiliaries. Table 3's braking keeps the
 //!   engines as they are, so a cruising charge just before a braking left
-//!   both engines idling through it (and the DP is held to that rule).
+//!   both engines idling through it (the DP may stop them too, so it stays the
+//!   lower bound).
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -324,7 +325,7 @@ pub struct RouteConfig {
     /// Factor on ϱ while accelerating (1: off).
     pub acceleration_rho_scale: f32,
     /// With start/stop `always`: the engines stop while braking (Table 3
-    /// and the DP keep them as they are).
+    /// keeps them as they are; the DP may stop them too).
     pub stop_in_braking: bool,
 }
 
