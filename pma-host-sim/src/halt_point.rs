@@ -12,8 +12,9 @@
 //! with the load (the engine's friction is shared by more power) to the
 //! largest power the engine delivers at idle with the governor's reserve,
 //! [`pma_core::power_vector::HALT_GOVERNOR_RESERVE`], or the MG or battery
-//! limit. [`HaltPoint::best_any_speed`] states what a speed request would
-//! gain.
+//! limit. [`best_any_speed`] states what a speed request would gain (a
+//! search over every speed of the full-load curve, not part of the
+//! calibration).
 //!
 //! η_chrg^op of eq. (19) for λ at that point, per start/stop variant:
 //! * start/stop off: the engines idle at halt anyway, so charging costs the
@@ -38,10 +39,6 @@ pub struct HaltPoint {
     pub efficiency_engine_on: f64,
     /// Path efficiency η_ICE·η_MG·η_BAT at the point, -.
     pub path_efficiency: f64,
-    /// Best path efficiency over every speed of the full-load curve
-    /// (speed rad/s, vehicle charging power W, η): what an engine-speed
-    /// request at halt would reach.
-    pub best_any_speed: (f64, f64, f64),
 }
 
 /// One unit's figures at engine speed `w` and engine power `p_ice`.
@@ -166,6 +163,26 @@ pub fn optimise(train: &TrainConfig, soc: f64) -> Option<HaltPoint> {
     }
     let base = point(train, w_idle, p0, soc)?;
     let (_, aux) = battery_share(train, u);
+    Some(HaltPoint {
+        speed_radps: w_idle,
+        charge_power_w: -at.terminal_w * units,
+        efficiency_marginal: (at.stored_w - base.stored_w) / (at.fuel_w - base.fuel_w),
+        efficiency_engine_on: (at.stored_w + aux) / at.fuel_w,
+        path_efficiency: at.path,
+    })
+    .filter(|_| p_ice > 0.0)
+}
+
+/// The best path efficiency at halt over every speed of the full-load curve
+/// from idle to the rated speed in 10 rpm steps, each at its best power
+/// (speed rad/s, vehicle charging power W, η): what an engine-speed request
+/// at halt would reach against [`HaltPoint::path_efficiency`] at idle.
+/// `None` for a train without engine, MG or battery on unit 0.
+pub fn best_any_speed(train: &TrainConfig, soc: f64) -> Option<(f64, f64, f64)> {
+    let e = train.units[0].engine.as_ref()?;
+    let units = train.units.len() as f64;
+    let w_idle = e.idle_speed_radps;
+    let (_, at) = best_at(train, w_idle, soc)?;
     let mut best_any = (w_idle, -at.terminal_w * units, at.path);
     let mut w = w_idle;
     while w <= e.rated_speed_radps {
@@ -176,15 +193,7 @@ pub fn optimise(train: &TrainConfig, soc: f64) -> Option<HaltPoint> {
         }
         w += 10.0 * pma_plant::engine::RPM;
     }
-    Some(HaltPoint {
-        speed_radps: w_idle,
-        charge_power_w: -at.terminal_w * units,
-        efficiency_marginal: (at.stored_w - base.stored_w) / (at.fuel_w - base.fuel_w),
-        efficiency_engine_on: (at.stored_w + aux) / at.fuel_w,
-        path_efficiency: at.path,
-        best_any_speed: best_any,
-    })
-    .filter(|_| p_ice > 0.0)
+    Some(best_any)
 }
 
 /// Pe_Rec^mean of eq. (32), W: what the batteries take while the driver
@@ -248,6 +257,8 @@ mod tests {
         );
         eprintln!("{h:?}");
         // a speed request would reach more (η_ICE higher at higher load)
-        assert!(h.best_any_speed.2 > h.path_efficiency + 0.02, "{h:?}");
+        let any = best_any_speed(&t, 0.55).unwrap();
+        assert!(any.2 > h.path_efficiency + 0.02, "{any:?} {h:?}");
+        assert!(any.0 > h.speed_radps, "{any:?}");
     }
 }
