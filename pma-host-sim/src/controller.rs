@@ -13,11 +13,22 @@ use pma_core::signals::{Inputs, Outputs};
 pub trait CoreController {
     /// One controller period: reads `inputs`, returns the commands.
     fn step(&mut self, inputs: &Inputs) -> Outputs;
+
+    /// [`CoreController::step`] on inputs the caller gives up: a controller
+    /// may sanitise them in place (afterwards they hold the values the step
+    /// used) instead of copying them; the outputs are those of `step`. By
+    /// default `step`, which leaves them as they were.
+    fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
+        self.step(inputs)
+    }
 }
 
 impl<const K: usize> CoreController for pma_core::Pma<K> {
     fn step(&mut self, inputs: &Inputs) -> Outputs {
         pma_core::Pma::step(self, inputs)
+    }
+    fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
+        pma_core::Pma::step_in_place(self, inputs)
     }
 }
 
@@ -57,11 +68,17 @@ impl<C: CoreController + ?Sized> CoreController for Box<C> {
     fn step(&mut self, inputs: &Inputs) -> Outputs {
         (**self).step(inputs)
     }
+    fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
+        (**self).step_in_place(inputs)
+    }
 }
 
 impl<C: CoreController + ?Sized> CoreController for &mut C {
     fn step(&mut self, inputs: &Inputs) -> Outputs {
         (**self).step(inputs)
+    }
+    fn step_in_place(&mut self, inputs: &mut Inputs) -> Outputs {
+        (**self).step_in_place(inputs)
     }
 }
 

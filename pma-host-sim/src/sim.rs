@@ -275,12 +275,12 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
     let mut was_dwelling = true;
     let mut series = Vec::with_capacity((scheduled / sc.sample_period_s) as usize + 16);
 
-    let mut m = TrainMeasurements::default();
     let mut grade_cache = pma_plant::SegmentCache::default();
     let mut cmd = TrainCommand::default();
     while !driver.finished() {
         plant_hook(&mut train);
-        train.measurements_into(&mut m);
+        // the train's own measurements, read in place until it steps
+        let m = train.measurements_ref();
         let grade = sc.track.grade_rad_cached(m.position_m, &mut grade_cache);
         let d = driver.step(dt, m.position_m, m.speed_mps, grade);
         if driver.finished() {
@@ -303,8 +303,8 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
             grade_rad: grade,
             drive_event: crate::plant_glue::drive_event_of(d.phase),
         };
-        let info = strategy.command_into(&m, &request, dt, &mut cmd);
-        if check_command(&m, &cmd, request.traction_power_w, info.demand_infeasible) {
+        let info = strategy.command_into(m, &request, dt, &mut cmd);
+        if check_command(m, &cmd, request.traction_power_w, info.demand_infeasible) {
             constraint_violations += 1;
         }
         friction_brake_j += dt * cmd.friction_brake_power_w;
@@ -329,7 +329,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
                     .sum::<f64>();
         }
         engine_on_time += dt * m.units.iter().filter(|u| u.engine_running).count() as f64;
-        let soc = mean_soc(&m);
+        let soc = mean_soc(m);
         soc_min = soc_min.min(soc);
         soc_max = soc_max.max(soc);
         if dwelling && !was_dwelling && !m.batteries.is_empty() {
@@ -366,11 +366,12 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
                     .collect(),
             });
         }
+        let time_s = m.time_s;
         train.step(dt, &cmd, grade);
         steps += 1;
         if let Some(bar) = progress {
             if steps % 2048 == 0 {
-                bar.set_position(m.time_s as u64);
+                bar.set_position(time_s as u64);
             }
         }
     }

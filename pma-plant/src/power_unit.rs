@@ -123,8 +123,6 @@ pub struct PowerUnit {
     pub engine_fault: bool,
     /// Injected MG failure.
     pub mg_fault: bool,
-    /// Last measurements.
-    pub meas: UnitMeasurements,
     /// Where this unit's table lookups landed last (the plant's step starts
     /// each search there).
     pub(crate) hints: UnitHints,
@@ -163,7 +161,6 @@ impl PowerUnit {
             thermal,
             engine_fault: cfg.engine.is_none(),
             mg_fault: cfg.motor_generator.is_none(),
-            meas: UnitMeasurements::default(),
             hints: UnitHints::default(),
         }
     }

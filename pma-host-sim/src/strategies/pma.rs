@@ -57,7 +57,8 @@ impl<C: CoreController> PmaStrategy<C> {
         self.controller
     }
 
-    /// The inputs and outputs of the last step.
+    /// The inputs and outputs of the last step (the inputs as the controller
+    /// used them: [`CoreController::step_in_place`] may have sanitised them).
     pub fn last_step(&self) -> Option<&(Inputs, Outputs)> {
         self.last.as_ref()
     }
@@ -90,10 +91,11 @@ impl<C: CoreController> Strategy for PmaStrategy<C> {
         cmd: &mut TrainCommand,
     ) -> StepInfo {
         // the inputs are built in, and the outputs written to, the record of
-        // the last step (no copies of either per step)
+        // the last step (no copies of either per step; `inputs_into` writes
+        // every field, so what the last step sanitised does not carry over)
         let (inputs, out) = self.last.get_or_insert_with(Default::default);
         inputs_into(m, request.traction_power_w, request.grade_rad, inputs);
-        *out = self.controller.step(inputs);
+        *out = self.controller.step_in_place(inputs);
         command_into(out, self.units, cmd);
         StepInfo::from_outputs(out, Some(f64::from(out.diagnostics.charge_factor)))
     }

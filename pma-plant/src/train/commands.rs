@@ -73,14 +73,14 @@ impl Train {
 
     /// Clears the per-step saturation flags of the units and batteries.
     pub(super) fn clear_saturation_flags(&mut self) {
-        for u in self.units.iter_mut() {
-            u.meas.engine_saturated = false;
-            u.meas.mg_saturated = false;
-            u.meas.gearbox_saturated = false;
-            u.meas.clutch_overridden = false;
-            u.meas.gear_invalid = false;
+        for m in self.meas.units.iter_mut() {
+            m.engine_saturated = false;
+            m.mg_saturated = false;
+            m.gearbox_saturated = false;
+            m.clutch_overridden = false;
+            m.gear_invalid = false;
         }
-        for b in self.bat_meas.iter_mut() {
+        for b in self.meas.batteries.iter_mut() {
             b.saturated = false;
         }
     }
@@ -94,12 +94,17 @@ impl Train {
         let v = self.speed;
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
-        for (u, c) in self.units.iter_mut().zip(cmds.iter()) {
+        for ((u, m), c) in self
+            .units
+            .iter_mut()
+            .zip(self.meas.units.iter_mut())
+            .zip(cmds.iter())
+        {
             let (gear, ratio, refused) =
                 u.cfg
                     .gearbox
                     .shift(c.gear, u.gear, v, r, veh.differential_ratio);
-            u.meas.gear_invalid |= refused;
+            m.gear_invalid |= refused;
             match (&u.cfg.engine, u.engine_fault) {
                 (Some(e), false) => {
                     u.engine_state =
@@ -115,7 +120,7 @@ impl Train {
             if gear >= 2 {
                 u.shaft_speed_radps = v * ratio / r;
             }
-            u.meas.clutch_overridden |= crate::clutch::actuate(u, c.clutch_closed);
+            m.clutch_overridden |= crate::clutch::actuate(u, c.clutch_closed);
         }
         self.ledger.shaft_events_j += ke_before - self.shafts_kinetic_j();
     }

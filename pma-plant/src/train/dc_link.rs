@@ -56,7 +56,7 @@ impl Train {
                     fresh = Some(p_mg);
                     break;
                 };
-                self.bat_meas[b].saturated = true;
+                self.meas.batteries[b].saturated = true;
                 let scale = if p_mg != 0.0 {
                     (target / p_mg).clamp(0.0, 1.0)
                 } else {
@@ -65,7 +65,7 @@ impl Train {
                 for k in 0..n {
                     if self.units[k].cfg.battery == Some(b) {
                         let u = &mut self.units[k];
-                        u.meas.mg_saturated = true;
+                        self.meas.units[k].mg_saturated = true;
                         s[k].mm *= scale * 0.999_999;
                         let ws = u.shaft_speed_radps;
                         if let Some(mc) = &u.cfg.motor_generator {
@@ -78,7 +78,7 @@ impl Train {
             dc.mg_power_w[b] = p_mg;
             dc.aux_served_w[b] = aux.min((lim.max_power_w - p_mg).max(0.0));
             if dc.aux_served_w[b] < aux {
-                self.bat_meas[b].saturated = true;
+                self.meas.batteries[b].saturated = true;
             }
         }
         dc
@@ -106,8 +106,8 @@ impl Train {
             bat.current_a = i;
             bat.voltage_v = u_oc - rr * i;
             bat.set_soc(bat.soc - i * h / bat.cfg.capacity_as());
-            self.bat_meas[b].resistance_ohm = rr;
-            self.bat_meas[b].aux_power_w = served;
+            self.meas.batteries[b].resistance_ohm = rr;
+            self.meas.batteries[b].aux_power_w = served;
         }
     }
 }

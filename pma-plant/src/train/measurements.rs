@@ -4,19 +4,27 @@
 use super::{Train, TrainMeasurements};
 use crate::engine::EngineState;
 use crate::gearbox::Traction;
-use crate::power_unit::UnitMeasurements;
-use crate::train::BatteryMeasurements;
 
 impl Train {
     pub(super) fn update_measurements(&mut self) {
         let v = self.speed;
+        let out = &mut self.meas;
+        out.time_s = self.time;
+        out.speed_mps = v;
+        out.position_m = self.position;
+        out.acceleration_mps2 = self.accel;
+        out.wheel_force_n = self.wheel_force;
+        out.friction_brake_force_n = self.fb_force;
+        out.aux_power_w = self.cfg.auxiliaries.electric_power_w;
+        out.saturated_steps = self.saturated_steps;
+        out.saturated = self.saturated;
         let r = self.cfg.vehicle.wheel_radius_m;
         let f_share = self.cfg.vehicle.max_tractive_force_n / self.engaged_units() as f64;
         for k in 0..self.units.len() {
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);
             let eta = self.driveline_efficiency(k);
             let u = &mut self.units[k];
-            let m = &mut u.meas;
+            let m = &mut self.meas.units[k];
             let running = matches!(u.engine_state, EngineState::Running) && !u.engine_fault;
             m.engine_speed_radps = u.engine_speed_radps;
             m.mg_speed_radps = u.shaft_speed_radps;
@@ -97,7 +105,7 @@ impl Train {
         }
         for (b, bat) in self.batteries.iter().enumerate() {
             let lim = bat.limits();
-            let bm = &mut self.bat_meas[b];
+            let bm = &mut self.meas.batteries[b];
             bm.soc = bat.soc;
             bm.voltage_v = bat.voltage_v;
             // the OCV at the present SOC, looked up when the SOC was set
@@ -118,32 +126,22 @@ impl Train {
     }
 
     /// Sensors and present limits after the last step (allocates the vectors;
-    /// see [`Train::measurements_into`] for the allocation-free form).
+    /// see [`Train::measurements_into`] for the allocation-free form and
+    /// [`Train::measurements_ref`] for no copy at all).
     pub fn measurements(&self) -> TrainMeasurements {
-        let mut m = TrainMeasurements::default();
-        self.measurements_into(&mut m);
-        m
+        self.meas.clone()
     }
 
     /// Writes the measurements into `out`, reusing its vectors (no allocation
     /// once they have the right length).
     pub fn measurements_into(&self, out: &mut TrainMeasurements) {
-        out.time_s = self.time;
-        out.speed_mps = self.speed;
-        out.position_m = self.position;
-        out.acceleration_mps2 = self.accel;
-        out.wheel_force_n = self.wheel_force;
-        out.friction_brake_force_n = self.fb_force;
-        out.aux_power_w = self.cfg.auxiliaries.electric_power_w;
-        out.saturated_steps = self.saturated_steps;
-        out.saturated = self.saturated;
-        out.units
-            .resize(self.units.len(), UnitMeasurements::default());
-        for (o, u) in out.units.iter_mut().zip(self.units.iter()) {
-            *o = u.meas;
-        }
-        out.batteries
-            .resize(self.bat_meas.len(), BatteryMeasurements::default());
-        out.batteries.copy_from_slice(&self.bat_meas);
+        out.clone_from(&self.meas);
+    }
+
+    /// The measurements after the last step, as the train keeps them (what
+    /// [`Train::measurements`] copies).
+    #[inline]
+    pub fn measurements_ref(&self) -> &TrainMeasurements {
+        &self.meas
     }
 }

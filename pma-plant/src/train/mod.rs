@@ -151,7 +151,9 @@ pub struct Train {
     cfg: TrainConfig,
     units: Vec<PowerUnit>,
     batteries: Vec<Battery>,
-    bat_meas: Vec<BatteryMeasurements>,
+    /// What the train reports ([`Train::measurements_ref`]): written by the
+    /// step's stages, completed by `update_measurements`.
+    meas: TrainMeasurements,
     aux_per_battery_w: f64,
     aux_per_generator_w: f64,
     m_eq: f64,
@@ -190,7 +192,11 @@ impl Train {
         let gens = cfg.units.iter().filter(|u| u.aux_generator).count();
         let aux = cfg.auxiliaries.electric_power_w;
         let mut t = Train {
-            bat_meas: vec![BatteryMeasurements::default(); batteries.len()],
+            meas: TrainMeasurements {
+                units: vec![UnitMeasurements::default(); units.len()],
+                batteries: vec![BatteryMeasurements::default(); batteries.len()],
+                ..TrainMeasurements::default()
+            },
             aux_per_battery_w: if batteries.is_empty() {
                 0.0
             } else {
@@ -455,15 +461,14 @@ impl Train {
             }
         }
         self.ledger.kinetic_j = self.kinetic_energy_j() - self.ke0;
-        for u in &self.units {
-            let m = &u.meas;
+        for m in &self.meas.units {
             saturated |= m.engine_saturated
                 || m.mg_saturated
                 || m.gearbox_saturated
                 || m.clutch_overridden
                 || m.gear_invalid;
         }
-        saturated |= self.bat_meas.iter().any(|b| b.saturated);
+        saturated |= self.meas.batteries.iter().any(|b| b.saturated);
         self.saturated = saturated;
         if saturated {
             self.saturated_steps += 1;

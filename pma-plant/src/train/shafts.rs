@@ -30,6 +30,7 @@ impl Train {
             let eta_gr = self.units[k].cfg.gearbox.efficiency;
             let eta_d = self.cfg.vehicle.differential_efficiency;
             let u = &mut self.units[k];
+            let um = &mut self.meas.units[k];
             let l = &mut self.ledger;
             let we0 = u.engine_speed_radps;
             let ws0 = u.shaft_speed_radps;
@@ -75,9 +76,9 @@ impl Train {
                 let ag_shaft = sc.mag * we_mean * h;
                 l.aux_generator_loss_j += ag_shaft - sc.ag_elec_w * h;
                 l.aux_electric_j += sc.ag_elec_w * h;
-                u.meas.fuel_rate_kgps = mdot;
+                um.fuel_rate_kgps = mdot;
             } else {
-                u.meas.fuel_rate_kgps = 0.0;
+                um.fuel_rate_kgps = 0.0;
                 if u.cfg.aux_generator {
                     l.aux_unserved_j += self.aux_per_generator_w * h;
                 }
@@ -120,11 +121,11 @@ impl Train {
             }
             u.shaft_speed_radps = ws1;
             u.engine_speed_radps = we1;
-            u.meas.engine_power_w = sc.me * we0;
-            u.meas.mg_power_w = sc.mm * ws0;
-            u.meas.engine_operating_point = (we0, sc.me);
-            u.meas.mg_operating_point = (ws0, sc.mm);
-            u.meas.mg_electric_power_w = sc.pe;
+            um.engine_power_w = sc.me * we0;
+            um.mg_power_w = sc.mm * ws0;
+            um.engine_operating_point = (we0, sc.me);
+            um.mg_operating_point = (ws0, sc.mm);
+            um.mg_electric_power_w = sc.pe;
         }
     }
 }

@@ -121,6 +121,7 @@ impl Train {
             let eta = self.driveline_efficiency(k);
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);
             let u = &mut self.units[k];
+            let um = &mut self.meas.units[k];
             let sc = &mut s[k];
             sc.ratio = ratio;
             let we = u.engine_speed_radps;
@@ -139,10 +140,10 @@ impl Train {
             // MG
             if let (Some(mc), Some(th), false) = (&u.cfg.motor_generator, &u.thermal, u.mg_fault) {
                 let (m, cut) = th.torque_for_power_nm(mc, c.mg_power_w, ws);
-                u.meas.mg_saturated |= cut;
+                um.mg_saturated |= cut;
                 sc.mm = m;
             } else if c.mg_power_w != 0.0 {
-                u.meas.mg_saturated = true;
+                um.mg_saturated = true;
             }
             // engine and its auxiliaries
             if let (Some(e), true) = (&u.cfg.engine, u.engine_running()) {
@@ -160,7 +161,7 @@ impl Train {
                         hold,
                         &mut u.hints.full_load_engine,
                     );
-                    u.meas.engine_saturated |= cut;
+                    um.engine_saturated |= cut;
                     sc.me = m;
                 } else {
                     sc.me = e.idle_torque_nm(we, sc.mpto + sc.mag);
@@ -178,7 +179,7 @@ impl Train {
                 let eng_net = sc.engine_net_nm(u.clutch_closed);
                 let me = u.clutch_closed.then_some(&mut sc.me);
                 if cut_input_torques(lims, eng_net, &mut sc.mm, me) {
-                    u.meas.gearbox_saturated = true;
+                    um.gearbox_saturated = true;
                 }
             }
             if let Some(mc) = &u.cfg.motor_generator {
