@@ -12,7 +12,7 @@
 //!   rectifier). That shaft power is reported inside `pto_power_w` so that
 //!   `P_D = P_Trac + P_PTO` holds for every topology.
 
-use crate::table::{SegmentHint, Table1};
+use crate::table::{LookupMemo, Table1};
 use serde::{Deserialize, Serialize};
 
 /// Mechanical auxiliaries (PTO) of one engine.
@@ -44,13 +44,14 @@ impl PtoConfig {
         }
     }
 
-    /// [`PtoConfig::power_w`] searched from `hint` (the same value).
+    /// [`PtoConfig::power_w`] through `memo` ([`Table1::eval_memo`]; the
+    /// same value).
     #[inline]
-    pub fn power_near_w(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
+    pub fn power_near_w(&self, speed_radps: f64, memo: &mut LookupMemo) -> f64 {
         if speed_radps <= 0.0 {
             0.0
         } else {
-            self.power.eval_near(speed_radps, hint)
+            self.power.eval_memo(speed_radps, memo)
         }
     }
 }

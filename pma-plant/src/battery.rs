@@ -190,6 +190,10 @@ pub struct Battery {
     /// `(U_OC, R_dis, R_chg)` at the present SOC (kept current by
     /// [`Battery::set_soc`]).
     circuit: (f64, f64, f64),
+    /// The current limits of the voltage window and the rated currents at
+    /// the present SOC `(discharge A, charge A)`, before the SOC ends and a
+    /// fault (kept current by [`Battery::set_soc`]).
+    current_caps: (f64, f64),
     /// Where the SOC lay last on the OCV and the two resistance axes.
     hints: [SegmentHint; 3],
 }
@@ -218,6 +222,7 @@ impl Battery {
             voltage_v: v,
             fault: false,
             circuit: (0.0, 0.0, 0.0),
+            current_caps: (0.0, 0.0),
             hints: [SegmentHint::default(); 3],
         };
         b.set_soc(soc0);
@@ -239,13 +244,30 @@ impl Battery {
             c.cell_resistance_discharge.eval_near(self.soc, hd) * series / parallel,
             c.cell_resistance_charge.eval_near(self.soc, hc) * series / parallel,
         );
+        let (u, rd, rc) = self.circuit;
+        self.current_caps = Self::current_caps(c, u, rd, rc);
+    }
+
+    /// The current limits of the voltage window and the rated currents for
+    /// an open-circuit voltage and the two resistances `(discharge A,
+    /// charge A)`, each `>= 0`.
+    #[inline]
+    fn current_caps(c: &BatteryConfig, u: f64, rd: f64, rc: f64) -> (f64, f64) {
+        let n = c.cells_in_series as f64;
+        (
+            c.max_discharge_current_a
+                .min(((u - n * c.min_cell_voltage_v) / rd).max(0.0)),
+            c.max_charge_current_a
+                .min(((n * c.max_cell_voltage_v - u) / rc).max(0.0)),
+        )
     }
 
     /// Present limits (module doc): ±rated current, tightened by the voltage
     /// window and the SOC ends; zero when failed.
+    #[inline]
     pub fn limits(&self) -> BatteryLimits {
         let (u, rd, rc) = self.circuit();
-        self.limits_with(u, rd, rc)
+        self.limits_from_caps(u, rd, rc, self.current_caps)
     }
 
     /// Open-circuit voltage, discharge and charge resistance at the present
@@ -258,17 +280,17 @@ impl Battery {
     /// [`Battery::limits`] from a precomputed [`Battery::circuit`].
     #[inline]
     pub fn limits_with(&self, u: f64, rd: f64, rc: f64) -> BatteryLimits {
+        self.limits_from_caps(u, rd, rc, Self::current_caps(&self.cfg, u, rd, rc))
+    }
+
+    /// The limits from the circuit and its current caps (the SOC ends and a
+    /// fault applied here).
+    #[inline]
+    fn limits_from_caps(&self, u: f64, rd: f64, rc: f64, caps: (f64, f64)) -> BatteryLimits {
         if self.fault {
             return BatteryLimits::default();
         }
-        let c = &self.cfg;
-        let n = c.cells_in_series as f64;
-        let mut imax = c
-            .max_discharge_current_a
-            .min(((u - n * c.min_cell_voltage_v) / rd).max(0.0));
-        let mut imin = c
-            .max_charge_current_a
-            .min(((n * c.max_cell_voltage_v - u) / rc).max(0.0));
+        let (mut imax, mut imin) = caps;
         if self.soc <= 0.0 {
             imax = 0.0;
         }

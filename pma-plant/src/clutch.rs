@@ -54,13 +54,13 @@ pub fn actuate(u: &mut PowerUnit, closed: bool) -> bool {
 /// closed now, W: at the gearbox input speed `shaft_radps` (its own speed
 /// `engine_radps` when they are equal, where `engine_max_power_w` is that
 /// power already), 0 where the anti-stall interlock would open the clutch.
-/// The full-load curve is searched from `hint` ([`crate::table::SegmentHint`]).
+/// The full-load curve is read through `hint` ([`crate::table::LookupMemo`]).
 pub fn engine_max_power_closed_w(
     e: &EngineConfig,
     engine_radps: f64,
     shaft_radps: f64,
     engine_max_power_w: f64,
-    hint: &mut crate::table::SegmentHint,
+    hint: &mut crate::table::LookupMemo,
 ) -> f64 {
     if shaft_radps == engine_radps {
         engine_max_power_w

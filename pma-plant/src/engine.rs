@@ -22,7 +22,7 @@
 //! ≈ 190 g/kWh at rated power (FC_CI330: 189.5 g/kWh).
 
 use crate::check::positive_finite;
-use crate::table::{SegmentHint, Table1, Table2};
+use crate::table::{LookupMemo, SegmentHint, Table1, Table2};
 use serde::{Deserialize, Serialize};
 
 /// Revolutions per minute to rad/s.
@@ -111,13 +111,14 @@ impl EngineConfig {
         }
     }
 
-    /// [`EngineConfig::full_load_torque_nm`] searched from `hint` (the same value).
+    /// [`EngineConfig::full_load_torque_nm`] through `memo`
+    /// ([`Table1::eval_memo`]; the same value).
     #[inline]
-    pub fn full_load_torque_near_nm(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
+    pub fn full_load_torque_near_nm(&self, speed_radps: f64, memo: &mut LookupMemo) -> f64 {
         if speed_radps > self.max_speed_radps {
             0.0
         } else {
-            self.full_load_torque.eval_near(speed_radps, hint).max(0.0)
+            self.full_load_torque.eval_memo(speed_radps, memo).max(0.0)
         }
     }
 
@@ -127,10 +128,10 @@ impl EngineConfig {
         self.full_load_torque_nm(speed_radps) * speed_radps.max(0.0)
     }
 
-    /// [`EngineConfig::full_load_power_w`] searched from `hint` (the same value).
+    /// [`EngineConfig::full_load_power_w`] through `memo` (the same value).
     #[inline]
-    pub fn full_load_power_near_w(&self, speed_radps: f64, hint: &mut SegmentHint) -> f64 {
-        self.full_load_torque_near_nm(speed_radps, hint) * speed_radps.max(0.0)
+    pub fn full_load_power_near_w(&self, speed_radps: f64, memo: &mut LookupMemo) -> f64 {
+        self.full_load_torque_near_nm(speed_radps, memo) * speed_radps.max(0.0)
     }
 
     /// Fuel mass flow at a brake torque and speed, kg/s (eq. 3 integrand).
@@ -248,7 +249,14 @@ impl EngineConfig {
     /// auxiliary load `load_nm` (PTO, aux generator), within `[0, M_full_load]`, N·m.
     #[inline]
     pub fn idle_torque_nm(&self, speed_radps: f64, load_nm: f64) -> f64 {
-        let m_fl = self.full_load_torque_nm(speed_radps);
+        self.idle_torque_near_nm(speed_radps, load_nm, &mut LookupMemo::default())
+    }
+
+    /// [`EngineConfig::idle_torque_nm`] with the full-load curve read
+    /// through `memo` (the same value).
+    #[inline]
+    pub fn idle_torque_near_nm(&self, speed_radps: f64, load_nm: f64, memo: &mut LookupMemo) -> f64 {
+        let m_fl = self.full_load_torque_near_nm(speed_radps, memo);
         self.idle_governor_need_nm(speed_radps, load_nm, self.inertia_kgm2)
             .clamp(0.0, m_fl)
     }
@@ -266,20 +274,20 @@ impl EngineConfig {
         power_w: f64,
         idle_hold: Option<(f64, f64)>,
     ) -> (f64, bool) {
-        self.coupled_torque_near_nm(speed_radps, power_w, idle_hold, &mut SegmentHint::default())
+        self.coupled_torque_near_nm(speed_radps, power_w, idle_hold, &mut LookupMemo::default())
     }
 
-    /// [`EngineConfig::coupled_torque_nm`] with the full-load curve searched
-    /// from `hint` (the same values).
+    /// [`EngineConfig::coupled_torque_nm`] with the full-load curve read
+    /// through `memo` (the same values).
     #[inline]
     pub fn coupled_torque_near_nm(
         &self,
         speed_radps: f64,
         power_w: f64,
         idle_hold: Option<(f64, f64)>,
-        hint: &mut SegmentHint,
+        memo: &mut LookupMemo,
     ) -> (f64, bool) {
-        let m_fl = self.full_load_torque_near_nm(speed_radps, hint);
+        let m_fl = self.full_load_torque_near_nm(speed_radps, memo);
         let req = crate::shaft::torque_for_power_nm(power_w, speed_radps);
         let saturated = req > m_fl * (1.0 + 1e-9) + 1e-6;
         let mut m = req.clamp(0.0, m_fl);

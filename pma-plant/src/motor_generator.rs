@@ -274,9 +274,24 @@ impl MgThermal {
     /// overload/derating state.
     #[inline]
     pub fn step(&mut self, cfg: &MotorGeneratorConfig, loss_w: f64, dt_s: f64) {
+        let decay = Self::decay_exponent(cfg, dt_s).exp();
+        self.step_decayed(cfg, loss_w, decay);
+    }
+
+    /// The exponent `−Δt α_w A'/m'c` of the decay over a step of `dt_s`
+    /// ([`MgThermal::step`] decays by its `exp`).
+    #[inline]
+    pub fn decay_exponent(cfg: &MotorGeneratorConfig, dt_s: f64) -> f64 {
+        -dt_s * cfg.cooling_conductance_wpk / cfg.heat_capacity_jpk
+    }
+
+    /// [`MgThermal::step`] with the decay `e^(−Δt α_w A'/m'c)` given (the
+    /// same for every step of one period and conductance: the caller may
+    /// keep it, [`MgThermal::decay_exponent`]).
+    #[inline]
+    pub fn step_decayed(&mut self, cfg: &MotorGeneratorConfig, loss_w: f64, decay: f64) {
         let g = cfg.cooling_conductance_wpk;
         let t_inf = cfg.coolant_temperature_k + loss_w / g;
-        let decay = (-dt_s * g / cfg.heat_capacity_jpk).exp();
         self.temperature_k = t_inf + (self.temperature_k - t_inf) * decay;
         if self.temperature_k >= cfg.overload_threshold_k {
             self.derated = true;

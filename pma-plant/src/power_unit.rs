@@ -7,7 +7,7 @@
 use crate::config::PowerUnitConfig;
 use crate::engine::EngineState;
 use crate::motor_generator::MgThermal;
-use crate::table::SegmentHint;
+use crate::table::{LookupMemo, SegmentHint};
 use crate::torque_converter::ConverterHints;
 
 /// What the controller commands to one power unit (pma-core `UnitOutputs`).
@@ -133,12 +133,16 @@ pub struct PowerUnit {
 /// one step to the next.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct UnitHints {
-    /// Full-load curve at the engine speed.
-    pub full_load_engine: SegmentHint,
+    /// Full-load curve at the engine speed (read at the end of a step and
+    /// again, mostly at the same speed, at the start of the next).
+    pub full_load_engine: LookupMemo,
     /// Full-load curve at the gearbox input speed (the clutch-closed limit).
-    pub full_load_shaft: SegmentHint,
+    pub full_load_shaft: LookupMemo,
     /// PTO curve at the engine speed.
-    pub pto: SegmentHint,
+    pub pto: LookupMemo,
+    /// `(bits of −Δt·α_w A'/m'c, e^that)`: the MG's thermal decay over the
+    /// last step (the same for every step of one period).
+    pub thermal_decay: Option<(u64, f64)>,
     /// Fuel map (speed, torque).
     pub fuel: [SegmentHint; 2],
     /// MG loss map (speed, torque).

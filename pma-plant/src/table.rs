@@ -23,6 +23,18 @@ pub struct Table1 {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SegmentHint(usize);
 
+/// The last lookup of one table at one argument ([`Table1::eval_memo`]): its
+/// segment, argument and value. For an argument that is often exactly the
+/// same from one lookup to the next (an engine speed read at the end of a
+/// step and again at the start of the next). The default holds nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LookupMemo {
+    hint: SegmentHint,
+    /// `Some(bits of the argument)` once a lookup was made.
+    arg_bits: Option<u64>,
+    value: f64,
+}
+
 /// A 2-D table `z(x, y)`, bilinear, clamped at the edges; `z[i][j]` is the
 /// value at `x[i]`, `y[j]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -115,6 +127,21 @@ impl Table1 {
     pub fn eval_near(&self, v: f64, hint: &mut SegmentHint) -> f64 {
         let (i, w) = locate_near(&self.x, v, &mut hint.0);
         self.y[i] + (self.y[i + 1] - self.y[i]) * w
+    }
+
+    /// [`Table1::eval_near`] remembering the last argument and value in
+    /// `memo`: the same argument bit for bit gives the value without a
+    /// lookup, any other is looked up from the memo's segment. The same
+    /// value as [`Table1::eval`], bit for bit.
+    #[inline(always)]
+    pub fn eval_memo(&self, v: f64, memo: &mut LookupMemo) -> f64 {
+        if memo.arg_bits == Some(v.to_bits()) {
+            return memo.value;
+        }
+        let y = self.eval_near(v, &mut memo.hint);
+        memo.arg_bits = Some(v.to_bits());
+        memo.value = y;
+        y
     }
 
     /// Checks the rules: ≥ 2 points, strictly increasing finite axis, one
@@ -274,6 +301,29 @@ mod tests {
                 "{x}"
             );
         }
+    }
+
+    #[test]
+    fn memoised_lookups_are_the_plain_ones() {
+        let t = Table1::new(&[0.0, 0.1, 0.2, 5.0, 9.0], &[7.0, 1.0, 2.0, 3.0, -4.0]);
+        let mut memo = LookupMemo::default();
+        // repeats (the memo answers), moves within and across segments, the
+        // ends, both zeros, NaN twice
+        let xs = [
+            0.15, 0.15, 0.16, 3.0, 3.0, 9.5, 9.5, -1.0, 0.0, -0.0, -0.0, 0.1, 0.1,
+            f64::NAN, f64::NAN, 4.0,
+        ];
+        for x in xs {
+            assert_eq!(
+                t.eval_memo(x, &mut memo).to_bits(),
+                t.eval(x).to_bits(),
+                "{x}"
+            );
+        }
+        // a memo answers only its own argument: after 3.0, 0.15 is 1.5 by hand
+        let mut memo = LookupMemo::default();
+        assert_eq!(t.eval_memo(3.0, &mut memo), t.eval(3.0));
+        assert!((t.eval_memo(0.15, &mut memo) - 1.5).abs() < 1e-12);
     }
 
     #[test]

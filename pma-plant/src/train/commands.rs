@@ -123,5 +123,6 @@ impl Train {
             m.clutch_overridden |= crate::clutch::actuate(u, c.clutch_closed);
         }
         self.ledger.shaft_events_j += ke_before - self.shafts_kinetic_j();
+        self.f_share = self.force_share_n();
     }
 }

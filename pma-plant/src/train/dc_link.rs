@@ -40,8 +40,7 @@ impl Train {
         };
         for b in 0..nb {
             dc.circuit[b] = self.batteries[b].circuit();
-            let (uo, rd, rc) = dc.circuit[b];
-            let lim = self.batteries[b].limits_with(uo, rd, rc);
+            let lim = self.batteries[b].limits();
             let aux = self.aux_per_battery_w;
             // the MG power of `s` as it stands (`None` after a cut)
             let mut fresh = None;

@@ -19,7 +19,7 @@ impl Train {
         out.saturated_steps = self.saturated_steps;
         out.saturated = self.saturated;
         let r = self.cfg.vehicle.wheel_radius_m;
-        let f_share = self.cfg.vehicle.max_tractive_force_n / self.engaged_units() as f64;
+        let f_share = self.f_share;
         for k in 0..self.units.len() {
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);
             let eta = self.driveline_efficiency(k);

@@ -157,6 +157,9 @@ pub struct Train {
     aux_per_battery_w: f64,
     aux_per_generator_w: f64,
     m_eq: f64,
+    /// The adhesion limit's share of each engaged unit, N (kept current with
+    /// the gears: [`Train::force_share_n`]).
+    f_share: f64,
     speed: f64,
     position: f64,
     time: f64,
@@ -204,6 +207,7 @@ impl Train {
             },
             aux_per_generator_w: if gens == 0 { 0.0 } else { aux / gens as f64 },
             m_eq: cfg.vehicle.equivalent_mass_kg(),
+            f_share: 0.0,
             cfg: cfg.clone(),
             units,
             batteries,
@@ -223,6 +227,7 @@ impl Train {
                     && u.torque_converter == cfg.units[0].torque_converter
             }),
         };
+        t.f_share = t.force_share_n();
         t.ke0 = t.kinetic_energy_j();
         t.update_measurements();
         Ok(t)
@@ -415,6 +420,11 @@ impl Train {
         self.units.iter().filter(|u| u.gear >= 1).count().max(1)
     }
 
+    /// The adhesion limit shared by the engaged units (at least one), N.
+    fn force_share_n(&self) -> f64 {
+        self.cfg.vehicle.max_tractive_force_n / self.engaged_units() as f64
+    }
+
     /// Advances the train by `dt_s` with the command `cmd` on a track grade
     /// `grade_rad` (+ uphill). See the module doc.
     pub fn step(&mut self, dt_s: f64, cmd: &TrainCommand, grade_rad: f64) {
@@ -457,7 +467,17 @@ impl Train {
         for k in 0..n {
             let u = &mut self.units[k];
             if let (Some(th), Some(mc)) = (u.thermal.as_mut(), u.cfg.motor_generator.as_ref()) {
-                th.step(mc, (mg_loss[k] / dt_s).max(0.0), dt_s);
+                // the decay's `exp` once per period and conductance
+                let x = crate::motor_generator::MgThermal::decay_exponent(mc, dt_s);
+                let decay = match u.hints.thermal_decay {
+                    Some((bits, d)) if bits == x.to_bits() => d,
+                    _ => {
+                        let d = x.exp();
+                        u.hints.thermal_decay = Some((x.to_bits(), d));
+                        d
+                    }
+                };
+                th.step_decayed(mc, (mg_loss[k] / dt_s).max(0.0), decay);
             }
         }
         self.ledger.kinetic_j = self.kinetic_energy_j() - self.ke0;

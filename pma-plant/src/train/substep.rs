@@ -113,8 +113,10 @@ impl Train {
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
         let v0 = self.speed;
-        let f_share = veh.max_tractive_force_n / self.engaged_units() as f64;
-        *s = [Scratch::default(); MAX_UNITS];
+        let f_share = self.f_share;
+        for sc in s[..n].iter_mut() {
+            *sc = Scratch::default();
+        }
         let gen_eff = self.cfg.auxiliaries.generator_efficiency;
         for k in 0..n {
             let c = cmds[k];
@@ -164,7 +166,7 @@ impl Train {
                     um.engine_saturated |= cut;
                     sc.me = m;
                 } else {
-                    sc.me = e.idle_torque_nm(we, sc.mpto + sc.mag);
+                    sc.me = e.idle_torque_near_nm(we, sc.mpto + sc.mag, &mut u.hints.full_load_engine);
                 }
             }
             // gearbox torque/power limits and traction control (locked gears)
