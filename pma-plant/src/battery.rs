@@ -262,6 +262,26 @@ impl Battery {
         )
     }
 
+    /// The same SOC and fault bit for bit (what the next sub-step of the
+    /// DC link reads of a battery besides its configuration).
+    #[inline]
+    pub(crate) fn same_state(&self, other: &Battery) -> bool {
+        self.soc.to_bits() == other.soc.to_bits() && self.fault == other.fault
+    }
+
+    /// Takes `other`'s state (SOC, current, voltage, the values looked up
+    /// at the SOC) but not its configuration or fault: for a battery
+    /// configured as `other` that carried the same load from the same state.
+    #[inline]
+    pub(crate) fn copy_state_from(&mut self, other: &Battery) {
+        self.soc = other.soc;
+        self.current_a = other.current_a;
+        self.voltage_v = other.voltage_v;
+        self.circuit = other.circuit;
+        self.current_caps = other.current_caps;
+        self.hints = other.hints;
+    }
+
     /// Present limits (module doc): ±rated current, tightened by the voltage
     /// window and the SOC ends; zero when failed.
     #[inline]

@@ -255,7 +255,12 @@ impl EngineConfig {
     /// [`EngineConfig::idle_torque_nm`] with the full-load curve read
     /// through `memo` (the same value).
     #[inline]
-    pub fn idle_torque_near_nm(&self, speed_radps: f64, load_nm: f64, memo: &mut LookupMemo) -> f64 {
+    pub fn idle_torque_near_nm(
+        &self,
+        speed_radps: f64,
+        load_nm: f64,
+        memo: &mut LookupMemo,
+    ) -> f64 {
         let m_fl = self.full_load_torque_near_nm(speed_radps, memo);
         self.idle_governor_need_nm(speed_radps, load_nm, self.inertia_kgm2)
             .clamp(0.0, m_fl)

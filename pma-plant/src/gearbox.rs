@@ -156,6 +156,18 @@ impl GearboxConfig {
     /// in a locked gear (2 and up), traction control ([`Traction`]).
     #[inline]
     pub fn input_torque_limits_nm(&self, gear: u8, speed_radps: f64, t: &Traction) -> (f64, f64) {
+        self.input_torque_limits_with_nm(gear, speed_radps, t.wheel_torque_quotients())
+    }
+
+    /// [`GearboxConfig::input_torque_limits_nm`] with the traction's
+    /// [`Traction::wheel_torque_quotients`] given (the same values).
+    #[inline]
+    pub fn input_torque_limits_with_nm(
+        &self,
+        gear: u8,
+        speed_radps: f64,
+        (drive_nm, brake_nm): (f64, f64),
+    ) -> (f64, f64) {
         let lim = self
             .max_input_torque_nm
             .min(crate::shaft::torque_for_power_nm(
@@ -163,11 +175,7 @@ impl GearboxConfig {
                 speed_radps,
             ));
         if gear >= 2 {
-            let fr = t.force_share_n * t.wheel_radius_m;
-            (
-                lim.min(fr / (t.total_ratio * t.eta)),
-                lim.min(fr * t.eta / t.total_ratio),
-            )
+            (lim.min(drive_nm), lim.min(brake_nm))
         } else {
             (lim, lim)
         }
@@ -186,17 +194,41 @@ impl GearboxConfig {
         t: &Traction,
         converter_torque_ratio: f64,
     ) -> (f64, f64) {
+        self.input_power_limits_with_w(
+            gear,
+            speed_radps,
+            t,
+            converter_torque_ratio,
+            t.wheel_torque_quotients(),
+        )
+    }
+
+    /// [`GearboxConfig::input_power_limits_w`] with the traction's
+    /// [`Traction::wheel_torque_quotients`] given (the same values; the
+    /// drive quotient is the adhesion torque itself when the converter's
+    /// torque ratio is 1).
+    #[inline]
+    pub fn input_power_limits_with_w(
+        &self,
+        gear: u8,
+        speed_radps: f64,
+        t: &Traction,
+        converter_torque_ratio: f64,
+        (drive_nm, brake_nm): (f64, f64),
+    ) -> (f64, f64) {
         if gear == 0 {
             return (0.0, 0.0);
         }
         let ws = crate::shaft::torque_speed_radps(speed_radps);
         let base = self.max_input_power_w.min(self.max_input_torque_nm * ws);
-        let fr = t.force_share_n * t.wheel_radius_m;
-        let m_adh = fr / (t.total_ratio * t.eta * converter_torque_ratio);
-        (
-            base.min(m_adh * ws),
-            -base.min(fr * t.eta / t.total_ratio * ws),
-        )
+        // (i η)·1 is i η exactly: a torque ratio of 1 gives the drive quotient
+        let m_adh = if converter_torque_ratio == 1.0 {
+            drive_nm
+        } else {
+            let fr = t.force_share_n * t.wheel_radius_m;
+            fr / (t.total_ratio * t.eta * converter_torque_ratio)
+        };
+        (base.min(m_adh * ws), -base.min(brake_nm * ws))
     }
 }
 
@@ -213,6 +245,40 @@ pub struct Traction {
     pub total_ratio: f64,
     /// Driveline efficiency `η_GR η_Dif`.
     pub eta: f64,
+}
+
+impl Traction {
+    /// `(F r/(i η), F r η/i)`, N·m: the adhesion share as a gearbox input
+    /// torque when driving and when braking (constant while the gear and the
+    /// number of engaged units stay).
+    #[inline]
+    pub fn wheel_torque_quotients(&self) -> (f64, f64) {
+        let fr = self.force_share_n * self.wheel_radius_m;
+        (
+            fr / (self.total_ratio * self.eta),
+            fr * self.eta / self.total_ratio,
+        )
+    }
+
+    /// [`Traction::wheel_torque_quotients`] through `memo`, which holds
+    /// them for one gear and force share of a unit whose ratio and
+    /// efficiency depend on the gear alone (the same values).
+    #[inline]
+    pub(crate) fn wheel_torque_quotients_memo(
+        &self,
+        gear: u8,
+        memo: &mut Option<(u8, u64, (f64, f64))>,
+    ) -> (f64, f64) {
+        let key = self.force_share_n.to_bits();
+        match *memo {
+            Some((g, k, q)) if g == gear && k == key => q,
+            _ => {
+                let q = self.wheel_torque_quotients();
+                *memo = Some((gear, key, q));
+                q
+            }
+        }
+    }
 }
 
 /// Cuts the input torques to the limits `(lim_drive, lim_brake)` of

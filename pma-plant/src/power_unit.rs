@@ -143,6 +143,10 @@ pub(crate) struct UnitHints {
     /// `(bits of −Δt·α_w A'/m'c, e^that)`: the MG's thermal decay over the
     /// last step (the same for every step of one period).
     pub thermal_decay: Option<(u64, f64)>,
+    /// `(gear, bits of the adhesion share, its wheel-torque quotients)`
+    /// ([`crate::gearbox::Traction::wheel_torque_quotients`]: the same while
+    /// the gear and the number of engaged units stay).
+    pub traction: Option<(u8, u64, (f64, f64))>,
     /// Fuel map (speed, torque).
     pub fuel: [SegmentHint; 2],
     /// MG loss map (speed, torque).

@@ -310,8 +310,22 @@ mod tests {
         // repeats (the memo answers), moves within and across segments, the
         // ends, both zeros, NaN twice
         let xs = [
-            0.15, 0.15, 0.16, 3.0, 3.0, 9.5, 9.5, -1.0, 0.0, -0.0, -0.0, 0.1, 0.1,
-            f64::NAN, f64::NAN, 4.0,
+            0.15,
+            0.15,
+            0.16,
+            3.0,
+            3.0,
+            9.5,
+            9.5,
+            -1.0,
+            0.0,
+            -0.0,
+            -0.0,
+            0.1,
+            0.1,
+            f64::NAN,
+            f64::NAN,
+            4.0,
         ];
         for x in xs {
             assert_eq!(

@@ -85,28 +85,58 @@ impl Train {
 
     /// Battery currents, voltages and SOC over the sub-step `h` s and their
     /// ledger entries (the MG powers as the limits stage left them: nothing
-    /// changes them in between).
+    /// changes them in between). A battery configured as battery 0, in its
+    /// state and with its load, takes battery 0's new state (the same values;
+    /// its ledger entries are booked as its own).
     pub(super) fn book_batteries(&mut self, dc: &DcLink, h: f64) {
-        for b in 0..self.batteries.len() {
+        let nb = self.batteries.len();
+        let mut twin = [false; MAX_UNITS];
+        for b in 1..nb {
+            twin[b] = self.twin_battery_cfg[b]
+                && self.batteries[b].same_state(&self.batteries[0])
+                && dc.mg_power_w[b].to_bits() == dc.mg_power_w[0].to_bits()
+                && dc.aux_served_w[b].to_bits() == dc.aux_served_w[0].to_bits()
+                && circuit_bits(dc.circuit[b]) == circuit_bits(dc.circuit[0]);
+        }
+        let mut i0 = 0.0;
+        for b in 0..nb {
             let p_mg = dc.mg_power_w[b];
             let aux = self.aux_per_battery_w;
             let served = dc.aux_served_w[b];
             let p = p_mg + served;
-            let bat = &mut self.batteries[b];
             let (u_oc, rd, rc) = dc.circuit[b];
             let rr = if p > 0.0 { rd } else { rc };
-            let i = Battery::current_with(u_oc, rr, p);
+            let i = if twin[b] {
+                i0
+            } else {
+                Battery::current_with(u_oc, rr, p)
+            };
             let l = &mut self.ledger;
             l.battery_terminal_j += p * h;
             l.battery_internal_loss_j += rr * i * i * h;
             l.battery_chemical_j += p * h + rr * i * i * h;
             l.aux_electric_j += served * h;
             l.aux_unserved_j += (aux - served) * h;
-            bat.current_a = i;
-            bat.voltage_v = u_oc - rr * i;
-            bat.set_soc(bat.soc - i * h / bat.cfg.capacity_as());
+            if twin[b] {
+                let (first, rest) = self.batteries.split_at_mut(1);
+                rest[b - 1].copy_state_from(&first[0]);
+            } else {
+                let bat = &mut self.batteries[b];
+                bat.current_a = i;
+                bat.voltage_v = u_oc - rr * i;
+                bat.set_soc(bat.soc - i * h / bat.cfg.capacity_as());
+            }
+            if b == 0 {
+                i0 = i;
+            }
             self.meas.batteries[b].resistance_ohm = rr;
             self.meas.batteries[b].aux_power_w = served;
         }
     }
+}
+
+/// The bits of a battery's `(U_OC, R_dis, R_chg)`.
+#[inline]
+fn circuit_bits((u, rd, rc): (f64, f64, f64)) -> [u64; 3] {
+    [u.to_bits(), rd.to_bits(), rc.to_bits()]
 }

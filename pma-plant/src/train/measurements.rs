@@ -4,6 +4,36 @@
 use super::{Train, TrainMeasurements};
 use crate::engine::EngineState;
 use crate::gearbox::Traction;
+use crate::power_unit::UnitMeasurements;
+
+/// What `update_measurements` writes of a unit's measurements, from a twin's
+/// (the same configuration and state give the same values).
+#[inline]
+fn copy_unit_limits(from: &UnitMeasurements, to: &mut UnitMeasurements) {
+    to.engine_speed_radps = from.engine_speed_radps;
+    to.mg_speed_radps = from.mg_speed_radps;
+    to.turbine_speed_radps = from.turbine_speed_radps;
+    to.engine_running = from.engine_running;
+    to.engine_starting = from.engine_starting;
+    to.engine_fault = from.engine_fault;
+    to.gear = from.gear;
+    to.clutch_closed = from.clutch_closed;
+    to.engine_max_power_w = from.engine_max_power_w;
+    to.engine_max_power_at_mg_speed_w = from.engine_max_power_at_mg_speed_w;
+    to.aux_generator_shaft_power_w = from.aux_generator_shaft_power_w;
+    to.pto_power_w = from.pto_power_w;
+    if !from.engine_running {
+        // written only for an engine that is not running
+        to.engine_power_w = from.engine_power_w;
+    }
+    to.mg_max_motor_power_w = from.mg_max_motor_power_w;
+    to.mg_max_generator_power_w = from.mg_max_generator_power_w;
+    to.mg_temperature_k = from.mg_temperature_k;
+    to.mg_derated = from.mg_derated;
+    to.mg_fault = from.mg_fault;
+    to.gearbox_max_power_w = from.gearbox_max_power_w;
+    to.gearbox_min_power_w = from.gearbox_min_power_w;
+}
 
 impl Train {
     pub(super) fn update_measurements(&mut self) {
@@ -20,7 +50,13 @@ impl Train {
         out.saturated = self.saturated;
         let r = self.cfg.vehicle.wheel_radius_m;
         let f_share = self.f_share;
+        let twins = self.measurement_twins();
         for k in 0..self.units.len() {
+            if twins[k] {
+                let m0 = self.meas.units[0];
+                copy_unit_limits(&m0, &mut self.meas.units[k]);
+                continue;
+            }
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);
             let eta = self.driveline_efficiency(k);
             let u = &mut self.units[k];
@@ -98,10 +134,14 @@ impl Train {
                 total_ratio: ratio,
                 eta,
             };
-            (m.gearbox_max_power_w, m.gearbox_min_power_w) =
+            (m.gearbox_max_power_w, m.gearbox_min_power_w) = if u.gear == 0 {
+                (0.0, 0.0)
+            } else {
+                let q = t.wheel_torque_quotients_memo(u.gear, &mut u.hints.traction);
                 u.cfg
                     .gearbox
-                    .input_power_limits_w(u.gear, u.shaft_speed_radps, &t, tr);
+                    .input_power_limits_with_w(u.gear, u.shaft_speed_radps, &t, tr, q)
+            };
         }
         for (b, bat) in self.batteries.iter().enumerate() {
             let lim = bat.limits();

@@ -45,6 +45,7 @@ mod dc_link;
 mod measurements;
 mod shafts;
 mod substep;
+mod twins;
 mod wheel_force;
 
 use crate::battery::Battery;
@@ -171,6 +172,11 @@ pub struct Train {
     saturated_steps: u64,
     saturated: bool,
     identical_drivelines: bool,
+    /// Per unit: its configuration is unit 0's (its battery index aside) and
+    /// its battery, if any, is configured as unit 0's ([`twins`]).
+    twin_cfg: [bool; MAX_UNITS],
+    /// Per battery: configured as battery 0.
+    twin_battery_cfg: [bool; MAX_UNITS],
     grade_trig: (f64, f64, f64),
 }
 
@@ -222,12 +228,15 @@ impl Train {
             saturated_steps: 0,
             saturated: false,
             grade_trig: (0.0, 0.0, 1.0),
+            twin_cfg: [false; MAX_UNITS],
+            twin_battery_cfg: [false; MAX_UNITS],
             identical_drivelines: cfg.units.iter().all(|u| {
                 u.gearbox == cfg.units[0].gearbox
                     && u.torque_converter == cfg.units[0].torque_converter
             }),
         };
         t.f_share = t.force_share_n();
+        t.update_twin_configs();
         t.ke0 = t.kinetic_energy_j();
         t.update_measurements();
         Ok(t)
@@ -337,6 +346,7 @@ impl Train {
                 }
             }
         }
+        self.update_twin_configs();
     }
 
     /// Auxiliary load step ([`crate::faults`]): the electric auxiliary load

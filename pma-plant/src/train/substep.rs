@@ -62,9 +62,16 @@ impl Train {
         fb_cmd: f64,
         s: &mut [Scratch; MAX_UNITS],
     ) {
-        self.torques(cmds, s);
+        let twins = self.unit_twins(cmds);
+        self.torques(cmds, s, &twins);
         let dc = self.dc_link_limits(s);
-        let (f_raw, m_eff) = self.driveline_forces(s, h);
+        // the battery limits may have cut a twin's MG otherwise than unit 0's
+        let mut twins = twins;
+        for k in 1..self.units.len() {
+            twins[k] &=
+                s[k].mm.to_bits() == s[0].mm.to_bits() && s[k].pe.to_bits() == s[0].pe.to_bits();
+        }
+        let (f_raw, m_eff) = self.driveline_forces(s, h, &twins);
         let f_adh = self.cfg.vehicle.max_tractive_force_n;
         let f_drive = if f_raw > f_adh { f_adh } else { f_raw };
 
@@ -101,14 +108,20 @@ impl Train {
         self.position += dist;
 
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
-        self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating);
+        self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating, &twins);
         self.book_batteries(&dc, h);
     }
 
     /// Torques from the commands at the present speeds within the limits of
     /// the converter, the MG, the engine's governor and the gearbox, written
-    /// into `s` (every entry reset first).
-    fn torques(&mut self, cmds: &[UnitCommand; MAX_UNITS], s: &mut [Scratch; MAX_UNITS]) {
+    /// into `s` (every entry reset first); a twin of unit 0 (`twins`) takes
+    /// unit 0's.
+    fn torques(
+        &mut self,
+        cmds: &[UnitCommand; MAX_UNITS],
+        s: &mut [Scratch; MAX_UNITS],
+        twins: &[bool; MAX_UNITS],
+    ) {
         let n = self.units.len();
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
@@ -118,7 +131,18 @@ impl Train {
             *sc = Scratch::default();
         }
         let gen_eff = self.cfg.auxiliaries.generator_efficiency;
+        // unit 0's cuts of the MG, engine and gearbox torques (for its twins)
+        let mut cuts0 = [false; 3];
         for k in 0..n {
+            if twins[k] {
+                s[k] = s[0];
+                let um = &mut self.meas.units[k];
+                um.mg_saturated |= cuts0[0];
+                um.engine_saturated |= cuts0[1];
+                um.gearbox_saturated |= cuts0[2];
+                continue;
+            }
+            let mut cuts = [false; 3];
             let c = cmds[k];
             let eta = self.driveline_efficiency(k);
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);
@@ -142,10 +166,10 @@ impl Train {
             // MG
             if let (Some(mc), Some(th), false) = (&u.cfg.motor_generator, &u.thermal, u.mg_fault) {
                 let (m, cut) = th.torque_for_power_nm(mc, c.mg_power_w, ws);
-                um.mg_saturated |= cut;
+                cuts[0] = cut;
                 sc.mm = m;
             } else if c.mg_power_w != 0.0 {
-                um.mg_saturated = true;
+                cuts[0] = true;
             }
             // engine and its auxiliaries
             if let (Some(e), true) = (&u.cfg.engine, u.engine_running()) {
@@ -163,10 +187,11 @@ impl Train {
                         hold,
                         &mut u.hints.full_load_engine,
                     );
-                    um.engine_saturated |= cut;
+                    cuts[1] = cut;
                     sc.me = m;
                 } else {
-                    sc.me = e.idle_torque_near_nm(we, sc.mpto + sc.mag, &mut u.hints.full_load_engine);
+                    sc.me =
+                        e.idle_torque_near_nm(we, sc.mpto + sc.mag, &mut u.hints.full_load_engine);
                 }
             }
             // gearbox torque/power limits and traction control (locked gears)
@@ -177,15 +202,20 @@ impl Train {
                     total_ratio: ratio,
                     eta,
                 };
-                let lims = u.cfg.gearbox.input_torque_limits_nm(gear, ws, &t);
+                let q = t.wheel_torque_quotients_memo(gear, &mut u.hints.traction);
+                let lims = u.cfg.gearbox.input_torque_limits_with_nm(gear, ws, q);
                 let eng_net = sc.engine_net_nm(u.clutch_closed);
                 let me = u.clutch_closed.then_some(&mut sc.me);
-                if cut_input_torques(lims, eng_net, &mut sc.mm, me) {
-                    um.gearbox_saturated = true;
-                }
+                cuts[2] = cut_input_torques(lims, eng_net, &mut sc.mm, me);
             }
             if let Some(mc) = &u.cfg.motor_generator {
                 sc.pe = mc.electric_power_near_w(ws, sc.mm * ws, &mut u.hints.mg_loss);
+            }
+            um.mg_saturated |= cuts[0];
+            um.engine_saturated |= cuts[1];
+            um.gearbox_saturated |= cuts[2];
+            if k == 0 {
+                cuts0 = cuts;
             }
         }
     }
@@ -193,13 +223,29 @@ impl Train {
     /// Gearbox input torques, the converter shafts (semi-implicit) and the
     /// wheel forces; returns the summed wheel force before adhesion, N, and
     /// the equivalent mass with the locked shafts reflected, kg.
-    fn driveline_forces(&self, s: &mut [Scratch; MAX_UNITS], h: f64) -> (f64, f64) {
+    fn driveline_forces(
+        &self,
+        s: &mut [Scratch; MAX_UNITS],
+        h: f64,
+        twins: &[bool; MAX_UNITS],
+    ) -> (f64, f64) {
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
         let v0 = self.speed;
         let mut f_drive = 0.0;
         let mut m_eff = self.m_eq;
-        for (u, sc) in self.units.iter().zip(s.iter_mut()) {
+        // unit 0's reflected inertia (for its twins)
+        let mut m_add0 = None;
+        for (k, u) in self.units.iter().enumerate() {
+            if twins[k] {
+                s[k] = s[0];
+                if let Some(a) = m_add0 {
+                    m_eff += a;
+                }
+                f_drive += s[k].force;
+                continue;
+            }
+            let sc = &mut s[k];
             let eta = u.cfg.gearbox.efficiency * veh.differential_efficiency;
             sc.min = sc.engine_net_nm(u.clutch_closed) + sc.mm;
             let j = u.shaft_inertia_kgm2()
@@ -227,7 +273,11 @@ impl Train {
                     sc.mturb
                 }
                 _ => {
-                    m_eff += j * (sc.ratio / r) * (sc.ratio / r);
+                    let a = j * (sc.ratio / r) * (sc.ratio / r);
+                    m_eff += a;
+                    if k == 0 {
+                        m_add0 = Some(a);
+                    }
                     sc.min
                 }
             };
