@@ -257,6 +257,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
     let scheduled = crate::plant_glue::scheduled_duration_s(&sc.timetable);
     let max_steps = ((3.0 * scheduled + 600.0) / dt).ceil() as u64;
     let sample_every = ((sc.sample_period_s / dt).round() as u64).max(1);
+    let mut sample_countdown = 1;
     let soc_target = strategy.soc_target();
 
     let m0 = train.measurements();
@@ -336,7 +337,10 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
             max_dev_at_halts = max_dev_at_halts.max((soc - soc_target).abs());
         }
         was_dwelling = dwelling;
-        if steps % sample_every == 0 {
+        // every `sample_every`-th step from the first (a countdown, not `%`)
+        sample_countdown -= 1;
+        if sample_countdown == 0 {
+            sample_countdown = sample_every;
             series.push(Sample {
                 time_s: m.time_s,
                 position_m: m.position_m,

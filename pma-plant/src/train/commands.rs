@@ -91,6 +91,13 @@ impl Train {
     /// kinetic-energy change is a shaft event of the ledger.
     pub(super) fn apply_discrete_commands(&mut self, cmds: &[UnitCommand; MAX_UNITS], dt_s: f64) {
         let ke_before = self.shafts_kinetic_j();
+        let mut speeds_before = [(0u64, 0u64); MAX_UNITS];
+        for (s, u) in speeds_before.iter_mut().zip(self.units.iter()) {
+            *s = (
+                u.shaft_speed_radps.to_bits(),
+                u.engine_speed_radps.to_bits(),
+            );
+        }
         let v = self.speed;
         let veh = &self.cfg.vehicle;
         let r = veh.wheel_radius_m;
@@ -122,7 +129,19 @@ impl Train {
             }
             m.clutch_overridden |= crate::clutch::actuate(u, c.clutch_closed);
         }
-        self.ledger.shaft_events_j += ke_before - self.shafts_kinetic_j();
+        // no speed changed: the energy after is the one before, bit for bit
+        let unchanged = self.units.iter().zip(speeds_before.iter()).all(|(u, s)| {
+            *s == (
+                u.shaft_speed_radps.to_bits(),
+                u.engine_speed_radps.to_bits(),
+            )
+        });
+        let ke_after = if unchanged {
+            ke_before
+        } else {
+            self.shafts_kinetic_j()
+        };
+        self.ledger.shaft_events_j += ke_before - ke_after;
         self.f_share = self.force_share_n();
     }
 }

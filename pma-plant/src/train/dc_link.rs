@@ -96,7 +96,7 @@ impl Train {
                 && self.batteries[b].same_state(&self.batteries[0])
                 && dc.mg_power_w[b].to_bits() == dc.mg_power_w[0].to_bits()
                 && dc.aux_served_w[b].to_bits() == dc.aux_served_w[0].to_bits()
-                && circuit_bits(dc.circuit[b]) == circuit_bits(dc.circuit[0]);
+                && same_circuit(dc.circuit[b], dc.circuit[0]);
         }
         let mut i0 = 0.0;
         for b in 0..nb {
@@ -135,8 +135,10 @@ impl Train {
     }
 }
 
-/// The bits of a battery's `(U_OC, R_dis, R_chg)`.
+/// Two batteries' `(U_OC, R_dis, R_chg)` are the same bit for bit.
 #[inline]
-fn circuit_bits((u, rd, rc): (f64, f64, f64)) -> [u64; 3] {
-    [u.to_bits(), rd.to_bits(), rc.to_bits()]
+fn same_circuit(a: (f64, f64, f64), b: (f64, f64, f64)) -> bool {
+    a.0.to_bits() == b.0.to_bits()
+        && a.1.to_bits() == b.1.to_bits()
+        && a.2.to_bits() == b.2.to_bits()
 }
