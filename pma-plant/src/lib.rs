@@ -24,7 +24,8 @@
 //!   `from_file`, `to_toml_string`, `validate`; [`Topology`] =
 //!   `BatteryPerUnit | SharedBattery | OneEngineRemoved | Diesel`.
 //! * [`Train`]: `new(cfg, soc0)`, `step(dt_s, &TrainCommand, grade_rad)`,
-//!   `measurements()` and the allocation-free `measurements_into(&mut _)`,
+//!   `measurements()`, the allocation-free `measurements_into(&mut _)` and
+//!   `measurements_ref()` (no copy),
 //!   `energy()`, `speed_mps()`, `position_m()`, `time_s()`, `fuel_kg()`,
 //!   `fuel_l()`, `gearbox_input_power_for_wheel_force(force_n)` and its inverse
 //!   `wheel_force_for_gearbox_input_power(power_w)`; initial conditions

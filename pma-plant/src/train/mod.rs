@@ -27,6 +27,12 @@
 //! 3. **MG thermal model** (eq. 9, exact over the step) and the
 //!    [`measurements`] with the limits valid for the next step.
 //!
+//! A unit configured, in state and commanded as unit 0 bit for bit (the
+//! synchronous topologies command every unit alike) takes unit 0's results
+//! instead of computing them again, and so does a battery like battery 0
+//! ([`twins`]); the ledger books every unit's terms in order, so the results
+//! are the same bit for bit.
+//!
 //! [`wheel_force`] converts between wheel force and gearbox-input power for
 //! the drive strategy.
 //!
