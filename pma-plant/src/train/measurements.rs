@@ -2,6 +2,7 @@
 //! next step, as each component reports them.
 
 use super::{Train, TrainMeasurements};
+use crate::config::MAX_UNITS;
 use crate::engine::EngineState;
 use crate::gearbox::Traction;
 use crate::power_unit::UnitMeasurements;
@@ -37,6 +38,13 @@ fn copy_unit_limits(from: &UnitMeasurements, to: &mut UnitMeasurements) {
 
 impl Train {
     pub(super) fn update_measurements(&mut self) {
+        self.update_measurements_after(&[false; MAX_UNITS]);
+    }
+
+    /// [`Train::update_measurements`] after a step whose last sub-step
+    /// found the units `stepped_twins` twins of unit 0 (they still are: the
+    /// same state stepped alike).
+    pub(super) fn update_measurements_after(&mut self, stepped_twins: &[bool; MAX_UNITS]) {
         let v = self.speed;
         let out = &mut self.meas;
         out.time_s = self.time;
@@ -50,7 +58,7 @@ impl Train {
         out.saturated = self.saturated;
         let r = self.cfg.vehicle.wheel_radius_m;
         let f_share = self.f_share;
-        let twins = self.measurement_twins();
+        let twins = self.measurement_twins(stepped_twins);
         for k in 0..self.units.len() {
             if twins[k] {
                 let m0 = self.meas.units[0];

@@ -470,8 +470,13 @@ impl Train {
         let mut mg_loss = [0.0; MAX_UNITS];
         let v_start = self.speed;
         let mut s = [substep::Scratch::default(); MAX_UNITS];
+        // twins of unit 0 in every sub-step (so also in their MG losses)
+        let mut twins = [true; MAX_UNITS];
         for _ in 0..nsub {
-            self.substep(h, &cmds, grade, fb_cmd, &mut s);
+            let t = self.substep(h, &cmds, grade, fb_cmd, &mut s);
+            for k in 0..n {
+                twins[k] &= t[k];
+            }
             for k in 0..n {
                 mg_loss[k] += s[k].mg_loss_j;
             }
@@ -509,6 +514,7 @@ impl Train {
         if saturated {
             self.saturated_steps += 1;
         }
-        self.update_measurements();
+        // twins through every sub-step stay twins through the thermal step
+        self.update_measurements_after(&twins);
     }
 }

@@ -61,7 +61,7 @@ impl Train {
         grade: f64,
         fb_cmd: f64,
         s: &mut [Scratch; MAX_UNITS],
-    ) {
+    ) -> [bool; MAX_UNITS] {
         let twins = self.unit_twins(cmds);
         self.torques(cmds, s, &twins);
         let dc = self.dc_link_limits(s);
@@ -110,6 +110,7 @@ impl Train {
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
         self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating, &twins);
         self.book_batteries(&dc, h);
+        twins
     }
 
     /// Torques from the commands at the present speeds within the limits of

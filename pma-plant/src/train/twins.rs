@@ -104,14 +104,15 @@ impl Train {
     }
 
     /// Per unit: a twin of unit 0 for the measurements (configuration,
-    /// state, and its battery's fault as unit 0's battery's).
+    /// state, and its battery's fault as unit 0's battery's); `stepped`:
+    /// the units known to be twins in configuration and state (stepped alike
+    /// from the same state), whose state is not compared again.
     #[inline]
-    pub(super) fn measurement_twins(&self) -> [bool; MAX_UNITS] {
+    pub(super) fn measurement_twins(&self, stepped: &[bool; MAX_UNITS]) -> [bool; MAX_UNITS] {
         let mut t = [false; MAX_UNITS];
         let fault_of = |u: &PowerUnit| u.cfg.battery.map(|b| self.batteries[b].fault);
         for k in 1..self.units.len() {
-            t[k] = self.twin_cfg[k]
-                && same_state(&self.units[k], &self.units[0])
+            t[k] = (stepped[k] || (self.twin_cfg[k] && same_state(&self.units[k], &self.units[0])))
                 && fault_of(&self.units[k]) == fault_of(&self.units[0]);
         }
         t
@@ -153,7 +154,7 @@ mod tests {
         cmd
     }
 
-    fn run(cfg: &TrainConfig, use_twins: bool) -> Vec<String> {
+    fn run(cfg: &TrainConfig, use_twins: bool, dt_s: f64) -> Vec<String> {
         let mut t = Train::new(cfg, 0.55).unwrap();
         if !use_twins {
             t.twin_cfg = [false; MAX_UNITS];
@@ -162,7 +163,7 @@ mod tests {
         let mut log = Vec::new();
         let mut alike = 0;
         for step in 0..2500 {
-            t.step(0.01, &command(step), 0.004);
+            t.step(dt_s, &command(step), 0.004);
             log.push(format!("{:?} {:?}", t.measurements_ref(), t.energy()));
             if same_state(&t.units[1], &t.units[0]) {
                 alike += 1;
@@ -181,9 +182,12 @@ mod tests {
             let cfg = TrainConfig::preset(name).unwrap();
             let t = Train::new(&cfg, 0.55).unwrap();
             assert!(t.twin_cfg[1], "{name}: unit 1 is configured as unit 0");
-            let (with, without) = (run(&cfg, true), run(&cfg, false));
-            for (k, (a, b)) in with.iter().zip(without.iter()).enumerate() {
-                assert_eq!(a, b, "{name}: step {k}");
+            // one sub-step per step, and five in first gear
+            for dt_s in [0.01, 0.05] {
+                let (with, without) = (run(&cfg, true, dt_s), run(&cfg, false, dt_s));
+                for (k, (a, b)) in with.iter().zip(without.iter()).enumerate() {
+                    assert_eq!(a, b, "{name}, dt {dt_s} s: step {k}");
+                }
             }
         }
     }
