@@ -21,7 +21,7 @@
 
 use criterion::{criterion_group, Criterion};
 use pma_host_sim::baselines::dp::{self, DpOptions, SocGrid};
-use pma_host_sim::baselines::dp_strategy::{build_stages, StageRecorder};
+use pma_host_sim::baselines::dp_strategy::{build_stages, Driveline, StageRecorder};
 use pma_host_sim::baselines::harness::K;
 use pma_host_sim::baselines::plant_model::PlantModel;
 use pma_host_sim::baselines::quasi_static::{BatteryModel, QsProblem, Stage};
@@ -42,7 +42,8 @@ const POINTS: usize = 501;
 fn journey_stages(sc: &Scenario) -> (Vec<Stage>, PlantModel) {
     let params = sc.calibration.params;
     let per_stage = (1.0 / sc.dt_s).round() as usize;
-    let mut rec = StageRecorder::new(per_stage, sc.dt_s);
+    let mut rec = StageRecorder::new(per_stage, sc.dt_s)
+        .with_driveline(Driveline::of(&sc.train).expect("driveline"));
     {
         let ctrl = Hooked {
             inner: pma_core::Pma::<K>::new(params),

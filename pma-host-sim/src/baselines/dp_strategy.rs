@@ -76,8 +76,71 @@ pub struct StageRecorder {
     events: [usize; 4],
     mid: Option<(Inputs, Outputs)>,
     last: Option<(Inputs, Outputs)>,
+    driveline: Option<Driveline>,
     /// Finished stages.
     pub stages: Vec<StageRecord>,
+}
+
+/// The driveline efficiencies `η_GR η_Dif` of the train's units (pma-plant's
+/// `driveline_efficiency`), with which [`StageRecorder`] takes out of the
+/// profile's traction the power its run made circulate between the units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Driveline {
+    eta: [f64; MAX_UNITS],
+    units: usize,
+}
+
+impl Driveline {
+    /// The driveline of `train`.
+    ///
+    /// # Errors
+    /// More units than the controller has, or an efficiency outside (0, 1].
+    pub fn of(train: &pma_plant::TrainConfig) -> anyhow::Result<Self> {
+        let units = train.units.len();
+        if units == 0 || units > MAX_UNITS {
+            anyhow::bail!(
+                "the DP's profile needs 1 to {MAX_UNITS} power units, `{}` has {units}",
+                train.name
+            );
+        }
+        let mut eta = [1.0; MAX_UNITS];
+        for (e, u) in eta.iter_mut().zip(&train.units) {
+            *e = u.gearbox.efficiency * train.vehicle.differential_efficiency;
+            if !(*e > 0.0 && *e <= 1.0) {
+                anyhow::bail!(
+                    "the DP's profile needs driveline efficiencies in (0, 1], `{}` has {e}",
+                    train.name
+                );
+            }
+        }
+        Ok(Driveline { eta, units })
+    }
+
+    /// The traction at the gearbox inputs, W, summed over the units, that
+    /// puts the wheel power of the per-unit gearbox input powers `p_w` on
+    /// the rails with the force shared equally over the units (the
+    /// convention of the traction request, pma-plant
+    /// `gearbox_input_power_for_wheel_force`), in locked gears: the wheels
+    /// receive `W = Σ η_k·P_k` of the units that drive and `Σ P_k / η_k` of
+    /// those that brake (η on the side of the power flow), and the request
+    /// for `W` is `W / n · Σ 1/η_k` (`W ≥ 0`) or `W / n · Σ η_k`. Equal to
+    /// `Σ P_k` when every unit drives (or every unit brakes); less when one
+    /// unit's MG generates from the wheels what another unit's engine puts
+    /// on them (the circulating power passes two drivelines).
+    pub fn equal_share_w(&self, p_w: &[f64]) -> f64 {
+        let n = self.units.min(p_w.len());
+        let (eta, p) = (&self.eta[..n], &p_w[..n]);
+        let wheel: f64 = p
+            .iter()
+            .zip(eta)
+            .map(|(&x, &e)| if x >= 0.0 { e * x } else { x / e })
+            .sum();
+        if wheel >= 0.0 {
+            wheel / n as f64 * eta.iter().map(|e| 1.0 / e).sum::<f64>()
+        } else {
+            wheel / n as f64 * eta.iter().sum::<f64>()
+        }
+    }
 }
 
 impl StageRecorder {
@@ -94,14 +157,24 @@ impl StageRecorder {
             events: [0; 4],
             mid: None,
             last: None,
+            driveline: None,
             stages: Vec::new(),
         }
+    }
+    /// The recorder with the train's driveline: where the profile run's
+    /// units drove and braked the wheels at once in a locked gear, the
+    /// stage's traction is what the wheels received, at equal shares
+    /// ([`Driveline::equal_share_w`]); without it, the sum of the units'
+    /// gearbox inputs.
+    pub fn with_driveline(mut self, driveline: Driveline) -> Self {
+        self.driveline = Some(driveline);
+        self
     }
     /// Adds one controller period.
     pub fn push(&mut self, inputs: &Inputs, outputs: &Outputs) {
         self.count += 1;
         self.odometer_m += f64::from(inputs.vehicle_speed_mps) * self.dt_s;
-        self.request_sum_w += delivered_w(inputs, outputs);
+        self.request_sum_w += delivered_w(inputs, outputs, self.driveline.as_ref());
         self.sums.add(inputs);
         self.events[event_index(outputs.drive_event)] += 1;
         if self.count == self.per_stage.div_ceil(2) {
@@ -166,25 +239,56 @@ impl StageRecorder {
 /// through (demand infeasible: the limits, not the request, decide what is
 /// delivered), so a stage mean of the *request* would ask the quasi-static
 /// model for energy no strategy can deliver and the DP would plan on it.
-fn delivered_w(inputs: &Inputs, outputs: &Outputs) -> f64 {
+fn delivered_w(inputs: &Inputs, outputs: &Outputs, driveline: Option<&Driveline>) -> f64 {
     let req = f64::from(inputs.traction_power_request_w);
     if req <= 0.0 {
         return req;
     }
-    inputs
+    let per_unit = |(i, o): (
+        &pma_core::signals::UnitInputs,
+        &pma_core::signals::UnitOutputs,
+    )| {
+        let engine = if o.clutch_closed {
+            f64::from(o.engine_power_w) - f64::from(i.pto_power_w)
+        } else {
+            0.0
+        };
+        engine + f64::from(o.mg_power_w)
+    };
+    let sum = inputs
         .units
         .iter()
         .zip(outputs.units.iter())
-        .map(|(i, o)| {
-            let engine = if o.clutch_closed {
-                f64::from(o.engine_power_w) - f64::from(i.pto_power_w)
+        .map(per_unit)
+        .sum::<f64>();
+    // A unit that brakes the wheels while another drives them (the profile
+    // run's MG shares; with one engine removed, equal MG shares of a
+    // charging split): the wheels receive less than the sum, and the
+    // stage's traction is what they received (the same traction another
+    // distribution delivers without the circulating power). In first gear
+    // the converters' flows are not this simple: the sum as it is.
+    let delivered = match driveline {
+        Some(d) => {
+            let n = d.units;
+            let mut p = [0.0f64; MAX_UNITS];
+            for (x, u) in p
+                .iter_mut()
+                .zip(inputs.units.iter().zip(outputs.units.iter()))
+            {
+                *x = per_unit(u);
+            }
+            let slack = f64::from(super::individual::GEARBOX_SLACK_W);
+            let mixed = p[..n].iter().any(|&x| x > slack) && p[..n].iter().any(|&x| x < -slack);
+            let locked = inputs.units[..n].iter().all(|u| u.gear >= 2);
+            if mixed && locked {
+                d.equal_share_w(&p[..n])
             } else {
-                0.0
-            };
-            engine + f64::from(o.mg_power_w)
-        })
-        .sum::<f64>()
-        .min(req)
+                sum
+            }
+        }
+        None => sum,
+    };
+    delivered.min(req)
 }
 
 /// Sums over a stage of the continuous controller inputs (speeds, limits,
@@ -595,6 +699,13 @@ impl DpChooser {
         })
     }
 
+    /// The DP stage of the period at time `t_s` (the clocks' offset as
+    /// [`Chooser::observe_speed`] last set it).
+    pub fn stage_at(&self, t_s: f64) -> usize {
+        let n = self.solution.stages();
+        (((t_s - self.shift_s) / self.stage_s).max(0.0) as usize).min(n - 1)
+    }
+
     /// The engine mode of the DP state the plant is in now: running, off,
     /// or cranking (a start the chooser requested in the previous period
     /// that has not completed), with the cranking stages left counted from
@@ -654,8 +765,7 @@ impl Chooser for DpChooser {
         self.all_running = all_running;
     }
     fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, dt_s: f64) -> usize {
-        let n = self.solution.stages();
-        let k = (((t_s - self.shift_s) / self.stage_s).max(0.0) as usize).min(n - 1);
+        let k = self.stage_at(t_s);
         let d = self.stage_s;
         let cap = self.pack.capacity_as();
         // The harness asks a second time in the same period when the first

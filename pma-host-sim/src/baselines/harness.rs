@@ -663,16 +663,21 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
         [0.0f32; MAX_UNITS],
     );
     let mut active = [false; MAX_UNITS];
+    let mut engine_traction = [0.0f32; MAX_UNITS];
     let mut outside = false;
+    let (mut driving, mut braking) = (false, false);
     for (k, i) in inputs.units[..n].iter().enumerate() {
         let engine_traction_w = if c.clutch_closed && !i.engine_fault {
             c.p_ice_w * inv_engines - i.pto_power_w
         } else {
             0.0
         };
+        engine_traction[k] = engine_traction_w;
         let traction_w = engine_traction_w + nominal;
         outside |= traction_w > i.gearbox_max_power_w + GEARBOX_SLACK_W
             || traction_w < i.gearbox_min_power_w - GEARBOX_SLACK_W;
+        driving |= traction_w > GEARBOX_SLACK_W;
+        braking |= traction_w < -GEARBOX_SLACK_W;
         nom[k] = nominal;
         if !i.mg_fault {
             active[k] = true;
@@ -684,10 +689,38 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
                 .min(i.gearbox_max_power_w - engine_traction_w);
         }
     }
+    let total = nominal * n as f32;
+    if driving && braking {
+        // One unit's gearbox drives the wheels while another's brakes them
+        // (equal MG shares of a charging split with the engine on one unit
+        // only): the power that circulates through the rails passes two
+        // gearboxes and the differentials, losing `(1/η − η)` of it, which
+        // neither the request (shared equally over the units, pma-plant
+        // `gearbox_input_power_for_wheel_force`) nor the models see. The
+        // MG shares are moved so that every unit's gearbox input has the
+        // sign of the total: the engine's own MG generates first.
+        let (mut slo, mut shi) = (lo, hi);
+        let sum: f32 = engine_traction[..n].iter().sum::<f32>() + total;
+        for k in 0..n {
+            if sum >= 0.0 {
+                slo[k] = slo[k].max(-engine_traction[k]);
+            } else {
+                shi[k] = shi[k].min(-engine_traction[k]);
+            }
+        }
+        if let Some(x) = distribution::fill(total, &nom, &slo, &shi, &active) {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            return MgShares::Moved(shares);
+        }
+    }
     if !outside {
         return MgShares::Equal;
     }
-    let total = nominal * n as f32;
     match distribution::fill(total, &nom, &lo, &hi, &active) {
         Some(x) => {
             let mut shares = [None; MAX_UNITS];

@@ -5,7 +5,7 @@
 use super::compare::DpReport;
 use super::controller::{BaselineController, Chooser};
 use super::dp::{self, DpOptions, DpSolution, SocGrid};
-use super::dp_strategy::{build_stages, DpChooser, StageRecorder};
+use super::dp_strategy::{build_stages, DpChooser, Driveline, StageRecorder};
 use super::ecms::{Aecms, Ecms};
 use super::equivalence::{tune_constant_factor, AdaptiveFactor, Tuning};
 use super::harness::{check_topology, K};
@@ -175,7 +175,8 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
             sc.dt_s
         );
     }
-    let mut rec = StageRecorder::new(per_stage as usize, sc.dt_s);
+    let mut rec =
+        StageRecorder::new(per_stage as usize, sc.dt_s).with_driveline(Driveline::of(&sc.train)?);
     // Individually operated units: the profile is recorded by the PMA with
     // the units synchronous. The DP decides itself how many engines couple;
     // the individual PMA's profile carries its own clutches (a spare
