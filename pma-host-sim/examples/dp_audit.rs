@@ -276,6 +276,25 @@ fn main() -> Result<()> {
         )),
         lam: d.marginal_kg_per_soc,
     };
+    if let Ok(ks) = std::env::var("DP_AUDIT_STAGES") {
+        for k in ks.split(',').filter_map(|x| x.parse::<usize>().ok()) {
+            let r = &records[k];
+            eprintln!("stage {k}: {:?} {:?}", r.event, r.inputs);
+            for c in &chooser.stages[k].candidates {
+                eprintln!(
+                    "  fuel {:.6} kg/s p_bat {:.0} W  ice {:.0} mg {:.0} on {} clutch {} {:?} follows {}",
+                    c.fuel_kgps,
+                    c.battery_power_w,
+                    c.split.engine_power_w,
+                    c.split.mg_power_w,
+                    c.split.engine_on,
+                    c.split.clutch_closed,
+                    c.split.mode,
+                    c.split.follows_engine
+                );
+            }
+        }
+    }
     eprintln!("marginal λ {:.3} kg per unit SOC", d.marginal_kg_per_soc);
     let mut strat = BaselineStrategy::new("dp", &params, chooser);
     let plant_log: Arc<Mutex<Vec<String>>> = Arc::new(Mutex::new(Vec::new()));

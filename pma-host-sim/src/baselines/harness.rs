@@ -690,6 +690,35 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
         }
     }
     let total = nominal * n as f32;
+    let converter = inputs.units[..n].iter().all(|u| u.gear == 1);
+    let unequal = engine_traction[..n]
+        .iter()
+        .any(|&e| (e - engine_traction[0]).abs() > GEARBOX_SLACK_W);
+    if converter && unequal {
+        // In first gear each unit drives through its own converter, whose
+        // impeller speed rises with its load: the same wheel force costs
+        // more input power from one loaded converter and one idling than
+        // from two equally loaded (the request shares the force equally
+        // over the units, pma-plant `gearbox_input_power_for_wheel_force`,
+        // and a launch with the engine's unit alone loaded fell behind the
+        // profile's). The MG shares are moved so that every unit's gearbox
+        // input carries an equal share of the traction (the MGs' own losses
+        // at those shares are priced, `evaluate_at_shares`).
+        let sum: f32 = engine_traction[..n].iter().sum::<f32>() + total;
+        let mut eq = [0.0f32; MAX_UNITS];
+        for k in 0..n {
+            eq[k] = sum / n as f32 - engine_traction[k];
+        }
+        if let Some(x) = distribution::fill(total, &eq, &lo, &hi, &active) {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            return MgShares::Moved(shares);
+        }
+    }
     if driving && braking {
         // One unit's gearbox drives the wheels while another's brakes them
         // (equal MG shares of a charging split with the engine on one unit
