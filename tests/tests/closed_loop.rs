@@ -180,9 +180,18 @@ fn baselines_run_with_one_engine_removed_inside_every_limit() {
 /// (`harness::mg_shares`: at a launch in first gear and at every halt the
 /// engine's unit takes other shares than the unit without engine) and takes
 /// the halts at idle (the profile run's engine spins up through them). The
-/// replay's corrected fuel is within 0.6 % of the forward pass's fuel plus
-/// the FC_Cor correction of its end SOC (measured 0.36 %; 0.85 % when the
-/// model priced equal shares and the profile's halts).
+/// shares never make one unit's gearbox brake the wheels while the other's
+/// drives them in a locked gear (equal MG shares of a charging split did:
+/// the circulating power passed both drivelines, `1/η − η` = 16.4 % of it
+/// lost, which neither the models nor the request see), and the profile's
+/// traction is taken without the PMA's own circulating power
+/// (`Driveline::equal_share_w`); in first gear the shares load both
+/// converters equally. The replay's corrected fuel is within 0.2 % of the
+/// forward pass's fuel plus the FC_Cor correction of its end SOC (measured
+/// 16.632 kg planned, 16.653 kg replayed, +0.12 %; −0.36 % before, when the
+/// profile's circulation made the plan pessimistic), it burns less than
+/// 16.75 kg FC_Cor (17.320 kg before), and at most one step in a thousand
+/// in a locked gear circulates power (10 of 164,544).
 #[test]
 fn dp_plan_and_replay_agree_with_one_engine_removed() {
     use pma_host_sim::baselines::dp::DpOptions;
@@ -204,7 +213,29 @@ fn dp_plan_and_replay_agree_with_one_engine_removed() {
         Ok(s) => s,
         Err(e) => panic!("dp strategy: {e:#}"),
     };
-    let s = match sim::run(&sc, &mut st, None) {
+    // Steps in which, in a locked gear, one unit's gearbox input drives
+    // (> 1 kW) while another's brakes (< −1 kW), as the plant delivers it.
+    let mut circulating = 0u64;
+    let mut locked = 0u64;
+    let s = match sim::run_with_plant_hook(&sc, &mut st, None, |train| {
+        let m = train.measurements();
+        let input = |u: &pma_plant::power_unit::UnitMeasurements| {
+            let engine = if u.clutch_closed {
+                u.engine_power_w - u.pto_power_w
+            } else {
+                0.0
+            };
+            engine + u.mg_power_w
+        };
+        if m.units.iter().all(|u| u.gear >= 2) {
+            locked += 1;
+            let drives = m.units.iter().any(|u| input(u) > 1e3);
+            let brakes = m.units.iter().any(|u| input(u) < -1e3);
+            if drives && brakes {
+                circulating += 1;
+            }
+        }
+    }) {
         Ok(o) => o.summary,
         Err(e) => panic!("dp replay: {e:#}"),
     };
@@ -214,14 +245,20 @@ fn dp_plan_and_replay_agree_with_one_engine_removed() {
     let replay_kg = s.fc_cor_l * (s.fuel_kg / s.fuel_l);
     let rel = replay_kg / planned_kg - 1.0;
     eprintln!(
-        "dp with one engine removed: planned {planned_kg:.3} kg (λ {:.2} kg per unit SOC), replayed {replay_kg:.3} kg ({:+.2} %)",
+        "dp with one engine removed: planned {planned_kg:.3} kg (λ {:.2} kg per unit SOC), replayed {replay_kg:.3} kg ({:+.2} %); {circulating} of {locked} steps in a locked gear with power circulating between the units",
         d.lambda_kg_per_soc,
         100.0 * rel
     );
     assert!(
-        rel.abs() < 0.006,
+        rel.abs() < 0.002,
         "dp replay FC_Cor {replay_kg:.3} kg vs planned {planned_kg:.3} kg ({:+.2} %)",
         100.0 * rel
+    );
+    assert!(replay_kg < 16.75, "dp replay FC_Cor {replay_kg:.3} kg");
+    assert!(locked > 100_000, "{locked} steps in a locked gear");
+    assert!(
+        circulating * 1000 < locked,
+        "{circulating} of {locked} steps with power circulating between the units"
     );
     assert!((s.soc_end - s.soc_start).abs() <= 0.01);
 }

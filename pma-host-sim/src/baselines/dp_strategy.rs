@@ -834,3 +834,53 @@ impl Chooser for DpChooser {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The driveline of `vt642-one-engine`: η = 0.97 · 0.95 = 0.9215 per
+    /// unit. The PMA's charge split of the default journey's profile
+    /// (engine 233.6 kW with 6.4 kW PTO, MGs −68.75 kW each): unit 0's
+    /// gearbox takes 158.45 kW, unit 1's −68.75 kW. By hand the wheels get
+    /// 0.9215 · 158.45 − 68.75 / 0.9215 = 146.012 − 74.607 = 71.405 kW,
+    /// which the request (equal force shares) asks as 71.405 / 0.9215 =
+    /// 77.488 kW, not the 89.70 kW sum.
+    #[test]
+    fn circulating_power_is_taken_out_of_the_profile() {
+        let train = pma_plant::TrainConfig::preset("vt642-one-engine").expect("preset");
+        let d = Driveline::of(&train).expect("driveline");
+        let eta = 0.97 * 0.95;
+        let w = d.equal_share_w(&[158.45e3, -68.75e3]);
+        let by_hand = (eta * 158.45e3 - 68.75e3 / eta) / eta;
+        assert!((w - by_hand).abs() < 1e-6, "{w} {by_hand}");
+        assert!((w - 77_488.0).abs() < 1.0, "{w}");
+        // every unit driving: the sum
+        assert!((d.equal_share_w(&[100e3, 50e3]) - 150e3).abs() < 1e-6);
+        // in the recorder: a traction period of that split in 5th gear
+        let mut i = Inputs {
+            traction_power_request_w: 89.70e3,
+            ..Inputs::default()
+        };
+        let mut o = Outputs::default();
+        for k in 0..2 {
+            i.units[k].gear = 5;
+            o.units[k].clutch_closed = true;
+            o.units[k].mg_power_w = -68.75e3;
+        }
+        i.units[0].pto_power_w = 6.4e3;
+        o.units[0].engine_power_w = 233.6e3;
+        let plain = delivered_w(&i, &o, None);
+        assert!((plain - 89.70e3).abs() < 1.0, "{plain}");
+        let taken = delivered_w(&i, &o, Some(&d));
+        assert!((taken - 77_488.0).abs() < 1.0, "{taken}");
+        // first gear (converters): the sum as it is
+        i.units[0].gear = 1;
+        i.units[1].gear = 1;
+        assert_eq!(delivered_w(&i, &o, Some(&d)), plain);
+        // a train of more units than the controller has is refused
+        let mut big = train.clone();
+        big.units = vec![train.units[0].clone(); MAX_UNITS + 1];
+        assert!(Driveline::of(&big).is_err());
+    }
+}

@@ -864,6 +864,79 @@ mod tests {
         ));
     }
 
+    /// `one_engine_in_first_gear` in a locked gear (5th), 700 kW per gearbox.
+    fn one_engine_in_fifth_gear() -> Inputs {
+        let mut i = one_engine_in_first_gear();
+        for u in &mut i.units[..2] {
+            u.gear = 5;
+            u.gearbox_max_power_w = 700e3;
+            u.gearbox_min_power_w = -700e3;
+        }
+        i
+    }
+
+    #[test]
+    fn no_power_circulates_between_the_units() {
+        let i = one_engine_in_fifth_gear();
+        // engine 150 kW with 15 kW PTO: 135 kW of traction on unit 0; the
+        // MGs −60 kW. Equal shares (−30/−30 kW) drive unit 0's gearbox with
+        // 105 kW and brake unit 1's with 30 kW, which passes both
+        // drivelines. By hand: unit 1's MG at 0, unit 0's at −60 kW (75 kW
+        // through unit 0, nothing through unit 1).
+        let x = moved(mg_shares(&split(150e3, -60e3, true), &i, 2));
+        assert!((x[0] + 60e3).abs() < 1.0 && x[1].abs() < 1.0, "{x:?}");
+        // discharging or declutched: every gearbox drives, equal shares
+        assert_eq!(mg_shares(&split(150e3, 60e3, true), &i, 2), MgShares::Equal);
+        assert_eq!(
+            mg_shares(&split(15e3, -60e3, false), &i, 2),
+            MgShares::Equal
+        );
+        // 375 kW of traction, −350 kW of MG: unit 0's MG generates at most
+        // 300 kW, so unit 1's must brake: the equal shares stay
+        assert_eq!(
+            mg_shares(&split(390e3, -350e3, true), &i, 2),
+            MgShares::Equal
+        );
+        // an engine on both units: equal shares, as before
+        let mut two = i;
+        two.units[1] = two.units[0];
+        assert_eq!(
+            mg_shares(&split(300e3, -60e3, true), &two, 2),
+            MgShares::Equal
+        );
+    }
+
+    #[test]
+    fn in_first_gear_both_converters_take_equal_shares() {
+        let mut i = one_engine_in_first_gear();
+        for u in &mut i.units[..2] {
+            u.gear = 1;
+        }
+        // engine 300 kW (285 kW of traction) and 60 kW of MG: 345 kW, by
+        // hand 172.5 kW through each converter: unit 0's MG −112.5 kW, unit
+        // 1's +172.5 kW (inside 180 kW and the MGs' 300 kW)
+        let x = moved(mg_shares(&split(300e3, 60e3, true), &i, 2));
+        assert!((x[0] + 112.5e3).abs() < 1.0, "{x:?}");
+        assert!((x[1] - 172.5e3).abs() < 1.0, "{x:?}");
+        // 100 kW (85 kW of traction) and 60 kW: 72.5 kW each
+        let x = moved(mg_shares(&split(100e3, 60e3, true), &i, 2));
+        assert!(
+            (x[0] + 12.5e3).abs() < 1.0 && (x[1] - 72.5e3).abs() < 1.0,
+            "{x:?}"
+        );
+        // declutched, or an engine on both units: equal shares
+        assert_eq!(
+            mg_shares(&split(300e3, 60e3, false), &i, 2),
+            MgShares::Equal
+        );
+        let mut two = i;
+        two.units[1] = two.units[0];
+        assert_eq!(
+            mg_shares(&split(200e3, 60e3, true), &two, 2),
+            MgShares::Equal
+        );
+    }
+
     #[test]
     fn at_a_halt_the_engine_unit_takes_all_the_mg_power() {
         // In neutral both gearboxes take nothing: the engine (PTO 15 kW)
