@@ -3,6 +3,12 @@
 //! actual fuel and SOC change; per stage the forward pass's plan.
 //!
 //! `cargo run --release -p pma-host-sim --example dp_audit -- TRACK VEHICLE START_STOP OUT_DIR`
+//! writes `OUT_DIR/periods.csv` (every period of the replay: the chosen
+//! candidate, its price in the DP's model, the plant's fuel, SOC and unit
+//! measurements), `plan.csv` (the forward pass per stage) and `records.csv`
+//! (the profile's stage inputs). `DP_AUDIT_STAGES=k,…` prints those stages'
+//! candidates; `DP_AUDIT_TOPOLOGY=individual` plans and replays with
+//! individually operated units.
 
 use anyhow::{Context, Result};
 use pma_host_sim::baselines::controller::Chooser;
@@ -181,6 +187,9 @@ fn main() -> Result<()> {
     })?;
     let mut p = *sc.calibration.params.params();
     p.start_stop = ss;
+    if std::env::var("DP_AUDIT_TOPOLOGY").as_deref() == Ok("individual") {
+        p.topology = pma_core::params::Topology::Individual;
+    }
     let params = p.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
     let settings = DpSettings {
         options: DpOptions {
@@ -310,7 +319,7 @@ fn main() -> Result<()> {
         for u in &m.units {
             let _ = write!(
                 s,
-                ",{:.2},{:.2},{:.1},{:.1},{:.1},{:.6},{},{},{}",
+                ",{:.2},{:.2},{:.1},{:.1},{:.1},{:.6},{},{},{},{:.1}",
                 u.engine_speed_radps,
                 u.mg_speed_radps,
                 u.engine_power_w,
@@ -319,7 +328,8 @@ fn main() -> Result<()> {
                 u.fuel_rate_kgps,
                 u.gear,
                 u8::from(u.clutch_closed),
-                u8::from(u.engine_running)
+                u8::from(u.engine_running),
+                u.pto_power_w
             );
         }
         for b in &m.batteries {
@@ -345,7 +355,7 @@ fn main() -> Result<()> {
     let plant = plant_log.lock().map_err(|_| anyhow::anyhow!("lock"))?;
     let mut csv = String::from(
         "p,t,soc_ctl,chosen,k,pred_fuel_kgps,pred_pbat_w,pred_dsoc,live_min,stage_min,m_dist,m_f,m_pb,m_ice,m_mg,mode,p_ice,p_mg,pto,clutch,on,shares,s0,s1,w_mg,aux,ctl_fuel_w,ctl_pbat_w,ncand,fuel_kg,soc,v,\
-         e0w,m0w,e0p,m0p,m0el,f0,g0,c0,r0,e1w,m1w,e1p,m1p,m1el,f1,g1,c1,r1,ubat,ibat\n",
+         e0w,m0w,e0p,m0p,m0el,f0,g0,c0,r0,pto0,e1w,m1w,e1p,m1p,m1el,f1,g1,c1,r1,pto1,ubat,ibat\n",
     );
     for (i, r) in recs.iter().enumerate() {
         let pl = plant.get(i).cloned().unwrap_or_default();
