@@ -663,16 +663,21 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
         [0.0f32; MAX_UNITS],
     );
     let mut active = [false; MAX_UNITS];
+    let mut engine_traction = [0.0f32; MAX_UNITS];
     let mut outside = false;
+    let (mut driving, mut braking) = (false, false);
     for (k, i) in inputs.units[..n].iter().enumerate() {
         let engine_traction_w = if c.clutch_closed && !i.engine_fault {
             c.p_ice_w * inv_engines - i.pto_power_w
         } else {
             0.0
         };
+        engine_traction[k] = engine_traction_w;
         let traction_w = engine_traction_w + nominal;
         outside |= traction_w > i.gearbox_max_power_w + GEARBOX_SLACK_W
             || traction_w < i.gearbox_min_power_w - GEARBOX_SLACK_W;
+        driving |= traction_w > GEARBOX_SLACK_W;
+        braking |= traction_w < -GEARBOX_SLACK_W;
         nom[k] = nominal;
         if !i.mg_fault {
             active[k] = true;
@@ -684,10 +689,67 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
                 .min(i.gearbox_max_power_w - engine_traction_w);
         }
     }
+    let total = nominal * n as f32;
+    let converter = inputs.units[..n].iter().all(|u| u.gear == 1);
+    let unequal = engine_traction[..n]
+        .iter()
+        .any(|&e| (e - engine_traction[0]).abs() > GEARBOX_SLACK_W);
+    if converter && unequal {
+        // In first gear each unit drives through its own converter, whose
+        // impeller speed rises with its load: the same wheel force costs
+        // more input power from one loaded converter and one idling than
+        // from two equally loaded (the request shares the force equally
+        // over the units, pma-plant `gearbox_input_power_for_wheel_force`,
+        // and a launch with the engine's unit alone loaded fell behind the
+        // profile's). The MG shares are moved so that every unit's gearbox
+        // input carries an equal share of the traction (the MGs' own losses
+        // at those shares are priced, `evaluate_at_shares`).
+        let sum: f32 = engine_traction[..n].iter().sum::<f32>() + total;
+        let mut eq = [0.0f32; MAX_UNITS];
+        for k in 0..n {
+            eq[k] = sum / n as f32 - engine_traction[k];
+        }
+        if let Some(x) = distribution::fill(total, &eq, &lo, &hi, &active) {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            return MgShares::Moved(shares);
+        }
+    }
+    if driving && braking {
+        // One unit's gearbox drives the wheels while another's brakes them
+        // (equal MG shares of a charging split with the engine on one unit
+        // only): the power that circulates through the rails passes two
+        // gearboxes and the differentials, losing `(1/η − η)` of it, which
+        // neither the request (shared equally over the units, pma-plant
+        // `gearbox_input_power_for_wheel_force`) nor the models see. The
+        // MG shares are moved so that every unit's gearbox input has the
+        // sign of the total: the engine's own MG generates first.
+        let (mut slo, mut shi) = (lo, hi);
+        let sum: f32 = engine_traction[..n].iter().sum::<f32>() + total;
+        for k in 0..n {
+            if sum >= 0.0 {
+                slo[k] = slo[k].max(-engine_traction[k]);
+            } else {
+                shi[k] = shi[k].min(-engine_traction[k]);
+            }
+        }
+        if let Some(x) = distribution::fill(total, &nom, &slo, &shi, &active) {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            return MgShares::Moved(shares);
+        }
+    }
     if !outside {
         return MgShares::Equal;
     }
-    let total = nominal * n as f32;
     match distribution::fill(total, &nom, &lo, &hi, &active) {
         Some(x) => {
             let mut shares = [None; MAX_UNITS];
@@ -800,6 +862,79 @@ mod tests {
             mg_shares(&split(390e3, -15e3 - 10.0, true), &i, 2),
             MgShares::Moved(_)
         ));
+    }
+
+    /// `one_engine_in_first_gear` in a locked gear (5th), 700 kW per gearbox.
+    fn one_engine_in_fifth_gear() -> Inputs {
+        let mut i = one_engine_in_first_gear();
+        for u in &mut i.units[..2] {
+            u.gear = 5;
+            u.gearbox_max_power_w = 700e3;
+            u.gearbox_min_power_w = -700e3;
+        }
+        i
+    }
+
+    #[test]
+    fn no_power_circulates_between_the_units() {
+        let i = one_engine_in_fifth_gear();
+        // engine 150 kW with 15 kW PTO: 135 kW of traction on unit 0; the
+        // MGs −60 kW. Equal shares (−30/−30 kW) drive unit 0's gearbox with
+        // 105 kW and brake unit 1's with 30 kW, which passes both
+        // drivelines. By hand: unit 1's MG at 0, unit 0's at −60 kW (75 kW
+        // through unit 0, nothing through unit 1).
+        let x = moved(mg_shares(&split(150e3, -60e3, true), &i, 2));
+        assert!((x[0] + 60e3).abs() < 1.0 && x[1].abs() < 1.0, "{x:?}");
+        // discharging or declutched: every gearbox drives, equal shares
+        assert_eq!(mg_shares(&split(150e3, 60e3, true), &i, 2), MgShares::Equal);
+        assert_eq!(
+            mg_shares(&split(15e3, -60e3, false), &i, 2),
+            MgShares::Equal
+        );
+        // 375 kW of traction, −350 kW of MG: unit 0's MG generates at most
+        // 300 kW, so unit 1's must brake: the equal shares stay
+        assert_eq!(
+            mg_shares(&split(390e3, -350e3, true), &i, 2),
+            MgShares::Equal
+        );
+        // an engine on both units: equal shares, as before
+        let mut two = i;
+        two.units[1] = two.units[0];
+        assert_eq!(
+            mg_shares(&split(300e3, -60e3, true), &two, 2),
+            MgShares::Equal
+        );
+    }
+
+    #[test]
+    fn in_first_gear_both_converters_take_equal_shares() {
+        let mut i = one_engine_in_first_gear();
+        for u in &mut i.units[..2] {
+            u.gear = 1;
+        }
+        // engine 300 kW (285 kW of traction) and 60 kW of MG: 345 kW, by
+        // hand 172.5 kW through each converter: unit 0's MG −112.5 kW, unit
+        // 1's +172.5 kW (inside 180 kW and the MGs' 300 kW)
+        let x = moved(mg_shares(&split(300e3, 60e3, true), &i, 2));
+        assert!((x[0] + 112.5e3).abs() < 1.0, "{x:?}");
+        assert!((x[1] - 172.5e3).abs() < 1.0, "{x:?}");
+        // 100 kW (85 kW of traction) and 60 kW: 72.5 kW each
+        let x = moved(mg_shares(&split(100e3, 60e3, true), &i, 2));
+        assert!(
+            (x[0] + 12.5e3).abs() < 1.0 && (x[1] - 72.5e3).abs() < 1.0,
+            "{x:?}"
+        );
+        // declutched, or an engine on both units: equal shares
+        assert_eq!(
+            mg_shares(&split(300e3, 60e3, false), &i, 2),
+            MgShares::Equal
+        );
+        let mut two = i;
+        two.units[1] = two.units[0];
+        assert_eq!(
+            mg_shares(&split(200e3, 60e3, true), &two, 2),
+            MgShares::Equal
+        );
     }
 
     #[test]
