@@ -94,6 +94,13 @@ pub fn bsfc_g_per_kwh(maps: &Maps, p_w: f32, speed_radps: f32, lhv_jpkg: f32) ->
 /// Torque points of the MG loss map's rows ([`Maps::mg_loss_w`]).
 pub const MG_LOSS_POINTS: usize = MG_TORQUE_POINTS;
 
+/// Slots of a loss row's piece table: the [`MG_LOSS_POINTS`] pieces, then
+/// copies of the last (constant) piece up to a power of two, so that the
+/// piece index is saturated into the table with one instruction (`usat` on
+/// the Cortex-M4) instead of a compare and a select per candidate.
+const PIECE_SLOTS: usize = 16;
+const _: () = assert!(PIECE_SLOTS >= MG_LOSS_POINTS && PIECE_SLOTS.is_power_of_two());
+
 /// A loss row over shaft power held as one affine piece per torque
 /// interval: on interval `k` (`|P| ∈ [k, k+1)·seg_w`) the loss is
 /// `a_k + b_k·|P|`; beyond the last torque point it is the last value (the
@@ -102,8 +109,10 @@ pub const MG_LOSS_POINTS: usize = MG_TORQUE_POINTS;
 /// multiply-add (DESIGN §9 budget).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct LossPieces {
-    /// `[a_k (W), b_k (W of loss per W of shaft power)]` of interval `k`.
-    ab: [[f32; 2]; MG_LOSS_POINTS],
+    /// `[a_k (W), b_k (W of loss per W of shaft power)]` of interval `k`;
+    /// from `MG_LOSS_POINTS − 1` on, every slot holds the last piece
+    /// `[y_last, 0]`.
+    ab: [[f32; 2]; PIECE_SLOTS],
     /// Shaft power of one torque interval, W.
     seg_w: f32,
     /// `1 / seg_w`, 1/W.
@@ -116,7 +125,7 @@ impl LossPieces {
     fn new(y: &[f32; MG_LOSS_POINTS], dt: f32, w: f32) -> Self {
         let seg_w = dt * w;
         let inv_seg_w = 1.0 / seg_w;
-        let mut ab = [[0.0f32; 2]; MG_LOSS_POINTS];
+        let mut ab = [[y[MG_LOSS_POINTS - 1], 0.0f32]; PIECE_SLOTS];
         let mut k = 0;
         while k + 1 < MG_LOSS_POINTS {
             // y_k + (y_{k+1} − y_k)·(|P|/seg_w − k)
@@ -124,7 +133,6 @@ impl LossPieces {
             ab[k] = [y[k] - slope * (k as f32 * seg_w), slope];
             k += 1;
         }
-        ab[MG_LOSS_POINTS - 1] = [y[MG_LOSS_POINTS - 1], 0.0];
         LossPieces {
             ab,
             seg_w,
@@ -137,7 +145,7 @@ impl LossPieces {
     fn shared(&self, n: f32) -> Self {
         let mut ab = self.ab;
         let mut k = 0;
-        while k < MG_LOSS_POINTS {
+        while k < PIECE_SLOTS {
             ab[k][0] *= n;
             k += 1;
         }
@@ -152,16 +160,20 @@ impl LossPieces {
     #[inline(always)]
     fn loss_w(&self, p_w: f32) -> f32 {
         let x = libm::fabsf(p_w);
-        // `as` saturates (NaN → 0), never panics; through `u32` (the
-        // target's `usize` on the ECU): the same piece for every `x`, and on
-        // a 64-bit host a conversion without the 64-bit saturation sequence
-        let k = (x * self.inv_seg_w) as u32 as usize;
-        let k = if k < MG_LOSS_POINTS - 1 {
-            k
+        // `as` saturates (NaN → 0, from 2^31 on i32::MAX), never panics;
+        // through `i32`: one `vcvt` on the ECU, and the clamp into the
+        // table one `usat` (every slot past the last torque point holds
+        // the last piece, so the piece is that of the map's clamp)
+        let k = (x * self.inv_seg_w) as i32;
+        const TOP: i32 = PIECE_SLOTS as i32 - 1;
+        let k = if k < 0 {
+            0
+        } else if k > TOP {
+            TOP
         } else {
-            MG_LOSS_POINTS - 1
+            k
         };
-        let [a, b] = self.ab[k];
+        let [a, b] = self.ab[k as usize];
         a + b * x
     }
 
@@ -325,24 +337,28 @@ impl MgGroup {
     /// are then a drag on the shaft, not a load on the DC link).
     #[inline(always)]
     pub fn electric_power_w(&self, p_w: f32) -> f32 {
-        if self.count > 0.0 && p_w != 0.0 {
+        if self.any() && p_w != 0.0 {
             p_w + self.pieces.loss_w(p_w)
         } else {
             0.0
         }
     }
 
-    /// [`MgGroup::electric_power_w`] for a shaft power `p_w` known not to
-    /// be zero (the optimiser's inner grid points, see
-    /// [`crate::power_vector::PowerVector::inner_grid_has_zero`]): the same
-    /// value without the test of `p_w`.
+    /// Some MG takes part (`count > 0`): otherwise every electric power
+    /// is 0.
     #[inline(always)]
-    pub fn electric_power_nonzero_w(&self, p_w: f32) -> f32 {
-        if self.count > 0.0 {
-            p_w + self.pieces.loss_w(p_w)
-        } else {
-            0.0
-        }
+    pub fn any(&self) -> bool {
+        self.count > 0.0
+    }
+
+    /// [`MgGroup::electric_power_w`] of a group with an MG
+    /// ([`MgGroup::any`]) at a shaft power `p_w` known not to be zero (the
+    /// optimiser's inner grid points, see
+    /// [`crate::power_vector::PowerVector::inner_grid_has_zero`]): the same
+    /// value without either test.
+    #[inline(always)]
+    pub fn electric_power_active_w(&self, p_w: f32) -> f32 {
+        p_w + self.pieces.loss_w(p_w)
     }
 
     /// Total mechanical power whose total electric power is `pe_w`, W.
@@ -587,7 +603,35 @@ mod tests {
         }
         let none = MgGroup::new(&VT, 150.0, 0);
         assert_eq!(none.electric_power_w(1e5), 0.0);
+        assert!(!none.any() && MgGroup::new(&VT, 150.0, 2).any());
         assert_eq!(none.mechanical_power_w(1e5), 0.0);
+    }
+
+    /// Past the last torque point the loss is the map's last value for any
+    /// power, however large (the piece index saturates into the padded
+    /// table), and the group's test-free electric power equals the full one
+    /// away from zero.
+    #[test]
+    fn loss_beyond_the_map_is_the_last_value() {
+        let w = 150.0f32;
+        let last = VT.mg_loss_row_w(w)[MG_LOSS_POINTS - 1];
+        let t_last = VT.mg_torque_nm.step * (MG_LOSS_POINTS - 1) as f32;
+        let one = MgAtSpeed::new(&VT, w);
+        for p in [
+            1.01 * t_last * w,
+            3.0 * t_last * w,
+            1e12,
+            3e9 * t_last * w,
+            f32::MAX,
+        ] {
+            assert_eq!(one.loss_w(p), last, "{p}");
+            assert_eq!(one.loss_w(-p), last, "{p}");
+        }
+        assert!((one.loss_w(0.99 * t_last * w) - last).abs() < 0.02 * last);
+        let g = MgGroup::new(&VT, w, 2);
+        for p in [-9e5f32, -1e3, 1e-3, 5e4, 4e5, 1e12] {
+            assert_eq!(g.electric_power_active_w(p), g.electric_power_w(p));
+        }
     }
 
     /// `BatteryAtSoc::new` looks the SOC cell up once for all three tables.

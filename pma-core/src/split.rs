@@ -292,20 +292,22 @@ impl CoupledGrid<'_> {
     /// Ω of the grid candidate with MG power `p_mg` (W). `GUARDED = false`
     /// leaves out the clamp of the fuel power at 0 and the zero-consumption
     /// guard of Ω: only for a grid whose every fuel power is above 1 mW
-    /// (then both are identities, see [`scan_grid`]).
-    /// `NONZERO`: `p_mg` is known not to be 0 (the MGs' zero-torque test
-    /// left out, [`MgGroup::electric_power_nonzero_w`]).
+    /// (then both are identities, see [`scan_grid`]). `MG` says what is
+    /// known of the MGs' electric power: [`MG_ANY`] nothing (both tests of
+    /// [`MgGroup::electric_power_w`]), [`MG_ACTIVE`] an MG takes part and
+    /// `p_mg` is not 0 ([`MgGroup::electric_power_active_w`], no test),
+    /// [`MG_NONE`] no MG takes part (0 W).
     #[inline(always)]
-    fn omega<const GUARDED: bool, const NONZERO: bool>(&self, p_mg: f32) -> f32 {
+    fn omega<const GUARDED: bool, const MG: u8>(&self, p_mg: f32) -> f32 {
         let p_ice = self.p_d_w - p_mg;
         let mut fuel = self.fuel_w(p_ice);
         if GUARDED {
             fuel = if fuel > 0.0 { fuel } else { 0.0 };
         }
-        let pe = if NONZERO {
-            self.model.mg.electric_power_nonzero_w(p_mg)
-        } else {
-            self.model.mg.electric_power_w(p_mg)
+        let pe = match MG {
+            MG_ACTIVE => self.model.mg.electric_power_active_w(p_mg),
+            MG_NONE => 0.0,
+            _ => self.model.mg.electric_power_w(p_mg),
         };
         let pt = pe + self.aux_w;
         let internal = self.model.battery.internal_power_w(pt);
@@ -315,6 +317,41 @@ impl CoupledGrid<'_> {
         } else {
             num / den
         }
+    }
+}
+
+/// [`CoupledGrid::omega`]: the MGs' electric power by the full definition.
+const MG_ANY: u8 = 0;
+/// [`CoupledGrid::omega`]: an MG takes part and the shaft power is not 0.
+const MG_ACTIVE: u8 = 1;
+/// [`CoupledGrid::omega`]: no MG takes part.
+const MG_NONE: u8 = 2;
+
+/// [`first_max`] over the coupled grid `g` with the tests that are
+/// identities on it left out of the loop: the MGs' presence (`any_mg`,
+/// known per step) and, unless `inner_zero` (an inner point is 0 W), their
+/// zero-torque test on the inner points.
+#[inline(always)]
+fn scan_coupled<const GUARDED: bool>(
+    g: &CoupledGrid,
+    pv: &PowerVector,
+    n: usize,
+    any_mg: bool,
+    inner_zero: bool,
+) -> (usize, f32) {
+    if !any_mg {
+        let f = |p| g.omega::<GUARDED, MG_NONE>(p);
+        first_max(pv, n, f, f)
+    } else if inner_zero {
+        let f = |p| g.omega::<GUARDED, MG_ANY>(p);
+        first_max(pv, n, f, f)
+    } else {
+        first_max(
+            pv,
+            n,
+            |p| g.omega::<GUARDED, MG_ANY>(p),
+            |p| g.omega::<GUARDED, MG_ACTIVE>(p),
+        )
     }
 }
 
@@ -389,31 +426,16 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
             max(pv.grid_mg_w(0), pv.mg_lo_w + step),
             max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
         );
-        // Likewise the MGs' zero-torque test (electric power 0 at P_MG = 0)
-        // is left out of the inner points when none of them is 0 W (the
-        // usual case; an end point often is, and keeps the test).
+        // Likewise the MGs' presence (known per step) and their zero-torque
+        // test (electric power 0 at P_MG = 0) are left out of the inner
+        // points when none of them is 0 W (the usual case; an end point
+        // often is, and keeps the test).
         let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
-        Some(match (unguarded, pv.inner_grid_has_zero()) {
-            (true, false) => first_max(
-                pv,
-                n,
-                |p| g.omega::<false, false>(p),
-                |p| g.omega::<false, true>(p),
-            ),
-            (true, true) => {
-                let f = |p| g.omega::<false, false>(p);
-                first_max(pv, n, f, f)
-            }
-            (false, false) => first_max(
-                pv,
-                n,
-                |p| g.omega::<true, false>(p),
-                |p| g.omega::<true, true>(p),
-            ),
-            (false, true) => {
-                let f = |p| g.omega::<true, false>(p);
-                first_max(pv, n, f, f)
-            }
+        let (any_mg, inner_zero) = (model.mg.any(), pv.inner_grid_has_zero());
+        Some(if unguarded {
+            scan_coupled::<false>(&g, pv, n, any_mg, inner_zero)
+        } else {
+            scan_coupled::<true>(&g, pv, n, any_mg, inner_zero)
         })
     } else {
         let f = |p_mg| {
