@@ -166,13 +166,7 @@ impl LossPieces {
         // the last piece, so the piece is that of the map's clamp)
         let k = (x * self.inv_seg_w) as i32;
         const TOP: i32 = PIECE_SLOTS as i32 - 1;
-        let k = if k < 0 {
-            0
-        } else if k > TOP {
-            TOP
-        } else {
-            k
-        };
+        let k = k.clamp(0, TOP);
         let [a, b] = self.ab[k as usize];
         a + b * x
     }

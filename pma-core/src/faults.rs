@@ -133,6 +133,10 @@ fn fix(x: f32, lo: f32, hi: f32, fallback: f32, flags: &mut FaultFlags, bad: &mu
 #[inline(always)]
 fn fix_speed(x: f32, noise: f32, hi: f32, last: f32, flags: &mut FaultFlags) -> f32 {
     let mut bad = false;
+    // the common case first, as in `fix`
+    if x >= 0.0 && x <= hi {
+        return x;
+    }
     if x < 0.0 && x >= -noise {
         return 0.0;
     }
@@ -166,9 +170,11 @@ impl Sanitizer {
         }
     }
 
-    /// Cleans `x` in place (the first `units` units and the used
-    /// batteries; the others are zeroed). In place: on the ECU every copy
-    /// of the 300-byte `Inputs` is a `memcpy` of ≈ 250 instructions.
+    /// Cleans `x` in place: the first `units` units and the used
+    /// batteries, which are all the controller reads; the slots past them
+    /// are left as they are (no stage reads them; zeroing them cost the
+    /// ECU a `memclr` call per step). In place: on the ECU every copy of
+    /// the 300-byte `Inputs` is a `memcpy` of ≈ 250 instructions.
     pub fn sanitize(&mut self, x: &mut Inputs, units: usize, batteries: usize) -> Clean {
         let mut f = FaultFlags::default();
         let mut ignore = false;
@@ -197,12 +203,7 @@ impl Sanitizer {
             &mut ignore,
         );
         let mut i = 0;
-        while i < MAX_UNITS {
-            if i >= units {
-                x.units[i] = Default::default();
-                i += 1;
-                continue;
-            }
+        while i < units && i < MAX_UNITS {
             let u = &mut x.units[i];
             u.engine_speed_radps = fix_speed(
                 u.engine_speed_radps,
@@ -278,12 +279,7 @@ impl Sanitizer {
         }
         let mut bad = [false; MAX_UNITS];
         let mut j = 0;
-        while j < MAX_UNITS {
-            if j >= batteries {
-                x.batteries[j] = Default::default();
-                j += 1;
-                continue;
-            }
+        while j < batteries && j < MAX_UNITS {
             let b = &mut x.batteries[j];
             let mut sb = false;
             b.soc = fix(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);

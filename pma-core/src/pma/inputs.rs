@@ -19,9 +19,32 @@ pub(super) struct Health {
     pub(super) bat_on_link: [bool; MAX_UNITS],
 }
 
+/// Each of the `nb` batteries' circuit at its (sanitised) SOC; the slots
+/// past them hold the default circuit and are never read. Built element by
+/// element: the step pays no zeroing of the whole array first (on the ECU
+/// a call of `memclr`).
+#[inline(always)]
+pub(super) fn battery_models(p: &ValidParams, x: &Inputs, nb: usize) -> [BatteryAtSoc; MAX_UNITS] {
+    let n_ser = p.battery_cells_series as f32;
+    core::array::from_fn(|j| {
+        if j < nb {
+            BatteryAtSoc::new(
+                &p.maps,
+                x.batteries[j].soc,
+                n_ser,
+                p.battery_resistance_scale,
+                1.0,
+            )
+        } else {
+            BatteryAtSoc::default()
+        }
+    })
+}
+
 /// Plausibility checks of the sanitised inputs `x` (`clean` carries their
-/// signal flags) and battery health. Returns whether some battery is not
-/// healthy (a cause for Safe mode).
+/// signal flags) and battery health; `h.models` holds
+/// [`battery_models`]. Returns whether some battery is not healthy (a cause
+/// for Safe mode).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn check(
@@ -34,23 +57,11 @@ pub(super) fn check(
     h: &mut Health,
     flags: &mut FaultFlags,
 ) -> bool {
-    let n_ser = p.battery_cells_series as f32;
-    let mut j = 0;
-    while j < nb && j < MAX_UNITS {
-        h.models[j] = BatteryAtSoc::new(
-            &p.maps,
-            x.batteries[j].soc,
-            n_ser,
-            p.battery_resistance_scale,
-            1.0,
-        );
-        j += 1;
-    }
     s.plaus.check_batteries(x, &h.models, nb, p);
     s.plaus.check_gears(x, &s.last_gear_request, n, p);
 
     let mut safe_cause = false;
-    j = 0;
+    let mut j = 0;
     while j < nb && j < MAX_UNITS {
         let b = &x.batteries[j];
         let hw = b.connected && !b.fault;

@@ -382,7 +382,7 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> 
     let x = &*x;
     let mut flags = clean.flags;
     let mut h = Health {
-        models: [BatteryAtSoc::default(); MAX_UNITS],
+        models: inputs::battery_models(p, x, nb),
         bat_ok: [false; MAX_UNITS],
         bat_on_link: [false; MAX_UNITS],
     };
