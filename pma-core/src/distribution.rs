@@ -113,6 +113,29 @@ fn gearbox_overloaded(
     false
 }
 
+/// `f32::min(a, b)` as the Cortex-M4's `fminf` computes it (`a` when it is
+/// smaller or `b` is NaN, else `b`), written out as comparisons: the target
+/// has no instruction for it and would call `fminf`.
+#[inline(always)]
+fn min(a: f32, b: f32) -> f32 {
+    if a < b || b.is_nan() {
+        a
+    } else {
+        b
+    }
+}
+
+/// `f32::max(a, b)` as the Cortex-M4's `fmaxf` computes it (`b` when it is
+/// larger or `a` is NaN, else `a`), written out as comparisons.
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a < b || a.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
 /// `x` limited to `[lo, hi]` without `f32::clamp`'s panic on `lo > hi` or NaN
 /// bounds (the callers check both; this keeps the firmware free of a panic path).
 /// `f32::min(f32::max(x, lo), hi)` written out as comparisons: the same value
@@ -355,8 +378,8 @@ fn rebalance(
             if active[i] {
                 nom[i] = out[i].engine_power_w;
                 total += nom[i];
-                lo[i] = f32::max(u.pto_w, u.gearbox_min_w - out[i].mg_power_w + u.pto_w);
-                hi[i] = f32::min(
+                lo[i] = max(u.pto_w, u.gearbox_min_w - out[i].mg_power_w + u.pto_w);
+                hi[i] = min(
                     u.engine_max_w,
                     u.gearbox_max_w - out[i].mg_power_w + u.pto_w,
                 );
@@ -383,8 +406,8 @@ fn rebalance(
         if u.mg && !u.mg_fixed && out[i].mg_power_w.is_finite() {
             let e = unit_traction_w(&out[i], u) - out[i].mg_power_w;
             nom[i] = out[i].mg_power_w;
-            lo[i] = f32::max(-u.mg_generator_max_w, u.gearbox_min_w - e);
-            hi[i] = f32::min(u.mg_motor_max_w, u.gearbox_max_w - e);
+            lo[i] = max(-u.mg_generator_max_w, u.gearbox_min_w - e);
+            hi[i] = min(u.mg_motor_max_w, u.gearbox_max_w - e);
             active[i] = true;
         }
         i += 1;
@@ -448,17 +471,17 @@ pub fn enforce_gearbox_limits(
                 let mut d = over;
                 // the MG's motoring first, then the engine, then MG generation
                 if o.mg_power_w > 0.0 {
-                    let r = f32::min(o.mg_power_w, d);
+                    let r = min(o.mg_power_w, d);
                     o.mg_power_w -= r;
                     d -= r;
                 }
                 if o.clutch_closed && d > 0.0 {
-                    let r = f32::min(f32::max(o.engine_power_w, 0.0), d);
+                    let r = min(max(o.engine_power_w, 0.0), d);
                     o.engine_power_w -= r;
                     d -= r;
                 }
                 if d > 0.0 && free {
-                    let r = f32::min(f32::max(o.mg_power_w + u.mg_max_generator_power_w, 0.0), d);
+                    let r = min(max(o.mg_power_w + u.mg_max_generator_power_w, 0.0), d);
                     o.mg_power_w -= r;
                 }
                 cut |= over > GEARBOX_SLACK_W;
@@ -467,7 +490,7 @@ pub fn enforce_gearbox_limits(
                 let mut d = under;
                 // the MG's braking first, then the engine, then MG motoring
                 if o.mg_power_w < 0.0 {
-                    let r = f32::min(-o.mg_power_w, d);
+                    let r = min(-o.mg_power_w, d);
                     o.mg_power_w += r;
                     d -= r;
                 }
@@ -477,12 +500,12 @@ pub fn enforce_gearbox_limits(
                     } else {
                         0.0
                     };
-                    let r = f32::min(f32::max(e_max - o.engine_power_w, 0.0), d);
+                    let r = min(max(e_max - o.engine_power_w, 0.0), d);
                     o.engine_power_w += r;
                     d -= r;
                 }
                 if d > 0.0 && free {
-                    let r = f32::min(f32::max(u.mg_max_motor_power_w - o.mg_power_w, 0.0), d);
+                    let r = min(max(u.mg_max_motor_power_w - o.mg_power_w, 0.0), d);
                     o.mg_power_w += r;
                 }
                 cut |= under > GEARBOX_SLACK_W;
