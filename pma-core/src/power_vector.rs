@@ -331,6 +331,34 @@ pub fn define_with_range(
     range: (f32, f32, bool),
     k: usize,
 ) -> PowerVector {
+    let p_mg_ice = pure_ice_mg_w(lim, mg);
+    define_with_points(traction_request_w, lim, perm, mg, range, p_mg_ice, k)
+}
+
+/// The MGs' power at the pure-ICE point, W: they generate exactly the
+/// auxiliaries (battery power zero); 0 without an MG.
+#[inline]
+pub fn pure_ice_mg_w(lim: &Limits, mg: &MgGroup) -> f32 {
+    if mg.count > 0.0 {
+        mg.mechanical_power_w(-lim.aux_w)
+    } else {
+        0.0
+    }
+}
+
+/// [`define_with_range`] with the pure-ICE point already computed as well:
+/// `p_mg_ice` must be [`pure_ice_mg_w`]`(lim, mg)` (the route mode defines
+/// the vector twice in a step and needs the point itself: one inverse of the
+/// loss map, not three).
+pub fn define_with_points(
+    traction_request_w: f32,
+    lim: &Limits,
+    perm: &Permissions,
+    mg: &MgGroup,
+    range: (f32, f32, bool),
+    p_mg_ice: f32,
+    k: usize,
+) -> PowerVector {
     let mut limited = false;
     let mut p_trac = max(traction_request_w, 0.0);
     if p_trac > lim.gearbox_max_w {
@@ -341,12 +369,6 @@ pub fn define_with_range(
     if !consistent {
         limited = true;
     }
-    // Pure-ICE point: the MGs generate exactly the auxiliaries (battery 0).
-    let p_mg_ice = if mg.count > 0.0 {
-        mg.mechanical_power_w(-lim.aux_w)
-    } else {
-        0.0
-    };
 
     let mut pv = PowerVector {
         pto_w: lim.pto_w,

@@ -60,7 +60,10 @@ pub(super) fn split<const K: usize>(
             0.0
         },
     };
-    let mut pv: PowerVector = power_vector::define_with_range(p_req, lim, &perm, mg, mg_range, K);
+    // the pure-ICE point once (the route mode may define the vector twice)
+    let p_mg_ice = power_vector::pure_ice_mg_w(lim, mg);
+    let mut pv: PowerVector =
+        power_vector::define_with_points(p_req, lim, &perm, mg, mg_range, p_mg_ice, K);
     if route.enabled && accelerating && perm.forced_charge_w > 0.0 {
         // The trigger's charge while accelerating only where it leaves the
         // traction as it is: where the engines cannot carry the launch and
@@ -71,7 +74,8 @@ pub(super) fn split<const K: usize>(
             forced_charge_w: 0.0,
             ..perm
         };
-        let pv_free = power_vector::define_with_range(p_req, lim, &free, mg, mg_range, K);
+        let pv_free =
+            power_vector::define_with_points(p_req, lim, &free, mg, mg_range, p_mg_ice, K);
         if pv.traction_w < pv_free.traction_w - 1.0 {
             pv = pv_free;
             forced = false;
@@ -89,7 +93,6 @@ pub(super) fn split<const K: usize>(
             && a.soc_mean <= s.soc_ctl.soc_target + route.config.boost_above_plan
         {
             // the MGs discharge only for what the engines cannot deliver
-            let p_mg_ice = mg.mechanical_power_w(-lim.aux_w);
             pv.mg_hi_w = fmin(pv.mg_hi_w, fmax(pv.mg_lo_w, p_mg_ice));
         }
     }
