@@ -129,12 +129,51 @@ fn fix(x: f32, lo: f32, hi: f32, fallback: f32, flags: &mut FaultFlags, bad: &mu
     }
 }
 
+/// A range `[0, hi]` for [`fix_in`].
+const POS: u8 = 0;
+/// A range `[−h, h]` (`lo = −hi`) for [`fix_in`].
+const SYM: u8 = 1;
+/// A range `[lo, 0]` for [`fix_in`].
+const NEG: u8 = 2;
+
+/// [`fix`] with its in-range test on the bit pattern: one integer
+/// comparison instead of two float comparisons (each a compare, a move of
+/// the flags and a branch on the ECU). For floats of one sign the order of
+/// the bit patterns is that of the values, so with `R` = [`POS`] (`lo = 0`,
+/// `hi ≥ +0`), [`SYM`] (`lo = −hi`, `hi ≥ +0`) or [`NEG`] (`hi = 0`, `lo ≤
+/// −0`), bounds not NaN: a value that passes is inside `[lo, hi]` (NaN and
+/// the infinities beyond a finite bound do not pass), and one that does not
+/// goes through `fix` itself (−0.0 for `POS`, +0.0 for `NEG` among them):
+/// the same value and flags as `fix` for every input.
+#[inline(always)]
+fn fix_in<const R: u8>(
+    x: f32,
+    lo: f32,
+    hi: f32,
+    fallback: f32,
+    flags: &mut FaultFlags,
+    bad: &mut bool,
+) -> f32 {
+    const SIGN: u32 = 0x8000_0000;
+    let b = x.to_bits();
+    let inside = match R {
+        POS => b <= hi.to_bits(),
+        SYM => b & !SIGN <= hi.to_bits(),
+        _ => b ^ SIGN <= lo.to_bits() ^ SIGN,
+    };
+    if inside {
+        x
+    } else {
+        fix(x, lo, hi, fallback, flags, bad)
+    }
+}
+
 /// A speed: small negative values are noise (0, no flag).
 #[inline(always)]
 fn fix_speed(x: f32, noise: f32, hi: f32, last: f32, flags: &mut FaultFlags) -> f32 {
     let mut bad = false;
-    // the common case first, as in `fix`
-    if x >= 0.0 && x <= hi {
+    // the common case first, as in `fix_in::<POS>`
+    if x.to_bits() <= hi.to_bits() {
         return x;
     }
     if x < 0.0 && x >= -noise {
@@ -144,7 +183,9 @@ fn fix_speed(x: f32, noise: f32, hi: f32, last: f32, flags: &mut FaultFlags) -> 
 }
 
 impl Sanitizer {
-    /// Ranges from the parameters.
+    /// Ranges from the parameters (positive: the validated parameters are,
+    /// which the sanitiser's bit-pattern range test needs; a product that
+    /// overflows is +inf, which it handles).
     pub fn new(p: &ValidParams) -> Self {
         let n = p.units as f32;
         let installed = n * (p.engine_rated_power_w + p.mg_rated_power_w * p.mg_overload_factor);
@@ -178,7 +219,7 @@ impl Sanitizer {
     pub fn sanitize(&mut self, x: &mut Inputs, units: usize, batteries: usize) -> Clean {
         let mut f = FaultFlags::default();
         let mut ignore = false;
-        x.traction_power_request_w = fix(
+        x.traction_power_request_w = fix_in::<SYM>(
             x.traction_power_request_w,
             -self.max_request_w,
             self.max_request_w,
@@ -194,7 +235,7 @@ impl Sanitizer {
             &mut f,
         );
         self.last_speed_mps = x.vehicle_speed_mps;
-        x.grade_rad = fix(
+        x.grade_rad = fix_in::<SYM>(
             x.grade_rad,
             -MAX_GRADE_RAD,
             MAX_GRADE_RAD,
@@ -221,7 +262,7 @@ impl Sanitizer {
                 &mut f,
             );
             self.last_mg_speed_radps[i] = u.mg_speed_radps;
-            u.engine_max_power_w = fix(
+            u.engine_max_power_w = fix_in::<POS>(
                 u.engine_max_power_w,
                 0.0,
                 self.max_engine_w,
@@ -229,7 +270,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            u.pto_power_w = fix(
+            u.pto_power_w = fix_in::<POS>(
                 u.pto_power_w,
                 0.0,
                 self.max_engine_w,
@@ -237,7 +278,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            u.mg_max_motor_power_w = fix(
+            u.mg_max_motor_power_w = fix_in::<POS>(
                 u.mg_max_motor_power_w,
                 0.0,
                 self.max_mg_w,
@@ -245,7 +286,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            u.mg_max_generator_power_w = fix(
+            u.mg_max_generator_power_w = fix_in::<POS>(
                 u.mg_max_generator_power_w,
                 0.0,
                 self.max_mg_w,
@@ -253,8 +294,9 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            u.mg_temperature_k = fix(u.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
-            u.gearbox_max_power_w = fix(
+            u.mg_temperature_k =
+                fix_in::<POS>(u.mg_temperature_k, 0.0, 1000.0, 0.0, &mut f, &mut ignore);
+            u.gearbox_max_power_w = fix_in::<POS>(
                 u.gearbox_max_power_w,
                 0.0,
                 self.max_request_w,
@@ -262,7 +304,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            u.gearbox_min_power_w = fix(
+            u.gearbox_min_power_w = fix_in::<NEG>(
                 u.gearbox_min_power_w,
                 -self.max_request_w,
                 0.0,
@@ -282,13 +324,13 @@ impl Sanitizer {
         while j < batteries && j < MAX_UNITS {
             let b = &mut x.batteries[j];
             let mut sb = false;
-            b.soc = fix(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
+            b.soc = fix_in::<POS>(b.soc, 0.0, 1.0, self.last_soc[j], &mut f, &mut sb);
             if sb {
                 f.insert(FaultFlags::SOC_IMPLAUSIBLE);
             }
             self.last_soc[j] = b.soc;
             let mut vb = false;
-            b.voltage_v = fix(
+            b.voltage_v = fix_in::<POS>(
                 b.voltage_v,
                 0.0,
                 self.max_voltage_v,
@@ -298,7 +340,7 @@ impl Sanitizer {
             );
             self.last_voltage_v[j] = b.voltage_v;
             let mut cb = false;
-            b.current_a = fix(
+            b.current_a = fix_in::<SYM>(
                 b.current_a,
                 -self.max_current_a,
                 self.max_current_a,
@@ -309,7 +351,7 @@ impl Sanitizer {
             if cb {
                 f.insert(FaultFlags::CURRENT_SENSOR_FAULT);
             }
-            b.max_discharge_current_a = fix(
+            b.max_discharge_current_a = fix_in::<POS>(
                 b.max_discharge_current_a,
                 0.0,
                 self.max_current_a,
@@ -317,7 +359,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            b.max_charge_current_a = fix(
+            b.max_charge_current_a = fix_in::<POS>(
                 b.max_charge_current_a,
                 0.0,
                 self.max_current_a,
@@ -325,7 +367,7 @@ impl Sanitizer {
                 &mut f,
                 &mut ignore,
             );
-            b.aux_power_w = fix(
+            b.aux_power_w = fix_in::<POS>(
                 b.aux_power_w,
                 0.0,
                 self.max_request_w,
@@ -546,6 +588,66 @@ impl Plausibility {
 mod tests {
     use super::*;
     use crate::params::Params;
+
+    /// The bit-pattern test of `fix_in` gives `fix`'s value and flags for
+    /// every input: signed zeros, the bounds and their neighbours, NaN,
+    /// infinities and random bit patterns, each kind of range (bounds 0, 1,
+    /// 3.5e5 and +inf).
+    #[test]
+    fn fix_in_is_fix() {
+        let his = [0.0f32, 1.0, 3.5e5, f32::INFINITY];
+        let specials = [
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let mut st = 0x2545_F491_4F6C_DD1Du64;
+        let mut x_at = |i: usize| -> f32 {
+            if i < specials.len() {
+                return specials[i];
+            }
+            let i = i - specials.len();
+            if i < 32 {
+                // each bound, its negative and their neighbours
+                let h = his[i / 8].to_bits();
+                let v = [h, h.wrapping_add(1), h.wrapping_sub(1), h][i % 4];
+                let x = f32::from_bits(v);
+                return if i % 8 < 4 { x } else { -x };
+            }
+            st ^= st << 13;
+            st ^= st >> 7;
+            st ^= st << 17;
+            f32::from_bits(if i % 2 == 0 {
+                st as u32
+            } else {
+                st as u32 & 0x8fff_ffff
+            })
+        };
+        let mut xs = [0.0f32; 40_038];
+        for (i, x) in xs.iter_mut().enumerate() {
+            *x = x_at(i);
+        }
+        for &h in &his {
+            for &x in &xs {
+                let cases: [(f32, f32, f32); 3] = [(0.0, h, 0.0), (-h, h, 0.0), (-h, 0.0, 0.0)];
+                for (k, (lo, hi, _)) in cases.into_iter().enumerate() {
+                    let (mut f1, mut b1) = (FaultFlags::default(), false);
+                    let (mut f2, mut b2) = (FaultFlags::default(), false);
+                    let want = fix(x, lo, hi, 7.0, &mut f1, &mut b1);
+                    let got = match k {
+                        0 => fix_in::<POS>(x, lo, hi, 7.0, &mut f2, &mut b2),
+                        1 => fix_in::<SYM>(x, lo, hi, 7.0, &mut f2, &mut b2),
+                        _ => fix_in::<NEG>(x, lo, hi, 7.0, &mut f2, &mut b2),
+                    };
+                    assert_eq!(got.to_bits(), want.to_bits(), "{x:e} in [{lo}, {hi}]");
+                    assert_eq!((f1, b1), (f2, b2), "{x:e} in [{lo}, {hi}]");
+                }
+            }
+        }
+    }
 
     fn inputs() -> Inputs {
         let mut x = Inputs {
