@@ -21,9 +21,10 @@
 
 use criterion::{criterion_group, Criterion};
 use pma_host_sim::baselines::dp::{self, DpOptions, SocGrid};
-use pma_host_sim::baselines::dp_strategy::{build_stages, Driveline, StageRecorder};
+use pma_host_sim::baselines::dp_strategy::build_stages;
 use pma_host_sim::baselines::harness::K;
 use pma_host_sim::baselines::plant_model::PlantModel;
+use pma_host_sim::baselines::profile::{Driveline, StageRecorder};
 use pma_host_sim::baselines::quasi_static::{BatteryModel, QsProblem, Stage};
 use pma_host_sim::controller::Hooked;
 use pma_host_sim::scenario::ScenarioSpec;

@@ -222,11 +222,9 @@ fn main() -> Result<()> {
     }
     std::fs::write(format!("{out}/plan.csv"), st)?;
     let records = {
-        use pma_host_sim::baselines::dp_strategy::StageRecorder;
+        use pma_host_sim::baselines::profile::StageRecorder;
         let mut rec = StageRecorder::new((plan.stage_s / sc.dt_s).round() as usize, sc.dt_s)
-            .with_driveline(pma_host_sim::baselines::dp_strategy::Driveline::of(
-                &sc.train,
-            )?);
+            .with_driveline(pma_host_sim::baselines::profile::Driveline::of(&sc.train)?);
         let ctrl = pma_host_sim::controller::Hooked {
             inner: pma_core::Pma::<64>::new(params),
             hook: |i: &pma_core::signals::Inputs, o: &pma_core::signals::Outputs| rec.push(i, o),

@@ -9,7 +9,7 @@
 //! * `dp`: deterministic dynamic programming over a SOC grid on the journey's
 //!   hybrid profile, end SOC = start SOC (**non-causal**, the global optimum
 //!   up to the grid), replayed through the full plant as the DP's feedback
-//!   policy — [`dp`], [`quasi_static`], [`plant_model`], [`dp_strategy`];
+//!   policy — [`dp`], [`quasi_static`], [`plant_model`], [`profile`], [`dp_strategy`];
 //! * `compare`: all strategies on one track and train — [`compare`], [`run::compare`].
 //!
 //! All three choose among the PMA's own candidate splits with the PMA's
@@ -30,5 +30,6 @@ pub mod equivalence;
 pub mod harness;
 pub mod individual;
 pub mod plant_model;
+pub mod profile;
 pub mod quasi_static;
 pub mod run;

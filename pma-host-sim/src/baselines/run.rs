@@ -5,11 +5,12 @@
 use super::compare::DpReport;
 use super::controller::{BaselineController, Chooser};
 use super::dp::{self, DpOptions, DpSolution, SocGrid};
-use super::dp_strategy::{build_stages, DpChooser, Driveline, StageRecorder};
+use super::dp_strategy::{build_stages, DpChooser};
 use super::ecms::{Aecms, Ecms};
 use super::equivalence::{tune_constant_factor, AdaptiveFactor, Tuning};
 use super::harness::{check_topology, K};
 use super::plant_model::PlantModel;
+use super::profile::{Driveline, StageRecorder};
 use super::quasi_static::QsProblem;
 use crate::controller::{CoreController, Hooked};
 use crate::mapping::{command_from_outputs, inputs_from_measurements};
