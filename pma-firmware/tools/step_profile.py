@@ -34,59 +34,8 @@ import re
 import subprocess
 import sys
 import tempfile
-import threading
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-ELF = os.path.join(
-    ROOT, "pma-firmware/target/thumbv7em-none-eabihf/release/pma-firmware"
-)
-HOST = os.path.join(ROOT, "target/release/pma-host-sim")
-TRACK = os.path.join(ROOT, "pma-firmware/pil/short-line.toml")
-
-
-def need(tool):
-    for d in os.environ.get("PATH", "").split(os.pathsep):
-        if os.access(os.path.join(d, tool), os.X_OK):
-            return
-    sys.exit(f"step_profile: `{tool}` not found on PATH")
-
-
-def read_log(fifo, counts, blocks):
-    """Counts executed blocks (`Trace` lines) and records each block's
-    instruction addresses (`IN:` listings) from QEMU's log."""
-    cur = None
-    with open(fifo, "r", errors="replace") as f:
-        for line in f:
-            if line.startswith("Trace"):
-                m = re.search(r"/([0-9a-f]{8})/", line)
-                if m:
-                    counts[int(m.group(1), 16)] += 1
-            elif line.startswith("IN:"):
-                cur = []
-            elif cur is not None and line.startswith("0x"):
-                cur.append(int(line.split(":")[0], 16))
-            elif cur and not line.strip():
-                blocks.setdefault(cur[0], cur)
-                cur = None
-
-
-def symbolize(addrs):
-    """Inlining chains (function names, source files) of each address."""
-    out = subprocess.run(
-        ["llvm-symbolizer", f"--obj={ELF}", "--inlining=true", "--functions=short"],
-        input="\n".join(hex(a) for a in addrs),
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    chains = out.strip("\n").split("\n\n")
-    if len(chains) != len(addrs):
-        sys.exit("step_profile: llvm-symbolizer returned an unexpected listing")
-    res = {}
-    for a, c in zip(addrs, chains):
-        ls = c.split("\n")
-        res[a] = (ls[0::2], ls[1::2])
-    return res
+from blocklog import ELF, HOST, pil_block_log, require, symbolize
 
 
 def disassembly():
@@ -114,33 +63,18 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--mhz", type=float, default=180.0, help="core clock, MHz")
     args = ap.parse_args()
-    for tool in ["qemu-system-arm", "llvm-symbolizer", "llvm-mca", "llvm-objdump"]:
-        need(tool)
+    require(["qemu-system-arm", "llvm-symbolizer", "llvm-mca", "llvm-objdump"], "step_profile")
     for path in [ELF, HOST]:
         if not os.path.isfile(path):
             sys.exit(f"step_profile: {path} missing (build it first, see --help)")
-    tmp = tempfile.mkdtemp(prefix="pma-step-profile-")
-    fifo = os.path.join(tmp, "qemu.log")
-    os.mkfifo(fifo)
-    wrapper = os.path.join(tmp, "qemu.sh")
-    with open(wrapper, "w") as f:
-        f.write(f'#!/bin/sh\nexec qemu-system-arm "$@" -d in_asm,exec,nochain -D {fifo}\n')
-    os.chmod(wrapper, 0o755)
     counts, blocks = collections.Counter(), {}
-    reader = threading.Thread(target=read_log, args=(fifo, counts, blocks))
-    reader.start()
-    json_path = os.path.join(tmp, "pil.json")
+
+    def hit(pc):
+        counts[pc] += 1
+
     print("step_profile: PiL adversarial set under QEMU's block log …", file=sys.stderr)
-    pil = subprocess.run(
-        [HOST, "pil", "--track", TRACK, "--adversarial", "--no-journey",
-         "--firmware", ELF, "--qemu", wrapper, "--json", json_path],
-        capture_output=True,
-        text=True,
-    )
-    reader.join()
-    if pil.returncode != 0:
-        sys.exit(f"step_profile: the PiL run failed:\n{pil.stderr}")
-    m = re.search(r"adversarial set\s+(\d+) steps.*?max (\d+) instructions.*?mean (\d+)", pil.stdout)
+    stdout = pil_block_log(["--adversarial", "--no-journey"], ELF, hit, blocks, "step_profile")
+    m = re.search(r"adversarial set\s+(\d+) steps.*?max (\d+) instructions.*?mean (\d+)", stdout)
     if not m:
         sys.exit("step_profile: no adversarial summary in the PiL output")
     steps, worst, mean = int(m.group(1)), int(m.group(2)), int(m.group(3))
@@ -149,7 +83,7 @@ def main():
     for pc, c in counts.items():
         for a in blocks.get(pc, []):
             per_addr[a] += c
-    chains = symbolize(sorted(per_addr))
+    chains = symbolize(ELF, sorted(per_addr), "step_profile")
     in_step = {a for a, (names, _) in chains.items() if any("step_impl" in n for n in names)}
     by_stage, by_file = collections.Counter(), collections.Counter()
     for a in in_step:
@@ -180,7 +114,7 @@ def main():
     src = [".syntax unified", ".thumb", "Ltgt:"]
     for pc, _, ins in regions:
         src += [f"# LLVM-MCA-BEGIN r{pc:x}", *ins, f"# LLVM-MCA-END r{pc:x}"]
-    mca_in = os.path.join(tmp, "blocks.s")
+    mca_in = os.path.join(tempfile.mkdtemp(prefix="pma-step-profile-"), "blocks.s")
     with open(mca_in, "w") as f:
         f.write("\n".join(src) + "\n")
     out = subprocess.run(

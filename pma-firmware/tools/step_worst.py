@@ -34,12 +34,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-ELF = os.path.join(ROOT, "pma-firmware/target/thumbv7em-none-eabihf/release/pma-firmware")
-HOST = os.path.join(ROOT, "target/release/pma-host-sim")
-TRACK = os.path.join(ROOT, "pma-firmware/pil/short-line.toml")
+from blocklog import ELF, pil_block_log, require, symbolize
 
 
 def window(elf):
@@ -65,64 +61,23 @@ def window(elf):
     return start, movts[1]
 
 
-def read_log(fifo, seq, blocks):
-    cur = None
-    with open(fifo, "r", errors="replace") as f:
-        for line in f:
-            if line.startswith("Trace"):
-                m = re.search(r"/([0-9a-f]{8})/", line)
-                if m:
-                    seq.append(int(m.group(1), 16))
-            elif line.startswith("IN:"):
-                cur = []
-            elif cur is not None and line.startswith("0x"):
-                cur.append(int(line.split(":")[0], 16))
-            elif cur and not line.strip():
-                blocks.setdefault(cur[0], cur)
-                cur = None
-
-
-def symbolize(elf, addrs):
-    out = subprocess.run(["llvm-symbolizer", f"--obj={elf}", "--inlining=true", "--functions=short"],
-                         input="\n".join(hex(a) for a in addrs), capture_output=True, text=True,
-                         check=True).stdout
-    chains = out.strip("\n").split("\n\n")
-    if len(chains) != len(addrs):
-        sys.exit("step_worst: llvm-symbolizer returned an unexpected listing")
-    return {a: (c.split("\n")[0::2], c.split("\n")[1::2]) for a, c in zip(addrs, chains)}
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--route", action="store_true", help="the route mode's adversarial set")
     ap.add_argument("--worst", type=int, default=2, help="worst steps to list")
     args = ap.parse_args()
-    for tool in ["qemu-system-arm", "llvm-symbolizer", "llvm-objdump"]:
-        if shutil.which(tool) is None:
-            sys.exit(f"step_worst: `{tool}` not found on PATH")
+    require(["qemu-system-arm", "llvm-symbolizer", "llvm-objdump"], "step_worst")
     tmp = tempfile.mkdtemp(prefix="pma-step-worst-")
     elf = os.path.join(tmp, "pma-firmware")
     shutil.copy(ELF, elf)  # a rebuild meanwhile does not change what is symbolised
     start, end = window(elf)
-    fifo = os.path.join(tmp, "qemu.log")
-    os.mkfifo(fifo)
-    wrapper = os.path.join(tmp, "qemu.sh")
-    with open(wrapper, "w") as f:
-        f.write(f'#!/bin/sh\nexec qemu-system-arm "$@" -d in_asm,exec,nochain -D {fifo}\n')
-    os.chmod(wrapper, 0o755)
     seq, blocks = array.array("I"), {}
-    reader = threading.Thread(target=read_log, args=(fifo, seq, blocks))
-    reader.start()
-    cmd = [HOST, "pil", "--track", TRACK, "--no-journey", "--firmware", elf, "--qemu", wrapper,
-           "--json", os.path.join(tmp, "pil.json")]
-    cmd += ["--strategy", "pma-route", "--adversarial-route"] if args.route else ["--adversarial"]
-    pil = subprocess.run(cmd, capture_output=True, text=True)
-    reader.join()
-    if pil.returncode != 0:
-        sys.exit(f"step_worst: the PiL run failed:\n{pil.stderr}")
-    print("\n".join(l for l in pil.stdout.splitlines() if "instructions" in l))
+    pil_args = ["--no-journey"]
+    pil_args += ["--strategy", "pma-route", "--adversarial-route"] if args.route else ["--adversarial"]
+    stdout = pil_block_log(pil_args, elf, seq.append, blocks, "step_worst")
+    print("\n".join(l for l in stdout.splitlines() if "instructions" in l))
     addrs = sorted({a for b in blocks.values() for a in b})
-    chains = symbolize(elf, addrs)
+    chains = symbolize(elf, addrs, "step_worst")
     label = {}
     for a in addrs:
         names, files = chains[a]
