@@ -24,7 +24,7 @@ pma-host-sim`), from the repository root:
     python3 pma-firmware/tools/step_profile.py [--mhz 180]
 
 Needs qemu-system-arm, llvm-symbolizer and llvm-mca on PATH. Takes about
-10 minutes (QEMU's block log is slow); not part of CI.
+2 minutes on these machines (QEMU's block log is slow); not part of CI.
 """
 
 import argparse
