@@ -71,6 +71,25 @@
 //! the plan is SOC_Trg everywhere and `pma-route` without departures is the
 //! publication's PMA.
 //!
+//! **Storing ahead of climbs** (`store_for_climbs`, off in
+//! [`RouteConfig::PLAN_ONLY`]). `M_i` never goes below 0, so the plan
+//! never asks for more than SOC_Trg: the battery arrives at a climb it is to
+//! carry at SOC_Trg at most. The switch lets the recursion go negative, to
+//! the need of the route ahead, the symmetric counterpart of `M_i`:
+//! `N_i = max(0, C_i − R_i + N_{i+1})`, `N_last = 0`, the largest deficit
+//! the route ahead draws from the battery before it returns energy (a
+//! descent before the climb returns some of it, so less is charged for it),
+//! limited by the headroom `H = (SOC_ceil − SOC_Trg)·E_BAT^100` to
+//! `SOC_ceil = soc_max − soc_trigger_band`. One recursion does both:
+//! `S_i = max(−H, n_i + S_{i+1})`, `S_last = 0` (with the switch off the
+//! bound is 0, `S_i = M_i`); the target is `SOC_Trg − (S_i + K_i)/E_BAT^100`
+//! (no lower than the floor; no higher than `SOC_ceil`, since `S_i ≥ −H`).
+//! Where the surplus ahead comes first `S_i = M_i` as before; where the need
+//! comes first `S_i = −N_i`, so the battery arrives at a climb with its
+//! energy and reaches the summit at SOC_Trg (a summit with a longer descent
+//! after it: `S_i = M_i ≥ 0`, nothing is stored for its climb, the descent
+//! refills it). On a level line the plan is SOC_Trg with the switch on too.
+//!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
@@ -109,6 +128,8 @@
 //!   engines as they are, so a cruising charge just before a braking left
 //!   both engines idling through it (the DP may stop them too, so it stays the
 //!   lower bound).
+//! * `store_for_climbs`: the plan's recursion goes down to the need ahead of
+//!   climbs (above), so the target rises above SOC_Trg before them.
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -327,6 +348,9 @@ pub struct RouteConfig {
     /// With start/stop `always`: the engines stop while braking (Table 3
     /// keeps them as they are; the DP may stop them too).
     pub stop_in_braking: bool,
+    /// The plan raises the target above SOC_Trg ahead of climbs, by the
+    /// need `N_i` (module docs), up to `soc_max − soc_trigger_band`.
+    pub store_for_climbs: bool,
 }
 
 impl RouteConfig {
@@ -341,6 +365,7 @@ impl RouteConfig {
         charge_at_full_load: false,
         acceleration_rho_scale: 1.0,
         stop_in_braking: false,
+        store_for_climbs: false,
     };
 }
 
@@ -380,6 +405,9 @@ pub struct PlanModel {
     pub soc_target: f32,
     /// Lowest planned SOC (soc_min + trigger band), fraction.
     pub soc_floor: f32,
+    /// Highest planned SOC with `store_for_climbs` (soc_max − trigger
+    /// band), fraction.
+    pub soc_ceiling: f32,
     /// Effective mass k_rot·m (with the rotating masses), kg.
     pub effective_mass_kg: f32,
 }
@@ -397,6 +425,7 @@ impl PlanModel {
             energy_100_j: p.battery_energy_100_total_j(),
             soc_target: p.soc_target,
             soc_floor: p.soc_min + p.soc_trigger_band,
+            soc_ceiling: p.soc_max - p.soc_trigger_band,
             effective_mass_kg: v.effective_mass_kg,
         }
     }
@@ -472,8 +501,9 @@ pub struct RoutePlan {
 
 impl RoutePlan {
     /// The planning law over a checked preview (bounded: two passes over
-    /// the points, one over the halts).
-    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32) -> Self {
+    /// the points, one over the halts); `store_for_climbs`: the need ahead
+    /// of climbs raises the target too (module docs).
+    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32, store_for_climbs: bool) -> Self {
         let n = (r.point_count as usize).min(PREVIEW_POINTS);
         let mut plan = RoutePlan {
             count: n,
@@ -487,6 +517,13 @@ impl RoutePlan {
             m.energy_100_j
         } else {
             return plan;
+        };
+        // the surplus M_i; with `store_for_climbs` it goes down to −N_i (the
+        // need), no lower than the headroom to the ceiling (module docs)
+        let least = if store_for_climbs && m.soc_ceiling > m.soc_target {
+            -(m.soc_ceiling - m.soc_target) * e
+        } else {
+            0.0
         };
         let mut surplus = 0.0f32;
         // the kinetic return of the braking into the last stop, carried
@@ -517,7 +554,7 @@ impl RoutePlan {
             if !m.braking_descent(ds, dh, v) {
                 kinetic = 0.0;
             }
-            surplus = (net + surplus).max(0.0);
+            surplus = (net + surplus).max(least);
             let t = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
             plan.target[a] = t;
             // what of the lowering is kinetic (the floor may cut it)
@@ -591,7 +628,7 @@ impl RoutePlanner {
             enabled: false,
             config: RouteConfig::PLAN_ONLY,
             model,
-            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0),
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false),
             aux_w: 0.0,
             kinetic: 0.0,
             odometer_m: 0.0,
@@ -607,7 +644,8 @@ impl RoutePlanner {
     pub fn update(&mut self, r: &RoutePreview) -> Result<(), PreviewError> {
         match r.check() {
             Ok(()) => {
-                self.plan = RoutePlan::new(&self.model, r, self.aux_w);
+                self.plan =
+                    RoutePlan::new(&self.model, r, self.aux_w, self.config.store_for_climbs);
                 self.odometer_m = 0.0;
                 self.status = RouteStatus::Planned;
                 Ok(())
@@ -667,6 +705,7 @@ mod tests {
             energy_100_j: 400e6,
             soc_target: 0.55,
             soc_floor: 0.305,
+            soc_ceiling: 0.795,
             effective_mass_kg: 100_000.0,
         }
     }
@@ -693,7 +732,7 @@ mod tests {
         // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
         assert_eq!(r.check(), Ok(()));
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
     }
@@ -718,7 +757,7 @@ mod tests {
             20.0,
             &[1000.0, 2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false);
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
@@ -738,7 +777,10 @@ mod tests {
             20.0,
             &[1000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.512_773_4);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, false).target[1],
+            0.512_773_4,
+        );
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
         // 20 MJ: R = 0.8·20 MJ = 16 MJ = 0.04, K = 0.04: target 0.47
         let r = preview(
@@ -747,7 +789,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.47);
+        close(RoutePlan::new(&model(), &r, 0.0, false).target[1], 0.47);
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
         // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ,
         // K = 0.9·½·100 t·400 = 18 MJ: 0.55 − 0.03687993 − 0.045 = 0.4681201
@@ -757,7 +799,10 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 40e3).target[1], 0.468_120_1);
+        close(
+            RoutePlan::new(&model(), &r, 40e3, false).target[1],
+            0.468_120_1,
+        );
         // 1000 m down: the target stops at the floor soc_min + band
         let r = preview(
             &[0.0, 10_000.0, 20_000.0],
@@ -765,7 +810,7 @@ mod tests {
             20.0,
             &[],
         );
-        assert_eq!(RoutePlan::new(&model(), &r, 0.0).target[1], 0.305);
+        assert_eq!(RoutePlan::new(&model(), &r, 0.0, false).target[1], 0.305);
     }
 
     #[test]
@@ -787,13 +832,96 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false);
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
         assert_eq!(p.target[3], 0.55);
         close(p.halt_targets[0], 0.55);
         assert!(p.target_at(3000.1).is_none());
+    }
+
+    #[test]
+    fn store_for_climbs_raises_the_target_ahead_of_a_climb_by_its_need() {
+        // 0 → 1000 m level, 1000 → 2000 m up 10 m at 20 m/s, the last stop
+        // at 2000 m. The climb needs C = m·g·10/η = 9.80665 MJ/0.8
+        // = 12.258313 MJ (t = 50 s, cap P_b·t = 20 MJ not reached): S_1 =
+        // −12.258313 MJ (above −H = −(0.795 − 0.55)·400 MJ = −98 MJ), point
+        // 1: 0.55 + 12.258313/400 = 0.5806458; the level interval carries it
+        // back unchanged, point 0: 0.5806458; the summit (last stop): 0.55.
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        close(p.target[0], 0.580_645_8);
+        close(p.target[1], 0.580_645_8);
+        assert_eq!(p.target[2], 0.55);
+        assert!(p.kinetic[..3].iter().all(|&k| k == 0.0));
+        // half-way up: (0.5806458 + 0.55)/2
+        close(p.target_at(1500.0).unwrap(), 0.565_322_9);
+        // the switch off: M_i = 0 everywhere, SOC_Trg exactly (today's plan)
+        let q = RoutePlan::new(&model(), &r, 0.0, false);
+        assert!(q.target[..3].iter().all(|&t| t == 0.55));
+
+        // a descent of 10 m before the climb returns R = 0.8·(9.80665 − 1)
+        // = 7.045320 MJ of it: S_0 = 7.045320 − 12.258313 = −5.212993 MJ,
+        // point 0: 0.55 + 5.212993/400 = 0.5630325; the valley 0.5806458
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[110.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        close(p.target[0], 0.563_032_5);
+        close(p.target[1], 0.580_645_8);
+
+        // 200 m up over 10 km (t = 500 s, cap 200 MJ not reached): C =
+        // 196.133/0.8 = 245.17 MJ, beyond the headroom H = 98 MJ: the
+        // target stops at the ceiling soc_max − band = 0.795
+        let r = preview(&[0.0, 10_000.0], &[100.0, 300.0], 20.0, &[10_000.0]);
+        close(RoutePlan::new(&model(), &r, 0.0, true).target[0], 0.795);
+
+        // the summit of `summit_spends_on_the_climb_what_the_descent_returns`
+        // with the switch on: points 1 to 3 as there (the surplus ahead
+        // comes first), point 0: S_0 = −12.258313 + 2.632330 = −9.625983
+        // MJ, 0.55 + 9.625983/400 = 0.5740650
+        let r = preview(
+            &[0.0, 1000.0, 2000.0, 3000.0],
+            &[100.0, 110.0, 120.0, 100.0],
+            20.0,
+            &[3000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        close(p.target[0], 0.574_065_0);
+        close(p.target[1], 0.543_419_2);
+        close(p.target[2], 0.472_773_4);
+        close(p.kinetic[2], 0.04);
+
+        // a level line is unchanged with the switch on
+        let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[2000.0]);
+        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+
+        // the planner plans with its configuration's switch
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        let climb = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        pl.update(&climb).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, false));
+        assert_eq!(pl.plan.target[0], vp.soc_target);
+        pl.config.store_for_climbs = true;
+        pl.update(&climb).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true));
+        assert!(pl.plan.target[0] > vp.soc_target);
     }
 
     #[test]

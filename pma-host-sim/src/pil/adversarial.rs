@@ -525,6 +525,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         charge_at_full_load: true,
         acceleration_rho_scale: 0.5,
         stop_in_braking: true,
+        store_for_climbs: true,
     },
 ];
 

@@ -41,6 +41,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_at_full_load: true,
     acceleration_rho_scale: 1.0,
     stop_in_braking: true,
+    store_for_climbs: false,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -162,7 +163,8 @@ impl<C: RouteController> Strategy for PmaRoute<C> {
 /// `no-forced-charge-floor`, `no-halt-charging`, `soc-feedback=K` with the
 /// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
 /// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
-/// `acceleration-rho=F`, `stop-in-braking`; every switch not named is off).
+/// `acceleration-rho=F`, `stop-in-braking`, `store-for-climbs`; every
+/// switch not named is off).
 ///
 /// # Errors
 /// A word that is none of these, a gain that is not a finite number ≥ 0, a
@@ -189,6 +191,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "no-launch-boost" => c.no_launch_boost = true,
             "charge-at-full-load" => c.charge_at_full_load = true,
             "stop-in-braking" => c.stop_in_braking = true,
+            "store-for-climbs" => c.store_for_climbs = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -208,7 +211,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs)"
                 ),
             },
         }
@@ -245,6 +248,9 @@ mod tests {
         let c = parse_departures("stop-in-braking").unwrap();
         assert!(c.stop_in_braking && !c.no_launch_boost);
         assert!(!parse_departures("none").unwrap().stop_in_braking);
+        let c = parse_departures("stop-in-braking,store-for-climbs").unwrap();
+        assert!(c.store_for_climbs && c.stop_in_braking && !c.no_halt_charging);
+        assert!(!parse_departures("none").unwrap().store_for_climbs);
     }
 
     #[test]
