@@ -896,7 +896,7 @@ mod tests {
             &[3000.0],
         );
         let p = RoutePlan::new(&model(), &r, 0.0, true);
-        close(p.target[0], 0.574_065_0);
+        close(p.target[0], 0.574_065);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
         close(p.kinetic[2], 0.04);
