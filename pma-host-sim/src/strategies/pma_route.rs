@@ -30,7 +30,9 @@ pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 /// unchanged to every line. A margin above 0 lowers the default journey's
 /// FC_Cor further by leaving more SOC at the end of other lines (not
 /// charge-sustaining on the summit line and Alsternordbahn at 0.03), so it
-/// is not tuned.
+/// is not tuned. `store_for_climbs` is off: measured on the 18 line ×
+/// start/stop cells it took them from 11 to 4 within 1 % of the DP (README
+/// "pma-route", storing ahead of climbs).
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_in_acceleration: true,
     no_forced_charge_floor: false,
