@@ -90,6 +90,24 @@
 //! after it: `S_i = M_i ≥ 0`, nothing is stored for its climb, the descent
 //! refills it). On a level line the plan is SOC_Trg with the switch on too.
 //!
+//! **Charging on loaded climbs** (`charge_on_climbs`, off in
+//! [`RouteConfig::PLAN_ONLY`]). Where the engines run coupled and loaded
+//! whatever the battery does, a charge costs only their marginal fuel (the
+//! Willans line's slope), while battery energy spent where the engines can
+//! be declutched saves their whole fuel with the offset. So a *loaded*
+//! climb, one whose traction at the limit `P_climb = (F_res(v) +
+//! m·g·Δh/Δs)·v/(η_GR·η_Dif)` exceeds what the MGs move (P_b: they cannot
+//! carry it alone), is planned as a source, not as a sink: with the switch
+//! its net is `n_i = Q_i = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)` with
+//! the engines' spare power `P_spare = engines_rated − P_climb` and the
+//! interval's time `t = Δs/v` (instead of `−C_i`). The recursion `M_i`
+//! carries `Q` back over the stretches before the climb, so the target is
+//! lower there (the battery is spent pure-electric before the climb) and
+//! rises along the climb, where the trigger charges at the loaded point
+//! (the DP's pattern on the 18 cells: it charges on the climbs and spends on
+//! the level). Climbs the MGs can carry are planned as before. No value is
+//! tuned: P_b, η, the rated power and the driveline are the calibration's.
+//!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
@@ -130,6 +148,8 @@
 //!   lower bound).
 //! * `store_for_climbs`: the plan's recursion goes down to the need ahead of
 //!   climbs (above), so the target rises above SOC_Trg before them.
+//! * `charge_on_climbs`: a loaded climb is a source in the plan (above), so
+//!   the target falls before it and the trigger charges on it.
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -351,6 +371,10 @@ pub struct RouteConfig {
     /// The plan raises the target above SOC_Trg ahead of climbs, by the
     /// need `N_i` (module docs), up to `soc_max − soc_trigger_band`.
     pub store_for_climbs: bool,
+    /// A loaded climb (gravity above the level resistance) is planned as a
+    /// source, the engines charging at their loaded point, not as a sink
+    /// the battery carries (module docs).
+    pub charge_on_climbs: bool,
 }
 
 impl RouteConfig {
@@ -366,6 +390,7 @@ impl RouteConfig {
         acceleration_rho_scale: 1.0,
         stop_in_braking: false,
         store_for_climbs: false,
+        charge_on_climbs: false,
     };
 }
 
@@ -410,6 +435,10 @@ pub struct PlanModel {
     pub soc_ceiling: f32,
     /// Effective mass k_rot·m (with the rotating masses), kg.
     pub effective_mass_kg: f32,
+    /// The engines' rated power together, W (`charge_on_climbs`).
+    pub engines_rated_w: f32,
+    /// Gearbox and differential efficiency η_GR·η_Dif, - (`charge_on_climbs`).
+    pub driveline_efficiency: f32,
 }
 
 impl PlanModel {
@@ -427,6 +456,8 @@ impl PlanModel {
             soc_floor: p.soc_min + p.soc_trigger_band,
             soc_ceiling: p.soc_max - p.soc_trigger_band,
             effective_mass_kg: v.effective_mass_kg,
+            engines_rated_w: p.engine_rated_power_w * p.units as f32,
+            driveline_efficiency: v.driveline_efficiency,
         }
     }
 
@@ -446,6 +477,46 @@ impl PlanModel {
     pub fn braking_descent(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
         let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
         -self.mass_kg * G_MPS2 * dh_m > res
+    }
+
+    /// The engines' traction on interval `a → b` at the limit, W: the
+    /// resistance and the climb, `(F_res(v) + m·g·Δh/Δs)·v / (η_GR·η_Dif)`.
+    fn climb_power_w(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> f32 {
+        let res = self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps;
+        let f = res + self.mass_kg * G_MPS2 * dh_m / ds_m;
+        if self.driveline_efficiency > 0.0 {
+            f * v_mps / self.driveline_efficiency
+        } else {
+            f32::INFINITY
+        }
+    }
+
+    /// Whether interval `a → b` is a loaded climb: its traction at the
+    /// limit ([`PlanModel`]'s `climb_power_w`) exceeds what the MGs move,
+    /// P_b, so the engines run coupled there whatever the battery does.
+    pub fn loaded_climb(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
+        dh_m > 0.0 && ds_m > 0.0 && self.climb_power_w(ds_m, dh_m, v_mps) > self.chain_power_w
+    }
+
+    /// What a loaded climb returns to the battery with `charge_on_climbs`,
+    /// J: the engines' spare power `P_spare = engines_rated − P_climb`, no
+    /// more than the chain's P_b, through the chain over the interval's
+    /// time at the limit, the auxiliaries subtracted:
+    /// `Q = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)`.
+    pub fn climb_charge_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> f32 {
+        let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
+        let spare = self.engines_rated_w - self.climb_power_w(ds_m, dh_m, v_mps);
+        let p = if spare < self.chain_power_w {
+            spare
+        } else {
+            self.chain_power_w
+        };
+        let q = (self.eta(aux_w) * p - aux_w) * t;
+        if q > 0.0 {
+            q
+        } else {
+            0.0
+        }
     }
 
     /// The kinetic return of a braking to a halt from `v_mps`, J:
@@ -502,8 +573,15 @@ pub struct RoutePlan {
 impl RoutePlan {
     /// The planning law over a checked preview (bounded: two passes over
     /// the points, one over the halts); `store_for_climbs`: the need ahead
-    /// of climbs raises the target too (module docs).
-    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32, store_for_climbs: bool) -> Self {
+    /// of climbs raises the target too; `charge_on_climbs`: a loaded climb
+    /// is a source (module docs).
+    pub fn new(
+        m: &PlanModel,
+        r: &RoutePreview,
+        aux_w: f32,
+        store_for_climbs: bool,
+        charge_on_climbs: bool,
+    ) -> Self {
         let n = (r.point_count as usize).min(PREVIEW_POINTS);
         let mut plan = RoutePlan {
             count: n,
@@ -547,7 +625,11 @@ impl RoutePlan {
                 r.altitude_m[i] - r.altitude_m[a],
                 r.speed_limit_mps[a],
             );
-            let net = m.interval_net_j(ds, dh, v, aux_w);
+            let net = if charge_on_climbs && m.loaded_climb(ds, dh, v) {
+                m.climb_charge_j(ds, dh, v, aux_w)
+            } else {
+                m.interval_net_j(ds, dh, v, aux_w)
+            };
             if terminal && i + 1 == n {
                 kinetic = m.kinetic_return_j(v, aux_w);
             }
@@ -628,7 +710,7 @@ impl RoutePlanner {
             enabled: false,
             config: RouteConfig::PLAN_ONLY,
             model,
-            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false),
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false, false),
             aux_w: 0.0,
             kinetic: 0.0,
             odometer_m: 0.0,
@@ -644,8 +726,13 @@ impl RoutePlanner {
     pub fn update(&mut self, r: &RoutePreview) -> Result<(), PreviewError> {
         match r.check() {
             Ok(()) => {
-                self.plan =
-                    RoutePlan::new(&self.model, r, self.aux_w, self.config.store_for_climbs);
+                self.plan = RoutePlan::new(
+                    &self.model,
+                    r,
+                    self.aux_w,
+                    self.config.store_for_climbs,
+                    self.config.charge_on_climbs,
+                );
                 self.odometer_m = 0.0;
                 self.status = RouteStatus::Planned;
                 Ok(())
@@ -707,6 +794,8 @@ mod tests {
             soc_floor: 0.305,
             soc_ceiling: 0.795,
             effective_mass_kg: 100_000.0,
+            engines_rated_w: 1.0e6,
+            driveline_efficiency: 1.0,
         }
     }
 
@@ -732,7 +821,7 @@ mod tests {
         // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
         assert_eq!(r.check(), Ok(()));
-        let p = RoutePlan::new(&model(), &r, 0.0, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
     }
@@ -757,7 +846,7 @@ mod tests {
             20.0,
             &[1000.0, 2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
@@ -778,7 +867,7 @@ mod tests {
             &[1000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 0.0, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
             0.512_773_4,
         );
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
@@ -789,7 +878,10 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0, false).target[1], 0.47);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            0.47,
+        );
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
         // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ,
         // K = 0.9·½·100 t·400 = 18 MJ: 0.55 − 0.03687993 − 0.045 = 0.4681201
@@ -800,7 +892,7 @@ mod tests {
             &[2000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 40e3, false).target[1],
+            RoutePlan::new(&model(), &r, 40e3, false, false).target[1],
             0.468_120_1,
         );
         // 1000 m down: the target stops at the floor soc_min + band
@@ -810,7 +902,10 @@ mod tests {
             20.0,
             &[],
         );
-        assert_eq!(RoutePlan::new(&model(), &r, 0.0, false).target[1], 0.305);
+        assert_eq!(
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            0.305
+        );
     }
 
     #[test]
@@ -832,7 +927,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -855,7 +950,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
         close(p.target[0], 0.580_645_8);
         close(p.target[1], 0.580_645_8);
         assert_eq!(p.target[2], 0.55);
@@ -863,7 +958,7 @@ mod tests {
         // half-way up: (0.5806458 + 0.55)/2
         close(p.target_at(1500.0).unwrap(), 0.565_322_9);
         // the switch off: M_i = 0 everywhere, SOC_Trg exactly (today's plan)
-        let q = RoutePlan::new(&model(), &r, 0.0, false);
+        let q = RoutePlan::new(&model(), &r, 0.0, false, false);
         assert!(q.target[..3].iter().all(|&t| t == 0.55));
 
         // a descent of 10 m before the climb returns R = 0.8·(9.80665 − 1)
@@ -875,7 +970,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
         close(p.target[0], 0.563_032_5);
         close(p.target[1], 0.580_645_8);
 
@@ -883,7 +978,10 @@ mod tests {
         // 196.133/0.8 = 245.17 MJ, beyond the headroom H = 98 MJ: the
         // target stops at the ceiling soc_max − band = 0.795
         let r = preview(&[0.0, 10_000.0], &[100.0, 300.0], 20.0, &[10_000.0]);
-        close(RoutePlan::new(&model(), &r, 0.0, true).target[0], 0.795);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, true, false).target[0],
+            0.795,
+        );
 
         // the summit of `summit_spends_on_the_climb_what_the_descent_returns`
         // with the switch on: points 1 to 3 as there (the surplus ahead
@@ -895,7 +993,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
         close(p.target[0], 0.574_065);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -903,7 +1001,7 @@ mod tests {
 
         // a level line is unchanged with the switch on
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[2000.0]);
-        let p = RoutePlan::new(&model(), &r, 0.0, true);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
 
         // the planner plans with its configuration's switch
@@ -916,12 +1014,91 @@ mod tests {
             &[2000.0],
         );
         pl.update(&climb).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, false));
+        assert_eq!(
+            pl.plan,
+            RoutePlan::new(&pl.model, &climb, 0.0, false, false)
+        );
         assert_eq!(pl.plan.target[0], vp.soc_target);
         pl.config.store_for_climbs = true;
         pl.update(&climb).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true));
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true, false));
         assert!(pl.plan.target[0] > vp.soc_target);
+    }
+
+    #[test]
+    fn charge_on_climbs_plans_a_loaded_climb_as_a_source() {
+        // 0 → 1000 m level, 1000 → 2000 m up 30 m at 20 m/s, the last stop
+        // at 2000 m; engines 1 MW rated, driveline η 1.
+        // Climb traction: (1 kN + m·g·30/1000 = 29.41995 kN)·20 m/s =
+        // 608.399 kW > P_b = 400 kW: a loaded climb. Spare 1 MW − 608.399 kW
+        // = 391.601 kW (below P_b), t = 50 s: Q = 0.8·391.601 kW·50 s =
+        // 15.66404 MJ = 0.0391601 of 400 MJ: point 1 (foot of the climb)
+        // 0.55 − 0.0391601 = 0.5108399, carried back over the level to
+        // point 0, the last stop 0.55; no kinetic part (not a descent).
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 130.0],
+            20.0,
+            &[2000.0],
+        );
+        let m = model();
+        assert!(m.loaded_climb(1000.0, 30.0, 20.0));
+        close(m.climb_charge_j(1000.0, 30.0, 20.0, 0.0) / 1e6, 15.664_04);
+        let p = RoutePlan::new(&m, &r, 0.0, false, true);
+        close(p.target[0], 0.510_839_9);
+        close(p.target[1], 0.510_839_9);
+        assert_eq!(p.target[2], 0.55);
+        assert!(p.kinetic[..3].iter().all(|&k| k == 0.0));
+        // half-way up the target rises with the charge still to come
+        close(p.target_at(1500.0).unwrap(), 0.530_42);
+        // the switch off: the climb needs C, M = max(0, −C) = 0: 0.55
+        let q = RoutePlan::new(&m, &r, 0.0, false, false);
+        assert!(q.target[..3].iter().all(|&t| t == 0.55));
+        // 40 kW of auxiliaries: η = 0.9, Q = (0.9·391.601 − 40) kW·50 s
+        // = 15.622045 MJ: 0.55 − 0.0390551 = 0.5109449
+        close(
+            RoutePlan::new(&m, &r, 40e3, false, true).target[0],
+            0.510_944_9,
+        );
+        // up 10 m: (1 + 9.80665) kN·20 m/s = 216.133 kW < P_b: the MGs can
+        // carry it, not a loaded climb: the plan of the switch off (0.55)
+        assert!(!m.loaded_climb(1000.0, 10.0, 20.0));
+        let r10 = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        assert_eq!(
+            RoutePlan::new(&m, &r10, 0.0, false, true),
+            RoutePlan::new(&m, &r10, 0.0, false, false)
+        );
+        // up 60 m: (1 + 58.8399) kN·20 m/s = 1.196798 MW, beyond the
+        // engines' 1 MW: no spare, Q = 0, the target stays 0.55
+        assert!(m.loaded_climb(1000.0, 60.0, 20.0));
+        assert_eq!(m.climb_charge_j(1000.0, 60.0, 20.0, 0.0), 0.0);
+        let r60 = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 160.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&m, &r60, 0.0, false, true);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+        // a spare above P_b is cut to it: engines 2 MW, Q = 0.8·400 kW·50 s
+        // = 16 MJ = 0.04: 0.51
+        let big = PlanModel {
+            engines_rated_w: 2.0e6,
+            ..m
+        };
+        close(RoutePlan::new(&big, &r, 0.0, false, true).target[0], 0.51);
+
+        // the planner plans with its configuration's switch
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        pl.config.charge_on_climbs = true;
+        pl.update(&r).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, true));
     }
 
     #[test]

@@ -526,6 +526,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         acceleration_rho_scale: 0.5,
         stop_in_braking: true,
         store_for_climbs: true,
+        charge_on_climbs: true,
     },
 ];
 

@@ -44,6 +44,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     acceleration_rho_scale: 1.0,
     stop_in_braking: true,
     store_for_climbs: false,
+    charge_on_climbs: false,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -165,7 +166,8 @@ impl<C: RouteController> Strategy for PmaRoute<C> {
 /// `no-forced-charge-floor`, `no-halt-charging`, `soc-feedback=K` with the
 /// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
 /// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
-/// `acceleration-rho=F`, `stop-in-braking`, `store-for-climbs`; every
+/// `acceleration-rho=F`, `stop-in-braking`, `store-for-climbs`,
+/// `charge-on-climbs`; every
 /// switch not named is off).
 ///
 /// # Errors
@@ -194,6 +196,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "charge-at-full-load" => c.charge_at_full_load = true,
             "stop-in-braking" => c.stop_in_braking = true,
             "store-for-climbs" => c.store_for_climbs = true,
+            "charge-on-climbs" => c.charge_on_climbs = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -213,7 +216,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs, charge-on-climbs)"
                 ),
             },
         }
@@ -253,6 +256,9 @@ mod tests {
         let c = parse_departures("stop-in-braking,store-for-climbs").unwrap();
         assert!(c.store_for_climbs && c.stop_in_braking && !c.no_halt_charging);
         assert!(!parse_departures("none").unwrap().store_for_climbs);
+        let c = parse_departures("charge-on-climbs").unwrap();
+        assert!(c.charge_on_climbs && !c.store_for_climbs);
+        assert!(!parse_departures("none").unwrap().charge_on_climbs);
     }
 
     #[test]
