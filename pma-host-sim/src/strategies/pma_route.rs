@@ -32,7 +32,9 @@ pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 /// charge-sustaining on the summit line and Alsternordbahn at 0.03), so it
 /// is not tuned. `store_for_climbs` is off: measured on the 18 line ×
 /// start/stop cells it took them from 11 to 4 within 1 % of the DP (README
-/// "pma-route", storing ahead of climbs).
+/// "pma-route", storing ahead of climbs). `charge_on_climbs` is on: the
+/// 18 cells with and without it, 13 against 11 within 1 % (README
+/// "pma-route", charging on loaded climbs).
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_in_acceleration: true,
     no_forced_charge_floor: false,
@@ -44,7 +46,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     acceleration_rho_scale: 1.0,
     stop_in_braking: true,
     store_for_climbs: false,
-    charge_on_climbs: false,
+    charge_on_climbs: true,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
