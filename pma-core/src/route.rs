@@ -495,28 +495,39 @@ impl PlanModel {
     /// limit ([`PlanModel`]'s `climb_power_w`) exceeds what the MGs move,
     /// P_b, so the engines run coupled there whatever the battery does.
     pub fn loaded_climb(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
-        dh_m > 0.0 && ds_m > 0.0 && self.climb_power_w(ds_m, dh_m, v_mps) > self.chain_power_w
+        self.climb_source_j(ds_m, dh_m, v_mps, 0.0).is_some()
     }
 
     /// What a loaded climb returns to the battery with `charge_on_climbs`,
-    /// J: the engines' spare power `P_spare = engines_rated − P_climb`, no
-    /// more than the chain's P_b, through the chain over the interval's
-    /// time at the limit, the auxiliaries subtracted:
-    /// `Q = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)`.
+    /// J (0 where it is not a loaded climb): the engines' spare power
+    /// `P_spare = engines_rated − P_climb`, no more than the chain's P_b,
+    /// through the chain over the interval's time at the limit, the
+    /// auxiliaries subtracted: `Q = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)`.
     pub fn climb_charge_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> f32 {
+        self.climb_source_j(ds_m, dh_m, v_mps, aux_w).unwrap_or(0.0)
+    }
+
+    /// `Some(Q)` of [`PlanModel::climb_charge_j`] where the interval is a
+    /// loaded climb ([`PlanModel::loaded_climb`]), `None` elsewhere (the
+    /// traction computed once, for the planner's loop).
+    fn climb_source_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> Option<f32> {
+        if !(dh_m > 0.0 && ds_m > 0.0) {
+            return None;
+        }
+        let p_climb = self.climb_power_w(ds_m, dh_m, v_mps);
+        // not `<=`: a NaN traction is no loaded climb either
+        if p_climb.partial_cmp(&self.chain_power_w) != Some(core::cmp::Ordering::Greater) {
+            return None;
+        }
         let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
-        let spare = self.engines_rated_w - self.climb_power_w(ds_m, dh_m, v_mps);
+        let spare = self.engines_rated_w - p_climb;
         let p = if spare < self.chain_power_w {
             spare
         } else {
             self.chain_power_w
         };
         let q = (self.eta(aux_w) * p - aux_w) * t;
-        if q > 0.0 {
-            q
-        } else {
-            0.0
-        }
+        Some(if q > 0.0 { q } else { 0.0 })
     }
 
     /// The kinetic return of a braking to a halt from `v_mps`, J:
@@ -625,10 +636,14 @@ impl RoutePlan {
                 r.altitude_m[i] - r.altitude_m[a],
                 r.speed_limit_mps[a],
             );
-            let net = if charge_on_climbs && m.loaded_climb(ds, dh, v) {
-                m.climb_charge_j(ds, dh, v, aux_w)
+            let source = if charge_on_climbs {
+                m.climb_source_j(ds, dh, v, aux_w)
             } else {
-                m.interval_net_j(ds, dh, v, aux_w)
+                None
+            };
+            let net = match source {
+                Some(q) => q,
+                None => m.interval_net_j(ds, dh, v, aux_w),
             };
             if terminal && i + 1 == n {
                 kinetic = m.kinetic_return_j(v, aux_w);
