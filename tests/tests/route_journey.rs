@@ -144,3 +144,62 @@ fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
         r.fc_cor_l
     );
 }
+
+/// `charge-on-climbs` (README "pma-route", charging on loaded climbs) on
+/// Vogelsbergbahn, the one embedded line with climbs the MGs cannot carry
+/// at the limit (start/stop off): with the default departures pma-route is
+/// charge-sustaining and within 1 % of the DP in FC_Cor and fuel (measured
+/// +0.92 % / +0.64 %), and without the switch its FC_Cor is higher (76.001
+/// against 75.923 L, +1.02 %: outside 1 %).
+#[test]
+fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
+    use pma_host_sim::strategies::pma_route::{PmaRoute, DEFAULT_CONFIG};
+    let sc = Scenario::load(&ScenarioSpec {
+        track: "vogelsbergbahn".into(),
+        ..ScenarioSpec::default()
+    })
+    .expect("vogelsbergbahn");
+    let params = sc.calibration.params;
+    let settings = DpSettings {
+        options: DpOptions {
+            progress: false,
+            ..DpSettings::default().options
+        },
+        ..DpSettings::default()
+    };
+    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
+    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    assert!(DEFAULT_CONFIG.charge_on_climbs);
+    let route = |config| {
+        let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
+        let mut st = PmaRoute::new(p, config, sc.track.clone());
+        sim::run(&sc, &mut st, None).expect("pma-route run").summary
+    };
+    let on = route(DEFAULT_CONFIG);
+    let off = route(pma_core::route::RouteConfig {
+        charge_on_climbs: false,
+        ..DEFAULT_CONFIG
+    });
+    let gap = |x: f64, d: f64| 100.0 * (x / d - 1.0);
+    for r in [&on, &off] {
+        assert!(
+            (r.soc_end - r.soc_start).abs() <= 0.01,
+            "not charge-sustaining: {} → {}",
+            r.soc_start,
+            r.soc_end
+        );
+    }
+    let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
+    assert!(
+        g_cor <= 1.0 && g_fuel <= 1.0,
+        "{g_cor:+.2} % / {g_fuel:+.2} %"
+    );
+    assert!(
+        off.fc_cor_l > on.fc_cor_l && gap(off.fc_cor_l, dp.fc_cor_l) > 1.0,
+        "without: {} L, with: {} L, dp {} L",
+        off.fc_cor_l,
+        on.fc_cor_l,
+        dp.fc_cor_l
+    );
+}
