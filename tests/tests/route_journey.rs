@@ -170,7 +170,7 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
     let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
     let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
     let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
-    assert!(DEFAULT_CONFIG.charge_on_climbs);
+    const { assert!(DEFAULT_CONFIG.charge_on_climbs) };
     let route = |config| {
         let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
         let mut st = PmaRoute::new(p, config, sc.track.clone());
