@@ -71,6 +71,43 @@
 //! the plan is SOC_Trg everywhere and `pma-route` without departures is the
 //! publication's PMA.
 //!
+//! **Storing ahead of climbs** (`store_for_climbs`, off in
+//! [`RouteConfig::PLAN_ONLY`]). `M_i` never goes below 0, so the plan
+//! never asks for more than SOC_Trg: the battery arrives at a climb it is to
+//! carry at SOC_Trg at most. The switch lets the recursion go negative, to
+//! the need of the route ahead, the symmetric counterpart of `M_i`:
+//! `N_i = max(0, C_i − R_i + N_{i+1})`, `N_last = 0`, the largest deficit
+//! the route ahead draws from the battery before it returns energy (a
+//! descent before the climb returns some of it, so less is charged for it),
+//! limited by the headroom `H = (SOC_ceil − SOC_Trg)·E_BAT^100` to
+//! `SOC_ceil = soc_max − soc_trigger_band`. One recursion does both:
+//! `S_i = max(−H, n_i + S_{i+1})`, `S_last = 0` (with the switch off the
+//! bound is 0, `S_i = M_i`); the target is `SOC_Trg − (S_i + K_i)/E_BAT^100`
+//! (no lower than the floor; no higher than `SOC_ceil`, since `S_i ≥ −H`).
+//! Where the surplus ahead comes first `S_i = M_i` as before; where the need
+//! comes first `S_i = −N_i`, so the battery arrives at a climb with its
+//! energy and reaches the summit at SOC_Trg (a summit with a longer descent
+//! after it: `S_i = M_i ≥ 0`, nothing is stored for its climb, the descent
+//! refills it). On a level line the plan is SOC_Trg with the switch on too.
+//!
+//! **Charging on loaded climbs** (`charge_on_climbs`, off in
+//! [`RouteConfig::PLAN_ONLY`]). Where the engines run coupled and loaded
+//! whatever the battery does, a charge costs only their marginal fuel (the
+//! Willans line's slope), while battery energy spent where the engines can
+//! be declutched saves their whole fuel with the offset. So a *loaded*
+//! climb, one whose traction at the limit `P_climb = (F_res(v) +
+//! m·g·Δh/Δs)·v/(η_GR·η_Dif)` exceeds what the MGs move (P_b: they cannot
+//! carry it alone), is planned as a source, not as a sink: with the switch
+//! its net is `n_i = Q_i = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)` with
+//! the engines' spare power `P_spare = engines_rated − P_climb` and the
+//! interval's time `t = Δs/v` (instead of `−C_i`). The recursion `M_i`
+//! carries `Q` back over the stretches before the climb, so the target is
+//! lower there (the battery is spent pure-electric before the climb) and
+//! rises along the climb, where the trigger charges at the loaded point
+//! (the DP's pattern on the 18 cells: it charges on the climbs and spends on
+//! the level). Climbs the MGs can carry are planned as before. No value is
+//! tuned: P_b, η, the rated power and the driveline are the calibration's.
+//!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
@@ -109,6 +146,10 @@
 //!   engines as they are, so a cruising charge just before a braking left
 //!   both engines idling through it (the DP may stop them too, so it stays the
 //!   lower bound).
+//! * `store_for_climbs`: the plan's recursion goes down to the need ahead of
+//!   climbs (above), so the target rises above SOC_Trg before them.
+//! * `charge_on_climbs`: a loaded climb is a source in the plan (above), so
+//!   the target falls before it and the trigger charges on it.
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -327,6 +368,13 @@ pub struct RouteConfig {
     /// With start/stop `always`: the engines stop while braking (Table 3
     /// keeps them as they are; the DP may stop them too).
     pub stop_in_braking: bool,
+    /// The plan raises the target above SOC_Trg ahead of climbs, by the
+    /// need `N_i` (module docs), up to `soc_max − soc_trigger_band`.
+    pub store_for_climbs: bool,
+    /// A loaded climb (gravity above the level resistance) is planned as a
+    /// source, the engines charging at their loaded point, not as a sink
+    /// the battery carries (module docs).
+    pub charge_on_climbs: bool,
 }
 
 impl RouteConfig {
@@ -341,6 +389,8 @@ impl RouteConfig {
         charge_at_full_load: false,
         acceleration_rho_scale: 1.0,
         stop_in_braking: false,
+        store_for_climbs: false,
+        charge_on_climbs: false,
     };
 }
 
@@ -380,8 +430,15 @@ pub struct PlanModel {
     pub soc_target: f32,
     /// Lowest planned SOC (soc_min + trigger band), fraction.
     pub soc_floor: f32,
+    /// Highest planned SOC with `store_for_climbs` (soc_max − trigger
+    /// band), fraction.
+    pub soc_ceiling: f32,
     /// Effective mass k_rot·m (with the rotating masses), kg.
     pub effective_mass_kg: f32,
+    /// The engines' rated power together, W (`charge_on_climbs`).
+    pub engines_rated_w: f32,
+    /// Gearbox and differential efficiency η_GR·η_Dif, - (`charge_on_climbs`).
+    pub driveline_efficiency: f32,
 }
 
 impl PlanModel {
@@ -397,7 +454,10 @@ impl PlanModel {
             energy_100_j: p.battery_energy_100_total_j(),
             soc_target: p.soc_target,
             soc_floor: p.soc_min + p.soc_trigger_band,
+            soc_ceiling: p.soc_max - p.soc_trigger_band,
             effective_mass_kg: v.effective_mass_kg,
+            engines_rated_w: p.engine_rated_power_w * p.units as f32,
+            driveline_efficiency: v.driveline_efficiency,
         }
     }
 
@@ -417,6 +477,57 @@ impl PlanModel {
     pub fn braking_descent(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
         let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
         -self.mass_kg * G_MPS2 * dh_m > res
+    }
+
+    /// The engines' traction on interval `a → b` at the limit, W: the
+    /// resistance and the climb, `(F_res(v) + m·g·Δh/Δs)·v / (η_GR·η_Dif)`.
+    fn climb_power_w(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> f32 {
+        let res = self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps;
+        let f = res + self.mass_kg * G_MPS2 * dh_m / ds_m;
+        if self.driveline_efficiency > 0.0 {
+            f * v_mps / self.driveline_efficiency
+        } else {
+            f32::INFINITY
+        }
+    }
+
+    /// Whether interval `a → b` is a loaded climb: its traction at the
+    /// limit ([`PlanModel`]'s `climb_power_w`) exceeds what the MGs move,
+    /// P_b, so the engines run coupled there whatever the battery does.
+    pub fn loaded_climb(&self, ds_m: f32, dh_m: f32, v_mps: f32) -> bool {
+        self.climb_source_j(ds_m, dh_m, v_mps, 0.0).is_some()
+    }
+
+    /// What a loaded climb returns to the battery with `charge_on_climbs`,
+    /// J (0 where it is not a loaded climb): the engines' spare power
+    /// `P_spare = engines_rated − P_climb`, no more than the chain's P_b,
+    /// through the chain over the interval's time at the limit, the
+    /// auxiliaries subtracted: `Q = max(0, η·min(P_b, P_spare)·t − Pe_AUX·t)`.
+    pub fn climb_charge_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> f32 {
+        self.climb_source_j(ds_m, dh_m, v_mps, aux_w).unwrap_or(0.0)
+    }
+
+    /// `Some(Q)` of [`PlanModel::climb_charge_j`] where the interval is a
+    /// loaded climb ([`PlanModel::loaded_climb`]), `None` elsewhere (the
+    /// traction computed once, for the planner's loop).
+    fn climb_source_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> Option<f32> {
+        if !(dh_m > 0.0 && ds_m > 0.0) {
+            return None;
+        }
+        let p_climb = self.climb_power_w(ds_m, dh_m, v_mps);
+        // not `<=`: a NaN traction is no loaded climb either
+        if p_climb.partial_cmp(&self.chain_power_w) != Some(core::cmp::Ordering::Greater) {
+            return None;
+        }
+        let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
+        let spare = self.engines_rated_w - p_climb;
+        let p = if spare < self.chain_power_w {
+            spare
+        } else {
+            self.chain_power_w
+        };
+        let q = (self.eta(aux_w) * p - aux_w) * t;
+        Some(if q > 0.0 { q } else { 0.0 })
     }
 
     /// The kinetic return of a braking to a halt from `v_mps`, J:
@@ -472,8 +583,16 @@ pub struct RoutePlan {
 
 impl RoutePlan {
     /// The planning law over a checked preview (bounded: two passes over
-    /// the points, one over the halts).
-    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32) -> Self {
+    /// the points, one over the halts); `store_for_climbs`: the need ahead
+    /// of climbs raises the target too; `charge_on_climbs`: a loaded climb
+    /// is a source (module docs).
+    pub fn new(
+        m: &PlanModel,
+        r: &RoutePreview,
+        aux_w: f32,
+        store_for_climbs: bool,
+        charge_on_climbs: bool,
+    ) -> Self {
         let n = (r.point_count as usize).min(PREVIEW_POINTS);
         let mut plan = RoutePlan {
             count: n,
@@ -487,6 +606,13 @@ impl RoutePlan {
             m.energy_100_j
         } else {
             return plan;
+        };
+        // the surplus M_i; with `store_for_climbs` it goes down to −N_i (the
+        // need), no lower than the headroom to the ceiling (module docs)
+        let least = if store_for_climbs && m.soc_ceiling > m.soc_target {
+            -(m.soc_ceiling - m.soc_target) * e
+        } else {
+            0.0
         };
         let mut surplus = 0.0f32;
         // the kinetic return of the braking into the last stop, carried
@@ -510,14 +636,22 @@ impl RoutePlan {
                 r.altitude_m[i] - r.altitude_m[a],
                 r.speed_limit_mps[a],
             );
-            let net = m.interval_net_j(ds, dh, v, aux_w);
+            let source = if charge_on_climbs {
+                m.climb_source_j(ds, dh, v, aux_w)
+            } else {
+                None
+            };
+            let net = match source {
+                Some(q) => q,
+                None => m.interval_net_j(ds, dh, v, aux_w),
+            };
             if terminal && i + 1 == n {
                 kinetic = m.kinetic_return_j(v, aux_w);
             }
             if !m.braking_descent(ds, dh, v) {
                 kinetic = 0.0;
             }
-            surplus = (net + surplus).max(0.0);
+            surplus = (net + surplus).max(least);
             let t = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
             plan.target[a] = t;
             // what of the lowering is kinetic (the floor may cut it)
@@ -591,7 +725,7 @@ impl RoutePlanner {
             enabled: false,
             config: RouteConfig::PLAN_ONLY,
             model,
-            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0),
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false, false),
             aux_w: 0.0,
             kinetic: 0.0,
             odometer_m: 0.0,
@@ -607,7 +741,13 @@ impl RoutePlanner {
     pub fn update(&mut self, r: &RoutePreview) -> Result<(), PreviewError> {
         match r.check() {
             Ok(()) => {
-                self.plan = RoutePlan::new(&self.model, r, self.aux_w);
+                self.plan = RoutePlan::new(
+                    &self.model,
+                    r,
+                    self.aux_w,
+                    self.config.store_for_climbs,
+                    self.config.charge_on_climbs,
+                );
                 self.odometer_m = 0.0;
                 self.status = RouteStatus::Planned;
                 Ok(())
@@ -667,7 +807,10 @@ mod tests {
             energy_100_j: 400e6,
             soc_target: 0.55,
             soc_floor: 0.305,
+            soc_ceiling: 0.795,
             effective_mass_kg: 100_000.0,
+            engines_rated_w: 1.0e6,
+            driveline_efficiency: 1.0,
         }
     }
 
@@ -693,7 +836,7 @@ mod tests {
         // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
         assert_eq!(r.check(), Ok(()));
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
     }
@@ -718,7 +861,7 @@ mod tests {
             20.0,
             &[1000.0, 2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
@@ -738,7 +881,10 @@ mod tests {
             20.0,
             &[1000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.512_773_4);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            0.512_773_4,
+        );
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
         // 20 MJ: R = 0.8·20 MJ = 16 MJ = 0.04, K = 0.04: target 0.47
         let r = preview(
@@ -747,7 +893,10 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 0.0).target[1], 0.47);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            0.47,
+        );
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
         // R = 0.9·18.6133 − 40 kW·50 s = 16.75197 − 2 = 14.75197 MJ,
         // K = 0.9·½·100 t·400 = 18 MJ: 0.55 − 0.03687993 − 0.045 = 0.4681201
@@ -757,7 +906,10 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        close(RoutePlan::new(&model(), &r, 40e3).target[1], 0.468_120_1);
+        close(
+            RoutePlan::new(&model(), &r, 40e3, false, false).target[1],
+            0.468_120_1,
+        );
         // 1000 m down: the target stops at the floor soc_min + band
         let r = preview(
             &[0.0, 10_000.0, 20_000.0],
@@ -765,7 +917,10 @@ mod tests {
             20.0,
             &[],
         );
-        assert_eq!(RoutePlan::new(&model(), &r, 0.0).target[1], 0.305);
+        assert_eq!(
+            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            0.305
+        );
     }
 
     #[test]
@@ -787,13 +942,178 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
         assert_eq!(p.target[3], 0.55);
         close(p.halt_targets[0], 0.55);
         assert!(p.target_at(3000.1).is_none());
+    }
+
+    #[test]
+    fn store_for_climbs_raises_the_target_ahead_of_a_climb_by_its_need() {
+        // 0 → 1000 m level, 1000 → 2000 m up 10 m at 20 m/s, the last stop
+        // at 2000 m. The climb needs C = m·g·10/η = 9.80665 MJ/0.8
+        // = 12.258313 MJ (t = 50 s, cap P_b·t = 20 MJ not reached): S_1 =
+        // −12.258313 MJ (above −H = −(0.795 − 0.55)·400 MJ = −98 MJ), point
+        // 1: 0.55 + 12.258313/400 = 0.5806458; the level interval carries it
+        // back unchanged, point 0: 0.5806458; the summit (last stop): 0.55.
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        close(p.target[0], 0.580_645_8);
+        close(p.target[1], 0.580_645_8);
+        assert_eq!(p.target[2], 0.55);
+        assert!(p.kinetic[..3].iter().all(|&k| k == 0.0));
+        // half-way up: (0.5806458 + 0.55)/2
+        close(p.target_at(1500.0).unwrap(), 0.565_322_9);
+        // the switch off: M_i = 0 everywhere, SOC_Trg exactly (today's plan)
+        let q = RoutePlan::new(&model(), &r, 0.0, false, false);
+        assert!(q.target[..3].iter().all(|&t| t == 0.55));
+
+        // a descent of 10 m before the climb returns R = 0.8·(9.80665 − 1)
+        // = 7.045320 MJ of it: S_0 = 7.045320 − 12.258313 = −5.212993 MJ,
+        // point 0: 0.55 + 5.212993/400 = 0.5630325; the valley 0.5806458
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[110.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        close(p.target[0], 0.563_032_5);
+        close(p.target[1], 0.580_645_8);
+
+        // 200 m up over 10 km (t = 500 s, cap 200 MJ not reached): C =
+        // 196.133/0.8 = 245.17 MJ, beyond the headroom H = 98 MJ: the
+        // target stops at the ceiling soc_max − band = 0.795
+        let r = preview(&[0.0, 10_000.0], &[100.0, 300.0], 20.0, &[10_000.0]);
+        close(
+            RoutePlan::new(&model(), &r, 0.0, true, false).target[0],
+            0.795,
+        );
+
+        // the summit of `summit_spends_on_the_climb_what_the_descent_returns`
+        // with the switch on: points 1 to 3 as there (the surplus ahead
+        // comes first), point 0: S_0 = −12.258313 + 2.632330 = −9.625983
+        // MJ, 0.55 + 9.625983/400 = 0.5740650
+        let r = preview(
+            &[0.0, 1000.0, 2000.0, 3000.0],
+            &[100.0, 110.0, 120.0, 100.0],
+            20.0,
+            &[3000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        close(p.target[0], 0.574_065);
+        close(p.target[1], 0.543_419_2);
+        close(p.target[2], 0.472_773_4);
+        close(p.kinetic[2], 0.04);
+
+        // a level line is unchanged with the switch on
+        let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[2000.0]);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+
+        // the planner plans with its configuration's switch
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        let climb = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        pl.update(&climb).unwrap();
+        assert_eq!(
+            pl.plan,
+            RoutePlan::new(&pl.model, &climb, 0.0, false, false)
+        );
+        assert_eq!(pl.plan.target[0], vp.soc_target);
+        pl.config.store_for_climbs = true;
+        pl.update(&climb).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true, false));
+        assert!(pl.plan.target[0] > vp.soc_target);
+    }
+
+    #[test]
+    fn charge_on_climbs_plans_a_loaded_climb_as_a_source() {
+        // 0 → 1000 m level, 1000 → 2000 m up 30 m at 20 m/s, the last stop
+        // at 2000 m; engines 1 MW rated, driveline η 1.
+        // Climb traction: (1 kN + m·g·30/1000 = 29.41995 kN)·20 m/s =
+        // 608.399 kW > P_b = 400 kW: a loaded climb. Spare 1 MW − 608.399 kW
+        // = 391.601 kW (below P_b), t = 50 s: Q = 0.8·391.601 kW·50 s =
+        // 15.66404 MJ = 0.0391601 of 400 MJ: point 1 (foot of the climb)
+        // 0.55 − 0.0391601 = 0.5108399, carried back over the level to
+        // point 0, the last stop 0.55; no kinetic part (not a descent).
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 130.0],
+            20.0,
+            &[2000.0],
+        );
+        let m = model();
+        assert!(m.loaded_climb(1000.0, 30.0, 20.0));
+        close(m.climb_charge_j(1000.0, 30.0, 20.0, 0.0) / 1e6, 15.664_04);
+        let p = RoutePlan::new(&m, &r, 0.0, false, true);
+        close(p.target[0], 0.510_839_9);
+        close(p.target[1], 0.510_839_9);
+        assert_eq!(p.target[2], 0.55);
+        assert!(p.kinetic[..3].iter().all(|&k| k == 0.0));
+        // half-way up the target rises with the charge still to come
+        close(p.target_at(1500.0).unwrap(), 0.530_42);
+        // the switch off: the climb needs C, M = max(0, −C) = 0: 0.55
+        let q = RoutePlan::new(&m, &r, 0.0, false, false);
+        assert!(q.target[..3].iter().all(|&t| t == 0.55));
+        // 40 kW of auxiliaries: η = 0.9, Q = (0.9·391.601 − 40) kW·50 s
+        // = 15.622045 MJ: 0.55 − 0.0390551 = 0.5109449
+        close(
+            RoutePlan::new(&m, &r, 40e3, false, true).target[0],
+            0.510_944_9,
+        );
+        // up 10 m: (1 + 9.80665) kN·20 m/s = 216.133 kW < P_b: the MGs can
+        // carry it, not a loaded climb: the plan of the switch off (0.55)
+        assert!(!m.loaded_climb(1000.0, 10.0, 20.0));
+        let r10 = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        assert_eq!(
+            RoutePlan::new(&m, &r10, 0.0, false, true),
+            RoutePlan::new(&m, &r10, 0.0, false, false)
+        );
+        // up 60 m: (1 + 58.8399) kN·20 m/s = 1.196798 MW, beyond the
+        // engines' 1 MW: no spare, Q = 0, the target stays 0.55
+        assert!(m.loaded_climb(1000.0, 60.0, 20.0));
+        assert_eq!(m.climb_charge_j(1000.0, 60.0, 20.0, 0.0), 0.0);
+        let r60 = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 160.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&m, &r60, 0.0, false, true);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+        // a spare above P_b is cut to it: engines 2 MW, Q = 0.8·400 kW·50 s
+        // = 16 MJ = 0.04: 0.51
+        let big = PlanModel {
+            engines_rated_w: 2.0e6,
+            ..m
+        };
+        close(RoutePlan::new(&big, &r, 0.0, false, true).target[0], 0.51);
+
+        // the planner plans with its configuration's switch
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        pl.config.charge_on_climbs = true;
+        pl.update(&r).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, true));
     }
 
     #[test]
