@@ -271,6 +271,7 @@ fn main() -> Result<()> {
             plan.profile_m.clone(),
             plan.crank_stages,
             params.start_stop == StartStop::Always,
+            plan.individual,
         )?,
         recs: recs.clone(),
         pack: plan.plant.pack().context("pack")?,

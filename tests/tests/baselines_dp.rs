@@ -265,6 +265,7 @@ fn split(on: bool, closed: bool) -> Split {
         friction_brake_w: 0.0,
         mode: Mode::PureIce,
         follows_engine: false,
+        spare_stopped: false,
     }
 }
 

@@ -25,6 +25,7 @@ fn split(on: bool, closed: bool, follows: bool) -> Split {
             Mode::PureElectric
         },
         follows_engine: follows,
+        spare_stopped: false,
     }
 }
 

@@ -7,8 +7,8 @@
 //! [`apply`] writes into the PMA's outputs.
 
 use super::harness::{
-    apply, braking_engine_choice, mean_soc, options_with, planned_inputs, CandidateSet, Evaluated,
-    K,
+    apply, braking_engine_choice, mean_soc, options_with, planned_inputs, start_stopped_engines,
+    CandidateSet, Evaluated, K,
 };
 use pma_core::modes::SocWindow;
 use pma_core::params::{StartStop, ValidParams};
@@ -29,6 +29,9 @@ pub trait Chooser {
     /// Called every period before [`Chooser::choose`] with whether every
     /// engine that is not faulted is running (fuelled and turning).
     fn observe_engines(&mut self, _all_running: bool) {}
+    /// Called every period before [`Chooser::choose`] with the number of
+    /// engines running and the number there (not faulted).
+    fn observe_running(&mut self, _running: usize, _engines: usize) {}
     /// The equivalence factor in use, if the chooser has one (reports).
     fn factor(&self) -> Option<f64> {
         None
@@ -135,6 +138,18 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                 .iter()
                 .all(|u| u.engine_fault || u.engine_running),
         );
+        let engines = planned.units[..n_units]
+            .iter()
+            .filter(|u| !u.engine_fault)
+            .count();
+        let running = planned.units[..n_units]
+            .iter()
+            .filter(|u| !u.engine_fault && u.engine_running)
+            .count();
+        self.chooser.observe_running(running, engines);
+        // Individually operated units with the spare engines stopped: a
+        // split needs one engine running (`spare_stopped`) or all.
+        let apart = pma_core::individual::spare_engines_stopped(p.topology, p.start_stop);
         // Faults hand the period to the PMA's fallback. Two flags are not
         // faults: a demand above the limits (at every launch the converter
         // and the adhesion cap the gearbox input; the candidates are cut to
@@ -177,7 +192,36 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                 let all_running = planned.units[..n]
                     .iter()
                     .all(|u| u.engine_fault || u.engine_running);
-                if chosen.candidate.engine_on && chosen.candidate.clutch_closed && !all_running {
+                let needs = if chosen.spare_stopped { 1 } else { engines };
+                if apart && running > 0 && chosen.candidate.engine_on && needs > running {
+                    // One engine runs and the split needs the spare, which
+                    // is stopped or still cranking: start it and meanwhile
+                    // let the running engine carry a split of one engine
+                    // (coupled or idling). Without one, keep the PMA's own
+                    // command.
+                    let mut now = set.clone();
+                    now.list
+                        .retain(|o| o.spare_stopped && o.candidate.engine_on);
+                    if now.list.is_empty() {
+                        self.pma_kept += 1;
+                    } else {
+                        let j = self
+                            .chooser
+                            .choose(&now, self.t_s, soc, dt)
+                            .min(now.list.len() - 1);
+                        let o = now.list[j];
+                        apply(&mut out, &o, &planned, p.units);
+                        start_stopped_engines(&mut out, &planned, n);
+                        self.tell_applied(inputs, &o);
+                        self.starting += 1;
+                    }
+                } else if apart && running > 0 && chosen.candidate.engine_on {
+                    apply(&mut out, &chosen, &planned, p.units);
+                    self.tell_applied(inputs, &chosen);
+                } else if chosen.candidate.engine_on
+                    && chosen.candidate.clutch_closed
+                    && !all_running
+                {
                     // The chosen split needs the engines coupled, but they
                     // are off or still cranking (start/stop): request the
                     // start and meanwhile choose among the splits that need

@@ -55,6 +55,7 @@ fn split_of(o: &harness::Evaluated, follows: bool) -> Split {
         clutch_closed: o.candidate.clutch_closed,
         friction_brake_w: f64::from(o.friction_brake_w),
         mode: o.mode,
+        spare_stopped: o.spare_stopped,
     }
 }
 
@@ -111,6 +112,7 @@ pub fn build_stages(
                         mode: r.pma_mode,
                         friction_brake_w: 0.0,
                         mg_shares: harness::mg_shares(&r.pma, &planned, p.units),
+                        spare_stopped: false,
                     });
                 }
             }
@@ -279,7 +281,9 @@ pub fn plant_flows(plant: &PlantModel, set: &CandidateSet, o: &harness::Evaluate
             .is_some_and(|m| usize::from(o.evaluation.engines_coupled) < m.engines);
     (
         if one_engine {
-            plant.fuel_one_engine_kgps(&o.candidate, w)
+            plant.fuel_one_engine_kgps(&o.candidate, w, o.spare_stopped)
+        } else if o.spare_stopped {
+            plant.fuel_one_idling_kgps(&o.candidate)
         } else {
             plant.fuel_kgps(&o.candidate, w)
         },
@@ -325,6 +329,15 @@ pub struct DpChooser {
     last_on: bool,
     last_mode: usize,
     braking_follows_engine: bool,
+    /// The engine state counts the running engines of individually
+    /// operated units (`quasi_static::engine_step_individual`).
+    individual: bool,
+    /// Engines running and engines there (not faulted), as last observed.
+    running: (usize, usize),
+    /// Time the spare has been cranking on the chooser's request while one
+    /// engine runs, s (`None`: no start of the spare in progress).
+    spare_cranking_s: Option<f64>,
+    last_spare_start: bool,
 }
 
 impl DpChooser {
@@ -333,7 +346,8 @@ impl DpChooser {
     /// `crank_stages` as the plan had it (the engine state of the search),
     /// `braking_follows_engine` with start/stop while cruising (braking keeps
     /// the engines running or stops them, [`Split::follows_engine`],
-    /// [`Chooser::chooses_braking`]).
+    /// [`Chooser::chooses_braking`]); `individual` when the plan's engine
+    /// state counts the running engines of individually operated units.
     ///
     /// # Errors
     /// A train without a battery, or an odometer that is not one
@@ -345,6 +359,7 @@ impl DpChooser {
         profile_m: Arc<Vec<f64>>,
         crank_stages: Option<usize>,
         braking_follows_engine: bool,
+        individual: bool,
     ) -> anyhow::Result<Self> {
         let pack = plant
             .pack()
@@ -374,6 +389,10 @@ impl DpChooser {
             last_on: true,
             last_mode: quasi_static::ENGINE_ON,
             braking_follows_engine,
+            individual,
+            running: (0, 0),
+            spare_cranking_s: None,
+            last_spare_start: false,
         })
     }
 
@@ -394,8 +413,31 @@ impl DpChooser {
         };
         if self.all_running {
             self.cranking_s = None;
+            self.spare_cranking_s = None;
             return quasi_static::ENGINE_ON;
         }
+        if self.individual && self.running.0 > 0 {
+            // one engine running, the spare stopped or cranking on the
+            // chooser's request of the previous period
+            self.cranking_s = None;
+            let one = quasi_static::one_running(crank);
+            let continued = self.last_spare_start && (t_s - self.last_t_s) <= 1.5 * dt_s;
+            if !continued {
+                self.spare_cranking_s = None;
+                return one;
+            }
+            let elapsed = self.spare_cranking_s.map_or(dt_s, |c| c + dt_s);
+            self.spare_cranking_s = Some(elapsed);
+            let done = (elapsed / self.stage_s).floor() as usize;
+            let remaining = crank.saturating_sub(done);
+            // (the last cranking stage behaves as a start from one running)
+            return if remaining <= 1 {
+                one
+            } else {
+                quasi_static::spare_cranking(crank, remaining)
+            };
+        }
+        self.spare_cranking_s = None;
         let continued = self.last_on && (t_s - self.last_t_s) <= 1.5 * dt_s;
         if !continued {
             self.cranking_s = None;
@@ -442,6 +484,9 @@ impl Chooser for DpChooser {
     fn observe_engines(&mut self, all_running: bool) {
         self.all_running = all_running;
     }
+    fn observe_running(&mut self, running: usize, engines: usize) {
+        self.running = (running, engines);
+    }
     fn choose(&mut self, set: &CandidateSet, t_s: f64, soc: f64, dt_s: f64) -> usize {
         let k = self.stage_at(t_s);
         let d = self.stage_s;
@@ -461,16 +506,22 @@ impl Chooser for DpChooser {
         let plant = &self.plant;
         let m = set.list.len();
         let follows = self.braking_follows_engine;
+        let individual = self.individual;
+        // one engine running: the second call is the start of the spare
+        let one_running = individual && crank.is_some_and(|c| mode >= quasi_static::one_running(c));
         // Options 0..m: the candidates as they are; m..2m: with a start request.
         let best = argmin(2 * m, |u| {
             let o = &set.list[u % m];
             let start = u >= m;
-            if again && !start && !o.candidate.engine_on {
+            if again && !start && (!o.candidate.engine_on || one_running) {
                 return f64::INFINITY;
             }
-            let Some((next, fuelled)) =
-                quasi_static::engine_step_with(crank, mode, &split_of(o, follows), start)
-            else {
+            let split = split_of(o, follows);
+            let step = match crank {
+                Some(c) if individual => quasi_static::engine_step_individual(c, mode, &split, start),
+                _ => quasi_static::engine_step_with(crank, mode, &split, start),
+            };
+            let Some((next, fuelled)) = step else {
                 return f64::INFINITY;
             };
             let (fuel, p_bat) = plant_flows(plant, set, o);
@@ -493,11 +544,17 @@ impl Chooser for DpChooser {
             if again {
                 return u - m;
             }
+            // (one engine running: a split of every engine, so that the
+            // harness starts the spare)
             (0..m)
-                .find(|&i| set.list[i].candidate.engine_on && set.list[i].candidate.clutch_closed)
+                .find(|&i| {
+                    let c = &set.list[i].candidate;
+                    c.engine_on && c.clutch_closed && !set.list[i].spare_stopped
+                })
                 .unwrap_or(u - m)
         });
         self.last_on = best.is_none_or(|i| set.list[i].candidate.engine_on) || again;
+        self.last_spare_start = again && one_running;
         match best {
             Some(i) => i,
             None => {

@@ -37,7 +37,7 @@
 //! `halt`/`always` individual operation is refused by [`check_topology`].
 
 use super::individual::{
-    coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, GEARBOX_SLACK_W,
+    coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, one_idling, GEARBOX_SLACK_W,
 };
 use pma_core::distribution;
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
@@ -66,6 +66,11 @@ pub struct Evaluated {
     /// evaluated (here with the controller's maps, in the DP's model with
     /// the plant's).
     pub mg_shares: MgShares,
+    /// Individually operated units with the spare engines stopped
+    /// (start/stop `halt`/`always`, [`super::individual`]): the split runs
+    /// one engine (coupled, or idling declutched), the others stopped; a
+    /// split that is not marked runs every engine.
+    pub spare_stopped: bool,
 }
 
 /// How a split's MG power is shared over the units, as [`apply`] commands
@@ -95,24 +100,34 @@ pub struct CandidateSet {
     pub aux_w: f32,
 }
 
-/// Refuses topologies the baselines do not distribute for.
+/// Checks that the baselines distribute for the topology; every topology
+/// of pma-core is taken.
+///
+/// One engine removed: the candidates are planned without the missing
+/// engine ([`planned_inputs`]), a split must fit each unit's own gearbox
+/// with the MG shares moved between the units ([`limits`], `mg_shares`), and
+/// the MGs' electric power is evaluated at those shares. Individual
+/// operation with start/stop off: the one-engine splits (the spare idling
+/// declutched) join the candidates ([`super::individual::one_engine`]).
+/// Individual operation with start/stop `halt`/`always`: the spare engine
+/// is stopped, as the PMA stops it (engine off, clutch open, no fuel, its
+/// PTO off with it): the one-engine splits stop it, the declutched splits
+/// with the engines on and the braking splits come a second time with one
+/// engine idling ([`super::individual::one_idling`]), the controller starts
+/// a stopped spare before a split couples it ([`start_stopped_engines`]),
+/// and the DP's engine state counts the running engines
+/// (`quasi_static::engine_step_individual`).
 ///
 /// # Errors
-/// Individually operated units with start/stop `halt` or `always` (the
-/// spare engine would be stopped: the DP would need an engine state per
-/// unit). One engine removed is taken: the candidates are planned without
-/// the missing engine ([`planned_inputs`]), a split must fit each unit's own
-/// gearbox with the MG shares moved between the units ([`limits`],
-/// `mg_shares`), and the MGs' electric power is evaluated at those shares.
-/// Individual operation with start/stop off is taken: the one-engine splits
-/// join the candidates ([`super::individual::one_engine`]).
+/// None today; kept so that a topology the baselines cannot distribute for
+/// is refused with a reason.
 pub fn check_topology(p: &ValidParams) -> anyhow::Result<()> {
-    match (p.topology, p.start_stop) {
-        (Topology::Synchronous | Topology::SharedBattery | Topology::OneEngineRemoved, _) => Ok(()),
-        (Topology::Individual, StartStop::Off) => Ok(()),
-        (Topology::Individual, ss) => anyhow::bail!(
-            "the baselines (ecms, aecms, dp) take topology Individual only with start/stop off, not {ss:?}: with start/stop the spare engine is stopped, and the DP has no engine state per unit (its engine state switches the units' engines together)"
-        ),
+    // (exhaustive: a new topology has to be decided on here)
+    match p.topology {
+        Topology::Synchronous
+        | Topology::SharedBattery
+        | Topology::OneEngineRemoved
+        | Topology::Individual => Ok(()),
     }
 }
 
@@ -316,6 +331,7 @@ pub fn options_with(
         event
     };
     let set = modes::feasible(mode_event, &state);
+    let apart = pma_core::individual::spare_engines_stopped(p.topology, p.start_stop);
     let mut out = CandidateSet {
         list: Vec::with_capacity(k + 3),
         model: Some(model),
@@ -333,6 +349,7 @@ pub fn options_with(
             mode,
             friction_brake_w: 0.0,
             mg_shares: shares,
+            spare_stopped: false,
         });
     };
     match event {
@@ -398,20 +415,32 @@ pub fn options_with(
             }
             if p.topology == Topology::Individual {
                 // The same splits with one engine coupled, the others
-                // idling declutched (after the synchronous ones, so that
-                // the indices of those stay as they are).
+                // idling declutched or, with the spare engines stopped,
+                // stopped (after the synchronous ones, so that the indices
+                // of those stay as they are).
                 for i in 0..pv.len() {
                     if let Some(c) = pv.candidate(i) {
-                        if let Some(e) = one_engine(&model, inputs, n, &c) {
+                        if let Some(e) = one_engine(&model, inputs, n, &c, apart) {
                             out.list.push(Evaluated {
                                 candidate: c,
                                 evaluation: e,
                                 mode: modes::classify_split(c.clutch_closed, e.battery_terminal_w),
                                 friction_brake_w: 0.0,
                                 mg_shares: MgShares::Equal,
+                                spare_stopped: apart,
                             });
                         }
                     }
+                }
+                if apart {
+                    // declutched with the engines on: one engine idling,
+                    // the spare stopped, as the PMA runs it
+                    let idling: Vec<Evaluated> = out
+                        .list
+                        .iter()
+                        .filter_map(|o| one_idling(&model, inputs, n, o))
+                        .collect();
+                    out.list.extend(idling);
                 }
             }
         }
@@ -484,7 +513,7 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
         inputs.units.first().map_or(0.0, |u| u.mg_speed_radps),
         1,
     );
-    let mut list = Vec::with_capacity(2);
+    let mut list = Vec::with_capacity(4);
     let options: &[bool] = if both {
         &[true, false]
     } else {
@@ -506,7 +535,17 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
             mode: Mode::Recuperation,
             friction_brake_w: friction,
             mg_shares: shares,
+            spare_stopped: false,
         });
+    }
+    if pma_core::individual::spare_engines_stopped(p.topology, p.start_stop) {
+        // individually operated units with the spare stopped: the same
+        // braking with one engine idling (the others stopped)
+        let idling: Vec<Evaluated> = list
+            .iter()
+            .filter_map(|o| one_idling(&model, inputs, n, o))
+            .collect();
+        list.extend(idling);
     }
     CandidateSet {
         list,
@@ -582,13 +621,17 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
                 .enumerate()
             {
                 let engine = !i.engine_fault;
+                // (with the spare stopped the others are off, their PTO
+                // with them)
+                let spare_on = !o.spare_stopped;
                 u.engine_power_w = match (engine, k == j) {
                     (false, _) => 0.0,
                     (true, true) => c.p_ice_w - others_pto,
-                    (true, false) => i.pto_power_w.max(0.0),
+                    (true, false) if spare_on => i.pto_power_w.max(0.0),
+                    (true, false) => 0.0,
                 };
                 u.mg_power_w = c.p_mg_w * inv;
-                u.engine_on = engine;
+                u.engine_on = engine && (k == j || spare_on);
                 u.clutch_closed = engine && k == j;
             }
             finish(out, o);
@@ -609,6 +652,18 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         u.engine_on = engine && c.engine_on;
         u.clutch_closed = c.clutch_closed;
     }
+    if o.spare_stopped && c.engine_on && !c.clutch_closed {
+        // One engine idling declutched ([`super::individual::one_idling`]):
+        // the running one, the others stopped. With none running the
+        // split is a start: every engine is commanded on, as the DP's
+        // engine state has it (a start cranks every engine).
+        if let Some(j) = coupled_unit(inputs, n) {
+            for (k, u) in out.units[..n].iter_mut().enumerate() {
+                u.engine_on = u.engine_on && k == j;
+                u.engine_power_w = if k == j { c.p_ice_w } else { 0.0 };
+            }
+        }
+    }
     if o.mg_shares == MgShares::Infeasible {
         // No shares fit: the PMA's last guard cuts each unit into its
         // gearbox limits, MG first, and the demand is flagged infeasible,
@@ -622,6 +677,23 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         }
     }
     finish(out, o);
+}
+
+/// Commands every engine of the first `n` units of the planned `inputs`
+/// that is stopped or cranking (not faulted, not running) on, declutched,
+/// without power: the start of a stopped spare (individually operated
+/// units, [`Evaluated::spare_stopped`]) while the running engine carries
+/// the split [`apply`] wrote. The plant cranks it for its start time (no
+/// fuel, no torque), then it idles; it may be coupled once it runs.
+pub fn start_stopped_engines(out: &mut Outputs, inputs: &Inputs, n: usize) {
+    let n = n.min(out.units.len()).min(inputs.units.len());
+    for (u, i) in out.units[..n].iter_mut().zip(&inputs.units[..n]) {
+        if !i.engine_fault && !i.engine_running && !u.engine_on {
+            u.engine_on = true;
+            u.clutch_closed = false;
+            u.engine_power_w = 0.0;
+        }
+    }
 }
 
 /// The rest of [`apply`]: friction brake, demand, mode and diagnostics.
@@ -991,6 +1063,7 @@ mod tests {
             mode: Mode::Combined,
             friction_brake_w: 0.0,
             mg_shares: mg_shares(&c, &i, 2),
+            spare_stopped: false,
         };
         apply(&mut out, &e, &i, 2);
         assert!(out.faults.contains(FaultFlags::DEMAND_INFEASIBLE));
@@ -1077,7 +1150,7 @@ mod tests {
             engine_on: true,
         };
         assert_eq!(coupled_unit(&x, 2), Some(0));
-        let e = one_engine(&model, &x, 2, &c).expect("one engine carries 310 kW");
+        let e = one_engine(&model, &x, 2, &c, false).expect("one engine carries 310 kW");
         assert_eq!(e.engines_coupled, 1);
         assert!((e.fuel_power_w - 745_847.0).abs() < 10.0, "{e:?}");
         let two = model.evaluate(&c);
@@ -1090,6 +1163,7 @@ mod tests {
             mode: Mode::Combined,
             friction_brake_w: 0.0,
             mg_shares: MgShares::Equal,
+            spare_stopped: false,
         };
         assert!(is_one_engine(&o.candidate, &o.evaluation, &x, 2));
         let mut out = Outputs::default();
@@ -1120,26 +1194,26 @@ mod tests {
         // each limit on its own
         let mut y = x;
         y.units[0].gearbox_max_power_w = 320e3;
-        assert!(one_engine(&model, &y, 2, &c).is_none());
+        assert!(one_engine(&model, &y, 2, &c, false).is_none());
         let mut y = x;
         y.units[0].engine_max_power_w = 305e3;
-        assert!(one_engine(&model, &y, 2, &c).is_none());
+        assert!(one_engine(&model, &y, 2, &c, false).is_none());
         let mut y = x;
         y.units[1].gearbox_max_power_w = 20e3;
-        assert!(one_engine(&model, &y, 2, &c).is_none());
+        assert!(one_engine(&model, &y, 2, &c, false).is_none());
         let low = Candidate { p_ice_w: 15e3, ..c };
-        assert!(one_engine(&model, &x, 2, &low).is_none());
+        assert!(one_engine(&model, &x, 2, &low, false).is_none());
         let big = Candidate {
             p_ice_w: 420e3,
             ..c
         };
-        assert!(one_engine(&model, &x, 2, &big).is_none());
+        assert!(one_engine(&model, &x, 2, &big, false).is_none());
         // declutched splits have no twin
         let open = Candidate {
             clutch_closed: false,
             ..c
         };
-        assert!(one_engine(&model, &x, 2, &open).is_none());
+        assert!(one_engine(&model, &x, 2, &open, false).is_none());
         // the engine that is running couples, not the one stopped
         let mut y = x;
         y.units[0].engine_running = false;

@@ -1,8 +1,11 @@
-//! Individually operated units in the baselines ([`Topology::Individual`],
-//! start/stop off): the one-engine twin of a coupled split (one engine
-//! coupled carrying the engine power, the others idling declutched with
-//! their PTO, the MGs at equal shares as the PMA keeps them, each unit
-//! inside its own limits), and the engines' limit at a halt.
+//! Individually operated units in the baselines ([`Topology::Individual`]):
+//! the one-engine twin of a coupled split (one engine coupled carrying the
+//! engine power, the others idling declutched with their PTO, or with
+//! start/stop `halt`/`always` stopped, as the PMA stops them: engine off,
+//! clutch open, no fuel, their PTO off with them; the MGs at equal shares
+//! as the PMA keeps them, each unit inside its own limits), the twin of a
+//! declutched split with one engine idling and the spare stopped, and the
+//! engines' limit at a halt.
 //!
 //! [`Topology::Individual`]: pma_core::params::Topology::Individual
 
@@ -45,11 +48,15 @@ pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
 /// within its gearbox/converter limits. The evaluation is the controller's
 /// model with one engine coupled and the others idling
 /// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`.
+/// With `spare_stopped` the others are stopped instead (no fuel, no PTO:
+/// the coupled engine carries the same traction, `c.p_ice_w − c.pto_w`,
+/// plus its own PTO).
 pub fn one_engine(
     model: &SystemModel,
     inputs: &Inputs,
     n: usize,
     c: &Candidate,
+    spare_stopped: bool,
 ) -> Option<Evaluation> {
     let n = n.clamp(1, MAX_UNITS);
     let units = &inputs.units[..n];
@@ -85,12 +92,53 @@ pub fn one_engine(
         &model.engine_idle,
         model.engines,
         1,
-        false,
+        spare_stopped,
         c,
     );
     e.fuel_power_w = fuel.max(0.0);
     e.engines_coupled = 1;
     Some(e)
+}
+
+/// The twin of a declutched split with the engines on (`o`, every engine
+/// idling with its PTO) with one engine idling and the others stopped
+/// (individually operated units, start/stop `halt`/`always`: the PMA runs
+/// one engine for a declutched split and keeps only the running engines
+/// idling through a braking): the running unit of [`coupled_unit`] (the
+/// first engine with none running: a start, which cranks every engine)
+/// carries its own PTO, `c.p_ice_w = c.pto_w = P_PTO,j`, at
+/// `a_idle·P_PTO,j + b_idle` on the controller's idle Willans line; the MG
+/// flows are the split's. `None` for a split that is coupled, has its
+/// engines off or is a twin already, or with fewer than two engines.
+pub fn one_idling(
+    model: &SystemModel,
+    inputs: &Inputs,
+    n: usize,
+    o: &super::harness::Evaluated,
+) -> Option<super::harness::Evaluated> {
+    let n = n.clamp(1, MAX_UNITS);
+    let units = &inputs.units[..n];
+    let c = &o.candidate;
+    let engines = units.iter().filter(|u| !u.engine_fault).count();
+    if c.clutch_closed || !c.engine_on || o.spare_stopped || engines < 2 {
+        return None;
+    }
+    let j = coupled_unit(inputs, n).or_else(|| units.iter().position(|u| !u.engine_fault))?;
+    let pto = units[j].pto_power_w.max(0.0);
+    let one = Candidate {
+        p_ice_w: pto,
+        pto_w: pto,
+        ..*c
+    };
+    let mut e = o.evaluation;
+    let fuel = model.engine_idle.slope * pto + model.engine_idle.offset_w;
+    e.fuel_power_w = fuel.max(0.0);
+    Some(super::harness::Evaluated {
+        candidate: one,
+        evaluation: e,
+        spare_stopped: true,
+        ..*o
+    })
 }
 
 /// Whether candidate `c` with its evaluation `e` is a one-engine split of

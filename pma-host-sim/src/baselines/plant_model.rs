@@ -118,8 +118,15 @@ impl PlantModel {
     /// operated units (`individual::one_engine`), kg/s: one engine coupled at
     /// the MG speed `mg_speed_radps` (at least idle) carrying the engines'
     /// traction `c.p_ice_w − c.pto_w` plus its PTO there, the others idling
-    /// declutched with their PTO at idle (the plant's PTO map at each speed).
-    pub fn fuel_one_engine_kgps(&self, c: &Candidate, mg_speed_radps: f64) -> f64 {
+    /// declutched with their PTO at idle (the plant's PTO map at each speed),
+    /// or, with `spare_stopped`, stopped (no fuel; their PTO, which only a
+    /// turning engine drives, stops with them).
+    pub fn fuel_one_engine_kgps(
+        &self,
+        c: &Candidate,
+        mg_speed_radps: f64,
+        spare_stopped: bool,
+    ) -> f64 {
         let Some(e) = &self.engine else { return 0.0 };
         if !c.engine_on || self.engines == 0 {
             return 0.0;
@@ -129,8 +136,26 @@ impl PlantModel {
         let pto = |w: f64| self.pto.as_ref().map_or(0.0, |p| p.power_w(w));
         let coupled = (f64::from(c.p_ice_w) - f64::from(c.pto_w) + pto(speed)).max(0.0);
         let spare = pto(idle).max(0.0);
-        e.fuel_rate_kgps(speed, coupled / speed)
-            + (self.engines - 1) as f64 * e.fuel_rate_kgps(idle, spare / idle)
+        let running = e.fuel_rate_kgps(speed, coupled / speed);
+        if spare_stopped {
+            running
+        } else {
+            running + (self.engines - 1) as f64 * e.fuel_rate_kgps(idle, spare / idle)
+        }
+    }
+
+    /// Fuel mass flow of one engine idling declutched with its PTO at idle
+    /// (the plant's PTO map there), the others stopped
+    /// (`individual::one_idling`), kg/s; 0 without an engine or for a
+    /// candidate with its engines off.
+    pub fn fuel_one_idling_kgps(&self, c: &Candidate) -> f64 {
+        let Some(e) = &self.engine else { return 0.0 };
+        if !c.engine_on || self.engines == 0 {
+            return 0.0;
+        }
+        let idle = e.idle_speed_radps;
+        let pto = self.pto.as_ref().map_or(0.0, |p| p.power_w(idle)).max(0.0);
+        e.fuel_rate_kgps(idle, pto / idle)
     }
 
     /// What one engine could deliver with the clutch closed if it were

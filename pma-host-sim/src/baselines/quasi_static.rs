@@ -44,6 +44,30 @@
 //! are feasible (the engine-off one stops the engines), from stopped or
 //! cranking only the engine-off one, and no braking split starts an engine.
 //!
+//! # Engines of individual units
+//! Individually operated units with start/stop `halt` or `always`
+//! (`individual`): the PMA then stops the spare engine (engine off, clutch
+//! open, no fuel; its PTO, which only a turning engine drives, stops with
+//! it, pma-plant `auxiliaries`; the electric auxiliaries stay on the DC
+//! link, fed by the battery as always). The state counts the running
+//! engines: all running ([`ENGINE_ON`]), none ([`ENGINE_OFF`] and the
+//! cranking modes above, every engine cranking), one running with the spare
+//! stopped ([`one_running`]) or cranking ([`spare_cranking`]). The units are
+//! identical (the same maps, the same PTO; the DP's pack is one battery),
+//! so *which* engine runs does not change any cost or any next state: the
+//! count is enough (the replay couples the running engine, the harness's
+//! `coupled_unit`). From none running a start cranks every engine: it costs
+//! the same as cranking one (no fuel, no torque while cranking, the plant
+//! charges no more), and a running spare can be stopped at once for free,
+//! so "all running" after the start is never worse than "one running" and
+//! a start of one engine from none need not be in the search. A split
+//! marked [`Split::spare_stopped`] runs one engine (a one-engine split, or
+//! one engine idling declutched), the others run every engine; from one
+//! running the spare's start is a start request with a split of one engine
+//! (the running engine drives it while the spare cranks, then every engine
+//! runs), so the cranking time of a start while driving is the stages in
+//! which only one engine can be coupled ([`engine_step_individual`]).
+//!
 //! # End SOC
 //! `J_N(s) = λ·(s_0 − s) + w·|s − s_0|`: the first term is the FC_Cor
 //! correction of eq. (18) (so the DP minimises exactly the reported
@@ -111,6 +135,11 @@ pub struct Split {
     /// stopped ones stay off, a start in progress is dropped); it never
     /// starts an engine.
     pub follows_engine: bool,
+    /// Individually operated units with the spare stopped (module docs,
+    /// "Engines of individual units"): the split runs one engine (the
+    /// coupled one of a one-engine split, the idling one of a declutched
+    /// split), the others stopped; `false`: every engine runs.
+    pub spare_stopped: bool,
 }
 
 /// One candidate of a stage.
@@ -153,6 +182,10 @@ pub struct QsProblem<'a, B: BatteryModel> {
     /// `Some(c)`: the engines are off, cranking or running (module docs,
     /// "Engine state"), a start takes `c` stages of cranking.
     pub crank_stages: Option<usize>,
+    /// With `crank_stages`: the engine state counts the running engines of
+    /// individually operated units (module docs, "Engines of individual
+    /// units") instead of switching them together.
+    pub individual: bool,
 }
 
 /// Mode of the engines in the DP state (all engines together: the units are
@@ -279,6 +312,93 @@ pub fn engine_step_with(
     engine_step(crank, mode, &on)
 }
 
+/// Number of engine modes of the synchronous engine state with starts of
+/// `crank` stages: running, stopped and `crank − 1` cranking modes.
+pub const fn synchronous_modes(crank: usize) -> usize {
+    2 + crank.saturating_sub(1)
+}
+
+/// Mode of individually operated units (module docs, "Engines of
+/// individual units"): one engine running, the spare stopped.
+pub const fn one_running(crank: usize) -> usize {
+    synchronous_modes(crank)
+}
+
+/// Mode: one engine running, the spare cranking with `remaining >= 1`
+/// stages of cranking still to do, the present stage included.
+pub const fn spare_cranking(crank: usize, remaining: usize) -> usize {
+    one_running(crank) + remaining
+}
+
+/// Number of engine modes of individually operated units with starts of
+/// `crank` stages: the synchronous ones (every engine running, none, all
+/// cranking), one running, and one running with the spare cranking.
+pub const fn individual_modes(crank: usize) -> usize {
+    one_running(crank) + if crank > 1 { crank } else { 1 }
+}
+
+/// The engine transition of a split of individually operated units in
+/// engine mode `mode` with starts of `crank` stages, `start` a start
+/// request (module docs, "Engines of individual units"): the next mode and
+/// whether the split's fuel is burnt in this stage; `None` when the split
+/// needs a running engine that is not there.
+///
+/// With no engine running (stopped or all cranking) this is
+/// [`engine_step_with`] (a start cranks every engine; a split of one
+/// engine with the clutch closed needs it running). With every engine
+/// running a split keeps them (`spare_stopped` false) or stops the spare at
+/// once (one running); an engine-off split stops all. With one running:
+/// a split of one engine keeps it (a start of the spare in progress is
+/// dropped); with `start` that split is driven by the running engine while
+/// the spare cranks (no fuel for it, no torque), every engine running after
+/// the cranking; a split of every engine is infeasible (its start is the
+/// start request with a split of one engine); an engine-off split stops
+/// the running engine. Braking splits that follow the engines
+/// ([`Split::follows_engine`]) never start one.
+pub fn engine_step_individual(
+    crank: usize,
+    mode: usize,
+    split: &Split,
+    start: bool,
+) -> Option<(usize, bool)> {
+    let one = one_running(crank);
+    let on = split.engine_on;
+    if mode != ENGINE_ON && mode < one {
+        // (a start commands every engine on, the harness's
+        // `start_stopped_engines` or `apply` with none running)
+        return engine_step_with(Some(crank), mode, split, start);
+    }
+    if !on {
+        return (!start).then_some((ENGINE_OFF, false));
+    }
+    if mode == ENGINE_ON {
+        if start {
+            return None;
+        }
+        return Some((if split.spare_stopped { one } else { ENGINE_ON }, true));
+    }
+    // one engine running, the spare stopped or cranking
+    if !split.spare_stopped {
+        // every engine at once: only with an instant start
+        return (crank == 0 && !start && !split.follows_engine).then_some((ENGINE_ON, true));
+    }
+    if !start {
+        return Some((one, true));
+    }
+    if split.follows_engine || crank == 0 {
+        return None;
+    }
+    let remaining = if mode == one { crank } else { mode - one };
+    Some((
+        if remaining <= 1 {
+            ENGINE_ON
+        } else {
+            spare_cranking(crank, remaining - 1)
+        },
+        true,
+    ))
+}
+
 /// Whether any stage has a candidate with the engines off (without one the
 /// engine state never leaves "running" and is left out of the search).
 pub fn any_engine_off(stages: &[Stage]) -> bool {
@@ -317,7 +437,8 @@ impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
     fn modes(&self) -> usize {
         match self.crank_stages {
             None => 1,
-            Some(c) => 2 + c.saturating_sub(1),
+            Some(c) if self.individual => individual_modes(c),
+            Some(c) => synchronous_modes(c),
         }
     }
     fn initial_mode(&self) -> usize {
@@ -333,7 +454,10 @@ impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
         let st = &self.stages[*k];
         let n = st.candidates.len();
         let c = &st.candidates[u % n];
-        let (next, fuelled) = engine_step_with(self.crank_stages, mode, &c.split, u >= n)?;
+        let (next, fuelled) = match self.crank_stages {
+            Some(crank) if self.individual => engine_step_individual(crank, mode, &c.split, u >= n)?,
+            crank => engine_step_with(crank, mode, &c.split, u >= n)?,
+        };
         let (cost, soc1) = self.step(st, c, soc)?;
         Some((if fuelled { cost } else { 0.0 }, soc1, next))
     }
@@ -371,6 +495,130 @@ mod tests {
             friction_brake_w: 0.0,
             mode: Mode::PureIce,
             follows_engine: false,
+            spare_stopped: false,
+        }
+    }
+
+    /// The engine state of individually operated units by hand (module
+    /// docs, "Engines of individual units"). Candidates (10 s stages, the
+    /// battery at 0 W unless said): `A` both engines coupled, 0.03 kg/s;
+    /// `B` one engine coupled, the spare stopped, 0.02 kg/s; `C` one engine
+    /// idling declutched, 0.004 kg/s; `D` the engines off, 60 kW from the
+    /// battery. Each transition's cost is the candidate's fuel × 10 s where
+    /// an engine burns it, 0 where every engine is stopped or cranking.
+    #[test]
+    fn individual_engine_state_by_hand() {
+        let cand = |fuel_kgps: f64, on: bool, closed: bool, spare: bool, p_w: f64| Candidate {
+            fuel_kgps,
+            battery_power_w: p_w,
+            split: Split {
+                engine_on: on,
+                clutch_closed: closed,
+                spare_stopped: spare,
+                ..split()
+            },
+        };
+        let (a, b) = (cand(0.03, true, true, false, 0.0), cand(0.02, true, true, true, 0.0));
+        let (c, d) = (cand(0.004, true, false, true, 0.0), cand(0.0, false, false, false, 60e3));
+        let stage = |cands: Vec<Candidate>| Stage {
+            dt_s: 10.0,
+            candidates: cands,
+            max_discharge_a: 300.0,
+            max_charge_a: 300.0,
+        };
+        let one_stage = vec![stage(vec![a, b, c, d])];
+        fn problem(stages: &[Stage], crank: usize, individual: bool) -> QsProblem<'_, Fixed> {
+            QsProblem {
+                stages,
+                battery: &Fixed,
+                soc_start: 0.5,
+                lambda_kg_per_soc: 30.0,
+                crank_stages: Some(crank),
+                individual,
+            }
+        }
+        let p = problem(&one_stage, 1, true);
+        assert_eq!(p.modes(), 3);
+        let one = one_running(1);
+        assert_eq!(one, 2);
+        let (n, s0) = (4, 0.5);
+        let at = |mode: usize, u: usize| p.transition_in(&0, mode, u, s0);
+        // all running: A keeps them (0.3 kg), B and C stop the spare at once
+        // (0.2 kg, 0.04 kg), D stops both (no fuel; SOC by the 60 kW
+        // discharge, 101.7244 A for 10 s of 324,000 A·s)
+        assert_eq!(at(ENGINE_ON, 0), Some((0.3, s0, ENGINE_ON)));
+        assert_eq!(at(ENGINE_ON, 1), Some((0.2, s0, one)));
+        let (cost, _, next) = at(ENGINE_ON, 2).unwrap();
+        assert!((cost - 0.04).abs() < 1e-15 && next == one);
+        let (cost, s1, next) = at(ENGINE_ON, 3).unwrap();
+        let i = battery_current_a(&Fixed, 0.5, 60e3).unwrap();
+        assert_eq!((cost, next), (0.0, ENGINE_OFF));
+        assert!((s1 - (0.5 - i * 10.0 / 324_000.0)).abs() < 1e-15);
+        // no start request while all run
+        for u in 0..n {
+            assert_eq!(at(ENGINE_ON, n + u), None, "{u}");
+        }
+        // one running: B and C keep it, A needs the spare (its start is B
+        // or C with a start request: the running engine burns, the spare
+        // cranks the one stage, then both run), D stops it
+        assert_eq!(at(one, 0), None);
+        assert_eq!(at(one, n), None);
+        assert_eq!(at(one, 1), Some((0.2, s0, one)));
+        assert_eq!(at(one, n + 1), Some((0.2, s0, ENGINE_ON)));
+        assert_eq!(at(one, n + 2).map(|t| t.2), Some(ENGINE_ON));
+        assert_eq!(at(one, 3).map(|t| (t.0, t.2)), Some((0.0, ENGINE_OFF)));
+        assert_eq!(at(one, n + 3), None);
+        // none running: a coupled split needs a start first; C with the
+        // engines commanded on and D with a start request crank every
+        // engine for the stage (no fuel), then both run
+        assert_eq!(at(ENGINE_OFF, 0), None);
+        assert_eq!(at(ENGINE_OFF, 1), None);
+        assert_eq!(at(ENGINE_OFF, 2), Some((0.0, s0, ENGINE_ON)));
+        assert_eq!(at(ENGINE_OFF, n + 3).map(|t| (t.0, t.2)), Some((0.0, ENGINE_ON)));
+        assert_eq!(at(ENGINE_OFF, 3).map(|t| (t.0, t.2)), Some((0.0, ENGINE_OFF)));
+        // two cranking stages: the spare's start from one running passes
+        // spare_cranking(2, 1), fuelled by the running engine
+        let p2 = problem(&one_stage, 2, true);
+        assert_eq!(p2.modes(), 5);
+        let (one2, cr) = (one_running(2), spare_cranking(2, 1));
+        assert_eq!((one2, cr), (3, 4));
+        assert_eq!(p2.transition_in(&0, one2, n + 1, s0), Some((0.2, s0, cr)));
+        assert_eq!(p2.transition_in(&0, cr, n + 1, s0), Some((0.2, s0, ENGINE_ON)));
+        // dropping the start: B alone from cranking keeps one running
+        assert_eq!(p2.transition_in(&0, cr, 1, s0), Some((0.2, s0, one2)));
+        assert_eq!(p2.transition_in(&0, cr, 0, s0), None);
+
+        // Four stages, the last needing both engines (A at 0.05 kg/s): A,
+        // A, A, A = 0.9 + 0.5 = 1.4 kg. One cranking stage: B, B, then B
+        // with the spare's start, then A = 0.6 + 0.5 = 1.1 kg. Two: B, B+s,
+        // B+s, A = 1.1 kg (the spare stopped in stage 0 cranks through
+        // stages 1 and 2). Three: the spare, stopped in stage 0 at the
+        // earliest, cannot run again before stage 3: 1.4 kg. The
+        // synchronous engine state (no per-unit state) lets B keep both
+        // engines for free: 1.1 kg even with three cranking stages.
+        let a5 = cand(0.05, true, true, false, 0.0);
+        let ab = stage(vec![a, b]);
+        let stages = vec![ab.clone(), ab.clone(), ab, stage(vec![a5])];
+        let grid = SocGrid::new(0.4, 0.6, 2001).unwrap();
+        let opts = DpOptions {
+            threads: 2,
+            progress: false,
+            infeasible_cost: None,
+        };
+        for (crank, individual, cost, controls) in [
+            (1, true, 1.1, vec![1, 1, 3, 0]),
+            (2, true, 1.1, vec![1, 3, 3, 0]),
+            (3, true, 1.4, vec![0, 0, 0, 0]),
+            (3, false, 1.1, vec![1, 1, 1, 0]),
+        ] {
+            let p = problem(&stages, crank, individual);
+            let sol = solve(&p, grid, opts).unwrap();
+            let tr = sol.forward(&p, 0.5).unwrap();
+            assert!(
+                (tr.total_cost - cost).abs() < 1e-12,
+                "crank {crank} individual {individual}: {tr:?}"
+            );
+            assert_eq!(tr.controls, controls, "crank {crank} individual {individual}");
         }
     }
 
@@ -420,6 +668,7 @@ mod tests {
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
             crank_stages: None,
+            individual: false,
         };
         let (c, s1) = p.transition(&0, 0, 0.5).unwrap();
         assert!((c - 0.1).abs() < 1e-12);
@@ -468,6 +717,7 @@ mod tests {
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
             crank_stages: None,
+            individual: false,
         };
         let grid = SocGrid::new(0.4, 0.6, 2001).unwrap();
         let sol = solve(

@@ -156,6 +156,9 @@ pub struct DpPlan {
     /// Stages of cranking of an engine start, when the engine state is in
     /// the search (`None`: no candidate stops the engines).
     pub crank_stages: Option<usize>,
+    /// Whether that engine state counts the running engines of
+    /// individually operated units (the spare stopped).
+    pub individual: bool,
 }
 
 /// Records the hybrid profile with one `pma` run, builds the quasi-static
@@ -216,6 +219,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
             .lambda_kg_per_soc(params.start_stop, sc.train.batteries.len()),
         crank_stages: super::quasi_static::any_engine_off(&stages)
             .then(|| super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)),
+        individual: pma_core::individual::spare_engines_stopped(params.topology, params.start_stop),
     };
     let grid = SocGrid::new(
         f64::from(params.soc_min),
@@ -319,6 +323,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         plant,
         profile_m: Arc::new(records.iter().map(|r| r.odometer_m).collect()),
         crank_stages: problem.crank_stages,
+        individual: problem.individual,
         chosen: traj
             .controls
             .iter()
@@ -344,6 +349,7 @@ pub fn dp_strategy(plan: &DpPlan, params: &ValidParams) -> Result<BaselineStrate
             plan.profile_m.clone(),
             plan.crank_stages,
             params.start_stop == pma_core::params::StartStop::Always,
+            plan.individual,
         )?,
     ))
 }
