@@ -180,8 +180,8 @@ pub struct RunArgs {
     /// only; format: [`crate::report::trace`]).
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
-    /// Operation of the power units (strategies `pma`, `pma-route`, and
-    /// `ecms`, `aecms`, `dp` with start/stop off; default: the vehicle's).
+    /// Operation of the power units (strategies `pma`, `pma-route`, `ecms`,
+    /// `aecms`, `dp`; default: the vehicle's).
     /// `individual` on a vehicle whose units each have an engine and an MG:
     /// only the engines the power needs run coupled, the others idle
     /// (start/stop off) or are stopped (halt, always).
@@ -209,8 +209,7 @@ pub struct CompareArgs {
     #[arg(long, value_enum, default_value = "off")]
     pub start_stop: StartStopArg,
     /// Operation of the power units of pma, pma-route, ecms, aecms and dp
-    /// (default: the vehicle's); `individual` as for `run` (the baselines
-    /// take it with start/stop off).
+    /// (default: the vehicle's); `individual` as for `run`.
     #[arg(long, value_enum)]
     pub topology: Option<TopologyArg>,
 }

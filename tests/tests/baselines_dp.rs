@@ -266,6 +266,7 @@ fn split(on: bool, closed: bool) -> Split {
         mode: Mode::PureIce,
         follows_engine: false,
         spare_stopped: false,
+        keeps_engines: false,
     }
 }
 

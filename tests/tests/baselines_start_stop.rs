@@ -26,6 +26,7 @@ fn split(on: bool, closed: bool, follows: bool) -> Split {
         },
         follows_engine: follows,
         spare_stopped: false,
+        keeps_engines: false,
     }
 }
 

@@ -198,11 +198,14 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                     // is stopped or still cranking: start it and meanwhile
                     // let the running engine carry a split of one engine
                     // (coupled or idling). Without one, keep the PMA's own
-                    // command.
+                    // command with the spare's start (the PMA would stop
+                    // a spare its own split does not need, and a start
+                    // given up every period never completes).
                     let mut now = set.clone();
                     now.list
                         .retain(|o| o.spare_stopped && o.candidate.engine_on);
                     if now.list.is_empty() {
+                        start_stopped_engines(&mut out, &planned, n);
                         self.pma_kept += 1;
                     } else {
                         let j = self

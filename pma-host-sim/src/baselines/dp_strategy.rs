@@ -46,7 +46,9 @@ use std::sync::Arc;
 
 /// The split of `o`; `follows`: braking with start/stop while cruising, the
 /// engines keep their state ([`Split::follows_engine`]).
-fn split_of(o: &harness::Evaluated, follows: bool) -> Split {
+/// `keeps`: the PMA's braking of a deceleration keeps the running engines
+/// ([`Split::keeps_engines`]).
+fn split_of(o: &harness::Evaluated, follows: bool, keeps: bool) -> Split {
     Split {
         follows_engine: follows && o.mode == Mode::Recuperation,
         engine_power_w: f64::from(o.candidate.p_ice_w),
@@ -56,6 +58,7 @@ fn split_of(o: &harness::Evaluated, follows: bool) -> Split {
         friction_brake_w: f64::from(o.friction_brake_w),
         mode: o.mode,
         spare_stopped: o.spare_stopped,
+        keeps_engines: keeps && o.mode == Mode::Recuperation,
     }
 }
 
@@ -85,6 +88,11 @@ pub fn build_stages(
             let braking =
                 r.event == DriveEvent::Deceleration || r.inputs.traction_power_request_w < 0.0;
             let follows = braking && p.start_stop == StartStop::Always;
+            // (a deceleration with the spare stopped and `halt`: the PMA's
+            // rule keeps the running engines, the replay does not choose)
+            let keeps = r.event == DriveEvent::Deceleration
+                && !follows
+                && pma_core::individual::spare_engines_stopped(p.topology, p.start_stop);
             let mut set = match r.event {
                 // The recuperation keeps the engines running or stops them:
                 // the splits with the engines running and with them stopped,
@@ -157,7 +165,7 @@ pub fn build_stages(
                         quasi_static::Candidate {
                             fuel_kgps,
                             battery_power_w,
-                            split: split_of(o, follows),
+                            split: split_of(o, follows, keeps),
                         }
                     })
                     .collect(),
@@ -516,9 +524,11 @@ impl Chooser for DpChooser {
             if again && !start && (!o.candidate.engine_on || one_running) {
                 return f64::INFINITY;
             }
-            let split = split_of(o, follows);
+            let split = split_of(o, follows, false);
             let step = match crank {
-                Some(c) if individual => quasi_static::engine_step_individual(c, mode, &split, start),
+                Some(c) if individual => {
+                    quasi_static::engine_step_individual(c, mode, &split, start)
+                }
                 _ => quasi_static::engine_step_with(crank, mode, &split, start),
             };
             let Some((next, fuelled)) = step else {

@@ -29,12 +29,18 @@
 //! (synchronous units or a shared battery); with one engine removed the
 //! engine power goes to the engine that is there and the MG shares are moved
 //! between the units where equal shares would overload one unit's gearbox.
-//! Individually operated units ([`Topology::Individual`], start/stop off):
-//! every split with the clutches closed that one engine can carry comes a
-//! second time with only that engine coupled and the others idling
-//! declutched with their PTO ([`super::individual::one_engine`]), the MGs at equal shares as
-//! the PMA keeps them, each unit inside its own limits; with start/stop
-//! `halt`/`always` individual operation is refused by [`check_topology`].
+//! Individually operated units ([`Topology::Individual`]): every split
+//! with the clutches closed that one engine can carry comes a second time
+//! with only that engine coupled ([`super::individual::one_engine`]), the
+//! others idling declutched with their PTO (start/stop off) or, with
+//! start/stop `halt`/`always`, stopped as the PMA stops them (engine off,
+//! clutch open, no fuel, their PTO off with them); then the declutched and
+//! braking splits with the engines on come a second time with one engine
+//! idling and the spare stopped ([`super::individual::one_idling`]). The MGs
+//! keep equal shares as the PMA keeps them, each unit inside its own limits.
+//! A split that needs a stopped spare while one engine runs starts it
+//! ([`start_stopped_engines`]) and meanwhile the running engine carries a
+//! split of one engine.
 
 use super::individual::{
     coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, one_idling, GEARBOX_SLACK_W,

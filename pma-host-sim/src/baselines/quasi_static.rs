@@ -140,6 +140,12 @@ pub struct Split {
     /// coupled one of a one-engine split, the idling one of a declutched
     /// split), the others stopped; `false`: every engine runs.
     pub spare_stopped: bool,
+    /// The PMA's rule-based braking of a deceleration with individually
+    /// operated units and start/stop `halt` (the replay does not choose
+    /// there): it keeps the running engines idling as they are, so a split
+    /// idling every engine is feasible only with every engine running, one
+    /// idling ([`Split::spare_stopped`]) only with one running.
+    pub keeps_engines: bool,
 }
 
 /// One candidate of a stage.
@@ -372,7 +378,7 @@ pub fn engine_step_individual(
         return (!start).then_some((ENGINE_OFF, false));
     }
     if mode == ENGINE_ON {
-        if start {
+        if start || (split.keeps_engines && split.spare_stopped) {
             return None;
         }
         return Some((if split.spare_stopped { one } else { ENGINE_ON }, true));
@@ -455,7 +461,9 @@ impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
         let n = st.candidates.len();
         let c = &st.candidates[u % n];
         let (next, fuelled) = match self.crank_stages {
-            Some(crank) if self.individual => engine_step_individual(crank, mode, &c.split, u >= n)?,
+            Some(crank) if self.individual => {
+                engine_step_individual(crank, mode, &c.split, u >= n)?
+            }
             crank => engine_step_with(crank, mode, &c.split, u >= n)?,
         };
         let (cost, soc1) = self.step(st, c, soc)?;
@@ -496,6 +504,7 @@ mod tests {
             mode: Mode::PureIce,
             follows_engine: false,
             spare_stopped: false,
+            keeps_engines: false,
         }
     }
 
@@ -518,8 +527,14 @@ mod tests {
                 ..split()
             },
         };
-        let (a, b) = (cand(0.03, true, true, false, 0.0), cand(0.02, true, true, true, 0.0));
-        let (c, d) = (cand(0.004, true, false, true, 0.0), cand(0.0, false, false, false, 60e3));
+        let (a, b) = (
+            cand(0.03, true, true, false, 0.0),
+            cand(0.02, true, true, true, 0.0),
+        );
+        let (c, d) = (
+            cand(0.004, true, false, true, 0.0),
+            cand(0.0, false, false, false, 60e3),
+        );
         let stage = |cands: Vec<Candidate>| Stage {
             dt_s: 10.0,
             candidates: cands,
@@ -574,8 +589,34 @@ mod tests {
         assert_eq!(at(ENGINE_OFF, 0), None);
         assert_eq!(at(ENGINE_OFF, 1), None);
         assert_eq!(at(ENGINE_OFF, 2), Some((0.0, s0, ENGINE_ON)));
-        assert_eq!(at(ENGINE_OFF, n + 3).map(|t| (t.0, t.2)), Some((0.0, ENGINE_ON)));
-        assert_eq!(at(ENGINE_OFF, 3).map(|t| (t.0, t.2)), Some((0.0, ENGINE_OFF)));
+        assert_eq!(
+            at(ENGINE_OFF, n + 3).map(|t| (t.0, t.2)),
+            Some((0.0, ENGINE_ON))
+        );
+        assert_eq!(
+            at(ENGINE_OFF, 3).map(|t| (t.0, t.2)),
+            Some((0.0, ENGINE_OFF))
+        );
+        // a deceleration's braking kept as it is (`keeps_engines`): C only
+        // with one engine running, the same with every engine idling only
+        // with all running
+        let kept = |spare: bool| Candidate {
+            split: Split {
+                keeps_engines: true,
+                follows_engine: false,
+                ..cand(0.004, true, false, spare, 0.0).split
+            },
+            ..c
+        };
+        let kept_stage = vec![stage(vec![kept(true), kept(false)])];
+        let pk = problem(&kept_stage, 1, true);
+        assert_eq!(pk.transition_in(&0, ENGINE_ON, 0, s0), None);
+        assert_eq!(
+            pk.transition_in(&0, ENGINE_ON, 1, s0).map(|t| t.2),
+            Some(ENGINE_ON)
+        );
+        assert_eq!(pk.transition_in(&0, one, 0, s0).map(|t| t.2), Some(one));
+        assert_eq!(pk.transition_in(&0, one, 1, s0), None);
         // two cranking stages: the spare's start from one running passes
         // spare_cranking(2, 1), fuelled by the running engine
         let p2 = problem(&one_stage, 2, true);
@@ -583,7 +624,10 @@ mod tests {
         let (one2, cr) = (one_running(2), spare_cranking(2, 1));
         assert_eq!((one2, cr), (3, 4));
         assert_eq!(p2.transition_in(&0, one2, n + 1, s0), Some((0.2, s0, cr)));
-        assert_eq!(p2.transition_in(&0, cr, n + 1, s0), Some((0.2, s0, ENGINE_ON)));
+        assert_eq!(
+            p2.transition_in(&0, cr, n + 1, s0),
+            Some((0.2, s0, ENGINE_ON))
+        );
         // dropping the start: B alone from cranking keeps one running
         assert_eq!(p2.transition_in(&0, cr, 1, s0), Some((0.2, s0, one2)));
         assert_eq!(p2.transition_in(&0, cr, 0, s0), None);
@@ -618,7 +662,10 @@ mod tests {
                 (tr.total_cost - cost).abs() < 1e-12,
                 "crank {crank} individual {individual}: {tr:?}"
             );
-            assert_eq!(tr.controls, controls, "crank {crank} individual {individual}");
+            assert_eq!(
+                tr.controls, controls,
+                "crank {crank} individual {individual}"
+            );
         }
     }
 
