@@ -73,6 +73,7 @@ fn problem<'a, B: BatteryModel>(
             .calibration
             .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
         crank_stages: None,
+        individual: false,
     }
 }
 
