@@ -161,6 +161,9 @@ impl Chooser for Audit {
     fn observe_engines(&mut self, all_running: bool) {
         self.inner.observe_engines(all_running);
     }
+    fn observe_running(&mut self, running: usize, engines: usize) {
+        self.inner.observe_running(running, engines);
+    }
     fn full_range(&self) -> bool {
         self.inner.full_range()
     }
