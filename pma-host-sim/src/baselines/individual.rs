@@ -154,8 +154,8 @@ pub fn is_one_engine(c: &Candidate, e: &Evaluation, inputs: &Inputs, n: usize) -
 
 /// The engines' limit at a halt of individually operated units: pma-core's
 /// [`pma_core::individual::halt_engine_limit_w`] over the units' shares as
-/// [`super::harness::limits`] plans them (a running engine's reported limit, the rated power
-/// of one that is off).
+/// [`super::harness::limits`] plans them (a running engine's reported
+/// limit, the rated power of one that is off).
 pub fn individual_halt_limit_w(p: &ValidParams, units: &[pma_core::signals::UnitInputs]) -> f32 {
     let mut shares = [pma_core::distribution::UnitShare::default(); MAX_UNITS];
     for (s, u) in shares.iter_mut().zip(units) {
