@@ -265,6 +265,8 @@ fn split(on: bool, closed: bool) -> Split {
         friction_brake_w: 0.0,
         mode: Mode::PureIce,
         follows_engine: false,
+        spare_stopped: false,
+        keeps_engines: false,
     }
 }
 
