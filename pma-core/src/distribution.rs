@@ -136,15 +136,17 @@ fn max(a: f32, b: f32) -> f32 {
     }
 }
 
-/// `x` limited to `[lo, hi]` without `f32::clamp`'s panic on `lo > hi` or NaN
-/// bounds (the callers check both; this keeps the firmware free of a panic path).
-/// `f32::min(f32::max(x, lo), hi)` written out as comparisons: the same value
-/// as the Cortex-M4's `fmaxf`/`fminf` (NaN `x` gives `lo`, NaN `hi` gives the
-/// lower value) without their calls, which the target has no instruction for.
+/// `x` limited to `[lo, hi]` for a finite `hi`, without `f32::clamp`'s
+/// panic on `lo > hi` or NaN bounds (the caller checks both; this keeps the
+/// firmware free of a panic path): `f32::min(f32::max(x, lo), hi)` written
+/// out as comparisons, the same value as the Cortex-M4's `fmaxf`/`fminf`
+/// (NaN `x` gives `lo`) without their calls, which the target has no
+/// instruction for. (`fminf`'s NaN test on `hi` is left out: `hi` is
+/// finite.)
 #[inline(always)]
-fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
+fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
     let y = if x >= lo { x } else { lo };
-    if y < hi || hi.is_nan() {
+    if y < hi {
         y
     } else {
         hi
@@ -190,12 +192,14 @@ pub fn fill(
         }
         a += 1;
     }
+    // (every bound of an active unit is finite, checked above: the clamp
+    // needs no NaN test)
     let f = |t: f32| {
         let mut sum = 0.0f32;
         let mut i = 0;
         while i < MAX_UNITS {
             if active[i] {
-                sum += clamp_between(nom[i] + t, lo[i], hi[i]);
+                sum += clamp_finite(nom[i] + t, lo[i], hi[i]);
             }
             i += 1;
         }
@@ -203,7 +207,8 @@ pub fn fill(
     };
     let slack = 1e-6 * (total.abs() + 1.0);
     let f_first = f(bp[0]);
-    if total < f_first - slack || total > f(bp[nb - 1]) + slack {
+    let f_last = f(bp[nb - 1]);
+    if total < f_first - slack || total > f_last + slack {
         return None;
     }
     let mut t = bp[nb - 1];
@@ -214,7 +219,8 @@ pub fn fill(
         let mut f0 = f_first;
         let mut k = 1;
         while k < nb {
-            let f1 = f(bp[k]);
+            // (the last breakpoint's sum is known)
+            let f1 = if k + 1 == nb { f_last } else { f(bp[k]) };
             if total <= f1 {
                 t = if f1 > f0 {
                     bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
@@ -231,7 +237,7 @@ pub fn fill(
     i = 0;
     while i < MAX_UNITS {
         if active[i] {
-            x[i] = clamp_between(nom[i] + t, lo[i], hi[i]);
+            x[i] = clamp_finite(nom[i] + t, lo[i], hi[i]);
         }
         i += 1;
     }
@@ -269,8 +275,17 @@ pub fn distribute(
         } else {
             g
         };
-        // pick k engines with the largest available power (bounded selection)
+        // pick k engines with the largest available power (bounded
+        // selection); all of them when k = g (then there is nothing to pick)
         let mut picked = 0;
+        if k == g {
+            let mut j = 0;
+            while j < n {
+                is_coupled[j] = units[j].engine;
+                j += 1;
+            }
+            picked = k;
+        }
         while picked < k {
             let mut best = MAX_UNITS;
             let mut j = 0;
