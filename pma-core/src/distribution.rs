@@ -158,7 +158,127 @@ fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
 /// shares stay as close to the nominal ones as the intervals allow (equal
 /// offsets). `None` when an interval is empty or `total` is outside
 /// `[Σ lo_i, Σ hi_i]`.
+///
+/// Two active units (the case study's pair, the usual rebalancing) go
+/// through [`fill_pair`], the same algorithm on the two units' values
+/// held in registers (no test of `active` per unit and breakpoint): the
+/// same numbers, operation for operation.
 pub fn fill(
+    total: f32,
+    nom: &[f32; MAX_UNITS],
+    lo: &[f32; MAX_UNITS],
+    hi: &[f32; MAX_UNITS],
+    active: &[bool; MAX_UNITS],
+) -> Option<[f32; MAX_UNITS]> {
+    let mut idx = [0usize; 2];
+    let mut count = 0usize;
+    let mut i = 0;
+    while i < MAX_UNITS {
+        if active[i] {
+            if count < 2 {
+                idx[count] = i;
+            }
+            count += 1;
+        }
+        i += 1;
+    }
+    if count != 2 {
+        return fill_any(total, nom, lo, hi, active);
+    }
+    let [i0, i1] = idx;
+    // (`get`: the optimiser does not carry `i < MAX_UNITS` out of the
+    // loop above; both are, and `None` is not reached)
+    let (Some(&n0), Some(&n1)) = (nom.get(i0), nom.get(i1)) else {
+        return None;
+    };
+    let x = fill_pair(total, &[n0, n1], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]])?;
+    let mut out = [0.0f32; MAX_UNITS];
+    out[i0] = x[0];
+    out[i1] = x[1];
+    Some(out)
+}
+
+/// Units of [`fill_pair`].
+const PAIR: usize = 2;
+
+/// [`fill`] on two units that both take part, in the order of their index
+/// (the sums of [`fill_any`] run in that order): the same algorithm with
+/// the number of units known.
+#[inline(always)]
+fn fill_pair(
+    total: f32,
+    nom: &[f32; PAIR],
+    lo: &[f32; PAIR],
+    hi: &[f32; PAIR],
+) -> Option<[f32; PAIR]> {
+    const N: usize = PAIR;
+    let mut bp = [0.0f32; 2 * PAIR];
+    let mut i = 0;
+    while i < N {
+        if lo[i] > hi[i] || !lo[i].is_finite() || !hi[i].is_finite() {
+            return None;
+        }
+        bp[2 * i] = lo[i] - nom[i];
+        bp[2 * i + 1] = hi[i] - nom[i];
+        i += 1;
+    }
+    let nb = 2 * N;
+    // insertion sort of the breakpoints (as fill_any's)
+    let mut a = 1;
+    while a < nb {
+        let mut b = a;
+        while b > 0 && bp[b - 1] > bp[b] {
+            bp.swap(b - 1, b);
+            b -= 1;
+        }
+        a += 1;
+    }
+    let f = |t: f32| {
+        let mut sum = 0.0f32;
+        let mut i = 0;
+        while i < N {
+            sum += clamp_finite(nom[i] + t, lo[i], hi[i]);
+            i += 1;
+        }
+        sum
+    };
+    let slack = 1e-6 * (total.abs() + 1.0);
+    let f_first = f(bp[0]);
+    let f_last = f(bp[nb - 1]);
+    if total < f_first - slack || total > f_last + slack {
+        return None;
+    }
+    let mut t = bp[nb - 1];
+    if total <= f_first {
+        t = bp[0];
+    } else {
+        let mut f0 = f_first;
+        let mut k = 1;
+        while k < nb {
+            let f1 = if k + 1 == nb { f_last } else { f(bp[k]) };
+            if total <= f1 {
+                t = if f1 > f0 {
+                    bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
+                } else {
+                    bp[k]
+                };
+                break;
+            }
+            f0 = f1;
+            k += 1;
+        }
+    }
+    let mut x = [0.0f32; N];
+    i = 0;
+    while i < N {
+        x[i] = clamp_finite(nom[i] + t, lo[i], hi[i]);
+        i += 1;
+    }
+    Some(x)
+}
+
+/// [`fill`] on any set of units.
+fn fill_any(
     total: f32,
     nom: &[f32; MAX_UNITS],
     lo: &[f32; MAX_UNITS],

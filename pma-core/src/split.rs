@@ -463,7 +463,16 @@ fn argmax_by_clutch(
     let inv_rho = 1.0 / rho;
     let mut closed: Option<Choice> = None;
     let mut open: Option<Choice> = None;
-    for c in [pv.pure_electric, pv.pure_ice].into_iter().flatten() {
+    // (each special split on its own: no iterator over copies of both)
+    if let Some(c) = pv.pure_electric {
+        let slot = if c.clutch_closed {
+            &mut closed
+        } else {
+            &mut open
+        };
+        consider(slot, model, c, inv_rho);
+    }
+    if let Some(c) = pv.pure_ice {
         let slot = if c.clutch_closed {
             &mut closed
         } else {
