@@ -163,6 +163,7 @@ fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
 /// through [`fill_pair`], the same algorithm on the two units' values
 /// held in registers (no test of `active` per unit and breakpoint): the
 /// same numbers, operation for operation.
+#[inline(always)]
 pub fn fill(
     total: f32,
     nom: &[f32; MAX_UNITS],
@@ -277,7 +278,9 @@ fn fill_pair(
     Some(x)
 }
 
-/// [`fill`] on any set of units.
+/// [`fill`] on any set of units (out of line: the pair's path in
+/// [`fill`] needs none of its registers).
+#[inline(never)]
 fn fill_any(
     total: f32,
     nom: &[f32; MAX_UNITS],
