@@ -374,14 +374,27 @@ fn first_max(
     let mut best = omega(pv.grid_mg_w(0));
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
-    while j < last {
+    // two points per pass (one loop counter for both), in order
+    while j + 1 < last {
+        let w0 = inner(lo + step * jf);
+        let w1 = inner(lo + step * (jf + 1.0));
+        if w0 > best {
+            best = w0;
+            best_j = j;
+        }
+        if w1 > best {
+            best = w1;
+            best_j = j + 1;
+        }
+        j += 2;
+        jf += 2.0;
+    }
+    if j < last {
         let w = inner(lo + step * jf);
         if w > best {
             best = w;
             best_j = j;
         }
-        j += 1;
-        jf += 1.0;
     }
     if last > 0 {
         let w = omega(pv.mg_hi_w);
