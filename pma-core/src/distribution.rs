@@ -507,6 +507,12 @@ fn rebalance(
     let mut lo = [0.0f32; MAX_UNITS];
     let mut hi = [0.0f32; MAX_UNITS];
     let mut active = [false; MAX_UNITS];
+    // Two units taking part (the usual case) go straight to fill's pair
+    // path (`fill_pair`, what `fill` calls for them) with the two indices
+    // found while the intervals are built; `% MAX_UNITS` is the identity
+    // on them (they are below it) and proves the indexing to the compiler.
+    let mut pair = [0usize; 2];
+    let mut count = 0usize;
     if coupled_n > 1 {
         let mut total = 0.0f32;
         let mut i = 0;
@@ -521,10 +527,21 @@ fn rebalance(
                     u.engine_max_w,
                     u.gearbox_max_w - out[i].mg_power_w + u.pto_w,
                 );
+                if count < 2 {
+                    pair[count] = i;
+                }
+                count += 1;
             }
             i += 1;
         }
-        if let Some(x) = fill(total, &nom, &lo, &hi, &active) {
+        if count == 2 {
+            let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
+            let x = fill_pair(total, &[nom[i0], nom[i1]], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]]);
+            if let Some(x) = x {
+                out[i0].engine_power_w = x[0];
+                out[i1].engine_power_w = x[1];
+            }
+        } else if let Some(x) = fill_any(total, &nom, &lo, &hi, &active) {
             let mut i = 0;
             while i < n {
                 if active[i] {
@@ -538,6 +555,7 @@ fn rebalance(
         return;
     }
     active = [false; MAX_UNITS];
+    count = 0;
     let mut i = 0;
     while i < n {
         let u = &units[i];
@@ -547,22 +565,43 @@ fn rebalance(
             lo[i] = max(-u.mg_generator_max_w, u.gearbox_min_w - e);
             hi[i] = min(u.mg_motor_max_w, u.gearbox_max_w - e);
             active[i] = true;
+            if count < 2 {
+                pair[count] = i;
+            }
+            count += 1;
         }
         i += 1;
     }
-    let x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
     // With a battery per unit each MG loads its own battery: a share that
     // leaves what that battery allows (checked on the loss map) is not
     // taken; the shares stay and the last guard cuts the overloaded unit
     // (no battery is pushed past its limit to keep the traction).
+    let allowed = |i: usize, x: f32| {
+        let u = &units[i];
+        if u.battery_bounded && x != nom[i] {
+            let pe = at.electric_power_w(x);
+            !(pe > u.pe_max_w || pe < u.pe_min_w)
+        } else {
+            true
+        }
+    };
+    if count == 2 {
+        let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
+        let x = fill_pair(c.p_mg_w, &[nom[i0], nom[i1]], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]]);
+        if let Some(x) = x {
+            if allowed(i0, x[0]) && allowed(i1, x[1]) {
+                out[i0].mg_power_w = x[0];
+                out[i1].mg_power_w = x[1];
+            }
+        }
+        return;
+    }
+    let x = fill_any(c.p_mg_w, &nom, &lo, &hi, &active);
     if let Some(x) = x {
         let mut i = 0;
         while i < n {
-            if active[i] && units[i].battery_bounded && x[i] != nom[i] {
-                let pe = at.electric_power_w(x[i]);
-                if pe > units[i].pe_max_w || pe < units[i].pe_min_w {
-                    return;
-                }
+            if active[i] && !allowed(i, x[i]) {
+                return;
             }
             i += 1;
         }
