@@ -536,7 +536,12 @@ fn rebalance(
         }
         if count == 2 {
             let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
-            let x = fill_pair(total, &[nom[i0], nom[i1]], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]]);
+            let x = fill_pair(
+                total,
+                &[nom[i0], nom[i1]],
+                &[lo[i0], lo[i1]],
+                &[hi[i0], hi[i1]],
+            );
             if let Some(x) = x {
                 out[i0].engine_power_w = x[0];
                 out[i1].engine_power_w = x[1];
@@ -587,7 +592,12 @@ fn rebalance(
     };
     if count == 2 {
         let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
-        let x = fill_pair(c.p_mg_w, &[nom[i0], nom[i1]], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]]);
+        let x = fill_pair(
+            c.p_mg_w,
+            &[nom[i0], nom[i1]],
+            &[lo[i0], lo[i1]],
+            &[hi[i0], hi[i1]],
+        );
         if let Some(x) = x {
             if allowed(i0, x[0]) && allowed(i1, x[1]) {
                 out[i0].mg_power_w = x[0];
@@ -711,6 +721,82 @@ mod tests {
             ..UnitShare::default()
         };
         [u, u, UnitShare::default(), UnitShare::default()]
+    }
+
+    /// The pair's path of `fill` (and the rebalancing's direct calls of
+    /// `fill_pair`) against the general algorithm, bit for bit, on every
+    /// pair of unit slots with random nominal shares, intervals (empty and
+    /// non-finite ones among them), ties between breakpoints and totals
+    /// inside, at and outside the reachable range.
+    #[test]
+    fn fill_pair_is_fill_any_bit_for_bit() {
+        let mut seed = 0x2545_f491_u32;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        // values on a coarse grid so that breakpoints tie now and then
+        let val = |rnd: &mut dyn FnMut() -> u32| -> f32 {
+            match rnd() % 20 {
+                0 => f32::NAN,
+                1 => f32::INFINITY,
+                2 => -0.0,
+                _ => ((rnd() % 41) as f32 - 20.0) * 10e3,
+            }
+        };
+        let bits = |x: Option<[f32; MAX_UNITS]>| x.map(|v| v.map(f32::to_bits));
+        let mut compared_some = 0;
+        for _ in 0..20_000 {
+            let i0 = (rnd() % 4) as usize;
+            let i1 = (rnd() % 4) as usize;
+            if i0 >= i1 {
+                continue;
+            }
+            let mut act = [false; MAX_UNITS];
+            act[i0] = true;
+            act[i1] = true;
+            let (mut nom, mut lo, mut hi) =
+                ([0.0f32; MAX_UNITS], [0.0; MAX_UNITS], [0.0; MAX_UNITS]);
+            for i in [i0, i1] {
+                nom[i] = val(&mut rnd);
+                let (a, b) = (val(&mut rnd), val(&mut rnd));
+                // mostly ordered intervals, some empty ones
+                (lo[i], hi[i]) = if rnd() % 8 == 0 || a > b {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                if rnd() % 8 != 0 && lo[i] > hi[i] {
+                    (lo[i], hi[i]) = (hi[i], lo[i]);
+                }
+            }
+            let total = match rnd() % 4 {
+                0 => lo[i0] + lo[i1],
+                1 => hi[i0] + hi[i1],
+                _ => val(&mut rnd),
+            };
+            let general = fill_any(total, &nom, &lo, &hi, &act);
+            compared_some += general.is_some() as u32;
+            assert_eq!(
+                bits(fill(total, &nom, &lo, &hi, &act)),
+                bits(general),
+                "{total} {nom:?} {lo:?} {hi:?} {act:?}"
+            );
+            let pair = fill_pair(
+                total,
+                &[nom[i0], nom[i1]],
+                &[lo[i0], lo[i1]],
+                &[hi[i0], hi[i1]],
+            );
+            assert_eq!(
+                pair.map(|x| [x[0].to_bits(), x[1].to_bits()]),
+                general.map(|x| [x[i0].to_bits(), x[i1].to_bits()])
+            );
+        }
+        // the comparison covered feasible fills, not only refusals
+        assert!(compared_some > 1000, "{compared_some}");
     }
 
     #[test]

@@ -372,9 +372,9 @@ fn first_max(
     let step = pv.grid_step_w();
     let mut best_j = 0;
     let mut best = omega(pv.grid_mg_w(0));
+    // two points per pass (one loop counter for both), in order
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
-    // two points per pass (one loop counter for both), in order
     while j + 1 < last {
         let w0 = inner(lo + step * jf);
         let w1 = inner(lo + step * (jf + 1.0));
