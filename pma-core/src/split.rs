@@ -340,18 +340,42 @@ fn scan_coupled<const GUARDED: bool>(
     inner_zero: bool,
 ) -> (usize, f32) {
     if !any_mg {
-        let f = |p| g.omega::<GUARDED, MG_NONE>(p);
+        let f = At::<GUARDED, MG_NONE>(g);
         first_max(pv, n, f, f)
     } else if inner_zero {
-        let f = |p| g.omega::<GUARDED, MG_ANY>(p);
+        let f = At::<GUARDED, MG_ANY>(g);
         first_max(pv, n, f, f)
     } else {
-        first_max(
-            pv,
-            n,
-            |p| g.omega::<GUARDED, MG_ANY>(p),
-            |p| g.omega::<GUARDED, MG_ACTIVE>(p),
-        )
+        first_max(pv, n, At::<GUARDED, MG_ANY>(g), At::<GUARDED, MG_ACTIVE>(g))
+    }
+}
+
+/// Ω of a grid candidate by its MG power, W → -, for [`first_max`].
+trait OmegaAt: Copy {
+    fn at(&self, p_mg: f32) -> f32;
+}
+
+/// [`CoupledGrid::omega`]`::<GUARDED, MG>` as an [`OmegaAt`]: inlined at
+/// every call (the grid's two end points too, not one out-of-line call
+/// for both).
+#[derive(Clone, Copy)]
+struct At<'a, 'b, const GUARDED: bool, const MG: u8>(&'a CoupledGrid<'b>);
+
+impl<const GUARDED: bool, const MG: u8> OmegaAt for At<'_, '_, GUARDED, MG> {
+    #[inline(always)]
+    fn at(&self, p_mg: f32) -> f32 {
+        self.0.omega::<GUARDED, MG>(p_mg)
+    }
+}
+
+/// A closure as an [`OmegaAt`].
+#[derive(Clone, Copy)]
+struct Closure<F>(F);
+
+impl<F: Fn(f32) -> f32 + Copy> OmegaAt for Closure<F> {
+    #[inline(always)]
+    fn at(&self, p_mg: f32) -> f32 {
+        (self.0)(p_mg)
     }
 }
 
@@ -361,23 +385,18 @@ fn scan_coupled<const GUARDED: bool>(
 /// of `omega` there (a variant with a test left out that is an identity on
 /// the inner points).
 #[inline(always)]
-fn first_max(
-    pv: &PowerVector,
-    n: usize,
-    omega: impl Fn(f32) -> f32,
-    inner: impl Fn(f32) -> f32,
-) -> (usize, f32) {
+fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaAt) -> (usize, f32) {
     let last = n - 1;
     let lo = pv.mg_lo_w;
     let step = pv.grid_step_w();
     let mut best_j = 0;
-    let mut best = omega(pv.grid_mg_w(0));
+    let mut best = omega.at(pv.grid_mg_w(0));
     // two points per pass (one loop counter for both), in order
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
     while j + 1 < last {
-        let w0 = inner(lo + step * jf);
-        let w1 = inner(lo + step * (jf + 1.0));
+        let w0 = inner.at(lo + step * jf);
+        let w1 = inner.at(lo + step * (jf + 1.0));
         if w0 > best {
             best = w0;
             best_j = j;
@@ -390,14 +409,14 @@ fn first_max(
         jf += 2.0;
     }
     if j < last {
-        let w = inner(lo + step * jf);
+        let w = inner.at(lo + step * jf);
         if w > best {
             best = w;
             best_j = j;
         }
     }
     if last > 0 {
-        let w = omega(pv.mg_hi_w);
+        let w = omega.at(pv.mg_hi_w);
         if w > best {
             best = w;
             best_j = last;
@@ -461,7 +480,7 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
             };
             omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
         };
-        Some(first_max(pv, n, f, f))
+        Some(first_max(pv, n, Closure(f), Closure(f)))
     }
 }
 
