@@ -136,15 +136,17 @@ fn max(a: f32, b: f32) -> f32 {
     }
 }
 
-/// `x` limited to `[lo, hi]` without `f32::clamp`'s panic on `lo > hi` or NaN
-/// bounds (the callers check both; this keeps the firmware free of a panic path).
-/// `f32::min(f32::max(x, lo), hi)` written out as comparisons: the same value
-/// as the Cortex-M4's `fmaxf`/`fminf` (NaN `x` gives `lo`, NaN `hi` gives the
-/// lower value) without their calls, which the target has no instruction for.
+/// `x` limited to `[lo, hi]` for a finite `hi`, without `f32::clamp`'s
+/// panic on `lo > hi` or NaN bounds (the caller checks both; this keeps the
+/// firmware free of a panic path): `f32::min(f32::max(x, lo), hi)` written
+/// out as comparisons, the same value as the Cortex-M4's `fmaxf`/`fminf`
+/// (NaN `x` gives `lo`) without their calls, which the target has no
+/// instruction for. (`fminf`'s NaN test on `hi` is left out: `hi` is
+/// finite.)
 #[inline(always)]
-fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
+fn clamp_finite(x: f32, lo: f32, hi: f32) -> f32 {
     let y = if x >= lo { x } else { lo };
-    if y < hi || hi.is_nan() {
+    if y < hi {
         y
     } else {
         hi
@@ -156,7 +158,130 @@ fn clamp_between(x: f32, lo: f32, hi: f32) -> f32 {
 /// shares stay as close to the nominal ones as the intervals allow (equal
 /// offsets). `None` when an interval is empty or `total` is outside
 /// `[Σ lo_i, Σ hi_i]`.
+///
+/// Two active units (the case study's pair, the usual rebalancing) go
+/// through [`fill_pair`], the same algorithm on the two units' values
+/// held in registers (no test of `active` per unit and breakpoint): the
+/// same numbers, operation for operation.
+#[inline(always)]
 pub fn fill(
+    total: f32,
+    nom: &[f32; MAX_UNITS],
+    lo: &[f32; MAX_UNITS],
+    hi: &[f32; MAX_UNITS],
+    active: &[bool; MAX_UNITS],
+) -> Option<[f32; MAX_UNITS]> {
+    let mut idx = [0usize; 2];
+    let mut count = 0usize;
+    let mut i = 0;
+    while i < MAX_UNITS {
+        if active[i] {
+            if count < 2 {
+                idx[count] = i;
+            }
+            count += 1;
+        }
+        i += 1;
+    }
+    if count != 2 {
+        return fill_any(total, nom, lo, hi, active);
+    }
+    let [i0, i1] = idx;
+    // (`get`: the optimiser does not carry `i < MAX_UNITS` out of the
+    // loop above; both are, and `None` is not reached)
+    let (Some(&n0), Some(&n1)) = (nom.get(i0), nom.get(i1)) else {
+        return None;
+    };
+    let x = fill_pair(total, &[n0, n1], &[lo[i0], lo[i1]], &[hi[i0], hi[i1]])?;
+    let mut out = [0.0f32; MAX_UNITS];
+    out[i0] = x[0];
+    out[i1] = x[1];
+    Some(out)
+}
+
+/// Units of [`fill_pair`].
+const PAIR: usize = 2;
+
+/// [`fill`] on two units that both take part, in the order of their index
+/// (the sums of [`fill_any`] run in that order): the same algorithm with
+/// the number of units known.
+#[inline(always)]
+fn fill_pair(
+    total: f32,
+    nom: &[f32; PAIR],
+    lo: &[f32; PAIR],
+    hi: &[f32; PAIR],
+) -> Option<[f32; PAIR]> {
+    const N: usize = PAIR;
+    let mut bp = [0.0f32; 2 * PAIR];
+    let mut i = 0;
+    while i < N {
+        if lo[i] > hi[i] || !lo[i].is_finite() || !hi[i].is_finite() {
+            return None;
+        }
+        bp[2 * i] = lo[i] - nom[i];
+        bp[2 * i + 1] = hi[i] - nom[i];
+        i += 1;
+    }
+    let nb = 2 * N;
+    // insertion sort of the breakpoints (as fill_any's)
+    let mut a = 1;
+    while a < nb {
+        let mut b = a;
+        while b > 0 && bp[b - 1] > bp[b] {
+            bp.swap(b - 1, b);
+            b -= 1;
+        }
+        a += 1;
+    }
+    let f = |t: f32| {
+        let mut sum = 0.0f32;
+        let mut i = 0;
+        while i < N {
+            sum += clamp_finite(nom[i] + t, lo[i], hi[i]);
+            i += 1;
+        }
+        sum
+    };
+    let slack = 1e-6 * (total.abs() + 1.0);
+    let f_first = f(bp[0]);
+    let f_last = f(bp[nb - 1]);
+    if total < f_first - slack || total > f_last + slack {
+        return None;
+    }
+    let mut t = bp[nb - 1];
+    if total <= f_first {
+        t = bp[0];
+    } else {
+        let mut f0 = f_first;
+        let mut k = 1;
+        while k < nb {
+            let f1 = if k + 1 == nb { f_last } else { f(bp[k]) };
+            if total <= f1 {
+                t = if f1 > f0 {
+                    bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
+                } else {
+                    bp[k]
+                };
+                break;
+            }
+            f0 = f1;
+            k += 1;
+        }
+    }
+    let mut x = [0.0f32; N];
+    i = 0;
+    while i < N {
+        x[i] = clamp_finite(nom[i] + t, lo[i], hi[i]);
+        i += 1;
+    }
+    Some(x)
+}
+
+/// [`fill`] on any set of units (out of line: the pair's path in
+/// [`fill`] needs none of its registers).
+#[inline(never)]
+fn fill_any(
     total: f32,
     nom: &[f32; MAX_UNITS],
     lo: &[f32; MAX_UNITS],
@@ -190,12 +315,14 @@ pub fn fill(
         }
         a += 1;
     }
+    // (every bound of an active unit is finite, checked above: the clamp
+    // needs no NaN test)
     let f = |t: f32| {
         let mut sum = 0.0f32;
         let mut i = 0;
         while i < MAX_UNITS {
             if active[i] {
-                sum += clamp_between(nom[i] + t, lo[i], hi[i]);
+                sum += clamp_finite(nom[i] + t, lo[i], hi[i]);
             }
             i += 1;
         }
@@ -203,7 +330,8 @@ pub fn fill(
     };
     let slack = 1e-6 * (total.abs() + 1.0);
     let f_first = f(bp[0]);
-    if total < f_first - slack || total > f(bp[nb - 1]) + slack {
+    let f_last = f(bp[nb - 1]);
+    if total < f_first - slack || total > f_last + slack {
         return None;
     }
     let mut t = bp[nb - 1];
@@ -214,7 +342,8 @@ pub fn fill(
         let mut f0 = f_first;
         let mut k = 1;
         while k < nb {
-            let f1 = f(bp[k]);
+            // (the last breakpoint's sum is known)
+            let f1 = if k + 1 == nb { f_last } else { f(bp[k]) };
             if total <= f1 {
                 t = if f1 > f0 {
                     bp[k - 1] + (total - f0) * (bp[k] - bp[k - 1]) / (f1 - f0)
@@ -231,7 +360,7 @@ pub fn fill(
     i = 0;
     while i < MAX_UNITS {
         if active[i] {
-            x[i] = clamp_between(nom[i] + t, lo[i], hi[i]);
+            x[i] = clamp_finite(nom[i] + t, lo[i], hi[i]);
         }
         i += 1;
     }
@@ -269,8 +398,17 @@ pub fn distribute(
         } else {
             g
         };
-        // pick k engines with the largest available power (bounded selection)
+        // pick k engines with the largest available power (bounded
+        // selection); all of them when k = g (then there is nothing to pick)
         let mut picked = 0;
+        if k == g {
+            let mut j = 0;
+            while j < n {
+                is_coupled[j] = units[j].engine;
+                j += 1;
+            }
+            picked = k;
+        }
         while picked < k {
             let mut best = MAX_UNITS;
             let mut j = 0;
@@ -369,6 +507,12 @@ fn rebalance(
     let mut lo = [0.0f32; MAX_UNITS];
     let mut hi = [0.0f32; MAX_UNITS];
     let mut active = [false; MAX_UNITS];
+    // Two units taking part (the usual case) go straight to fill's pair
+    // path (`fill_pair`, what `fill` calls for them) with the two indices
+    // found while the intervals are built; `% MAX_UNITS` is the identity
+    // on them (they are below it) and proves the indexing to the compiler.
+    let mut pair = [0usize; 2];
+    let mut count = 0usize;
     if coupled_n > 1 {
         let mut total = 0.0f32;
         let mut i = 0;
@@ -383,10 +527,26 @@ fn rebalance(
                     u.engine_max_w,
                     u.gearbox_max_w - out[i].mg_power_w + u.pto_w,
                 );
+                if count < 2 {
+                    pair[count] = i;
+                }
+                count += 1;
             }
             i += 1;
         }
-        if let Some(x) = fill(total, &nom, &lo, &hi, &active) {
+        if count == 2 {
+            let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
+            let x = fill_pair(
+                total,
+                &[nom[i0], nom[i1]],
+                &[lo[i0], lo[i1]],
+                &[hi[i0], hi[i1]],
+            );
+            if let Some(x) = x {
+                out[i0].engine_power_w = x[0];
+                out[i1].engine_power_w = x[1];
+            }
+        } else if let Some(x) = fill_any(total, &nom, &lo, &hi, &active) {
             let mut i = 0;
             while i < n {
                 if active[i] {
@@ -400,6 +560,7 @@ fn rebalance(
         return;
     }
     active = [false; MAX_UNITS];
+    count = 0;
     let mut i = 0;
     while i < n {
         let u = &units[i];
@@ -409,22 +570,48 @@ fn rebalance(
             lo[i] = max(-u.mg_generator_max_w, u.gearbox_min_w - e);
             hi[i] = min(u.mg_motor_max_w, u.gearbox_max_w - e);
             active[i] = true;
+            if count < 2 {
+                pair[count] = i;
+            }
+            count += 1;
         }
         i += 1;
     }
-    let x = fill(c.p_mg_w, &nom, &lo, &hi, &active);
     // With a battery per unit each MG loads its own battery: a share that
     // leaves what that battery allows (checked on the loss map) is not
     // taken; the shares stay and the last guard cuts the overloaded unit
     // (no battery is pushed past its limit to keep the traction).
+    let allowed = |i: usize, x: f32| {
+        let u = &units[i];
+        if u.battery_bounded && x != nom[i] {
+            let pe = at.electric_power_w(x);
+            !(pe > u.pe_max_w || pe < u.pe_min_w)
+        } else {
+            true
+        }
+    };
+    if count == 2 {
+        let (i0, i1) = (pair[0] % MAX_UNITS, pair[1] % MAX_UNITS);
+        let x = fill_pair(
+            c.p_mg_w,
+            &[nom[i0], nom[i1]],
+            &[lo[i0], lo[i1]],
+            &[hi[i0], hi[i1]],
+        );
+        if let Some(x) = x {
+            if allowed(i0, x[0]) && allowed(i1, x[1]) {
+                out[i0].mg_power_w = x[0];
+                out[i1].mg_power_w = x[1];
+            }
+        }
+        return;
+    }
+    let x = fill_any(c.p_mg_w, &nom, &lo, &hi, &active);
     if let Some(x) = x {
         let mut i = 0;
         while i < n {
-            if active[i] && units[i].battery_bounded && x[i] != nom[i] {
-                let pe = at.electric_power_w(x[i]);
-                if pe > units[i].pe_max_w || pe < units[i].pe_min_w {
-                    return;
-                }
+            if active[i] && !allowed(i, x[i]) {
+                return;
             }
             i += 1;
         }
@@ -534,6 +721,82 @@ mod tests {
             ..UnitShare::default()
         };
         [u, u, UnitShare::default(), UnitShare::default()]
+    }
+
+    /// The pair's path of `fill` (and the rebalancing's direct calls of
+    /// `fill_pair`) against the general algorithm, bit for bit, on every
+    /// pair of unit slots with random nominal shares, intervals (empty and
+    /// non-finite ones among them), ties between breakpoints and totals
+    /// inside, at and outside the reachable range.
+    #[test]
+    fn fill_pair_is_fill_any_bit_for_bit() {
+        let mut seed = 0x2545_f491_u32;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        // values on a coarse grid so that breakpoints tie now and then
+        let val = |rnd: &mut dyn FnMut() -> u32| -> f32 {
+            match rnd() % 20 {
+                0 => f32::NAN,
+                1 => f32::INFINITY,
+                2 => -0.0,
+                _ => ((rnd() % 41) as f32 - 20.0) * 10e3,
+            }
+        };
+        let bits = |x: Option<[f32; MAX_UNITS]>| x.map(|v| v.map(f32::to_bits));
+        let mut compared_some = 0;
+        for _ in 0..20_000 {
+            let i0 = (rnd() % 4) as usize;
+            let i1 = (rnd() % 4) as usize;
+            if i0 >= i1 {
+                continue;
+            }
+            let mut act = [false; MAX_UNITS];
+            act[i0] = true;
+            act[i1] = true;
+            let (mut nom, mut lo, mut hi) =
+                ([0.0f32; MAX_UNITS], [0.0; MAX_UNITS], [0.0; MAX_UNITS]);
+            for i in [i0, i1] {
+                nom[i] = val(&mut rnd);
+                let (a, b) = (val(&mut rnd), val(&mut rnd));
+                // mostly ordered intervals, some empty ones
+                (lo[i], hi[i]) = if rnd() % 8 == 0 || a > b {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                if rnd() % 8 != 0 && lo[i] > hi[i] {
+                    (lo[i], hi[i]) = (hi[i], lo[i]);
+                }
+            }
+            let total = match rnd() % 4 {
+                0 => lo[i0] + lo[i1],
+                1 => hi[i0] + hi[i1],
+                _ => val(&mut rnd),
+            };
+            let general = fill_any(total, &nom, &lo, &hi, &act);
+            compared_some += general.is_some() as u32;
+            assert_eq!(
+                bits(fill(total, &nom, &lo, &hi, &act)),
+                bits(general),
+                "{total} {nom:?} {lo:?} {hi:?} {act:?}"
+            );
+            let pair = fill_pair(
+                total,
+                &[nom[i0], nom[i1]],
+                &[lo[i0], lo[i1]],
+                &[hi[i0], hi[i1]],
+            );
+            assert_eq!(
+                pair.map(|x| [x[0].to_bits(), x[1].to_bits()]),
+                general.map(|x| [x[i0].to_bits(), x[i1].to_bits()])
+            );
+        }
+        // the comparison covered feasible fills, not only refusals
+        assert!(compared_some > 1000, "{compared_some}");
     }
 
     #[test]
