@@ -177,7 +177,7 @@ fn baselines_run_with_one_engine_removed_inside_every_limit() {
 
 /// With one engine removed the DP's plan is what its replay does: the
 /// quasi-static model prices the MGs at the shares the harness commands
-/// (`harness::mg_shares`: at a launch in first gear and at every halt the
+/// (`shares::mg_shares`: at a launch in first gear and at every halt the
 /// engine's unit takes other shares than the unit without engine) and takes
 /// the halts at idle (the profile run's engine spins up through them). The
 /// shares never make one unit's gearbox brake the wheels while the other's

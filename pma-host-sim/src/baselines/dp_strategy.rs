@@ -119,7 +119,7 @@ pub fn build_stages(
                         evaluation: model.evaluate(&r.pma),
                         mode: r.pma_mode,
                         friction_brake_w: 0.0,
-                        mg_shares: harness::mg_shares(&r.pma, &planned, p.units),
+                        mg_shares: super::shares::mg_shares(&r.pma, &planned, p.units),
                         spare_stopped: false,
                     });
                 }
@@ -252,7 +252,7 @@ fn unit_without_engine(p: &ValidParams, inputs: &Inputs) -> bool {
 /// neutral, clutch closed) the candidates keep the engines at the idle
 /// governor's speed: the engine power balances its PTO and the MGs, which
 /// the harness's shares put on the units that have an engine
-/// ([`harness::mg_shares`]), so the replay idles. The profile run's
+/// ([`super::shares::mg_shares`]), so the replay idles. The profile run's
 /// engines did not where a unit has no engine: the PMA's equal MG shares
 /// at a halt leave the engine's unit a surplus that spins it up through
 /// the halt (with one engine removed from ≈ 600 to 1500 rpm), and the

@@ -15,7 +15,7 @@ use pma_core::signals::{Inputs, MAX_UNITS};
 use pma_core::split::{Evaluation, SystemModel};
 
 /// Slack of the per-unit gearbox checks (here and in the harness's MG
-/// shares, `harness::mg_shares`), W.
+/// shares, `shares::mg_shares`), W.
 pub const GEARBOX_SLACK_W: f32 = 1.0;
 
 /// The unit whose engine runs coupled in a one-engine split of
@@ -100,27 +100,28 @@ pub fn one_engine(
     Some(e)
 }
 
-/// The twin of a declutched split with the engines on (`o`, every engine
-/// idling with its PTO) with one engine idling and the others stopped
-/// (individually operated units, start/stop `halt`/`always`: the PMA runs
-/// one engine for a declutched split and keeps only the running engines
-/// idling through a braking): the running unit of [`coupled_unit`] (the
-/// first engine with none running: a start, which cranks every engine)
-/// carries its own PTO, `c.p_ice_w = c.pto_w = P_PTO,j`, at
-/// `a_idle·P_PTO,j + b_idle` on the controller's idle Willans line; the MG
-/// flows are the split's. `None` for a split that is coupled, has its
-/// engines off or is a twin already, or with fewer than two engines.
+/// The twin of a declutched split with the engines on (`c` with its
+/// evaluation `e`, every engine idling with its PTO) with one engine idling
+/// and the others stopped (individually operated units, start/stop
+/// `halt`/`always`: the PMA runs one engine for a declutched split and
+/// keeps only the running engines idling through a braking): the running
+/// unit of [`coupled_unit`] (the first engine with none running: a start,
+/// which cranks every engine) carries its own PTO, `c.p_ice_w = c.pto_w =
+/// P_PTO,j`, at `a_idle·P_PTO,j + b_idle` on the controller's idle Willans
+/// line; the MG flows are the split's. `None` for a split that is coupled
+/// or has its engines off, or with fewer than two engines. The caller marks
+/// the twin as one with the spare stopped (and makes none of a twin).
 pub fn one_idling(
     model: &SystemModel,
     inputs: &Inputs,
     n: usize,
-    o: &super::harness::Evaluated,
-) -> Option<super::harness::Evaluated> {
+    c: &Candidate,
+    e: &Evaluation,
+) -> Option<(Candidate, Evaluation)> {
     let n = n.clamp(1, MAX_UNITS);
     let units = &inputs.units[..n];
-    let c = &o.candidate;
     let engines = units.iter().filter(|u| !u.engine_fault).count();
-    if c.clutch_closed || !c.engine_on || o.spare_stopped || engines < 2 {
+    if c.clutch_closed || !c.engine_on || engines < 2 {
         return None;
     }
     let j = coupled_unit(inputs, n).or_else(|| units.iter().position(|u| !u.engine_fault))?;
@@ -130,15 +131,10 @@ pub fn one_idling(
         pto_w: pto,
         ..*c
     };
-    let mut e = o.evaluation;
+    let mut e = *e;
     let fuel = model.engine_idle.slope * pto + model.engine_idle.offset_w;
     e.fuel_power_w = fuel.max(0.0);
-    Some(super::harness::Evaluated {
-        candidate: one,
-        evaluation: e,
-        spare_stopped: true,
-        ..*o
-    })
+    Some((one, e))
 }
 
 /// Whether candidate `c` with its evaluation `e` is a one-engine split of

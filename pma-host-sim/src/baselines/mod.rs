@@ -33,3 +33,4 @@ pub mod plant_model;
 pub mod profile;
 pub mod quasi_static;
 pub mod run;
+pub mod shares;

@@ -9,8 +9,8 @@
 //! speed (Fig. 4b) on top of its traction share. Inertia, governor and
 //! torque-converter dynamics are left out (the plant replay contains them).
 
-use super::harness::MgShares;
 use super::quasi_static::BatteryModel;
+use super::shares::MgShares;
 use pma_core::power_vector::Candidate;
 use pma_plant::auxiliaries::PtoConfig;
 use pma_plant::battery::BatteryConfig;
@@ -183,7 +183,7 @@ impl PlantModel {
     }
 
     /// Electric power of all MGs for candidate `c` with its MG power shared
-    /// over the units as `shares` (the harness's [`super::harness::mg_shares`], what the
+    /// over the units as `shares` (the harness's [`super::shares::mg_shares`], what the
     /// replay commands), W, + drawn from the DC link: each MG at its own
     /// share where the shares were moved, else equal shares.
     pub fn mg_electric_w(&self, c: &Candidate, shares: &MgShares, mg_speed_radps: f64) -> f64 {
