@@ -108,6 +108,29 @@
 //! the level). Climbs the MGs can carry are planned as before. No value is
 //! tuned: P_b, η, the rated power and the driveline are the calibration's.
 //!
+//! **Engines carry the climbs** (`engines_carry_climbs`, off in
+//! [`RouteConfig::PLAN_ONLY`]). A climb the MGs can carry (or any climb
+//! without `charge_on_climbs`) is planned as a sink, `n_i = −C_i`: the battery is to carry its
+//! potential energy, so on a summit line (a climb, then a longer descent)
+//! the climb's `C` consumes the descent's `R` in `M_i = max(0, n_i +
+//! M_{i+1})` and the plan asks for SOC_Trg at the foot of the climb. On a
+//! level approach to it pure-electric cruising then pulls the SOC to the
+//! trigger's threshold `SOC_Trg − SOC_Rec^calc − band` and the trigger
+//! charges there, on the level, at the engines' part load, for the
+//! battery to spend it again on the climb (measured on the summit line,
+//! allgaeu-immenstadt-lindau: 77 s at 465 kW on the 7 km level approach,
+//! where the DP spends the descent's return pure-electric and does not
+//! charge). The switch plans such a climb as carried by the engines, net
+//! 0 like the level (`n_i = 0` instead of `−C_i`): the surplus of the
+//! descent after it is held from before the climb, so the battery spends it
+//! at the low power of the level approach, and the trigger charges on the
+//! climb, where the engines run coupled and loaded, if the SOC reaches its
+//! threshold there (without `charge_on_climbs` a loaded climb is net 0
+//! too). A climb with no descent after it plans as before
+//! (`M_i = 0` either way), a descent before a climb too (its return is
+//! held before the descent), and a level line is unchanged. Loaded climbs
+//! with `charge_on_climbs` stay sources. No value is tuned.
+//!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
@@ -150,6 +173,8 @@
 //!   climbs (above), so the target rises above SOC_Trg before them.
 //! * `charge_on_climbs`: a loaded climb is a source in the plan (above), so
 //!   the target falls before it and the trigger charges on it.
+//! * `engines_carry_climbs`: a climb that is not a source is net 0 in the
+//!   plan (above), so a descent's surplus after it is held from before it.
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -375,6 +400,11 @@ pub struct RouteConfig {
     /// source, the engines charging at their loaded point, not as a sink
     /// the battery carries (module docs).
     pub charge_on_climbs: bool,
+    /// A climb that is not planned as a source (`charge_on_climbs`) is
+    /// planned as carried by the engines (net 0, like the level), not as a
+    /// sink the battery carries, so the surplus of a descent after it is
+    /// held from before it (module docs).
+    pub engines_carry_climbs: bool,
 }
 
 impl RouteConfig {
@@ -391,6 +421,7 @@ impl RouteConfig {
         stop_in_braking: false,
         store_for_climbs: false,
         charge_on_climbs: false,
+        engines_carry_climbs: false,
     };
 }
 
@@ -585,13 +616,15 @@ impl RoutePlan {
     /// The planning law over a checked preview (bounded: two passes over
     /// the points, one over the halts); `store_for_climbs`: the need ahead
     /// of climbs raises the target too; `charge_on_climbs`: a loaded climb
-    /// is a source (module docs).
+    /// is a source; `engines_carry_climbs`: a climb the MGs can carry is
+    /// net 0 (module docs).
     pub fn new(
         m: &PlanModel,
         r: &RoutePreview,
         aux_w: f32,
         store_for_climbs: bool,
         charge_on_climbs: bool,
+        engines_carry_climbs: bool,
     ) -> Self {
         let n = (r.point_count as usize).min(PREVIEW_POINTS);
         let mut plan = RoutePlan {
@@ -643,6 +676,7 @@ impl RoutePlan {
             };
             let net = match source {
                 Some(q) => q,
+                None if engines_carry_climbs && dh > 0.0 => 0.0,
                 None => m.interval_net_j(ds, dh, v, aux_w),
             };
             if terminal && i + 1 == n {
@@ -725,7 +759,7 @@ impl RoutePlanner {
             enabled: false,
             config: RouteConfig::PLAN_ONLY,
             model,
-            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false, false),
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false, false, false),
             aux_w: 0.0,
             kinetic: 0.0,
             odometer_m: 0.0,
@@ -747,6 +781,7 @@ impl RoutePlanner {
                     self.aux_w,
                     self.config.store_for_climbs,
                     self.config.charge_on_climbs,
+                    self.config.engines_carry_climbs,
                 );
                 self.odometer_m = 0.0;
                 self.status = RouteStatus::Planned;
@@ -836,7 +871,7 @@ mod tests {
         // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
         assert_eq!(r.check(), Ok(()));
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
     }
@@ -861,7 +896,7 @@ mod tests {
             20.0,
             &[1000.0, 2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
@@ -882,7 +917,7 @@ mod tests {
             &[1000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
             0.512_773_4,
         );
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
@@ -894,7 +929,7 @@ mod tests {
             &[2000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
             0.47,
         );
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
@@ -907,7 +942,7 @@ mod tests {
             &[2000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 40e3, false, false).target[1],
+            RoutePlan::new(&model(), &r, 40e3, false, false, false).target[1],
             0.468_120_1,
         );
         // 1000 m down: the target stops at the floor soc_min + band
@@ -918,7 +953,7 @@ mod tests {
             &[],
         );
         assert_eq!(
-            RoutePlan::new(&model(), &r, 0.0, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
             0.305
         );
     }
@@ -942,7 +977,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -965,7 +1000,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
         close(p.target[0], 0.580_645_8);
         close(p.target[1], 0.580_645_8);
         assert_eq!(p.target[2], 0.55);
@@ -973,7 +1008,7 @@ mod tests {
         // half-way up: (0.5806458 + 0.55)/2
         close(p.target_at(1500.0).unwrap(), 0.565_322_9);
         // the switch off: M_i = 0 everywhere, SOC_Trg exactly (today's plan)
-        let q = RoutePlan::new(&model(), &r, 0.0, false, false);
+        let q = RoutePlan::new(&model(), &r, 0.0, false, false, false);
         assert!(q.target[..3].iter().all(|&t| t == 0.55));
 
         // a descent of 10 m before the climb returns R = 0.8·(9.80665 − 1)
@@ -985,7 +1020,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
         close(p.target[0], 0.563_032_5);
         close(p.target[1], 0.580_645_8);
 
@@ -994,7 +1029,7 @@ mod tests {
         // target stops at the ceiling soc_max − band = 0.795
         let r = preview(&[0.0, 10_000.0], &[100.0, 300.0], 20.0, &[10_000.0]);
         close(
-            RoutePlan::new(&model(), &r, 0.0, true, false).target[0],
+            RoutePlan::new(&model(), &r, 0.0, true, false, false).target[0],
             0.795,
         );
 
@@ -1008,7 +1043,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
         close(p.target[0], 0.574_065);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -1016,7 +1051,7 @@ mod tests {
 
         // a level line is unchanged with the switch on
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[2000.0]);
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
 
         // the planner plans with its configuration's switch
@@ -1031,12 +1066,12 @@ mod tests {
         pl.update(&climb).unwrap();
         assert_eq!(
             pl.plan,
-            RoutePlan::new(&pl.model, &climb, 0.0, false, false)
+            RoutePlan::new(&pl.model, &climb, 0.0, false, false, false)
         );
         assert_eq!(pl.plan.target[0], vp.soc_target);
         pl.config.store_for_climbs = true;
         pl.update(&climb).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true, false));
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true, false, false));
         assert!(pl.plan.target[0] > vp.soc_target);
     }
 
@@ -1059,7 +1094,7 @@ mod tests {
         let m = model();
         assert!(m.loaded_climb(1000.0, 30.0, 20.0));
         close(m.climb_charge_j(1000.0, 30.0, 20.0, 0.0) / 1e6, 15.664_04);
-        let p = RoutePlan::new(&m, &r, 0.0, false, true);
+        let p = RoutePlan::new(&m, &r, 0.0, false, true, false);
         close(p.target[0], 0.510_839_9);
         close(p.target[1], 0.510_839_9);
         assert_eq!(p.target[2], 0.55);
@@ -1067,12 +1102,12 @@ mod tests {
         // half-way up the target rises with the charge still to come
         close(p.target_at(1500.0).unwrap(), 0.530_42);
         // the switch off: the climb needs C, M = max(0, −C) = 0: 0.55
-        let q = RoutePlan::new(&m, &r, 0.0, false, false);
+        let q = RoutePlan::new(&m, &r, 0.0, false, false, false);
         assert!(q.target[..3].iter().all(|&t| t == 0.55));
         // 40 kW of auxiliaries: η = 0.9, Q = (0.9·391.601 − 40) kW·50 s
         // = 15.622045 MJ: 0.55 − 0.0390551 = 0.5109449
         close(
-            RoutePlan::new(&m, &r, 40e3, false, true).target[0],
+            RoutePlan::new(&m, &r, 40e3, false, true, false).target[0],
             0.510_944_9,
         );
         // up 10 m: (1 + 9.80665) kN·20 m/s = 216.133 kW < P_b: the MGs can
@@ -1085,8 +1120,8 @@ mod tests {
             &[2000.0],
         );
         assert_eq!(
-            RoutePlan::new(&m, &r10, 0.0, false, true),
-            RoutePlan::new(&m, &r10, 0.0, false, false)
+            RoutePlan::new(&m, &r10, 0.0, false, true, false),
+            RoutePlan::new(&m, &r10, 0.0, false, false, false)
         );
         // up 60 m: (1 + 58.8399) kN·20 m/s = 1.196798 MW, beyond the
         // engines' 1 MW: no spare, Q = 0, the target stays 0.55
@@ -1098,7 +1133,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&m, &r60, 0.0, false, true);
+        let p = RoutePlan::new(&m, &r60, 0.0, false, true, false);
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         // a spare above P_b is cut to it: engines 2 MW, Q = 0.8·400 kW·50 s
         // = 16 MJ = 0.04: 0.51
@@ -1106,14 +1141,89 @@ mod tests {
             engines_rated_w: 2.0e6,
             ..m
         };
-        close(RoutePlan::new(&big, &r, 0.0, false, true).target[0], 0.51);
+        close(RoutePlan::new(&big, &r, 0.0, false, true, false).target[0], 0.51);
 
         // the planner plans with its configuration's switch
         let vp = crate::params::Params::vt642().validate().unwrap();
         let mut pl = RoutePlanner::new(&vp);
         pl.config.charge_on_climbs = true;
         pl.update(&r).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, true));
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, true, false));
+    }
+
+    #[test]
+    fn engines_carry_climbs_holds_the_descents_surplus_from_before_the_climb() {
+        // the summit of `summit_spends_on_the_climb_what_the_descent_returns`
+        // (up 10 m, up 10 m, down 20 m, 1000 m each at 20 m/s, the last stop
+        // at 3000 m): the climbs' traction (1 + 9.80665) kN·20 m/s =
+        // 216.133 kW < P_b (not loaded) is net 0 with the switch: M_2 =
+        // 14.89064 MJ and K = 16 MJ at the summit as there, 0.4727734;
+        // M_1 = 0 + 14.89064 MJ (K is not carried over the climb):
+        // 0.55 − 0.0372266 = 0.5127734; M_0 = 14.89064 MJ: 0.5127734
+        // (without the switch 0.5434192 and 0.55)
+        let r = preview(
+            &[0.0, 1000.0, 2000.0, 3000.0],
+            &[100.0, 110.0, 120.0, 100.0],
+            20.0,
+            &[3000.0],
+        );
+        let m = model();
+        assert!(!m.loaded_climb(1000.0, 10.0, 20.0));
+        let p = RoutePlan::new(&m, &r, 0.0, false, false, true);
+        close(p.target[0], 0.512_773_4);
+        close(p.target[1], 0.512_773_4);
+        close(p.target[2], 0.472_773_4);
+        assert_eq!(p.target[3], 0.55);
+        close(p.kinetic[2], 0.04);
+        assert_eq!(p.kinetic[1], 0.0);
+        let q = RoutePlan::new(&m, &r, 0.0, false, false, false);
+        assert_eq!(q.target[0], 0.55);
+        close(q.target[1], 0.543_419_2);
+        // a climb with no descent after it: M = 0 either way, 0.55
+        let up = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&m, &up, 0.0, false, false, true);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+        // a descent of 10 m before a climb of 10 m: R = 0.8·(9.80665 − 1)
+        // MJ = 7.045320 MJ held before the descent either way, 0.55 −
+        // 0.0176133 = 0.5323867; the valley 0.55
+        let valley = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[110.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&m, &valley, 0.0, false, false, true);
+        close(p.target[0], 0.532_386_7);
+        assert_eq!(p.target[1], 0.55);
+        assert_eq!(p, RoutePlan::new(&m, &valley, 0.0, false, false, false));
+        // a loaded climb (up 30 m: 608.399 kW > P_b) with `charge_on_climbs`
+        // stays a source: the plan of `charge_on_climbs` alone
+        let loaded = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 130.0],
+            20.0,
+            &[2000.0],
+        );
+        assert_eq!(
+            RoutePlan::new(&m, &loaded, 0.0, false, true, true),
+            RoutePlan::new(&m, &loaded, 0.0, false, true, false)
+        );
+        // without `charge_on_climbs` the loaded climb is net 0 too: 0.55
+        let p = RoutePlan::new(&m, &loaded, 0.0, false, false, true);
+        assert!(p.target[..3].iter().all(|&t| t == 0.55));
+
+        // the planner plans with its configuration's switch
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        pl.config.engines_carry_climbs = true;
+        pl.update(&r).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, false, true));
+        assert!(pl.plan.target[0] < vp.soc_target);
     }
 
     #[test]

@@ -527,6 +527,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         stop_in_braking: true,
         store_for_climbs: true,
         charge_on_climbs: true,
+        engines_carry_climbs: true,
     },
 ];
 

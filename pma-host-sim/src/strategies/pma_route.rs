@@ -34,7 +34,10 @@ pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 /// start/stop cells it took them from 11 to 4 within 1 % of the DP (README
 /// "pma-route", storing ahead of climbs). `charge_on_climbs` is on: the
 /// 18 cells with and without it, 13 against 11 within 1 % (README
-/// "pma-route", charging on loaded climbs).
+/// "pma-route", charging on loaded climbs). `engines_carry_climbs` is on:
+/// the 18 cells with and without it, the mean FC_Cor gap of the five cells
+/// outside 1 % from 1.46 % to 1.07 %, no cell losing its pass (README
+/// "pma-route", engines carrying the climbs).
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_in_acceleration: true,
     no_forced_charge_floor: false,
@@ -47,6 +50,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     stop_in_braking: true,
     store_for_climbs: false,
     charge_on_climbs: true,
+    engines_carry_climbs: true,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -169,7 +173,7 @@ impl<C: RouteController> Strategy for PmaRoute<C> {
 /// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
 /// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
 /// `acceleration-rho=F`, `stop-in-braking`, `store-for-climbs`,
-/// `charge-on-climbs`; every
+/// `charge-on-climbs`, `engines-carry-climbs`; every
 /// switch not named is off).
 ///
 /// # Errors
@@ -199,6 +203,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "stop-in-braking" => c.stop_in_braking = true,
             "store-for-climbs" => c.store_for_climbs = true,
             "charge-on-climbs" => c.charge_on_climbs = true,
+            "engines-carry-climbs" => c.engines_carry_climbs = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -218,7 +223,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs, charge-on-climbs)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs, charge-on-climbs, engines-carry-climbs)"
                 ),
             },
         }
@@ -261,6 +266,9 @@ mod tests {
         let c = parse_departures("charge-on-climbs").unwrap();
         assert!(c.charge_on_climbs && !c.store_for_climbs);
         assert!(!parse_departures("none").unwrap().charge_on_climbs);
+        let c = parse_departures("engines-carry-climbs").unwrap();
+        assert!(c.engines_carry_climbs && !c.charge_on_climbs);
+        assert!(!parse_departures("none").unwrap().engines_carry_climbs);
     }
 
     #[test]
