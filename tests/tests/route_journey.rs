@@ -6,7 +6,8 @@
 //! no-halt-charging,charge-in-acceleration,charge-at-full-load,
 //! stop-in-braking` (the last acts with start/stop `always` only, and the
 //! final braking in the plan over braking descents only: neither moves
-//! these figures) against
+//! these figures, nor does `engines-carry-climbs`, measured with and
+//! without) against
 //! `compare`'s DP settings, used here too; +2.27 % and +1.65 % with the
 //! earlier default `charge-in-acceleration,no-halt-charging`), within ±0.3
 //! points.
@@ -149,8 +150,8 @@ fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
 /// Vogelsbergbahn, the one embedded line with climbs the MGs cannot carry
 /// at the limit (start/stop off): with the default departures pma-route is
 /// charge-sustaining and within 1 % of the DP in FC_Cor and fuel (measured
-/// +0.92 % / +0.64 %), and without the switch its FC_Cor is higher (76.001
-/// against 75.923 L, +1.02 %: outside 1 %).
+/// +0.92 % / +0.65 %), and without the switch its FC_Cor is higher (75.999
+/// against 75.928 L, +1.02 %: outside 1 %).
 #[test]
 fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
     use pma_host_sim::strategies::pma_route::{PmaRoute, DEFAULT_CONFIG};
@@ -201,5 +202,64 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
         off.fc_cor_l,
         on.fc_cor_l,
         dp.fc_cor_l
+    );
+}
+
+/// `engines-carry-climbs` (README "pma-route", engines carrying the climbs)
+/// on the summit line (allgaeu-immenstadt-lindau, start/stop off): without
+/// it the plan lets the climbs the MGs can carry consume the return of the
+/// long descent after them, asks for SOC_Trg at the foot, and the trigger
+/// charges on the 7 km level approach; with it the descent's return is held
+/// from before the climbs and spent on the approach. Measured against the
+/// DP (`compare`'s settings): FC_Cor +0.84 % with it (14.474 L), +1.46 %
+/// without (14.563 L), both charge-sustaining; within ±0.3 points, and
+/// with it below without.
+#[test]
+fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
+    use pma_host_sim::strategies::pma_route::{PmaRoute, DEFAULT_CONFIG};
+    let sc = Scenario::load(&ScenarioSpec {
+        track: "allgaeu-immenstadt-lindau".into(),
+        ..ScenarioSpec::default()
+    })
+    .expect("allgaeu-immenstadt-lindau");
+    let params = sc.calibration.params;
+    let settings = DpSettings {
+        options: DpOptions {
+            progress: false,
+            ..DpSettings::default().options
+        },
+        ..DpSettings::default()
+    };
+    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
+    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
+    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    const { assert!(DEFAULT_CONFIG.engines_carry_climbs) };
+    let route = |config| {
+        let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
+        let mut st = PmaRoute::new(p, config, sc.track.clone());
+        sim::run(&sc, &mut st, None).expect("pma-route run").summary
+    };
+    let on = route(DEFAULT_CONFIG);
+    let off = route(pma_core::route::RouteConfig {
+        engines_carry_climbs: false,
+        ..DEFAULT_CONFIG
+    });
+    let gap = |x: f64, d: f64| 100.0 * (x / d - 1.0);
+    for r in [&on, &off] {
+        assert!(
+            (r.soc_end - r.soc_start).abs() <= 0.01,
+            "not charge-sustaining: {} → {}",
+            r.soc_start,
+            r.soc_end
+        );
+    }
+    let (g_on, g_off) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(off.fc_cor_l, dp.fc_cor_l));
+    assert!((g_on - 0.84).abs() <= 0.3, "with: FC_Cor gap {g_on:+.2} %");
+    assert!((g_off - 1.46).abs() <= 0.3, "without: FC_Cor gap {g_off:+.2} %");
+    assert!(
+        on.fc_cor_l < off.fc_cor_l,
+        "with: {} L, without: {} L",
+        on.fc_cor_l,
+        off.fc_cor_l
     );
 }
