@@ -1071,7 +1071,10 @@ mod tests {
         assert_eq!(pl.plan.target[0], vp.soc_target);
         pl.config.store_for_climbs = true;
         pl.update(&climb).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &climb, 0.0, true, false, false));
+        assert_eq!(
+            pl.plan,
+            RoutePlan::new(&pl.model, &climb, 0.0, true, false, false)
+        );
         assert!(pl.plan.target[0] > vp.soc_target);
     }
 
@@ -1141,14 +1144,20 @@ mod tests {
             engines_rated_w: 2.0e6,
             ..m
         };
-        close(RoutePlan::new(&big, &r, 0.0, false, true, false).target[0], 0.51);
+        close(
+            RoutePlan::new(&big, &r, 0.0, false, true, false).target[0],
+            0.51,
+        );
 
         // the planner plans with its configuration's switch
         let vp = crate::params::Params::vt642().validate().unwrap();
         let mut pl = RoutePlanner::new(&vp);
         pl.config.charge_on_climbs = true;
         pl.update(&r).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, true, false));
+        assert_eq!(
+            pl.plan,
+            RoutePlan::new(&pl.model, &r, 0.0, false, true, false)
+        );
     }
 
     #[test]
@@ -1222,7 +1231,10 @@ mod tests {
         let mut pl = RoutePlanner::new(&vp);
         pl.config.engines_carry_climbs = true;
         pl.update(&r).unwrap();
-        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &r, 0.0, false, false, true));
+        assert_eq!(
+            pl.plan,
+            RoutePlan::new(&pl.model, &r, 0.0, false, false, true)
+        );
         assert!(pl.plan.target[0] < vp.soc_target);
     }
 

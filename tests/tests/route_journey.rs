@@ -253,9 +253,15 @@ fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
             r.soc_end
         );
     }
-    let (g_on, g_off) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(off.fc_cor_l, dp.fc_cor_l));
+    let (g_on, g_off) = (
+        gap(on.fc_cor_l, dp.fc_cor_l),
+        gap(off.fc_cor_l, dp.fc_cor_l),
+    );
     assert!((g_on - 0.84).abs() <= 0.3, "with: FC_Cor gap {g_on:+.2} %");
-    assert!((g_off - 1.46).abs() <= 0.3, "without: FC_Cor gap {g_off:+.2} %");
+    assert!(
+        (g_off - 1.46).abs() <= 0.3,
+        "without: FC_Cor gap {g_off:+.2} %"
+    );
     assert!(
         on.fc_cor_l < off.fc_cor_l,
         "with: {} L, without: {} L",
