@@ -118,9 +118,9 @@
 //! trigger's threshold `SOC_Trg − SOC_Rec^calc − band` and the trigger
 //! charges there, on the level, at the engines' part load, for the
 //! battery to spend it again on the climb (measured on the summit line,
-//! allgaeu-immenstadt-lindau: 77 s at 465 kW on the 7 km level approach,
-//! where the DP spends the descent's return pure-electric and does not
-//! charge). The switch plans such a climb as carried by the engines, net
+//! allgaeu-immenstadt-lindau: 79 s of charge, the MGs at −317 kW on
+//! average, on the 7.2 km level approach, where the DP spends the descent's
+//! return pure-electric and charges 4 s). The switch plans such a climb as carried by the engines, net
 //! 0 like the level (`n_i = 0` instead of `−C_i`): the surplus of the
 //! descent after it is held from before the climb, so the battery spends it
 //! at the low power of the level approach, and the trigger charges on the
@@ -616,8 +616,8 @@ impl RoutePlan {
     /// The planning law over a checked preview (bounded: two passes over
     /// the points, one over the halts); `store_for_climbs`: the need ahead
     /// of climbs raises the target too; `charge_on_climbs`: a loaded climb
-    /// is a source; `engines_carry_climbs`: a climb the MGs can carry is
-    /// net 0 (module docs).
+    /// is a source; `engines_carry_climbs`: a climb that is not a source
+    /// is net 0 (module docs).
     pub fn new(
         m: &PlanModel,
         r: &RoutePreview,
