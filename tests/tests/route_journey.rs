@@ -14,6 +14,7 @@
 
 use pma_host_sim::baselines::dp::DpOptions;
 use pma_host_sim::baselines::run::{self, DpSettings};
+use pma_host_sim::report::summary::Summary;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
 use pma_host_sim::strategy::{StartStop, StrategySpec};
@@ -146,20 +147,20 @@ fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
     );
 }
 
-/// `charge-on-climbs` (README "pma-route", charging on loaded climbs) on
-/// Vogelsbergbahn, the one embedded line with climbs the MGs cannot carry
-/// at the limit (start/stop off): with the default departures pma-route is
-/// charge-sustaining and within 1 % of the DP in FC_Cor and fuel (measured
-/// +0.92 % / +0.65 %), and without the switch its FC_Cor is higher (75.999
-/// against 75.928 L, +1.02 %: outside 1 %).
-#[test]
-fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
-    use pma_host_sim::strategies::pma_route::{PmaRoute, DEFAULT_CONFIG};
+/// The DP's replay and pma-route with `config` and with `without` (start/stop
+/// off, `compare`'s DP settings) on `track`, each pma-route run asserted
+/// charge-sustaining (|SOC_end − SOC_start| ≤ 1 point): `(dp, with, without)`.
+fn dp_and_route_with_and_without(
+    track: &str,
+    config: pma_core::route::RouteConfig,
+    without: pma_core::route::RouteConfig,
+) -> (Summary, Summary, Summary) {
+    use pma_host_sim::strategies::pma_route::PmaRoute;
     let sc = Scenario::load(&ScenarioSpec {
-        track: "vogelsbergbahn".into(),
+        track: track.into(),
         ..ScenarioSpec::default()
     })
-    .expect("vogelsbergbahn");
+    .expect(track);
     let params = sc.calibration.params;
     let settings = DpSettings {
         options: DpOptions {
@@ -171,26 +172,44 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
     let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
     let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
     let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
-    const { assert!(DEFAULT_CONFIG.charge_on_climbs) };
     let route = |config| {
         let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
         let mut st = PmaRoute::new(p, config, sc.track.clone());
-        sim::run(&sc, &mut st, None).expect("pma-route run").summary
-    };
-    let on = route(DEFAULT_CONFIG);
-    let off = route(pma_core::route::RouteConfig {
-        charge_on_climbs: false,
-        ..DEFAULT_CONFIG
-    });
-    let gap = |x: f64, d: f64| 100.0 * (x / d - 1.0);
-    for r in [&on, &off] {
+        let r = sim::run(&sc, &mut st, None).expect("pma-route run").summary;
         assert!(
             (r.soc_end - r.soc_start).abs() <= 0.01,
-            "not charge-sustaining: {} → {}",
+            "{track}: not charge-sustaining: {} → {}",
             r.soc_start,
             r.soc_end
         );
-    }
+        r
+    };
+    (dp, route(config), route(without))
+}
+
+/// Gap of `x` to `d`, %.
+fn gap(x: f64, d: f64) -> f64 {
+    100.0 * (x / d - 1.0)
+}
+
+/// `charge-on-climbs` (README "pma-route", charging on loaded climbs) on
+/// Vogelsbergbahn, the one embedded line with climbs the MGs cannot carry
+/// at the limit (start/stop off): with the default departures pma-route is
+/// charge-sustaining and within 1 % of the DP in FC_Cor and fuel (measured
+/// +0.92 % / +0.65 %), and without the switch its FC_Cor is higher (75.999
+/// against 75.928 L, +1.02 %: outside 1 %).
+#[test]
+fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
+    use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
+    const { assert!(DEFAULT_CONFIG.charge_on_climbs) };
+    let (dp, on, off) = dp_and_route_with_and_without(
+        "vogelsbergbahn",
+        DEFAULT_CONFIG,
+        pma_core::route::RouteConfig {
+            charge_on_climbs: false,
+            ..DEFAULT_CONFIG
+        },
+    );
     let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
     assert!(
         g_cor <= 1.0 && g_fuel <= 1.0,
@@ -216,43 +235,16 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
 /// with it below without.
 #[test]
 fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
-    use pma_host_sim::strategies::pma_route::{PmaRoute, DEFAULT_CONFIG};
-    let sc = Scenario::load(&ScenarioSpec {
-        track: "allgaeu-immenstadt-lindau".into(),
-        ..ScenarioSpec::default()
-    })
-    .expect("allgaeu-immenstadt-lindau");
-    let params = sc.calibration.params;
-    let settings = DpSettings {
-        options: DpOptions {
-            progress: false,
-            ..DpSettings::default().options
-        },
-        ..DpSettings::default()
-    };
-    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
-    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
-    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
     const { assert!(DEFAULT_CONFIG.engines_carry_climbs) };
-    let route = |config| {
-        let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
-        let mut st = PmaRoute::new(p, config, sc.track.clone());
-        sim::run(&sc, &mut st, None).expect("pma-route run").summary
-    };
-    let on = route(DEFAULT_CONFIG);
-    let off = route(pma_core::route::RouteConfig {
-        engines_carry_climbs: false,
-        ..DEFAULT_CONFIG
-    });
-    let gap = |x: f64, d: f64| 100.0 * (x / d - 1.0);
-    for r in [&on, &off] {
-        assert!(
-            (r.soc_end - r.soc_start).abs() <= 0.01,
-            "not charge-sustaining: {} → {}",
-            r.soc_start,
-            r.soc_end
-        );
-    }
+    let (dp, on, off) = dp_and_route_with_and_without(
+        "allgaeu-immenstadt-lindau",
+        DEFAULT_CONFIG,
+        pma_core::route::RouteConfig {
+            engines_carry_climbs: false,
+            ..DEFAULT_CONFIG
+        },
+    );
     let (g_on, g_off) = (
         gap(on.fc_cor_l, dp.fc_cor_l),
         gap(off.fc_cor_l, dp.fc_cor_l),
