@@ -12,21 +12,26 @@
 //! earlier default `charge-in-acceleration,no-halt-charging`), within ±0.3
 //! points.
 
+use pma_core::params::ValidParams;
 use pma_host_sim::baselines::dp::DpOptions;
-use pma_host_sim::baselines::run::{self, DpSettings};
+use pma_host_sim::baselines::run::{self, DpPlan, DpSettings};
 use pma_host_sim::report::summary::Summary;
 use pma_host_sim::scenario::ScenarioSpec;
 use pma_host_sim::sim::{self, Scenario};
 use pma_host_sim::strategy::{StartStop, StrategySpec};
 
-#[test]
-fn pma_route_is_charge_sustaining_and_its_gap_to_dp_is_as_measured() {
-    let sc = Scenario::load(&ScenarioSpec {
-        track: "alsternordbahn".into(),
+/// `track` with the default train.
+fn scenario(track: &str) -> Scenario {
+    Scenario::load(&ScenarioSpec {
+        track: track.into(),
         ..ScenarioSpec::default()
     })
-    .expect("alsternordbahn");
-    let params = sc.calibration.params;
+    .expect(track)
+}
+
+/// The DP over `sc` with `compare`'s settings (no progress bar): its plan
+/// and its replay's summary.
+fn dp_plan_and_replay(sc: &Scenario, params: &ValidParams) -> (DpPlan, Summary) {
     let settings = DpSettings {
         options: DpOptions {
             progress: false,
@@ -34,10 +39,18 @@ fn pma_route_is_charge_sustaining_and_its_gap_to_dp_is_as_measured() {
         },
         ..DpSettings::default()
     };
-    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
+    let plan = run::plan_dp(sc, params, &settings).expect("DP");
+    let mut st = run::dp_strategy(&plan, params).expect("dp strategy");
+    let dp = sim::run(sc, &mut st, None).expect("dp replay").summary;
+    (plan, dp)
+}
+
+#[test]
+fn pma_route_is_charge_sustaining_and_its_gap_to_dp_is_as_measured() {
+    let sc = scenario("alsternordbahn");
+    let params = sc.calibration.params;
+    let (plan, dp) = dp_plan_and_replay(&sc, &params);
     let pma = plan.pma_run.summary.clone();
-    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
-    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
     let mut st =
         pma_host_sim::strategies::build(&StrategySpec::PmaRoute(StartStop::Off), &sc, None)
             .expect("pma-route");
@@ -109,26 +122,13 @@ fn pma_route_with_one_engine_keeps_its_timetable_and_its_soc() {
 /// fairness).
 #[test]
 fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
-    let sc = Scenario::load(&ScenarioSpec {
-        track: "allgaeu-immenstadt-lindau".into(),
-        ..ScenarioSpec::default()
-    })
-    .expect("allgaeu-immenstadt-lindau");
+    let sc = scenario("allgaeu-immenstadt-lindau");
     let params = {
         let mut p = *sc.calibration.params.params();
         p.start_stop = pma_core::params::StartStop::Always;
         pma_host_sim::calibration::validate(&p, "controller parameters").expect("params")
     };
-    let settings = DpSettings {
-        options: DpOptions {
-            progress: false,
-            ..DpSettings::default().options
-        },
-        ..DpSettings::default()
-    };
-    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
-    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
-    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    let (_, dp) = dp_plan_and_replay(&sc, &params);
     let mut st =
         pma_host_sim::strategies::build(&StrategySpec::PmaRoute(StartStop::Always), &sc, None)
             .expect("pma-route");
@@ -156,22 +156,9 @@ fn dp_and_route_with_and_without(
     without: pma_core::route::RouteConfig,
 ) -> (Summary, Summary, Summary) {
     use pma_host_sim::strategies::pma_route::PmaRoute;
-    let sc = Scenario::load(&ScenarioSpec {
-        track: track.into(),
-        ..ScenarioSpec::default()
-    })
-    .expect(track);
+    let sc = scenario(track);
     let params = sc.calibration.params;
-    let settings = DpSettings {
-        options: DpOptions {
-            progress: false,
-            ..DpSettings::default().options
-        },
-        ..DpSettings::default()
-    };
-    let plan = run::plan_dp(&sc, &params, &settings).expect("DP");
-    let mut st = run::dp_strategy(&plan, &params).expect("dp strategy");
-    let dp = sim::run(&sc, &mut st, None).expect("dp replay").summary;
+    let (_, dp) = dp_plan_and_replay(&sc, &params);
     let route = |config| {
         let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
         let mut st = PmaRoute::new(p, config, sc.track.clone());
