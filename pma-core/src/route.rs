@@ -31,8 +31,12 @@
 //! resistance `F_res(v)` of eq. (1) on the level, and the recuperation
 //! chain's efficiency `η = Pe_Rec^mean / P_b` (battery intake per brake
 //! power, the calibration's):
-//! * a descent returns `R_i = η·max(0, m·g·(−Δh) − F_res(v_i)·Δs)` to the
-//!   battery (the potential energy the resistance does not consume);
+//! * a descent returns `R_i = max(0, η·min(m·g·(−Δh) − F_res(v_i)·Δs,
+//!   P_b·t) − Pe_AUX·t)` to the battery over its time `t = Δs/v_i` (the
+//!   potential energy the resistance does not consume, through the chain
+//!   without the auxiliaries, `η = (Pe_Rec^mean + Pe_AUX)/P_b`, less the
+//!   auxiliaries' present draw `Pe_AUX`; with `descent_drain`, below, a
+//!   braking descent's `R_i` may be negative);
 //! * a climb needs `C_i = m·g·Δh / η` from the battery if the battery is to
 //!   carry it (the same chain backwards);
 //! * the net of the interval is `n_i = R_i − C_i` (level: 0).
@@ -131,6 +135,24 @@
 //! held before the descent), and a level line is unchanged. Loaded climbs
 //! with `charge_on_climbs` stay sources. No value is tuned.
 //!
+//! **The auxiliaries on braking descents** (`descent_drain`, off in
+//! [`RouteConfig::PLAN_ONLY`]). On a braking descent whose return is below
+//! the auxiliaries' draw (`η·brake < Pe_AUX·t`: a long, mild descent held
+//! at the limit) the battery carries the difference: the train brakes, so
+//! the charge trigger, which charges only while cruising, is idle, and the
+//! SOC falls the whole way down (measured on allgaeu-immenstadt-lindau's
+//! last 21 km into Lindau at 93 km/h: −1.2 SOC points from 0.517 to 0.505
+//! before the final braking). Without the switch such an interval counts
+//! 0, so the plan asks for the room of the whole final braking `K` at the
+//! top of the descent and the SOC ends the line low. With it, `R_i` keeps
+//! its negative value, and over the braking descents before the last stop
+//! the final braking's return refills it first: `K_i = K_{i+1} + R_i`
+//! while that stays ≥ 0 (the interval then counts 0 in `M_i`); what `K`
+//! cannot refill is the interval's need (`K_i = 0`, `n_i = K_{i+1} +
+//! R_i`). A descent the resistance outweighs (the train still draws
+//! traction, the engines' cruising carries the auxiliaries) counts 0 as on
+//! the level. No value is tuned.
+//!
 //! # Departures from Table 3 ([`RouteConfig`])
 //! Each a named switch, off in [`RouteConfig::PLAN_ONLY`]:
 //! * `charge_in_acceleration`: Charge mode (the engine charging the battery
@@ -175,6 +197,9 @@
 //!   the target falls before it and the trigger charges on it.
 //! * `engines_carry_climbs`: a climb that is not a source is net 0 in the
 //!   plan (above), so a descent's surplus after it is held from before it.
+//! * `descent_drain`: a braking descent returning less than the
+//!   auxiliaries draw is a need in the plan (above), refilled first by the
+//!   final braking.
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
@@ -405,9 +430,37 @@ pub struct RouteConfig {
     /// sink the battery carries, so the surplus of a descent after it is
     /// held from before it (module docs).
     pub engines_carry_climbs: bool,
+    /// A braking descent whose return is below the auxiliaries' draw is
+    /// planned as a need (the battery carries them while the train brakes
+    /// and the trigger is idle), refilled first by the braking into the
+    /// last stop where that follows it, not as 0 (module docs).
+    pub descent_drain: bool,
+}
+
+/// The switches of the planning law itself ([`RouteConfig::laws`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlanLaws {
+    /// [`RouteConfig::store_for_climbs`].
+    pub store_for_climbs: bool,
+    /// [`RouteConfig::charge_on_climbs`].
+    pub charge_on_climbs: bool,
+    /// [`RouteConfig::engines_carry_climbs`].
+    pub engines_carry_climbs: bool,
+    /// [`RouteConfig::descent_drain`].
+    pub descent_drain: bool,
 }
 
 impl RouteConfig {
+    /// The planning law's switches.
+    pub fn laws(&self) -> PlanLaws {
+        PlanLaws {
+            store_for_climbs: self.store_for_climbs,
+            charge_on_climbs: self.charge_on_climbs,
+            engines_carry_climbs: self.engines_carry_climbs,
+            descent_drain: self.descent_drain,
+        }
+    }
+
     /// The plan only: every departure off, no feedback.
     pub const PLAN_ONLY: RouteConfig = RouteConfig {
         charge_in_acceleration: false,
@@ -422,6 +475,7 @@ impl RouteConfig {
         store_for_climbs: false,
         charge_on_climbs: false,
         engines_carry_climbs: false,
+        descent_drain: false,
     };
 }
 
@@ -568,8 +622,10 @@ impl PlanModel {
     }
 
     /// Net energy interval `a → b` returns to the battery, J (+ returned,
-    /// − needed): `R − C` of the module docs.
-    pub fn interval_net_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> f32 {
+    /// − needed): `R − C` of the module docs; `drain`
+    /// ([`RouteConfig::descent_drain`]): a braking descent that returns
+    /// less than the auxiliaries draw is a need, not 0.
+    pub fn interval_net_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32, drain: bool) -> f32 {
         let pot = self.mass_kg * G_MPS2 * dh_m;
         let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
         // the chain without the auxiliaries: Pe_Rec^mean is net of those
@@ -579,10 +635,17 @@ impl PlanModel {
         let cap = self.chain_power_w * t;
         if dh_m < 0.0 {
             let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
-            let r = eta * (-pot - res).min(cap) - aux_w * t;
-            if r > 0.0 {
+            let brake = -pot - res;
+            let r = eta * brake.min(cap) - aux_w * t;
+            if r > 0.0 || (drain && brake > 0.0) {
+                // with `drain`, a braking descent's return below the
+                // auxiliaries is a need: the train brakes to hold the
+                // limit, the trigger does not charge while braking, and
+                // the battery carries the auxiliaries
                 r
             } else {
+                // the train still draws traction: the engines' cruising
+                // carries the auxiliaries, as on the level
                 0.0
             }
         } else if eta > 0.0 {
@@ -618,14 +681,13 @@ impl RoutePlan {
     /// of climbs raises the target too; `charge_on_climbs`: a loaded climb
     /// is a source; `engines_carry_climbs`: a climb that is not a source
     /// is net 0 (module docs).
-    pub fn new(
-        m: &PlanModel,
-        r: &RoutePreview,
-        aux_w: f32,
-        store_for_climbs: bool,
-        charge_on_climbs: bool,
-        engines_carry_climbs: bool,
-    ) -> Self {
+    pub fn new(m: &PlanModel, r: &RoutePreview, aux_w: f32, laws: PlanLaws) -> Self {
+        let PlanLaws {
+            store_for_climbs,
+            charge_on_climbs,
+            engines_carry_climbs,
+            descent_drain,
+        } = laws;
         let n = (r.point_count as usize).min(PREVIEW_POINTS);
         let mut plan = RoutePlan {
             count: n,
@@ -674,16 +736,27 @@ impl RoutePlan {
             } else {
                 None
             };
-            let net = match source {
+            let mut net = match source {
                 Some(q) => q,
                 None if engines_carry_climbs && dh > 0.0 => 0.0,
-                None => m.interval_net_j(ds, dh, v, aux_w),
+                None => m.interval_net_j(ds, dh, v, aux_w, descent_drain),
             };
             if terminal && i + 1 == n {
                 kinetic = m.kinetic_return_j(v, aux_w);
             }
             if !m.braking_descent(ds, dh, v) {
                 kinetic = 0.0;
+            } else if descent_drain && net < 0.0 {
+                // a braking descent that returns less than the auxiliaries
+                // draw: the final braking's return refills it first
+                let k = kinetic + net;
+                if k >= 0.0 {
+                    kinetic = k;
+                    net = 0.0;
+                } else {
+                    kinetic = 0.0;
+                    net = k;
+                }
             }
             surplus = (net + surplus).max(least);
             let t = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
@@ -759,7 +832,7 @@ impl RoutePlanner {
             enabled: false,
             config: RouteConfig::PLAN_ONLY,
             model,
-            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, false, false, false),
+            plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, PlanLaws::default()),
             aux_w: 0.0,
             kinetic: 0.0,
             odometer_m: 0.0,
@@ -775,14 +848,7 @@ impl RoutePlanner {
     pub fn update(&mut self, r: &RoutePreview) -> Result<(), PreviewError> {
         match r.check() {
             Ok(()) => {
-                self.plan = RoutePlan::new(
-                    &self.model,
-                    r,
-                    self.aux_w,
-                    self.config.store_for_climbs,
-                    self.config.charge_on_climbs,
-                    self.config.engines_carry_climbs,
-                );
+                self.plan = RoutePlan::new(&self.model, r, self.aux_w, self.config.laws());
                 self.odometer_m = 0.0;
                 self.status = RouteStatus::Planned;
                 Ok(())
@@ -829,6 +895,16 @@ impl RoutePlanner {
 mod tests {
     use super::*;
 
+    /// The first three laws; `descent_drain` off.
+    fn laws(store: bool, charge: bool, carry: bool) -> PlanLaws {
+        PlanLaws {
+            store_for_climbs: store,
+            charge_on_climbs: charge,
+            engines_carry_climbs: carry,
+            descent_drain: false,
+        }
+    }
+
     /// Round numbers for hand calculation: m = 100 t, rolling 1 kN, no
     /// aerodynamic drag, Pe_Rec^mean 320 kW at P_b = 400 kW (η = 0.8 with
     /// no auxiliaries), E_BAT^100 = 400 MJ, SOC_Trg 0.55, floor 0.305.
@@ -871,7 +947,7 @@ mod tests {
         // every Δh = 0: every n_i = 0, M_i = 0, the plan is SOC_Trg exactly
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[1000.0, 2000.0]);
         assert_eq!(r.check(), Ok(()));
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(false, false, false));
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         assert_eq!(&p.halt_targets[..2], &[0.55, 0.55]);
     }
@@ -896,7 +972,7 @@ mod tests {
             20.0,
             &[1000.0, 2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(false, false, false));
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.472_773_4);
         assert_eq!(p.target[2], 0.55);
@@ -917,7 +993,7 @@ mod tests {
             &[1000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, laws(false, false, false)).target[1],
             0.512_773_4,
         );
         // 50 m down instead: m·g·50 − 1 MJ = 48.03 MJ, above the cap of
@@ -929,7 +1005,7 @@ mod tests {
             &[2000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, laws(false, false, false)).target[1],
             0.47,
         );
         // with 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9,
@@ -942,7 +1018,7 @@ mod tests {
             &[2000.0],
         );
         close(
-            RoutePlan::new(&model(), &r, 40e3, false, false, false).target[1],
+            RoutePlan::new(&model(), &r, 40e3, laws(false, false, false)).target[1],
             0.468_120_1,
         );
         // 1000 m down: the target stops at the floor soc_min + band
@@ -953,7 +1029,7 @@ mod tests {
             &[],
         );
         assert_eq!(
-            RoutePlan::new(&model(), &r, 0.0, false, false, false).target[1],
+            RoutePlan::new(&model(), &r, 0.0, laws(false, false, false)).target[1],
             0.305
         );
     }
@@ -977,7 +1053,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, false, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(false, false, false));
         close(p.target[0], 0.55);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -1000,7 +1076,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(true, false, false));
         close(p.target[0], 0.580_645_8);
         close(p.target[1], 0.580_645_8);
         assert_eq!(p.target[2], 0.55);
@@ -1008,7 +1084,7 @@ mod tests {
         // half-way up: (0.5806458 + 0.55)/2
         close(p.target_at(1500.0).unwrap(), 0.565_322_9);
         // the switch off: M_i = 0 everywhere, SOC_Trg exactly (today's plan)
-        let q = RoutePlan::new(&model(), &r, 0.0, false, false, false);
+        let q = RoutePlan::new(&model(), &r, 0.0, laws(false, false, false));
         assert!(q.target[..3].iter().all(|&t| t == 0.55));
 
         // a descent of 10 m before the climb returns R = 0.8·(9.80665 − 1)
@@ -1020,7 +1096,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(true, false, false));
         close(p.target[0], 0.563_032_5);
         close(p.target[1], 0.580_645_8);
 
@@ -1029,7 +1105,7 @@ mod tests {
         // target stops at the ceiling soc_max − band = 0.795
         let r = preview(&[0.0, 10_000.0], &[100.0, 300.0], 20.0, &[10_000.0]);
         close(
-            RoutePlan::new(&model(), &r, 0.0, true, false, false).target[0],
+            RoutePlan::new(&model(), &r, 0.0, laws(true, false, false)).target[0],
             0.795,
         );
 
@@ -1043,7 +1119,7 @@ mod tests {
             20.0,
             &[3000.0],
         );
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(true, false, false));
         close(p.target[0], 0.574_065);
         close(p.target[1], 0.543_419_2);
         close(p.target[2], 0.472_773_4);
@@ -1051,7 +1127,7 @@ mod tests {
 
         // a level line is unchanged with the switch on
         let r = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[2000.0]);
-        let p = RoutePlan::new(&model(), &r, 0.0, true, false, false);
+        let p = RoutePlan::new(&model(), &r, 0.0, laws(true, false, false));
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
 
         // the planner plans with its configuration's switch
@@ -1066,14 +1142,14 @@ mod tests {
         pl.update(&climb).unwrap();
         assert_eq!(
             pl.plan,
-            RoutePlan::new(&pl.model, &climb, 0.0, false, false, false)
+            RoutePlan::new(&pl.model, &climb, 0.0, laws(false, false, false))
         );
         assert_eq!(pl.plan.target[0], vp.soc_target);
         pl.config.store_for_climbs = true;
         pl.update(&climb).unwrap();
         assert_eq!(
             pl.plan,
-            RoutePlan::new(&pl.model, &climb, 0.0, true, false, false)
+            RoutePlan::new(&pl.model, &climb, 0.0, laws(true, false, false))
         );
         assert!(pl.plan.target[0] > vp.soc_target);
     }
@@ -1097,7 +1173,7 @@ mod tests {
         let m = model();
         assert!(m.loaded_climb(1000.0, 30.0, 20.0));
         close(m.climb_charge_j(1000.0, 30.0, 20.0, 0.0) / 1e6, 15.664_04);
-        let p = RoutePlan::new(&m, &r, 0.0, false, true, false);
+        let p = RoutePlan::new(&m, &r, 0.0, laws(false, true, false));
         close(p.target[0], 0.510_839_9);
         close(p.target[1], 0.510_839_9);
         assert_eq!(p.target[2], 0.55);
@@ -1105,12 +1181,12 @@ mod tests {
         // half-way up the target rises with the charge still to come
         close(p.target_at(1500.0).unwrap(), 0.530_42);
         // the switch off: the climb needs C, M = max(0, −C) = 0: 0.55
-        let q = RoutePlan::new(&m, &r, 0.0, false, false, false);
+        let q = RoutePlan::new(&m, &r, 0.0, laws(false, false, false));
         assert!(q.target[..3].iter().all(|&t| t == 0.55));
         // 40 kW of auxiliaries: η = 0.9, Q = (0.9·391.601 − 40) kW·50 s
         // = 15.622045 MJ: 0.55 − 0.0390551 = 0.5109449
         close(
-            RoutePlan::new(&m, &r, 40e3, false, true, false).target[0],
+            RoutePlan::new(&m, &r, 40e3, laws(false, true, false)).target[0],
             0.510_944_9,
         );
         // up 10 m: (1 + 9.80665) kN·20 m/s = 216.133 kW < P_b: the MGs can
@@ -1123,8 +1199,8 @@ mod tests {
             &[2000.0],
         );
         assert_eq!(
-            RoutePlan::new(&m, &r10, 0.0, false, true, false),
-            RoutePlan::new(&m, &r10, 0.0, false, false, false)
+            RoutePlan::new(&m, &r10, 0.0, laws(false, true, false)),
+            RoutePlan::new(&m, &r10, 0.0, laws(false, false, false))
         );
         // up 60 m: (1 + 58.8399) kN·20 m/s = 1.196798 MW, beyond the
         // engines' 1 MW: no spare, Q = 0, the target stays 0.55
@@ -1136,7 +1212,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&m, &r60, 0.0, false, true, false);
+        let p = RoutePlan::new(&m, &r60, 0.0, laws(false, true, false));
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         // a spare above P_b is cut to it: engines 2 MW, Q = 0.8·400 kW·50 s
         // = 16 MJ = 0.04: 0.51
@@ -1145,7 +1221,7 @@ mod tests {
             ..m
         };
         close(
-            RoutePlan::new(&big, &r, 0.0, false, true, false).target[0],
+            RoutePlan::new(&big, &r, 0.0, laws(false, true, false)).target[0],
             0.51,
         );
 
@@ -1156,7 +1232,7 @@ mod tests {
         pl.update(&r).unwrap();
         assert_eq!(
             pl.plan,
-            RoutePlan::new(&pl.model, &r, 0.0, false, true, false)
+            RoutePlan::new(&pl.model, &r, 0.0, laws(false, true, false))
         );
     }
 
@@ -1178,14 +1254,14 @@ mod tests {
         );
         let m = model();
         assert!(!m.loaded_climb(1000.0, 10.0, 20.0));
-        let p = RoutePlan::new(&m, &r, 0.0, false, false, true);
+        let p = RoutePlan::new(&m, &r, 0.0, laws(false, false, true));
         close(p.target[0], 0.512_773_4);
         close(p.target[1], 0.512_773_4);
         close(p.target[2], 0.472_773_4);
         assert_eq!(p.target[3], 0.55);
         close(p.kinetic[2], 0.04);
         assert_eq!(p.kinetic[1], 0.0);
-        let q = RoutePlan::new(&m, &r, 0.0, false, false, false);
+        let q = RoutePlan::new(&m, &r, 0.0, laws(false, false, false));
         assert_eq!(q.target[0], 0.55);
         close(q.target[1], 0.543_419_2);
         // a climb with no descent after it: M = 0 either way, 0.55
@@ -1195,7 +1271,7 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&m, &up, 0.0, false, false, true);
+        let p = RoutePlan::new(&m, &up, 0.0, laws(false, false, true));
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
         // a descent of 10 m before a climb of 10 m: R = 0.8·(9.80665 − 1)
         // MJ = 7.045320 MJ held before the descent either way, 0.55 −
@@ -1206,10 +1282,10 @@ mod tests {
             20.0,
             &[2000.0],
         );
-        let p = RoutePlan::new(&m, &valley, 0.0, false, false, true);
+        let p = RoutePlan::new(&m, &valley, 0.0, laws(false, false, true));
         close(p.target[0], 0.532_386_7);
         assert_eq!(p.target[1], 0.55);
-        assert_eq!(p, RoutePlan::new(&m, &valley, 0.0, false, false, false));
+        assert_eq!(p, RoutePlan::new(&m, &valley, 0.0, laws(false, false, false)));
         // a loaded climb (up 30 m: 608.399 kW > P_b) with `charge_on_climbs`
         // stays a source: the plan of `charge_on_climbs` alone
         let loaded = preview(
@@ -1219,11 +1295,11 @@ mod tests {
             &[2000.0],
         );
         assert_eq!(
-            RoutePlan::new(&m, &loaded, 0.0, false, true, true),
-            RoutePlan::new(&m, &loaded, 0.0, false, true, false)
+            RoutePlan::new(&m, &loaded, 0.0, laws(false, true, true)),
+            RoutePlan::new(&m, &loaded, 0.0, laws(false, true, false))
         );
         // without `charge_on_climbs` the loaded climb is net 0 too: 0.55
-        let p = RoutePlan::new(&m, &loaded, 0.0, false, false, true);
+        let p = RoutePlan::new(&m, &loaded, 0.0, laws(false, false, true));
         assert!(p.target[..3].iter().all(|&t| t == 0.55));
 
         // the planner plans with its configuration's switch
@@ -1233,9 +1309,66 @@ mod tests {
         pl.update(&r).unwrap();
         assert_eq!(
             pl.plan,
-            RoutePlan::new(&pl.model, &r, 0.0, false, false, true)
+            RoutePlan::new(&pl.model, &r, 0.0, laws(false, false, true))
         );
         assert!(pl.plan.target[0] < vp.soc_target);
+    }
+
+    #[test]
+    fn descent_drain_charges_the_auxiliaries_of_a_braking_descent_to_the_final_braking() {
+        let drain = PlanLaws {
+            descent_drain: true,
+            ..PlanLaws::default()
+        };
+        // level, then down 2 m over 1000 m into the last stop at 2000 m, at
+        // 20 m/s (t = 50 s), 40 kW of auxiliaries: η = (320 + 40)/400 = 0.9.
+        // Gravity 100 t·g·2 m = 1.96133 MJ, resistance 1 kN·1000 m = 1 MJ:
+        // a braking descent of 0.96133 MJ, R = 0.9·0.96133 − 40 kW·50 s =
+        // −1.134803 MJ. K = 0.9·½·100 t·(20 m/s)² = 18 MJ.
+        let r = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 198.0], 20.0, &[2000.0]);
+        // without the switch R counts 0: 0.55 − 18/400 = 0.505
+        let off = RoutePlan::new(&model(), &r, 40e3, PlanLaws::default());
+        close(off.target[1], 0.505);
+        // with it the final braking refills the drain first: K − 1.134803
+        // = 16.865197 MJ of room, 0.55 − 0.042162993 = 0.507837; all of
+        // it kinetic (the trigger's share)
+        let on = RoutePlan::new(&model(), &r, 40e3, drain);
+        close(on.target[1], 0.507_837);
+        close(on.kinetic[1], 0.042_163);
+        // the level interval before it: SOC_Trg either way
+        assert_eq!((off.target[0], on.target[0]), (0.55, 0.55));
+        // at 5 m/s (t = 200 s) the drain is 0.865197 − 8 = −7.134803 MJ
+        // and K = 0.9·½·100 t·25 = 1.125 MJ: the drain swallows the final
+        // braking's return, the target stays at SOC_Trg (without the
+        // switch 0.55 − 1.125/400 = 0.5471875)
+        let slow = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 198.0], 5.0, &[2000.0]);
+        close(
+            RoutePlan::new(&model(), &slow, 40e3, PlanLaws::default()).target[1],
+            0.547_187_5,
+        );
+        let p = RoutePlan::new(&model(), &slow, 40e3, drain);
+        assert_eq!((p.target[1], p.kinetic[1]), (0.55, 0.0));
+        // a descent the resistance outweighs (down 0.5 m: gravity 0.49 MJ
+        // below 1 MJ) draws traction: 0 with the switch too, as the level
+        let mild = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 199.5], 20.0, &[2000.0]);
+        assert_eq!(
+            RoutePlan::new(&model(), &mild, 40e3, drain),
+            RoutePlan::new(&model(), &mild, 40e3, PlanLaws::default())
+        );
+        // the planner plans with its configuration's switch (the VT642 down
+        // 20 m over 1000 m at 5 m/s, 100 kW of auxiliaries over 200 s: the
+        // drain swallows the final braking's return, the target stays at
+        // SOC_Trg, where the plan without the switch lowers it)
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        pl.config.descent_drain = true;
+        pl.aux_w = 100e3;
+        let steep = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 180.0], 5.0, &[2000.0]);
+        pl.update(&steep).unwrap();
+        assert_eq!(pl.plan, RoutePlan::new(&pl.model, &steep, 100e3, drain));
+        assert_eq!(pl.plan.target[1], vp.soc_target);
+        let without = RoutePlan::new(&pl.model, &steep, 100e3, PlanLaws::default());
+        assert!(without.target[1] < vp.soc_target);
     }
 
     #[test]

@@ -148,20 +148,21 @@ fn dp_stays_below_pma_route_with_stop_in_braking_on_the_summit_line() {
 }
 
 /// The DP's replay and pma-route with `config` and with `without` (start/stop
-/// off, `compare`'s DP settings) on `track`, each pma-route run asserted
-/// charge-sustaining (|SOC_end − SOC_start| ≤ 1 point): `(dp, with, without)`.
+/// `ss` for both, `compare`'s DP settings) on `track`, each pma-route run
+/// asserted charge-sustaining (|SOC_end − SOC_start| ≤ 1 point): `(dp, with,
+/// without)`.
 fn dp_and_route_with_and_without(
     track: &str,
+    ss: StartStop,
     config: pma_core::route::RouteConfig,
     without: pma_core::route::RouteConfig,
 ) -> (Summary, Summary, Summary) {
     use pma_host_sim::strategies::pma_route::PmaRoute;
     let sc = scenario(track);
-    let params = sc.calibration.params;
+    let params = pma_host_sim::strategies::pma_params(&sc.calibration.params, ss).unwrap();
     let (_, dp) = dp_plan_and_replay(&sc, &params);
     let route = |config| {
-        let p = pma_host_sim::strategies::pma_params(&params, StartStop::Off).unwrap();
-        let mut st = PmaRoute::new(p, config, sc.track.clone());
+        let mut st = PmaRoute::new(params, config, sc.track.clone());
         let r = sim::run(&sc, &mut st, None).expect("pma-route run").summary;
         assert!(
             (r.soc_end - r.soc_start).abs() <= 0.01,
@@ -191,6 +192,7 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
     const { assert!(DEFAULT_CONFIG.charge_on_climbs) };
     let (dp, on, off) = dp_and_route_with_and_without(
         "vogelsbergbahn",
+        StartStop::Off,
         DEFAULT_CONFIG,
         pma_core::route::RouteConfig {
             charge_on_climbs: false,
@@ -219,17 +221,23 @@ fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
 /// from before the climbs and spent on the approach. Measured against the
 /// DP (`compare`'s settings): FC_Cor +0.84 % with it (14.474 L), +1.46 %
 /// without (14.563 L), both charge-sustaining; within ±0.3 points, and
-/// with it below without.
+/// with it below without. Measured before `descent-drain`, so both runs
+/// leave that switch off.
 #[test]
 fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
     use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
     const { assert!(DEFAULT_CONFIG.engines_carry_climbs) };
+    let before = pma_core::route::RouteConfig {
+        descent_drain: false,
+        ..DEFAULT_CONFIG
+    };
     let (dp, on, off) = dp_and_route_with_and_without(
         "allgaeu-immenstadt-lindau",
-        DEFAULT_CONFIG,
+        StartStop::Off,
+        before,
         pma_core::route::RouteConfig {
             engines_carry_climbs: false,
-            ..DEFAULT_CONFIG
+            ..before
         },
     );
     let (g_on, g_off) = (
@@ -246,5 +254,43 @@ fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
         "with: {} L, without: {} L",
         on.fc_cor_l,
         off.fc_cor_l
+    );
+}
+
+/// `descent-drain` (README "pma-route", the auxiliaries on braking
+/// descents) on the summit line (allgaeu-immenstadt-lindau) with start/stop
+/// `halt`: the last 21 km into Lindau are a braking descent that returns
+/// less than the auxiliaries draw. Without the switch the plan counts it 0,
+/// holds room for the whole final braking at its top, and pma-route ends
+/// the line 0.37 point below its start SOC (0.5463), FC_Cor +1.36 % above
+/// the DP; with it the final braking refills the drain first in the plan,
+/// and pma-route is within 1 % of the DP in FC_Cor and in fuel (measured
+/// +0.84 % / +0.53 %, end SOC 0.5527).
+#[test]
+fn descent_drain_brings_the_summit_line_with_halt_within_one_percent_of_the_dp() {
+    use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
+    const { assert!(DEFAULT_CONFIG.descent_drain) };
+    let (dp, on, off) = dp_and_route_with_and_without(
+        "allgaeu-immenstadt-lindau",
+        StartStop::Halt,
+        DEFAULT_CONFIG,
+        pma_core::route::RouteConfig {
+            descent_drain: false,
+            ..DEFAULT_CONFIG
+        },
+    );
+    let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
+    assert!(
+        g_cor <= 1.0 && g_fuel <= 1.0,
+        "with: {g_cor:+.2} % / {g_fuel:+.2} %"
+    );
+    assert!(
+        gap(off.fc_cor_l, dp.fc_cor_l) > 1.0 && off.soc_end < on.soc_end,
+        "without: {} L (SOC {}), with: {} L (SOC {}), dp {} L",
+        off.fc_cor_l,
+        off.soc_end,
+        on.fc_cor_l,
+        on.soc_end,
+        dp.fc_cor_l
     );
 }

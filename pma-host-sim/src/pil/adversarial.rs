@@ -528,6 +528,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         store_for_climbs: true,
         charge_on_climbs: true,
         engines_carry_climbs: true,
+        descent_drain: true,
     },
 ];
 
