@@ -201,6 +201,8 @@
 //!   auxiliaries draw is a need in the plan (above), refilled first by the
 //!   final braking.
 
+use crate::pma::{fmax, fmin};
+
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;
 /// Halts of a preview.
@@ -596,6 +598,19 @@ impl PlanModel {
     /// loaded climb ([`PlanModel::loaded_climb`]), `None` elsewhere (the
     /// traction computed once, for the planner's loop).
     fn climb_source_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32) -> Option<f32> {
+        self.climb_source_with(ds_m, dh_m, v_mps, self.eta(aux_w), aux_w)
+    }
+
+    /// [`PlanModel::climb_source_j`] with the chain's η given (the
+    /// planner's loop computes it once per plan).
+    fn climb_source_with(
+        &self,
+        ds_m: f32,
+        dh_m: f32,
+        v_mps: f32,
+        eta: f32,
+        aux_w: f32,
+    ) -> Option<f32> {
         if !(dh_m > 0.0 && ds_m > 0.0) {
             return None;
         }
@@ -611,14 +626,19 @@ impl PlanModel {
         } else {
             self.chain_power_w
         };
-        let q = (self.eta(aux_w) * p - aux_w) * t;
+        let q = (eta * p - aux_w) * t;
         Some(if q > 0.0 { q } else { 0.0 })
     }
 
     /// The kinetic return of a braking to a halt from `v_mps`, J:
     /// `K = η·½·k_rot·m·v²`.
     pub fn kinetic_return_j(&self, v_mps: f32, aux_w: f32) -> f32 {
-        self.eta(aux_w) * 0.5 * self.effective_mass_kg * v_mps * v_mps
+        self.kinetic_with(v_mps, self.eta(aux_w))
+    }
+
+    /// [`PlanModel::kinetic_return_j`] with the chain's η given.
+    fn kinetic_with(&self, v_mps: f32, eta: f32) -> f32 {
+        eta * 0.5 * self.effective_mass_kg * v_mps * v_mps
     }
 
     /// Net energy interval `a → b` returns to the battery, J (+ returned,
@@ -626,30 +646,54 @@ impl PlanModel {
     /// ([`RouteConfig::descent_drain`]): a braking descent that returns
     /// less than the auxiliaries draw is a need, not 0.
     pub fn interval_net_j(&self, ds_m: f32, dh_m: f32, v_mps: f32, aux_w: f32, drain: bool) -> f32 {
+        // the chain without the auxiliaries: Pe_Rec^mean is net of those
+        // the calibration assumed; the present ones are subtracted
+        let eta = self.eta(aux_w);
+        if dh_m < 0.0 {
+            self.descent_with(ds_m, dh_m, v_mps, eta, aux_w, drain).0
+        } else {
+            self.climb_need_with(ds_m, dh_m, v_mps, eta)
+        }
+    }
+
+    /// A descent's `R` with the chain's η given, and whether it is a
+    /// braking descent ([`PlanModel::braking_descent`]).
+    fn descent_with(
+        &self,
+        ds_m: f32,
+        dh_m: f32,
+        v_mps: f32,
+        eta: f32,
+        aux_w: f32,
+        drain: bool,
+    ) -> (f32, bool) {
         let pot = self.mass_kg * G_MPS2 * dh_m;
         let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
-        // the chain without the auxiliaries: Pe_Rec^mean is net of those
-        // the calibration assumed; the present ones are subtracted below
-        let eta = self.eta(aux_w);
         // what the chain can move at P_b over the interval at the limit
         let cap = self.chain_power_w * t;
-        if dh_m < 0.0 {
-            let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
-            let brake = -pot - res;
-            let r = eta * brake.min(cap) - aux_w * t;
-            if r > 0.0 || (drain && brake > 0.0) {
-                // with `drain`, a braking descent's return below the
-                // auxiliaries is a need: the train brakes to hold the
-                // limit, the trigger does not charge while braking, and
-                // the battery carries the auxiliaries
-                r
-            } else {
-                // the train still draws traction: the engines' cruising
-                // carries the auxiliaries, as on the level
-                0.0
-            }
-        } else if eta > 0.0 {
-            -pot.min(cap) / eta
+        let res = (self.rolling_n + self.aero_n_per_mps2 * v_mps * v_mps) * ds_m;
+        let brake = -pot - res;
+        let r = eta * fmin(brake, cap) - aux_w * t;
+        let braking = brake > 0.0;
+        if r > 0.0 || (drain && braking) {
+            // with `drain`, a braking descent's return below the
+            // auxiliaries is a need: the train brakes to hold the limit,
+            // the trigger does not charge while braking, and the battery
+            // carries the auxiliaries
+            (r, braking)
+        } else {
+            // the train still draws traction: the engines' cruising
+            // carries the auxiliaries, as on the level
+            (0.0, braking)
+        }
+    }
+
+    /// A climb's (or the level's) `−C` with the chain's η given.
+    fn climb_need_with(&self, ds_m: f32, dh_m: f32, v_mps: f32, eta: f32) -> f32 {
+        if eta > 0.0 {
+            let pot = self.mass_kg * G_MPS2 * dh_m;
+            let t = if v_mps > 0.0 { ds_m / v_mps } else { 0.0 };
+            -fmin(pot, self.chain_power_w * t) / eta
         } else {
             0.0
         }
@@ -710,6 +754,8 @@ impl RoutePlan {
             0.0
         };
         let mut surplus = 0.0f32;
+        // the chain's η without the auxiliaries, once per plan
+        let eta = m.eta(aux_w);
         // the kinetic return of the braking into the last stop, carried
         // back over braking descents only (module docs); the last stop is a
         // halt at the profile's last point
@@ -731,20 +777,25 @@ impl RoutePlan {
                 r.altitude_m[i] - r.altitude_m[a],
                 r.speed_limit_mps[a],
             );
-            let source = if charge_on_climbs {
-                m.climb_source_j(ds, dh, v, aux_w)
+            let (mut net, braking) = if dh < 0.0 {
+                m.descent_with(ds, dh, v, eta, aux_w, descent_drain)
             } else {
-                None
-            };
-            let mut net = match source {
-                Some(q) => q,
-                None if engines_carry_climbs && dh > 0.0 => 0.0,
-                None => m.interval_net_j(ds, dh, v, aux_w, descent_drain),
+                let source = if charge_on_climbs {
+                    m.climb_source_with(ds, dh, v, eta, aux_w)
+                } else {
+                    None
+                };
+                let net = match source {
+                    Some(q) => q,
+                    None if engines_carry_climbs && dh > 0.0 => 0.0,
+                    None => m.climb_need_with(ds, dh, v, eta),
+                };
+                (net, false)
             };
             if terminal && i + 1 == n {
-                kinetic = m.kinetic_return_j(v, aux_w);
+                kinetic = m.kinetic_with(v, eta);
             }
-            if !m.braking_descent(ds, dh, v) {
+            if !braking {
                 kinetic = 0.0;
             } else if descent_drain && net < 0.0 {
                 // a braking descent that returns less than the auxiliaries
@@ -758,11 +809,11 @@ impl RoutePlan {
                     net = k;
                 }
             }
-            surplus = (net + surplus).max(least);
-            let t = (m.soc_target - (surplus + kinetic) / e).max(m.soc_floor);
+            surplus = fmax(net + surplus, least);
+            let t = fmax(m.soc_target - (surplus + kinetic) / e, m.soc_floor);
             plan.target[a] = t;
             // what of the lowering is kinetic (the floor may cut it)
-            plan.kinetic[a] = (kinetic / e).min(m.soc_target - surplus / e - t).max(0.0);
+            plan.kinetic[a] = fmax(fmin(kinetic / e, m.soc_target - surplus / e - t), 0.0);
         }
         let mut j = 0;
         while j < plan.halt_count && j < PREVIEW_HALTS {

@@ -122,16 +122,19 @@ impl State {
     }
 }
 
+/// The smaller of `a` and `b` by one comparison (`b` on a tie or a NaN):
+/// `f32::min` is a library call on the Cortex-M4F.
 #[inline]
-fn fmin(a: f32, b: f32) -> f32 {
+pub(crate) fn fmin(a: f32, b: f32) -> f32 {
     if a < b {
         a
     } else {
         b
     }
 }
+/// The larger of `a` and `b` by one comparison (`b` on a tie or a NaN).
 #[inline]
-fn fmax(a: f32, b: f32) -> f32 {
+pub(crate) fn fmax(a: f32, b: f32) -> f32 {
     if a > b {
         a
     } else {
