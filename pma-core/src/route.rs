@@ -1336,7 +1336,10 @@ mod tests {
         let p = RoutePlan::new(&m, &valley, 0.0, laws(false, false, true));
         close(p.target[0], 0.532_386_7);
         assert_eq!(p.target[1], 0.55);
-        assert_eq!(p, RoutePlan::new(&m, &valley, 0.0, laws(false, false, false)));
+        assert_eq!(
+            p,
+            RoutePlan::new(&m, &valley, 0.0, laws(false, false, false))
+        );
         // a loaded climb (up 30 m: 608.399 kW > P_b) with `charge_on_climbs`
         // stays a source: the plan of `charge_on_climbs` alone
         let loaded = preview(
@@ -1376,7 +1379,12 @@ mod tests {
         // Gravity 100 t·g·2 m = 1.96133 MJ, resistance 1 kN·1000 m = 1 MJ:
         // a braking descent of 0.96133 MJ, R = 0.9·0.96133 − 40 kW·50 s =
         // −1.134803 MJ. K = 0.9·½·100 t·(20 m/s)² = 18 MJ.
-        let r = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 198.0], 20.0, &[2000.0]);
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 198.0],
+            20.0,
+            &[2000.0],
+        );
         // without the switch R counts 0: 0.55 − 18/400 = 0.505
         let off = RoutePlan::new(&model(), &r, 40e3, PlanLaws::default());
         close(off.target[1], 0.505);
@@ -1392,7 +1400,12 @@ mod tests {
         // and K = 0.9·½·100 t·25 = 1.125 MJ: the drain swallows the final
         // braking's return, the target stays at SOC_Trg (without the
         // switch 0.55 − 1.125/400 = 0.5471875)
-        let slow = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 198.0], 5.0, &[2000.0]);
+        let slow = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 198.0],
+            5.0,
+            &[2000.0],
+        );
         close(
             RoutePlan::new(&model(), &slow, 40e3, PlanLaws::default()).target[1],
             0.547_187_5,
@@ -1401,7 +1414,12 @@ mod tests {
         assert_eq!((p.target[1], p.kinetic[1]), (0.55, 0.0));
         // a descent the resistance outweighs (down 0.5 m: gravity 0.49 MJ
         // below 1 MJ) draws traction: 0 with the switch too, as the level
-        let mild = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 199.5], 20.0, &[2000.0]);
+        let mild = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 199.5],
+            20.0,
+            &[2000.0],
+        );
         assert_eq!(
             RoutePlan::new(&model(), &mild, 40e3, drain),
             RoutePlan::new(&model(), &mild, 40e3, PlanLaws::default())
@@ -1414,7 +1432,12 @@ mod tests {
         let mut pl = RoutePlanner::new(&vp);
         pl.config.descent_drain = true;
         pl.aux_w = 100e3;
-        let steep = preview(&[0.0, 1000.0, 2000.0], &[200.0, 200.0, 180.0], 5.0, &[2000.0]);
+        let steep = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[200.0, 200.0, 180.0],
+            5.0,
+            &[2000.0],
+        );
         pl.update(&steep).unwrap();
         assert_eq!(pl.plan, RoutePlan::new(&pl.model, &steep, 100e3, drain));
         assert_eq!(pl.plan.target[1], vp.soc_target);
