@@ -200,6 +200,20 @@
 //! * `descent_drain`: a braking descent returning less than the
 //!   auxiliaries draw is a need in the plan (above), refilled first by the
 //!   final braking.
+//! * `leg_budget` (with `no_launch_boost`): the launch boost above the plan
+//!   only from SOC the leg to the next halt cannot use. Pure-electric
+//!   cruising pulls the SOC down to the trigger's threshold at cruising
+//!   speed, about `SOC_plan − K(v)/E_BAT^100 − band` (`K(v)` the braking's
+//!   return from the limit `v`), and the trigger refills below it from
+//!   fuel. So whatever a boost spends is refilled at the trigger's price
+//!   where the leg's pure-electric need `N = (F_res(v) + m·g·Δh/d +
+//!   Pe_AUX/v)·d_rest/η` (the level resistance and the auxiliaries at the
+//!   limit of the preview's first point, the leg's altitude change `Δh`
+//!   over its length `d` spread evenly, `d_rest` the distance still to
+//!   drive) is at least the SOC above that threshold, `(SOC − SOC_plan +
+//!   K(v)/E + band)·E_BAT^100`: there the boost is cut as below the plan
+//!   ([`RoutePlanner::leg_uses_surplus`]). On a short leg, or one that
+//!   descends, the surplus stays free for the boost. No value is tuned.
 
 use crate::pma::{fmax, fmin};
 
@@ -437,6 +451,10 @@ pub struct RouteConfig {
     /// and the trigger is idle), refilled first by the braking into the
     /// last stop where that follows it, not as 0 (module docs).
     pub descent_drain: bool,
+    /// With `no_launch_boost`: the boost above the plan only where pure
+    /// electric cruising to the next halt cannot use that SOC before the
+    /// next braking ([`RoutePlanner::leg_uses_surplus`]).
+    pub leg_budget: bool,
 }
 
 /// The switches of the planning law itself ([`RouteConfig::laws`]).
@@ -478,6 +496,7 @@ impl RouteConfig {
         charge_on_climbs: false,
         engines_carry_climbs: false,
         descent_drain: false,
+        leg_budget: false,
     };
 }
 
@@ -717,6 +736,14 @@ pub struct RoutePlan {
     pub halt_count: usize,
     /// SOC target at each coming halt (the target per sequence), fraction.
     pub halt_targets: [f32; PREVIEW_HALTS],
+    /// Distance to the first halt ahead, m (∞ without one).
+    pub leg_m: f32,
+    /// What pure-electric cruising at the limit of the preview's first
+    /// point draws from the battery per metre, J/m (`leg_budget`):
+    /// `(F_res(v) + Pe_AUX/v)/η`.
+    pub leg_need_j_per_m: f32,
+    /// The braking from that limit, fraction of E_BAT^100: `K(v)/E`.
+    pub leg_rec: f32,
 }
 
 impl RoutePlan {
@@ -740,6 +767,9 @@ impl RoutePlan {
             kinetic: [0.0; PREVIEW_POINTS],
             halt_count: (r.halt_count as usize).min(PREVIEW_HALTS),
             halt_targets: [m.soc_target; PREVIEW_HALTS],
+            leg_m: f32::INFINITY,
+            leg_need_j_per_m: f32::INFINITY,
+            leg_rec: 0.0,
         };
         let e = if m.energy_100_j > 0.0 {
             m.energy_100_j
@@ -820,6 +850,25 @@ impl RoutePlan {
             plan.halt_targets[j] = plan.target_at(r.halt_distance_m[j]).unwrap_or(m.soc_target);
             j += 1;
         }
+        // the leg to the first halt ahead (`leg_budget`): the level
+        // resistance and the auxiliaries at the first point's limit, and
+        // the leg's altitude change, spread evenly over it
+        let v0 = r.speed_limit_mps[0];
+        if plan.halt_count > 0 && v0 > 0.0 && eta > 0.0 {
+            let d = r.halt_distance_m[0];
+            plan.leg_m = d;
+            let res = m.rolling_n + m.aero_n_per_mps2 * v0 * v0;
+            let h = plan
+                .interpolate(&r.altitude_m, d)
+                .unwrap_or(r.altitude_m[0]);
+            let climb = if d > 0.0 {
+                m.mass_kg * G_MPS2 * (h - r.altitude_m[0]) / d
+            } else {
+                0.0
+            };
+            plan.leg_need_j_per_m = (res + climb + aux_w / v0) / eta;
+            plan.leg_rec = m.kinetic_with(v0, eta) / e;
+        }
         plan
     }
 
@@ -873,6 +922,9 @@ pub struct RoutePlanner {
     /// The kinetic part of the last step's target, fraction (0 without a
     /// plan).
     pub kinetic: f32,
+    /// `leg_budget` on and [`RoutePlanner::leg_uses_surplus`] this step:
+    /// the launch boost above the plan is cut.
+    pub leg_cut: bool,
 }
 
 impl RoutePlanner {
@@ -886,6 +938,7 @@ impl RoutePlanner {
             plan: RoutePlan::new(&model, &RoutePreview::default(), 0.0, PlanLaws::default()),
             aux_w: 0.0,
             kinetic: 0.0,
+            leg_cut: false,
             odometer_m: 0.0,
             status: RouteStatus::NoPreview,
         }
@@ -929,6 +982,21 @@ impl RoutePlanner {
                 self.model.soc_target
             }
         }
+    }
+
+    /// `leg_budget` (module docs): whether pure-electric cruising to the next halt would
+    /// draw the SOC `soc` below the trigger's threshold at cruising speed
+    /// (`target − leg_rec − band`), so that the trigger refills from fuel
+    /// whatever a launch boost spends now.
+    pub fn leg_uses_surplus(&self, soc: f32, target: f32, band: f32) -> bool {
+        if self.status != RouteStatus::Planned {
+            return true;
+        }
+        let rest = self.plan.leg_m - self.odometer_m;
+        let need = self.plan.leg_need_j_per_m * fmax(rest, 0.0);
+        let avail = (soc - target + self.plan.leg_rec + band) * self.model.energy_100_j;
+        // not `<=`: a NaN need (or surplus) cuts the boost too
+        avail.partial_cmp(&need) != Some(core::cmp::Ordering::Greater)
     }
 
     /// The SOC feedback's ϱ for Ω.
@@ -1443,6 +1511,58 @@ mod tests {
         assert_eq!(pl.plan.target[1], vp.soc_target);
         let without = RoutePlan::new(&pl.model, &steep, 100e3, PlanLaws::default());
         assert!(without.target[1] < vp.soc_target);
+    }
+
+    #[test]
+    fn leg_budget_weighs_the_legs_pure_electric_need_against_the_surplus() {
+        // 2000 m at 20 m/s to a halt 10 m higher, no auxiliaries: F_res
+        // 1 kN, the climb 100 t·g·10 m / 2000 m = 4903.325 N, through η =
+        // 0.8: 7379.156 J/m, 14.75831 MJ for the leg; K(20 m/s) = 0.8·½·
+        // 100 t·400 = 16 MJ = 0.04 of 400 MJ
+        let r = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 110.0],
+            20.0,
+            &[2000.0],
+        );
+        let p = RoutePlan::new(&model(), &r, 0.0, PlanLaws::default());
+        assert_eq!(p.leg_m, 2000.0);
+        close(p.leg_need_j_per_m / 1e4, 0.737_915_6);
+        close(p.leg_rec, 0.04);
+        let vp = crate::params::Params::vt642().validate().unwrap();
+        let mut pl = RoutePlanner::new(&vp);
+        assert!(
+            pl.leg_uses_surplus(0.9, 0.55, 0.005),
+            "no plan: the boost cut"
+        );
+        pl.model = model();
+        pl.update(&r).unwrap();
+        // at the start, SOC 0.55 on a plan of 0.55 with the band 0.005:
+        // (0.55 − 0.55 + 0.04 + 0.005)·400 MJ = 18 MJ above the threshold,
+        // more than the leg's 14.758 MJ: the surplus is free
+        assert!(!pl.leg_uses_surplus(0.55, 0.55, 0.005));
+        // SOC 0.54: 14 MJ, less than the leg's need: the trigger would
+        // refill it, the boost is cut
+        assert!(pl.leg_uses_surplus(0.54, 0.55, 0.005));
+        // 1000 m on, the rest needs 7.379 MJ: free again
+        pl.step(20.0, 50.0, 0.0);
+        assert!(!pl.leg_uses_surplus(0.54, 0.55, 0.005));
+        // a leg 20 m down: gravity exceeds the resistance, the need is
+        // negative, the surplus is free even at the threshold
+        let down = preview(
+            &[0.0, 1000.0, 2000.0],
+            &[100.0, 100.0, 80.0],
+            20.0,
+            &[2000.0],
+        );
+        pl.update(&down).unwrap();
+        assert!(pl.plan.leg_need_j_per_m < 0.0);
+        assert!(!pl.leg_uses_surplus(0.51, 0.55, 0.005));
+        // no halt in the preview: a leg beyond the horizon, the boost cut
+        let open = preview(&[0.0, 1000.0, 2000.0], &[100.0; 3], 20.0, &[]);
+        pl.update(&open).unwrap();
+        assert_eq!(pl.plan.leg_m, f32::INFINITY);
+        assert!(pl.leg_uses_surplus(0.7, 0.55, 0.005));
     }
 
     #[test]

@@ -185,18 +185,25 @@ fn gap(x: f64, d: f64) -> f64 {
 /// at the limit (start/stop off): with the default departures pma-route is
 /// charge-sustaining and within 1 % of the DP in FC_Cor and fuel (measured
 /// +0.92 % / +0.65 %), and without the switch its FC_Cor is higher (75.999
-/// against 75.928 L, +1.02 %: outside 1 %).
+/// against 75.928 L, +1.02 %: outside 1 %). Measured before
+/// `descent-drain` and `leg-budget`, so both runs leave those off (with
+/// both on, the run without `charge-on-climbs` is +0.97 %).
 #[test]
 fn charge_on_climbs_brings_vogelsbergbahn_within_one_percent_of_the_dp() {
     use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
     const { assert!(DEFAULT_CONFIG.charge_on_climbs) };
+    let before = pma_core::route::RouteConfig {
+        descent_drain: false,
+        leg_budget: false,
+        ..DEFAULT_CONFIG
+    };
     let (dp, on, off) = dp_and_route_with_and_without(
         "vogelsbergbahn",
         StartStop::Off,
-        DEFAULT_CONFIG,
+        before,
         pma_core::route::RouteConfig {
             charge_on_climbs: false,
-            ..DEFAULT_CONFIG
+            ..before
         },
     );
     let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
@@ -229,6 +236,7 @@ fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
     const { assert!(DEFAULT_CONFIG.engines_carry_climbs) };
     let before = pma_core::route::RouteConfig {
         descent_drain: false,
+        leg_budget: false,
         ..DEFAULT_CONFIG
     };
     let (dp, on, off) = dp_and_route_with_and_without(
@@ -265,18 +273,23 @@ fn engines_carry_climbs_spends_the_descents_return_before_the_summit() {
 /// the line 0.37 point below its start SOC (0.5463), FC_Cor +1.36 % above
 /// the DP; with it the final braking refills the drain first in the plan,
 /// and pma-route is within 1 % of the DP in FC_Cor and in fuel (measured
-/// +0.84 % / +0.53 %, end SOC 0.5527).
+/// +0.84 % / +0.53 %, end SOC 0.5527). Measured before `leg-budget`, so
+/// both runs leave that switch off.
 #[test]
 fn descent_drain_brings_the_summit_line_with_halt_within_one_percent_of_the_dp() {
     use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
     const { assert!(DEFAULT_CONFIG.descent_drain) };
+    let before = pma_core::route::RouteConfig {
+        leg_budget: false,
+        ..DEFAULT_CONFIG
+    };
     let (dp, on, off) = dp_and_route_with_and_without(
         "allgaeu-immenstadt-lindau",
         StartStop::Halt,
-        DEFAULT_CONFIG,
+        before,
         pma_core::route::RouteConfig {
             descent_drain: false,
-            ..DEFAULT_CONFIG
+            ..before
         },
     );
     let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
@@ -291,6 +304,41 @@ fn descent_drain_brings_the_summit_line_with_halt_within_one_percent_of_the_dp()
         off.soc_end,
         on.fc_cor_l,
         on.soc_end,
+        dp.fc_cor_l
+    );
+}
+
+/// `leg-budget` (README "pma-route", the launch boost from the leg's
+/// surplus) on the summit line with start/stop `always`: without it the
+/// launches boost from the battery whenever the SOC is above the plan, and
+/// on the long level and climbing legs the trigger refills that from fuel
+/// while cruising (FC_Cor +1.08 % above the DP); with it the boost is cut
+/// where the leg's pure-electric need would use that SOC anyway, and
+/// pma-route is within 1 % of the DP in FC_Cor and fuel (measured +0.74 % /
+/// −0.27 %, end SOC 0.5505).
+#[test]
+fn leg_budget_brings_the_summit_line_with_always_within_one_percent_of_the_dp() {
+    use pma_host_sim::strategies::pma_route::DEFAULT_CONFIG;
+    const { assert!(DEFAULT_CONFIG.leg_budget) };
+    let (dp, on, off) = dp_and_route_with_and_without(
+        "allgaeu-immenstadt-lindau",
+        StartStop::Always,
+        DEFAULT_CONFIG,
+        pma_core::route::RouteConfig {
+            leg_budget: false,
+            ..DEFAULT_CONFIG
+        },
+    );
+    let (g_cor, g_fuel) = (gap(on.fc_cor_l, dp.fc_cor_l), gap(on.fuel_l, dp.fuel_l));
+    assert!(
+        g_cor <= 1.0 && g_fuel <= 1.0,
+        "with: {g_cor:+.2} % / {g_fuel:+.2} %"
+    );
+    assert!(
+        gap(off.fc_cor_l, dp.fc_cor_l) > 1.0 && off.fc_cor_l > on.fc_cor_l,
+        "without: {} L, with: {} L, dp {} L",
+        off.fc_cor_l,
+        on.fc_cor_l,
         dp.fc_cor_l
     );
 }

@@ -431,6 +431,9 @@ fn step_impl<const K: usize>(p: &ValidParams, s: &mut State, x: &mut Inputs) -> 
     if route_on {
         s.soc_ctl.soc_target = s.route.step(v, p.ts_s, lim.aux_w);
         s.soc_ctl.planned_rec = s.route.kinetic;
+        s.route.leg_cut = s.route.config.leg_budget
+            && s.route
+                .leg_uses_surplus(a.soc_mean, s.soc_ctl.soc_target, p.soc_trigger_band);
     }
     let soc_out = s.soc_ctl.update(event, v, x.grade_rad, a.soc_mean);
     let ms = ModeState {

@@ -90,7 +90,7 @@ pub(super) fn split<const K: usize>(
             pv.pure_ice = None;
         } else if route.config.no_launch_boost
             && a.mgs > 0
-            && a.soc_mean <= s.soc_ctl.soc_target + route.config.boost_above_plan
+            && (a.soc_mean <= s.soc_ctl.soc_target + route.config.boost_above_plan || route.leg_cut)
         {
             // the MGs discharge only for what the engines cannot deliver
             pv.mg_hi_w = fmin(pv.mg_hi_w, fmax(pv.mg_lo_w, p_mg_ice));

@@ -529,6 +529,7 @@ pub const ADVERSARIAL_ROUTE_CONFIGS: [RouteConfig; 3] = [
         charge_on_climbs: true,
         engines_carry_climbs: true,
         descent_drain: true,
+        leg_budget: true,
     },
 ];
 

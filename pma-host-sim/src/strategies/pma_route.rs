@@ -41,6 +41,10 @@ pub const PREVIEW_MIN_REMAINING_M: f64 = 10.0;
 /// cells with and without it, 14 against 13 within 1 %, the mean FC_Cor
 /// gap of the five cells outside 1 % from 1.07 % to 0.82 %, no cell losing
 /// its pass (README "pma-route", the auxiliaries on braking descents).
+/// `leg_budget` is on: the 18 cells with and without it, 15 against 14
+/// within 1 %, the mean FC_Cor gap of the four cells outside 1 % from
+/// 0.82 % to 0.65 %, no cell losing its pass (README "pma-route", the
+/// launch boost from the leg's surplus).
 pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_in_acceleration: true,
     no_forced_charge_floor: false,
@@ -55,6 +59,7 @@ pub const DEFAULT_CONFIG: RouteConfig = RouteConfig {
     charge_on_climbs: true,
     engines_carry_climbs: true,
     descent_drain: true,
+    leg_budget: true,
 };
 
 /// The environment variable that overrides [`DEFAULT_CONFIG`].
@@ -177,7 +182,7 @@ impl<C: RouteController> Strategy for PmaRoute<C> {
 /// gain K in 1/fraction, `no-launch-boost`, `boost-above-plan=M` with the
 /// SOC margin M as a fraction (`inf`: never), `charge-at-full-load`,
 /// `acceleration-rho=F`, `stop-in-braking`, `store-for-climbs`,
-/// `charge-on-climbs`, `engines-carry-climbs`, `descent-drain`; every
+/// `charge-on-climbs`, `engines-carry-climbs`, `descent-drain`, `leg-budget`; every
 /// switch not named is off).
 ///
 /// # Errors
@@ -209,6 +214,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             "charge-on-climbs" => c.charge_on_climbs = true,
             "engines-carry-climbs" => c.engines_carry_climbs = true,
             "descent-drain" => c.descent_drain = true,
+            "leg-budget" => c.leg_budget = true,
             x if x.starts_with("boost-above-plan=") => {
                 match x["boost-above-plan=".len()..].parse::<f32>() {
                     Ok(f) if f >= 0.0 => c.boost_above_plan = f,
@@ -228,7 +234,7 @@ pub fn parse_departures(list: &str) -> anyhow::Result<RouteConfig> {
             x => match x.strip_prefix("soc-feedback=").map(str::parse::<f32>) {
                 Some(Ok(k)) if k.is_finite() && k >= 0.0 => c.soc_feedback_gain = k,
                 _ => anyhow::bail!(
-                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs, charge-on-climbs, engines-carry-climbs, descent-drain)"
+                    "{DEPARTURES_ENV}: `{x}` is not a departure (known: none, charge-in-acceleration, no-forced-charge-floor, no-halt-charging, soc-feedback=K with K a finite number >= 0, no-launch-boost, boost-above-plan=M with M >= 0, charge-at-full-load, acceleration-rho=F with F finite and > 0, stop-in-braking, store-for-climbs, charge-on-climbs, engines-carry-climbs, descent-drain, leg-budget)"
                 ),
             },
         }
@@ -275,6 +281,8 @@ mod tests {
         assert!(c.engines_carry_climbs && !c.charge_on_climbs);
         let c = parse_departures("descent-drain").unwrap();
         assert!(c.descent_drain && !c.engines_carry_climbs);
+        let c = parse_departures("leg-budget").unwrap();
+        assert!(c.leg_budget && !c.descent_drain);
         assert!(!parse_departures("none").unwrap().descent_drain);
         assert!(!parse_departures("none").unwrap().engines_carry_climbs);
     }
