@@ -311,8 +311,21 @@ fn main() -> Result<()> {
     let mut strat = BaselineStrategy::new("dp", &params, chooser);
     let plant_log: Arc<Mutex<Vec<String>>> = Arc::new(Mutex::new(Vec::new()));
     let pl = plant_log.clone();
+    // each battery's SOC at the end, and the largest spread between them
+    let spread: Arc<Mutex<(Vec<f64>, f64)>> = Arc::new(Mutex::new((Vec::new(), 0.0)));
+    let sp = spread.clone();
     let res = sim::run_with_plant_hook(&sc, &mut strat, None, |train| {
         let m = train.measurements();
+        if let Ok(mut v) = sp.lock() {
+            let socs: Vec<f64> = m.batteries.iter().map(|b| b.soc).collect();
+            let (lo, hi) = socs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                    (l.min(x), h.max(x))
+                });
+            v.1 = v.1.max(hi - lo);
+            v.0 = socs;
+        }
         let mut s = format!(
             "{:.8},{:.8},{:.3}",
             train.fuel_kg(),
@@ -347,6 +360,12 @@ fn main() -> Result<()> {
         "replay: fuel {:.4} kg, FC_Cor {:.4} L, soc {:.5} -> {:.5}",
         s.fuel_kg, s.fc_cor_l, s.soc_start, s.soc_end
     );
+    if let Ok(v) = spread.lock() {
+        eprintln!(
+            "batteries' SOC at the end {:?}, largest spread between them {:.5}",
+            v.0, v.1
+        );
+    }
     let planned_kg =
         d.predicted_fuel_kg + d.lambda_kg_per_soc * (s.soc_start - d.predicted_soc_end);
     let replay_kg = s.fc_cor_l * (s.fuel_kg / s.fuel_l);

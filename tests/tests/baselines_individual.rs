@@ -2,7 +2,9 @@
 //! on the one-way journey: dp and ecms choose among the synchronous splits
 //! and the one-engine splits (one engine coupled, the other idling
 //! declutched with its PTO, or with start/stop `halt`/`always` stopped, as
-//! the PMA stops it; equal MG shares), each unit inside its own limits. Before the per-unit engine check (equal engine shares
+//! the PMA stops it), each unit inside its own limits, the MG shares moved
+//! so that no power circulates between the units and the batteries stay
+//! together. Before the per-unit engine check (equal engine shares
 //! against each engine's own limit) the dp replay broke a limit in 1,074
 //! steps of the default journey: an engine declutched at a launch reports
 //! no power below its anti-stall speed, the summed limits did not see it.
@@ -45,9 +47,40 @@ struct Counting {
     inner: Box<dyn Strategy>,
     one_engine: u64,
     driving: u64,
+    /// Measured steps in a locked gear (both units in gear 2 or above).
+    locked: u64,
+    /// Of those, steps in which one unit's gearbox input drives (> 1 kW)
+    /// while the other's brakes (< −1 kW): power circulating between the
+    /// units through the rails.
+    circulating: u64,
+    /// The largest SOC difference between the two batteries, fraction.
+    spread: f64,
 }
 
 impl Counting {
+    fn measure(&mut self, m: &TrainMeasurements) {
+        if let [a, b] = m.batteries.as_slice() {
+            self.spread = self.spread.max((a.soc - b.soc).abs());
+        }
+        if m.units.len() != 2 || m.units.iter().any(|u| u.gear < 2) {
+            return;
+        }
+        self.locked += 1;
+        let input = |u: &pma_plant::power_unit::UnitMeasurements| {
+            let engine = if u.clutch_closed {
+                u.engine_power_w - u.pto_power_w
+            } else {
+                0.0
+            };
+            engine + u.mg_power_w
+        };
+        let drives = m.units.iter().any(|u| input(u) > 1e3);
+        let brakes = m.units.iter().any(|u| input(u) < -1e3);
+        if drives && brakes {
+            self.circulating += 1;
+        }
+    }
+
     fn count(&mut self, cmd: &TrainCommand, request: &Request) {
         if request.traction_power_w <= 0.0 || cmd.units.len() != 2 {
             return;
@@ -73,6 +106,7 @@ impl Strategy for Counting {
         request: &Request,
         dt_s: f64,
     ) -> (TrainCommand, StepInfo) {
+        self.measure(m);
         let (c, info) = self.inner.command(m, request, dt_s);
         self.count(&c, request);
         (c, info)
@@ -84,10 +118,19 @@ impl Strategy for Counting {
         dt_s: f64,
         cmd: &mut TrainCommand,
     ) -> StepInfo {
+        self.measure(m);
         let info = self.inner.command_into(m, request, dt_s, cmd);
         self.count(cmd, request);
         info
     }
+}
+
+/// The most the two batteries' SOC may differ on the one-way journey, fraction.
+const SPREAD_MAX: f64 = 0.05;
+
+/// Enough locked-gear steps for the circulation count to mean something.
+fn locked_ok(locked: u64) -> bool {
+    locked > 100_000
 }
 
 #[test]
@@ -104,13 +147,16 @@ fn dp_and_ecms_run_individually_inside_every_limit_and_charge_sustaining() {
             inner,
             one_engine: 0,
             driving: 0,
+            locked: 0,
+            circulating: 0,
+            spread: 0.0,
         };
         let s = match sim::run(&sc, &mut st, None) {
             Ok(o) => o.summary,
             Err(e) => panic!("{name}: {e:#}"),
         };
         eprintln!(
-            "{name} individual: FC_Cor {:.3} L, fuel {:.3} L, SOC {:.4} → {:.4} (min {:.4}), one engine coupled in {} of {} driving steps, violations {}",
+            "{name} individual: FC_Cor {:.3} L, fuel {:.3} L, SOC {:.4} → {:.4} (min {:.4}), one engine coupled in {} of {} driving steps, violations {}, {} of {} locked-gear steps circulating power, batteries up to {:.4} apart",
             s.fc_cor_l,
             s.fuel_l,
             s.soc_start,
@@ -118,7 +164,28 @@ fn dp_and_ecms_run_individually_inside_every_limit_and_charge_sustaining() {
             s.soc_min,
             st.one_engine,
             st.driving,
-            s.constraint_violations
+            s.constraint_violations,
+            st.circulating,
+            st.locked,
+            st.spread
+        );
+        // no power circulates between the units: a charging split with one
+        // engine coupled has the coupled unit's MG generate, not the
+        // declutched one's from the wheels (equal MG shares circulated in
+        // 68,431 of 292,179 locked-gear steps of the default journey)
+        assert!(locked_ok(st.locked), "{name}: {} locked steps", st.locked);
+        assert!(
+            st.circulating * 1000 < st.locked,
+            "{name}: {} of {} locked-gear steps with power circulating between the units",
+            st.circulating,
+            st.locked
+        );
+        // and the batteries stay together: the coupled role goes to the
+        // unit with the emptier battery
+        assert!(
+            st.spread < SPREAD_MAX,
+            "{name}: batteries {} apart",
+            st.spread
         );
         assert_eq!(s.constraint_violations, 0, "{name}");
         assert_eq!(s.speed_limit_violations, 0, "{name}");

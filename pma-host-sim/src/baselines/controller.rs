@@ -10,8 +10,11 @@ use super::harness::{
     apply, braking_engine_choice, mean_soc, options_with, planned_inputs, start_stopped_engines,
     CandidateSet, Evaluated, K,
 };
+use super::shares::{balances_batteries, shares_at, MgShares};
+use pma_core::efficiency::MgGroup;
 use pma_core::modes::SocWindow;
 use pma_core::params::{StartStop, ValidParams};
+use pma_core::signals::MAX_UNITS;
 use pma_core::signals::{DriveEvent, FaultFlags, Inputs, Mode, Outputs};
 
 /// What tells the baselines apart: how one candidate is chosen.
@@ -104,15 +107,39 @@ impl<C: Chooser> BaselineController<C> {
     /// current-sensor power balance judges the command that was sent.
     fn tell_applied(&mut self, inputs: &Inputs, o: &Evaluated) {
         let p = &self.params;
-        let n = p.units.clamp(1, inputs.units.len()) as f32;
         let nb = p.batteries.min(inputs.batteries.len());
-        let shared = p.topology.shared_battery();
-        let mg_w = o.evaluation.mg_electric_w;
+        let mg_w = battery_mg_flows(p, inputs, o);
         for (j, b) in inputs.batteries[..nb].iter().enumerate() {
-            let share = if shared { mg_w } else { mg_w / n };
-            self.pma.applied_battery_power(j, b.aux_power_w + share);
+            self.pma.applied_battery_power(j, b.aux_power_w + mg_w[j]);
         }
     }
+}
+
+/// The MG electric power on each battery's DC link under option `o`, W
+/// (index: battery): with a shared battery all of `o`'s MG electric power
+/// on it; with a battery per unit (unit `k` on battery `k`) the MG of each
+/// unit at its own share where the shares were moved ([`MgShares::Moved`]:
+/// one machine's loss map at the MG speed, as the evaluation prices them,
+/// so the batteries' flows sum to `o`'s), else `P_MG,el / n` each.
+pub fn battery_mg_flows(p: &ValidParams, inputs: &Inputs, o: &Evaluated) -> [f32; MAX_UNITS] {
+    let n = p.units.clamp(1, inputs.units.len());
+    let nb = p.batteries.min(inputs.batteries.len()).min(MAX_UNITS);
+    let mg_w = o.evaluation.mg_electric_w;
+    let mut flows = [0.0f32; MAX_UNITS];
+    if p.topology.shared_battery() {
+        flows[..nb].fill(mg_w);
+        return flows;
+    }
+    match o.mg_shares {
+        MgShares::Moved(x) if nb == n => {
+            let mg_one = MgGroup::new(&p.maps, inputs.units[0].mg_speed_radps, 1);
+            for (f, s) in flows[..nb].iter_mut().zip(&x[..nb]) {
+                *f = s.map_or(0.0, |w| mg_one.electric_power_w(w));
+            }
+        }
+        _ => flows[..nb].fill(mg_w / n as f32),
+    }
+    flows
 }
 
 impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
@@ -252,7 +279,54 @@ impl<C: Chooser> crate::controller::CoreController for BaselineController<C> {
                 }
             }
         }
+        if !safe
+            && !braking_choice
+            && out.drive_event == DriveEvent::Deceleration
+            && balances_batteries(&p, &planned, n_units)
+        {
+            self.balance_braking(&planned, &mut out, n_units);
+        }
         self.t_s += dt;
         out
+    }
+}
+
+impl<C: Chooser> BaselineController<C> {
+    /// The PMA's recuperation of a deceleration with its MG braking power
+    /// shared over the units as [`super::shares::individual_shares`] shares it (individually
+    /// operated units, a battery per unit): the total and the engines as
+    /// the PMA commands them, the battery further below the mean brakes
+    /// more, each MG inside its own, its gearbox's and its battery's limits.
+    /// Without it the PMA's equal shares leave the batteries as far apart
+    /// as the one-engine charging put them (only the coupled unit's battery
+    /// can be charged there without braking the wheels with the other
+    /// unit's MG). The PMA is told each battery's flow.
+    fn balance_braking(&mut self, inputs: &Inputs, out: &mut Outputs, n: usize) {
+        let p = self.params;
+        let total: f32 = out.units[..n].iter().map(|u| u.mg_power_w).sum();
+        let mut et = [0.0f32; MAX_UNITS];
+        for (t, (u, i)) in et
+            .iter_mut()
+            .zip(out.units[..n].iter().zip(&inputs.units[..n]))
+        {
+            *t = if u.clutch_closed && i.gear > 0 {
+                u.engine_power_w - i.pto_power_w.max(0.0)
+            } else {
+                0.0
+            };
+        }
+        let mg_one = MgGroup::new(&p.maps, inputs.units[0].mg_speed_radps, 1);
+        let shares = shares_at(&p, total, &et, inputs, n, &mg_one);
+        let MgShares::Moved(x) = shares else { return };
+        for (u, s) in out.units[..n].iter_mut().zip(&x[..n]) {
+            if let Some(w) = s {
+                u.mg_power_w = *w;
+            }
+        }
+        let nb = p.batteries.min(inputs.batteries.len()).min(n);
+        for (j, b) in inputs.batteries[..nb].iter().enumerate() {
+            let el = x[j].map_or(0.0, |w| mg_one.electric_power_w(w));
+            self.pma.applied_battery_power(j, b.aux_power_w + el);
+        }
     }
 }

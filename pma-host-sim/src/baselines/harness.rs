@@ -45,7 +45,7 @@
 use super::individual::{
     coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, one_idling,
 };
-use super::shares::{evaluate_at_shares, mg_shares, MgShares};
+use super::shares::{evaluate_at_shares, mg_shares, shares_of, MgShares};
 use pma_core::distribution;
 use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
@@ -399,7 +399,7 @@ pub fn options_with(
                         || !all_running
                         || (c.p_ice_w <= coupled_max_w + 1.0 && shares_fit(&c))
                     {
-                        let shares = mg_shares(&c, inputs, n);
+                        let shares = shares_of(p, &c, inputs, n, &mg_one);
                         if !unequal || shares != MgShares::Infeasible {
                             push(c, None, shares);
                         }
@@ -413,13 +413,15 @@ pub fn options_with(
                 // of those stay as they are).
                 for i in 0..pv.len() {
                     if let Some(c) = pv.candidate(i) {
-                        if let Some(e) = one_engine(&model, inputs, n, &c, apart) {
+                        if let Some((e, shares)) =
+                            one_engine(p, &model, &mg_one, inputs, n, &c, apart)
+                        {
                             out.list.push(Evaluated {
                                 candidate: c,
                                 evaluation: e,
                                 mode: modes::classify_split(c.clutch_closed, e.battery_terminal_w),
                                 friction_brake_w: 0.0,
-                                mg_shares: MgShares::Equal,
+                                mg_shares: shares,
                                 spare_stopped: apart,
                             });
                         }
@@ -521,7 +523,7 @@ pub fn braking(p: &ValidParams, inputs: &Inputs, window: &SocWindow, both: bool)
             engine_on,
             &model.mg,
         );
-        let shares = mg_shares(&c, inputs, n);
+        let shares = shares_of(p, &c, inputs, n, &mg_one);
         list.push(Evaluated {
             candidate: c,
             evaluation: evaluate_at_shares(&model, &mg_one, &c, &shares),
@@ -601,7 +603,9 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
         if let Some(j) = coupled_unit(inputs, n) {
             // One engine coupled (individual operation, [`one_engine`]): it
             // carries the engine power less the others' PTO, the others
-            // idle declutched with their own PTO; equal MG shares.
+            // idle declutched with their own PTO; the MG shares the
+            // split's ([`one_engine`] moves them off the equal ones where
+            // these would circulate power between the units).
             let others_pto: f32 = inputs.units[..n]
                 .iter()
                 .enumerate()
@@ -623,7 +627,10 @@ pub fn apply(out: &mut Outputs, o: &Evaluated, inputs: &Inputs, units: usize) {
                     (true, false) if spare_on => i.pto_power_w.max(0.0),
                     (true, false) => 0.0,
                 };
-                u.mg_power_w = c.p_mg_w * inv;
+                u.mg_power_w = match o.mg_shares {
+                    MgShares::Moved(x) => x[k].unwrap_or(c.p_mg_w * inv),
+                    _ => c.p_mg_w * inv,
+                };
                 u.engine_on = engine && (k == j || spare_on);
                 u.clutch_closed = engine && k == j;
             }
@@ -1004,19 +1011,25 @@ mod tests {
             engine_on: true,
         };
         assert_eq!(coupled_unit(&x, 2), Some(0));
-        let e = one_engine(&model, &x, 2, &c, false).expect("one engine carries 310 kW");
+        let mg_one = MgGroup::new(&p.maps, x.units[0].mg_speed_radps, 1);
+        let (e, shares) =
+            one_engine(&p, &model, &mg_one, &x, 2, &c, false).expect("one engine carries 310 kW");
+        // motoring: both gearboxes drive, the batteries at one SOC: the MGs
+        // keep equal shares
+        let x01 = moved(shares);
+        assert!((x01[0] - 30e3).abs() < 1.0 && (x01[1] - 30e3).abs() < 1.0);
         assert_eq!(e.engines_coupled, 1);
         assert!((e.fuel_power_w - 745_847.0).abs() < 10.0, "{e:?}");
         let two = model.evaluate(&c);
         assert!((two.fuel_power_w - 755_897.0).abs() < 10.0, "{two:?}");
         // the same electric flows: the MGs keep equal shares
-        assert_eq!(e.battery_terminal_w, two.battery_terminal_w);
+        assert!((e.battery_terminal_w - two.battery_terminal_w).abs() < 1.0);
         let o = Evaluated {
             candidate: c,
             evaluation: e,
             mode: Mode::Combined,
             friction_brake_w: 0.0,
-            mg_shares: MgShares::Equal,
+            mg_shares: shares,
             spare_stopped: false,
         };
         assert!(is_one_engine(&o.candidate, &o.evaluation, &x, 2));
@@ -1045,40 +1058,157 @@ mod tests {
         apply(&mut out, &sync, &x, 2);
         assert_eq!(out.units[0].engine_power_w, 160e3);
         assert!(out.units[1].clutch_closed);
-        // each limit on its own
+        // each limit on its own: a gearbox too small for its equal share
+        // moves the MG power to the other unit (unit 0 at 320 kW: 20 and
+        // 40 kW; unit 1 at 20 kW: 40 and 20 kW), both too small for the
+        // 360 kW together leave no twin, nor does the engine's own limit
         let mut y = x;
         y.units[0].gearbox_max_power_w = 320e3;
-        assert!(one_engine(&model, &y, 2, &c, false).is_none());
+        let (_, s) = one_engine(&p, &model, &mg_one, &y, 2, &c, false).expect("moved");
+        let s = moved(s);
+        assert!(
+            (s[0] - 20e3).abs() < 1.0 && (s[1] - 40e3).abs() < 1.0,
+            "{s:?}"
+        );
+        y.units[1].gearbox_max_power_w = 20e3;
+        assert!(one_engine(&p, &model, &mg_one, &y, 2, &c, false).is_none());
         let mut y = x;
         y.units[0].engine_max_power_w = 305e3;
-        assert!(one_engine(&model, &y, 2, &c, false).is_none());
+        assert!(one_engine(&p, &model, &mg_one, &y, 2, &c, false).is_none());
         let mut y = x;
         y.units[1].gearbox_max_power_w = 20e3;
-        assert!(one_engine(&model, &y, 2, &c, false).is_none());
+        let (_, s) = one_engine(&p, &model, &mg_one, &y, 2, &c, false).expect("moved");
+        let s = moved(s);
+        assert!(
+            (s[0] - 40e3).abs() < 1.0 && (s[1] - 20e3).abs() < 1.0,
+            "{s:?}"
+        );
         let low = Candidate { p_ice_w: 15e3, ..c };
-        assert!(one_engine(&model, &x, 2, &low, false).is_none());
+        assert!(one_engine(&p, &model, &mg_one, &x, 2, &low, false).is_none());
         let big = Candidate {
             p_ice_w: 420e3,
             ..c
         };
-        assert!(one_engine(&model, &x, 2, &big, false).is_none());
+        assert!(one_engine(&p, &model, &mg_one, &x, 2, &big, false).is_none());
         // declutched splits have no twin
         let open = Candidate {
             clutch_closed: false,
             ..c
         };
-        assert!(one_engine(&model, &x, 2, &open, false).is_none());
+        assert!(one_engine(&p, &model, &mg_one, &x, 2, &open, false).is_none());
         // the engine that is running couples, not the one stopped
         let mut y = x;
         y.units[0].engine_running = false;
         assert_eq!(coupled_unit(&y, 2), Some(1));
     }
 
+    /// A charging split with one engine coupled (`individual_cruising`,
+    /// 20 kW of PTO): P_ICE = 320 kW, P_MG = −100 kW. Unit 0 couples,
+    /// 310 kW gross, 300 kW of traction. Equal MG shares (−50 kW each)
+    /// would make unit 1's gearbox brake the wheels with 50 kW while unit
+    /// 0's drives them with 250 kW: power circulating through the rails.
+    /// The shares are moved so that both gearbox inputs keep the total's
+    /// sign (+200 kW): unit 0's MG generates all −100 kW, unit 1's takes 0.
+    /// `apply` commands them, and each battery is told its own unit's MG
+    /// (battery 0 the −100 kW machine's electric power, battery 1 the
+    /// idle one's), which sum to the evaluation's. With the batteries at
+    /// SOC 0.56 and 0.54 a motoring split of both engines (P_MG = +60 kW)
+    /// shares 30 ± 30·50·0.01 = 45 and 15 kW (the fuller battery motors
+    /// more); the charging split cannot balance by its shares (the
+    /// declutched unit's MG cannot generate without braking the wheels), so
+    /// the coupled role goes to the emptier battery's unit (2 points apart,
+    /// more than `SWAP_SOC_SPREAD`), which keeps it within the spread.
+    #[test]
+    fn one_engine_charging_circulates_no_power_and_batteries_see_their_own_mg() {
+        let (p, x) = individual_cruising();
+        let model = system_model(&p, &x, 0.55);
+        let mg_one = MgGroup::new(&p.maps, x.units[0].mg_speed_radps, 1);
+        let c = Candidate {
+            p_ice_w: 320e3,
+            p_mg_w: -100e3,
+            pto_w: 20e3,
+            clutch_closed: true,
+            engine_on: true,
+        };
+        let (e, shares) = one_engine(&p, &model, &mg_one, &x, 2, &c, false).expect("fits");
+        let x01 = moved(shares);
+        assert!((x01[0] + 100e3).abs() < 1.0, "{x01:?}");
+        assert!(x01[1].abs() < 1.0, "{x01:?}");
+        let o = Evaluated {
+            candidate: c,
+            evaluation: e,
+            mode: Mode::Charge,
+            friction_brake_w: 0.0,
+            mg_shares: shares,
+            spare_stopped: false,
+        };
+        let mut out = Outputs::default();
+        apply(&mut out, &o, &x, 2);
+        assert!((out.units[0].mg_power_w + 100e3).abs() < 1.0);
+        assert!(out.units[1].mg_power_w.abs() < 1.0);
+        assert_eq!(out.units[0].engine_power_w, 310e3);
+        let flows = crate::baselines::controller::battery_mg_flows(&p, &x, &o);
+        let (f0, f1) = (
+            mg_one.electric_power_w(-100e3),
+            mg_one.electric_power_w(0.0),
+        );
+        assert_eq!((flows[0], flows[1]), (f0, f1));
+        assert!((flows[0] + flows[1] - e.mg_electric_w).abs() < 1.0);
+        // the equal shares would have told each battery half
+        assert!((flows[0] - e.mg_electric_w / 2.0).abs() > 40e3);
+        // batteries apart: the fuller one motors more
+        let mut y = x;
+        y.units[1].engine_max_power_w = 390e3;
+        y.batteries[0].soc = 0.56;
+        y.batteries[1].soc = 0.54;
+        let both = Candidate {
+            p_ice_w: 200e3,
+            p_mg_w: 60e3,
+            ..c
+        };
+        let b = moved(shares_of(&p, &both, &y, 2, &mg_one));
+        assert!(
+            (b[0] - 45e3).abs() < 1.0 && (b[1] - 15e3).abs() < 1.0,
+            "{b:?}"
+        );
+        // the charging split: the coupled unit's battery (0) is 2 points
+        // above the other's, more than SWAP_SOC_SPREAD: unit 1's engine
+        // couples and its MG generates, unit 0's declutches and takes none
+        assert_eq!(coupled_unit(&y, 2), Some(1));
+        let (e1, sh) = one_engine(&p, &model, &mg_one, &y, 2, &c, false).expect("fits");
+        let s = moved(sh);
+        assert!(s[0].abs() < 1.0 && (s[1] + 100e3).abs() < 1.0, "{s:?}");
+        let mut out = Outputs::default();
+        let o1 = Evaluated {
+            evaluation: e1,
+            mg_shares: sh,
+            ..o
+        };
+        apply(&mut out, &o1, &y, 2);
+        assert!(out.units[1].clutch_closed && !out.units[0].clutch_closed);
+        assert_eq!(out.units[1].engine_power_w, 310e3);
+        // within the spread (0.9 points, unit 0 coupled now) the role stays
+        let mut z = y;
+        z.units[1].clutch_closed = false;
+        z.batteries[0].soc = 0.5545;
+        z.batteries[1].soc = 0.5455;
+        assert_eq!(coupled_unit(&z, 2), Some(0));
+        z.units[0].clutch_closed = false;
+        z.units[1].clutch_closed = true;
+        assert_eq!(coupled_unit(&z, 2), Some(1));
+        // synchronous units keep the equal shares
+        let mut ps = *p.params();
+        ps.topology = Topology::Synchronous;
+        let ps = ps.validate().unwrap();
+        assert_eq!(shares_of(&ps, &both, &y, 2, &mg_one), MgShares::Equal);
+    }
+
     /// The candidate set of individual operation, both engines reporting
     /// 390 kW: the synchronous splits as they are (their MG power priced
     /// unit by unit, equal shares here: the same within 0.01 %), then the
     /// one-engine twins of the clutch-closed splits that fit one engine
-    /// (390 kW) and each unit's limits; the ECMS over it takes a twin where
+    /// (390 kW) and each unit's limits (motoring at equal MG shares,
+    /// charging with the coupled unit's MG alone); the ECMS over it takes a twin where
     /// one engine carries the load (fuel by the Willans lines above: one
     /// engine coupled is cheaper here by `b − a_idle·P_PTO − b_idle` = 21.15
     /// − 33.40 + a·10 kW ≈ 10 kW). With unit 1's engine at 150 kW the
@@ -1123,10 +1253,21 @@ mod tests {
                 .find(|o| o.candidate == t.candidate)
                 .unwrap();
             assert!(t.evaluation.fuel_power_w < twin_of.evaluation.fuel_power_w);
-            assert_eq!(
-                t.evaluation.battery_terminal_w,
-                twin_of.evaluation.battery_terminal_w
-            );
+            // motoring: the twin's MG shares are the equal ones; charging:
+            // the coupled unit's MG generates it all (no circulation), the
+            // other's takes none
+            let x = moved(t.mg_shares);
+            if t.candidate.p_mg_w >= 0.0 {
+                assert!((x[0] - x[1]).abs() < 1.0, "{t:?}");
+                let (a, b) = (
+                    t.evaluation.battery_terminal_w,
+                    twin_of.evaluation.battery_terminal_w,
+                );
+                assert!((a - b).abs() <= 1e-4 * b.abs() + 1.0, "{t:?}");
+            } else {
+                assert!((x[0] - t.candidate.p_mg_w).abs() < 1.0, "{t:?}");
+                assert!(x[1].abs() < 1.0, "{t:?}");
+            }
         }
         // unit 1's engine reports 150 kW: no synchronous split gives it more
         let mut y = x;

@@ -9,6 +9,8 @@
 //!
 //! [`Topology::Individual`]: pma_core::params::Topology::Individual
 
+use super::shares::{evaluate_at_shares, shares_at, MgShares};
+use pma_core::efficiency::MgGroup;
 use pma_core::params::ValidParams;
 use pma_core::power_vector::{self, Candidate};
 use pma_core::signals::{Inputs, MAX_UNITS};
@@ -18,15 +20,33 @@ use pma_core::split::{Evaluation, SystemModel};
 /// shares, `shares::mg_shares`), W.
 pub const GEARBOX_SLACK_W: f32 = 1.0;
 
+/// How far (SOC, fraction) the battery of the unit whose engine is coupled
+/// may rise above the lowest battery of another running engine's unit
+/// before [`coupled_unit`] hands the role to that one (individually
+/// operated units with a battery per unit).
+pub const SWAP_SOC_SPREAD: f32 = 0.01;
+
 /// The unit whose engine runs coupled in a one-engine split of
 /// individually operated units (of the first `n` of the planned
 /// `inputs`): a running engine with the largest reported limit, the first
 /// on a tie. A declutched engine idling reports less than a coupled one, so
 /// the coupled engine keeps its role from period to period. `None` without
 /// a running engine.
+///
+/// With a battery per unit (each of the first `n` batteries connected) only
+/// the coupled unit's battery can be charged with the engine's power (the
+/// other unit's MG could generate only by braking the wheels, power
+/// circulating through the rails, see `shares::individual_shares`), so the
+/// role goes to the running engine of the unit with the lowest battery
+/// once the coupled unit's battery is more than [`SWAP_SOC_SPREAD`] above
+/// it: the declutched engine couples (it reports what it could deliver
+/// coupled at the MG speed), the other declutches. Without that the one-way
+/// journey's batteries ended 17 points apart (0.636 and 0.467) and
+/// Oldenburg–Quakenbrück's were up to 34 points apart.
 pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
+    let n = n.min(MAX_UNITS);
     let mut best: Option<usize> = None;
-    for (k, u) in inputs.units[..n.min(MAX_UNITS)].iter().enumerate() {
+    for (k, u) in inputs.units[..n].iter().enumerate() {
         if !u.engine_fault
             && u.engine_running
             && best.is_none_or(|b| u.engine_max_power_w > inputs.units[b].engine_max_power_w)
@@ -34,30 +54,70 @@ pub fn coupled_unit(inputs: &Inputs, n: usize) -> Option<usize> {
             best = Some(k);
         }
     }
+    let per_unit = n >= 2
+        && inputs.batteries.len() >= n
+        && inputs.batteries[..n]
+            .iter()
+            .all(|b| b.connected && !b.fault);
+    if let (Some(b), true) = (best, per_unit) {
+        let soc = |k: usize| inputs.batteries[k].soc;
+        let running = |k: usize| !inputs.units[k].engine_fault && inputs.units[k].engine_running;
+        let mut low: Option<usize> = None;
+        for k in (0..n).filter(|&k| running(k)) {
+            if low.is_none_or(|l| soc(k) < soc(l)) {
+                low = Some(k);
+            }
+        }
+        // the engine coupled now (clutch closed, the other declutched)
+        // keeps the role until its battery is more than the spread above
+        // the lowest; with none or every one coupled, the rule above
+        let mut coupled = (0..n).filter(|&k| running(k) && inputs.units[k].clutch_closed);
+        let now = match (coupled.next(), coupled.next()) {
+            (Some(k), None) => k,
+            _ => b,
+        };
+        if let Some(l) = low {
+            if soc(now) > soc(l) + SWAP_SOC_SPREAD {
+                return Some(l);
+            }
+        }
+        return Some(now);
+    }
     best
 }
 
 /// The one-engine twin of candidate `c` (individually operated units,
 /// clutches closed, engines on): unit `j` of [`coupled_unit`] couples and
 /// carries `c.p_ice_w` less the PTO of the others, which idle declutched
-/// carrying their own PTO; the MGs keep equal shares `P_MG / n` (as the
-/// PMA keeps them). `None` when the split needs more than one engine or
-/// breaks a unit's limit: the coupled engine's traction must be `>= 0` and
-/// its gross power within the limit it reports, every unit's gearbox input
-/// (engine traction plus MG share, for the idling units the MG share alone)
-/// within its gearbox/converter limits. The evaluation is the controller's
-/// model with one engine coupled and the others idling
-/// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`.
-/// With `spare_stopped` the others are stopped instead (no fuel, no PTO:
-/// the coupled engine carries the same traction, `c.p_ice_w − c.pto_w`,
-/// plus its own PTO).
+/// carrying their own PTO. The MG shares are those of
+/// [`shares_at`] with the engine traction on unit `j` alone (with a battery
+/// per unit also the batteries' balance, `shares::individual_shares`): equal
+/// unless equal shares would make the declutched unit's gearbox brake the
+/// wheels while the coupled one drives them (a charging split: the
+/// declutched unit's MG would generate from the wheels what the coupled
+/// engine puts on them, and `1/η − η` of that power is lost in the two
+/// drivelines), overload a unit's gearbox, or load the converters unequally
+/// in first gear; then moved between the units with the total unchanged.
+/// `None` when the split needs more than one engine or breaks a unit's
+/// limit: the coupled engine's traction must be `>= 0` and its gross power
+/// within the limit it reports, every unit's gearbox input (engine traction
+/// plus MG share, for the idling units the MG share alone) within its
+/// gearbox/converter limits (no shares fit: `None`). The evaluation is the
+/// controller's model with one engine coupled and the others idling
+/// ([`pma_core::individual::coupled_fuel_w`]), `engines_coupled = 1`, its
+/// MG electric power at the shares (`mg_one`: one machine's loss map at the
+/// MG speed, [`evaluate_at_shares`]). With `spare_stopped` the others are
+/// stopped instead (no fuel, no PTO: the coupled engine carries the same
+/// traction, `c.p_ice_w − c.pto_w`, plus its own PTO).
 pub fn one_engine(
+    p: &ValidParams,
     model: &SystemModel,
+    mg_one: &MgGroup,
     inputs: &Inputs,
     n: usize,
     c: &Candidate,
     spare_stopped: bool,
-) -> Option<Evaluation> {
+) -> Option<(Evaluation, MgShares)> {
     let n = n.clamp(1, MAX_UNITS);
     let units = &inputs.units[..n];
     let engines = units.iter().filter(|u| !u.engine_fault).count();
@@ -71,22 +131,30 @@ pub fn one_engine(
         .filter(|(k, u)| *k != j && !u.engine_fault)
         .map(|(_, u)| u.pto_power_w.max(0.0))
         .sum();
-    let share = c.p_mg_w / n as f32;
     let uj = &units[j];
     let gross = c.p_ice_w - others_pto;
     let traction = gross - uj.pto_power_w;
     if traction < -GEARBOX_SLACK_W || gross > uj.engine_max_power_w.max(0.0) + GEARBOX_SLACK_W {
         return None;
     }
+    let mut engine_traction = [0.0f32; MAX_UNITS];
+    engine_traction[j] = traction;
+    let shares = shares_at(p, c.p_mg_w, &engine_traction, inputs, n, mg_one);
+    let equal = c.p_mg_w / n as f32;
     for (k, u) in units.iter().enumerate() {
-        let through = share + if k == j { traction } else { 0.0 };
+        let share = match shares {
+            MgShares::Moved(x) => x[k].unwrap_or(0.0),
+            MgShares::Equal => equal,
+            MgShares::Infeasible => return None,
+        };
+        let through = share + engine_traction[k];
         if through > u.gearbox_max_power_w + GEARBOX_SLACK_W
             || through < u.gearbox_min_power_w - GEARBOX_SLACK_W
         {
             return None;
         }
     }
-    let mut e = model.evaluate(c);
+    let mut e = evaluate_at_shares(model, mg_one, c, &shares);
     let fuel = pma_core::individual::coupled_fuel_w(
         &model.engine,
         &model.engine_idle,
@@ -97,7 +165,7 @@ pub fn one_engine(
     );
     e.fuel_power_w = fuel.max(0.0);
     e.engines_coupled = 1;
-    Some(e)
+    Some((e, shares))
 }
 
 /// The twin of a declutched split with the engines on (`c` with its

@@ -7,9 +7,11 @@
 //! controller's evaluation ([`evaluate_at_shares`]) and the DP's plant
 //! model price the MGs at them.
 
+use super::harness::battery_at;
 use super::individual::GEARBOX_SLACK_W;
 use pma_core::distribution;
 use pma_core::efficiency::MgGroup;
+use pma_core::params::{Topology, ValidParams};
 use pma_core::power_vector::Candidate;
 use pma_core::signals::{Inputs, MAX_UNITS};
 use pma_core::split::{Evaluation, SystemModel};
@@ -51,23 +53,124 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
     } else {
         0.0
     };
-    let nominal = c.p_mg_w * (1.0 / n as f32);
+    let mut engine_traction = [0.0f32; MAX_UNITS];
+    for (t, i) in engine_traction.iter_mut().zip(&inputs.units[..n]) {
+        *t = if c.clutch_closed && !i.engine_fault {
+            c.p_ice_w * inv_engines - i.pto_power_w
+        } else {
+            0.0
+        };
+    }
+    mg_shares_at(c.p_mg_w, &engine_traction, inputs, n)
+}
+
+/// Whether the MG shares over the first `n` units are those of
+/// [`individual_shares`]: individually operated units, a battery per unit.
+pub fn balances_batteries(p: &ValidParams, inputs: &Inputs, n: usize) -> bool {
+    p.topology == Topology::Individual
+        && !p.topology.shared_battery()
+        && n >= 2
+        && p.batteries.min(inputs.batteries.len()) == n
+}
+
+/// The MG shares of split `c` (engines sharing its engine power equally)
+/// as the baselines command them: [`individual_shares`] where
+/// [`balances_batteries`], else [`mg_shares`].
+pub fn shares_of(
+    p: &ValidParams,
+    c: &Candidate,
+    inputs: &Inputs,
+    n: usize,
+    mg_one: &MgGroup,
+) -> MgShares {
+    let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
+    if !balances_batteries(p, inputs, n) {
+        return mg_shares(c, inputs, n);
+    }
+    let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
+    let inv_engines = if engines > 0 {
+        1.0 / engines as f32
+    } else {
+        0.0
+    };
+    let mut et = [0.0f32; MAX_UNITS];
+    for (t, i) in et.iter_mut().zip(&inputs.units[..n]) {
+        *t = if c.clutch_closed && !i.engine_fault {
+            c.p_ice_w * inv_engines - i.pto_power_w
+        } else {
+            0.0
+        };
+    }
+    shares_at(p, c.p_mg_w, &et, inputs, n, mg_one)
+}
+
+/// [`shares_of`] with each unit's engine traction given (W at its
+/// gearbox input, [`mg_shares_at`]).
+pub fn shares_at(
+    p: &ValidParams,
+    p_mg_w: f32,
+    engine_traction_w: &[f32; MAX_UNITS],
+    inputs: &Inputs,
+    n: usize,
+    mg_one: &MgGroup,
+) -> MgShares {
+    let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
+    if !balances_batteries(p, inputs, n) {
+        return mg_shares_at(p_mg_w, engine_traction_w, inputs, n);
+    }
+    let (mut el_min, mut el_max) = ([0.0f32; MAX_UNITS], [0.0f32; MAX_UNITS]);
+    for (k, b) in inputs.batteries[..n].iter().enumerate() {
+        if b.connected && !b.fault {
+            let bat = battery_at(p, b.soc, 1.0);
+            let dis = bat
+                .terminal_power_at_current_w(b.max_discharge_current_a.max(0.0))
+                .max(0.0);
+            let chg = (-bat.terminal_power_at_current_w(-b.max_charge_current_a.max(0.0))).max(0.0);
+            el_max[k] = dis - b.aux_power_w;
+            el_min[k] = -chg - b.aux_power_w;
+        } else {
+            el_max[k] = -b.aux_power_w.max(0.0);
+            el_min[k] = el_max[k];
+        }
+    }
+    individual_shares(
+        p_mg_w,
+        engine_traction_w,
+        inputs,
+        n,
+        mg_one,
+        &el_min,
+        &el_max,
+    )
+}
+
+/// [`mg_shares`] of the MG power `p_mg_w` (W, all MGs) with each unit's
+/// engine traction at its gearbox input given (`engine_traction_w[k]`, W:
+/// the engine's power less its PTO where it is coupled, 0 where it is
+/// declutched or has no engine). The one-engine splits of individually
+/// operated units ([`super::individual::one_engine`]) put the whole engine
+/// traction on the coupled unit: with equal MG shares a charging split makes
+/// the declutched unit's MG generate from the wheels what the coupled
+/// engine puts on them, and the shares are moved as for one engine removed.
+pub fn mg_shares_at(
+    p_mg_w: f32,
+    engine_traction_w: &[f32; MAX_UNITS],
+    inputs: &Inputs,
+    n: usize,
+) -> MgShares {
+    let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
+    let nominal = p_mg_w * (1.0 / n as f32);
     let (mut nom, mut lo, mut hi) = (
         [0.0f32; MAX_UNITS],
         [0.0f32; MAX_UNITS],
         [0.0f32; MAX_UNITS],
     );
     let mut active = [false; MAX_UNITS];
-    let mut engine_traction = [0.0f32; MAX_UNITS];
+    let engine_traction = *engine_traction_w;
     let mut outside = false;
     let (mut driving, mut braking) = (false, false);
     for (k, i) in inputs.units[..n].iter().enumerate() {
-        let engine_traction_w = if c.clutch_closed && !i.engine_fault {
-            c.p_ice_w * inv_engines - i.pto_power_w
-        } else {
-            0.0
-        };
-        engine_traction[k] = engine_traction_w;
+        let engine_traction_w = engine_traction[k];
         let traction_w = engine_traction_w + nominal;
         outside |= traction_w > i.gearbox_max_power_w + GEARBOX_SLACK_W
             || traction_w < i.gearbox_min_power_w - GEARBOX_SLACK_W;
@@ -181,4 +284,104 @@ pub fn evaluate_at_shares(
         e.battery_internal_w = model.battery.internal_power_w(e.battery_terminal_w);
     }
     e
+}
+
+/// Gain of the SOC balancing of [`individual_shares`], per unit of SOC: a
+/// battery 0.01 above the batteries' mean moves its unit's nominal MG share
+/// by half the equal share toward motoring (and away from generating).
+pub const SOC_BALANCE_GAIN: f32 = 50.0;
+
+/// The MG shares of individually operated units with a battery per unit
+/// (unit `k` on battery `k`), `p_mg_w` over all MGs with each unit's engine
+/// traction `engine_traction_w` (W at its gearbox input; the whole engine
+/// traction on the coupled unit of a one-engine split).
+///
+/// Unequal shares are what keep power from circulating between the units
+/// (a charging split with one engine coupled: the declutched unit's MG must
+/// not generate from the wheels what the coupled engine puts on them), but
+/// with a battery per unit they move charge from one battery to the other:
+/// the coupled unit's battery takes all the charging, and on the one-way
+/// journey the two batteries ended 17 SOC points apart (0.636 and 0.467).
+/// So the shares are also the batteries' balance: each unit's nominal share
+/// is the equal share moved by `|P_MG|/n · SOC_BALANCE_GAIN · (SOC_k −
+/// mean SOC)`, held between 0 and twice the equal share (no nominal share
+/// of the opposite sign to the total), and then water-filled
+/// ([`distribution::fill`], the total unchanged) into bounds that keep
+/// every unit's gearbox input of the total's sign (no circulation), each MG
+/// inside its own limits and its gearbox's room, and each MG's electric
+/// power inside its own battery's limits (`mg_el_min_w`, `mg_el_max_w`, W
+/// per unit, the battery's terminal-power limits less its auxiliaries; the
+/// power vector's totals are `n` times the weakest battery's). In first
+/// gear with unequal engine traction the converters' equal load of
+/// [`mg_shares_at`] comes first; where no shares fit these bounds, those of
+/// [`mg_shares_at`].
+#[allow(clippy::too_many_arguments)]
+pub fn individual_shares(
+    p_mg_w: f32,
+    engine_traction_w: &[f32; MAX_UNITS],
+    inputs: &Inputs,
+    n: usize,
+    mg_one: &MgGroup,
+    mg_el_min_w: &[f32; MAX_UNITS],
+    mg_el_max_w: &[f32; MAX_UNITS],
+) -> MgShares {
+    let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
+    let et = engine_traction_w;
+    let converter = inputs.units[..n].iter().all(|u| u.gear == 1);
+    let unequal = et[..n].iter().any(|&e| (e - et[0]).abs() > GEARBOX_SLACK_W);
+    if n < 2 || (converter && unequal) {
+        return mg_shares_at(p_mg_w, et, inputs, n);
+    }
+    let mean = inputs.batteries[..n].iter().map(|b| b.soc).sum::<f32>() / n as f32;
+    let equal = p_mg_w / n as f32;
+    let (e_lo, e_hi) = (equal.min(0.0) * 2.0, equal.max(0.0) * 2.0);
+    let sum: f32 = et[..n].iter().sum::<f32>() + p_mg_w;
+    let (mut nom, mut lo, mut hi) = (
+        [0.0f32; MAX_UNITS],
+        [0.0f32; MAX_UNITS],
+        [0.0f32; MAX_UNITS],
+    );
+    let mut active = [false; MAX_UNITS];
+    for (k, u) in inputs.units[..n].iter().enumerate() {
+        if u.mg_fault {
+            continue;
+        }
+        active[k] = true;
+        let d = inputs.batteries[k].soc - mean;
+        let x = equal + equal.abs() * SOC_BALANCE_GAIN * d;
+        nom[k] = if x < e_lo {
+            e_lo
+        } else if x > e_hi {
+            e_hi
+        } else {
+            x
+        };
+        let mut l = (-u.mg_max_generator_power_w.max(0.0))
+            .max(u.gearbox_min_power_w - et[k])
+            .max(mg_one.mechanical_power_w(mg_el_min_w[k]));
+        let mut h = u
+            .mg_max_motor_power_w
+            .max(0.0)
+            .min(u.gearbox_max_power_w - et[k])
+            .min(mg_one.mechanical_power_w(mg_el_max_w[k]));
+        if sum >= 0.0 {
+            l = l.max(-et[k]);
+        } else {
+            h = h.min(-et[k]);
+        }
+        lo[k] = l;
+        hi[k] = h;
+    }
+    match distribution::fill(p_mg_w, &nom, &lo, &hi, &active) {
+        Some(x) => {
+            let mut shares = [None; MAX_UNITS];
+            for k in 0..n {
+                if active[k] {
+                    shares[k] = Some(x[k]);
+                }
+            }
+            MgShares::Moved(shares)
+        }
+        None => mg_shares_at(p_mg_w, et, inputs, n),
+    }
 }
