@@ -36,8 +36,15 @@
 //! start/stop `halt`/`always`, stopped as the PMA stops them (engine off,
 //! clutch open, no fuel, their PTO off with them); then the declutched and
 //! braking splits with the engines on come a second time with one engine
-//! idling and the spare stopped ([`super::individual::one_idling`]). The MGs
-//! keep equal shares as the PMA keeps them, each unit inside its own limits.
+//! idling and the spare stopped ([`super::individual::one_idling`]). Each
+//! unit stays inside its own limits; with a battery per unit the MG shares
+//! are [`super::shares::individual_shares`]: no power circulating between
+//! the units (a one-engine charging split has the coupled unit's MG
+//! generate), the batteries kept together (the fuller battery motors more
+//! and brakes less, the PMA's recuperation of a deceleration re-shared the
+//! same way, the coupled role to the emptier battery's unit,
+//! [`super::individual::coupled_unit`]), and each battery told its own
+//! MG's flow ([`super::controller::battery_mg_flows`]).
 //! A split that needs a stopped spare while one engine runs starts it
 //! ([`start_stopped_engines`]) and meanwhile the running engine carries a
 //! split of one engine.
@@ -209,7 +216,13 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
         chg_sum += chg + b.aux_power_w;
     }
     if nb > 0 {
-        if p.topology.shared_battery() {
+        // Individually operated units with a battery per unit: the MG shares
+        // keep each MG inside its own battery's limits
+        // ([`super::shares::individual_shares`]), so the totals are the
+        // sums, as the PMA aggregates them (with `n` times the weakest
+        // battery a demand the PMA's limits carry went unflagged below it
+        // once the batteries drifted apart).
+        if p.topology.shared_battery() || super::shares::balances_batteries(p, inputs, n) {
             l.mg_electric_max_w = dis_sum;
             l.mg_electric_min_w = -chg_sum;
         } else {

@@ -2,8 +2,9 @@
 //! the one-engine twin of a coupled split (one engine coupled carrying the
 //! engine power, the others idling declutched with their PTO, or with
 //! start/stop `halt`/`always` stopped, as the PMA stops them: engine off,
-//! clutch open, no fuel, their PTO off with them; the MGs at equal shares
-//! as the PMA keeps them, each unit inside its own limits), the twin of a
+//! clutch open, no fuel, their PTO off with them; the MG shares those of
+//! `shares::shares_at`, no power circulating between the units, each unit
+//! inside its own limits), the twin of a
 //! declutched split with one engine idling and the spare stopped, and the
 //! engines' limit at a halt.
 //!
