@@ -18,7 +18,7 @@ of `cargo xtask wcet` within a few instructions (which counts in ticks of 40).
 Usage (after `cargo xtask firmware` and `cargo build --release -p
 pma-host-sim`), from the repository root:
 
-    python3 pma-firmware/tools/step_worst.py [--route] [--worst 2]
+    python3 pma-firmware/tools/step_worst.py [--route] [--worst 2] [--dump FILE]
 
 Needs qemu-system-arm, llvm-symbolizer and llvm-objdump on PATH. Takes a
 few minutes for the plain set (the route mode's set is ten times longer);
@@ -65,6 +65,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--route", action="store_true", help="the route mode's adversarial set")
     ap.add_argument("--worst", type=int, default=2, help="worst steps to list")
+    ap.add_argument("--dump", metavar="FILE",
+                    help="write each step's instructions, one line per step: index, total, and the stages")
     args = ap.parse_args()
     require(["qemu-system-arm", "llvm-symbolizer", "llvm-objdump"], "step_worst")
     tmp = tempfile.mkdtemp(prefix="pma-step-worst-")
@@ -112,6 +114,11 @@ def main():
                 by_stage[f"{stage} -> {name}"] += 1
                 by_line[f"call {name}"] += 1
     tot = [sum(s.values()) for s, _ in steps]
+    if args.dump:
+        with open(args.dump, "w") as f:
+            for i, (s, _) in enumerate(steps):
+                stages = " ".join(f"{k.replace(' ', '')}={v}" for k, v in s.most_common())
+                f.write(f"{i} {tot[i]} {stages}\n")
     print(f"\n{len(steps)} steps, mean {sum(tot) / len(tot):.0f}, max {max(tot)} instructions")
     hist = collections.Counter(t // 250 * 250 for t in tot)
     print("histogram (from, steps):", ", ".join(f"{k}: {v}" for k, v in sorted(hist.items())))
