@@ -355,6 +355,34 @@ impl MgGroup {
         p_w + self.pieces.loss_w(p_w)
     }
 
+    /// The largest `|a_k|` of the group's loss pieces, W, when every piece's
+    /// slope is within ±1/2 (then the electric power `P + a_k + b_k·|P|`
+    /// of a taking-part MG rises with `P` at between 1/2 and 3/2 W per W,
+    /// across the pieces, which meet at the map's torque points); `None`
+    /// otherwise (NaN slopes included).
+    #[inline]
+    pub(crate) fn rising_offset_bound_w(&self) -> Option<f32> {
+        let mut amax = 0.0f32;
+        let mut k = 0;
+        while k < MG_LOSS_POINTS {
+            let [a, b] = self.pieces.ab[k];
+            let rising = libm::fabsf(b) <= 0.5; // false for NaN
+            if !rising {
+                return None;
+            }
+            let a = libm::fabsf(a);
+            if a > amax {
+                amax = a;
+            }
+            k += 1;
+        }
+        if amax.is_finite() {
+            Some(amax)
+        } else {
+            None
+        }
+    }
+
     /// Total mechanical power whose total electric power is `pe_w`, W.
     /// Between 0 and the no-load loss the answer is 0 (inverters off): that
     /// is the largest power not exceeding an upper electric bound there.
@@ -435,6 +463,13 @@ impl BatteryAtSoc {
     pub fn internal_power_w(&self, p_t_w: f32) -> f32 {
         let q = self.q_mean_per_w * p_t_w + self.q_half_diff_per_w * libm::fabsf(p_t_w);
         p_t_w * (1.0 + q * (1.0 + q * (2.0 + 5.0 * q)))
+    }
+
+    /// `|R_dis + R_chg|/(2·U_OC²) + |R_dis − R_chg|/(2·U_OC²)`, 1/W: a
+    /// bound of `|q|/|P_t|` in [`BatteryAtSoc::internal_power_w`].
+    #[inline]
+    pub(crate) fn q_bound_per_w(&self) -> f32 {
+        libm::fabsf(self.q_mean_per_w) + libm::fabsf(self.q_half_diff_per_w)
     }
 
     /// Internal power by the exact solution of eq. 12, W. Beyond the maximum

@@ -299,6 +299,30 @@ impl CoupledGrid<'_> {
     /// [`MG_NONE`] no MG takes part (0 W).
     #[inline(always)]
     fn omega<const GUARDED: bool, const MG: u8>(&self, p_mg: f32) -> f32 {
+        let (num, fuel, battery) = self.parts::<GUARDED, MG>(p_mg);
+        Self::of_parts::<GUARDED>(num, fuel, battery)
+    }
+
+    /// The fuel power at `p_mg` as Ω's denominator takes it, W.
+    #[inline(always)]
+    fn fuel_term<const GUARDED: bool>(&self, p_mg: f32) -> f32 {
+        let fuel = self.fuel_w(self.p_d_w - p_mg);
+        if GUARDED {
+            if fuel > 0.0 {
+                fuel
+            } else {
+                0.0
+            }
+        } else {
+            fuel
+        }
+    }
+
+    /// Ω's numerator, the fuel power and the battery's term of the
+    /// denominator (`den = fuel + battery`) at `p_mg`: the operations of
+    /// [`omega_terms`] in its order.
+    #[inline(always)]
+    fn parts<const GUARDED: bool, const MG: u8>(&self, p_mg: f32) -> (f32, f32, f32) {
         let p_ice = self.p_d_w - p_mg;
         let mut fuel = self.fuel_w(p_ice);
         if GUARDED {
@@ -311,7 +335,18 @@ impl CoupledGrid<'_> {
         };
         let pt = pe + self.aux_w;
         let internal = self.model.battery.internal_power_w(pt);
-        let (num, den) = omega_terms(p_ice + p_mg, internal, fuel, self.aux_w, self.inv_rho);
+        let a = libm::fabsf(internal);
+        (
+            (p_ice + p_mg) + self.aux_w + 0.5 * (a - internal),
+            fuel,
+            (0.5 * self.inv_rho) * (a + internal),
+        )
+    }
+
+    /// Ω from [`CoupledGrid::parts`].
+    #[inline(always)]
+    fn of_parts<const GUARDED: bool>(num: f32, fuel: f32, battery: f32) -> f32 {
+        let den = fuel + battery;
         if GUARDED {
             ratio(num, den)
         } else {
@@ -346,8 +381,196 @@ fn scan_coupled<const GUARDED: bool>(
         let f = At::<GUARDED, MG_ANY>(g);
         first_max(pv, n, f, f)
     } else {
+        // the pruned scan only in the common variant (the fuel power
+        // provably above 1 mW, an MG taking part, no inner point at 0 W):
+        // its code in the others costs more than they would save
+        if !GUARDED {
+            if let Some(e) = g
+                .model
+                .mg
+                .rising_offset_bound_w()
+                .and_then(|a| prune_slack(g, pv, n, a))
+            {
+                return first_max_pruned::<GUARDED, MG_ANY, MG_ACTIVE>(g, pv, n, e);
+            }
+        }
         first_max(pv, n, At::<GUARDED, MG_ANY>(g), At::<GUARDED, MG_ACTIVE>(g))
     }
+}
+
+/// The slack `E` (W) of the pruning bound of [`first_max_pruned`] on the
+/// coupled grid `g` of `pv` whose MGs' loss pieces have offsets up to
+/// `amax_w` and slopes within ±1/2 (`any_mg`; without an MG the electric
+/// power is 0), `None` when the bound does not hold or pays nothing.
+///
+/// Along the grid (the step `> 0`) the fuel power does not rise (slope
+/// `≥ 0`; each float operation on the way is monotone, so the computed
+/// values too), the MGs' electric power rises (slopes `> −1` on the motor
+/// side and `< 1` on the generator side), and so does the battery's
+/// internal power where the expansion's `|q| ≤ 1/4` (its derivative `1 +
+/// 2q + 6q² + 20q³ ≥ 0.19`). So on a run of points from `p₀` to `p₃`
+/// Ω's numerator is at most its value at `p₀` (the stored power falls) and
+/// its denominator at least the fuel power at `p₃` plus the battery's term
+/// at `p₀`, up to the rounding of the computed values: each within
+/// `2^-16·M` (over 200 units in the last place of `M`, against a few
+/// dozen on the way), `M = |P_D| + 2·|P_MG|max + P_AUX + 2·|P_t|max`
+/// bounding every magnitude in the computation.
+#[inline(always)]
+fn prune_slack(g: &CoupledGrid, pv: &PowerVector, n: usize, amax_w: f32) -> Option<f32> {
+    let step = pv.grid_step_w();
+    let ordered = n >= 8 && step > 0.0 && g.slope >= 0.0; // false for NaN
+    if !ordered {
+        return None;
+    }
+    let p_max = max(libm::fabsf(pv.mg_lo_w), libm::fabsf(pv.mg_hi_w));
+    let aux = libm::fabsf(g.aux_w);
+    let pt_max = 1.5 * p_max + amax_w + aux;
+    let q_small = g.model.battery.q_bound_per_w() * pt_max <= 0.25;
+    if !q_small {
+        return None;
+    }
+    let m = libm::fabsf(g.p_d_w) + 2.0 * p_max + aux + 2.0 * pt_max;
+    let e = m * (1.0 / 65536.0);
+    if !e.is_finite() || !g.inv_rho.is_finite() {
+        return None;
+    }
+    Some(e)
+}
+
+/// Runs skipped by [`first_max_pruned`] (the tests check that they are).
+#[cfg(test)]
+static PRUNED_RUNS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU32::new(0);
+
+/// [`first_max`] over the coupled grid `g` (`n ≥ 8` points, step `> 0`)
+/// with runs of four inner points skipped when a bound proves that none of
+/// them reaches the largest Ω found so far or that of the last point
+/// (evaluated first): Ω there is below it, so no such point is the first
+/// maximum, and the result is `first_max`'s bit for bit. Only on a grid
+/// whose last point's Ω is above the first's by an eighth (a rising
+/// grid, such as the rebalancing steps' with the optimum at full
+/// discharge); on a flatter grid the bound (loose by the fuel power's
+/// change over a run) seldom skips a run and costs more than it saves, so
+/// the plain two-points-per-pass scan runs there ([`first_max_from`]). `END` and `INNER`
+/// are the MG variants of the end points and of the inner ones
+/// ([`CoupledGrid::omega`]); `e_w` the bound's slack from
+/// [`prune_slack`].
+#[inline(always)]
+fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
+    g: &CoupledGrid,
+    pv: &PowerVector,
+    n: usize,
+    e_w: f32,
+) -> (usize, f32) {
+    let last = n - 1;
+    let lo = pv.mg_lo_w;
+    let step = pv.grid_step_w();
+    let mut best_j = 0;
+    let mut best = g.omega::<GUARDED, END>(pv.grid_mg_w(0));
+    let w_last = g.omega::<GUARDED, END>(pv.mg_hi_w);
+    let rising = w_last > best * 1.125;
+    if !rising {
+        // a flat or falling grid: the bound seldom skips a run there, and
+        // the plain scan is cheaper per point
+        return first_max_from(pv, n, At::<GUARDED, INNER>(g), best, w_last);
+    }
+    // what a run must reach to matter
+    let mut bar = max(best, w_last);
+    let two_e = e_w + e_w;
+    let rho_e = g.inv_rho * e_w;
+    let mut j = 1;
+    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
+    while j + 4 <= last {
+        let (num0, fuel0, bat0) = g.parts::<GUARDED, INNER>(lo + step * jf);
+        let fuel3 = g.fuel_term::<GUARDED>(lo + step * (jf + 3.0));
+        let den_lo = (fuel3 + bat0) - rho_e;
+        if den_lo > 2e-3 && num0 + two_e < bar * den_lo {
+            #[cfg(test)]
+            PRUNED_RUNS.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+        } else {
+            let w0 = CoupledGrid::of_parts::<GUARDED>(num0, fuel0, bat0);
+            let w1 = g.omega::<GUARDED, INNER>(lo + step * (jf + 1.0));
+            let w2 = g.omega::<GUARDED, INNER>(lo + step * (jf + 2.0));
+            let w3 = g.omega::<GUARDED, INNER>(lo + step * (jf + 3.0));
+            if w0 > best {
+                best = w0;
+                best_j = j;
+            }
+            if w1 > best {
+                best = w1;
+                best_j = j + 1;
+            }
+            if w2 > best {
+                best = w2;
+                best_j = j + 2;
+            }
+            if w3 > best {
+                best = w3;
+                best_j = j + 3;
+            }
+            bar = max(bar, best);
+        }
+        j += 4;
+        jf += 4.0;
+    }
+    while j < last {
+        let w = g.omega::<GUARDED, INNER>(lo + step * jf);
+        if w > best {
+            best = w;
+            best_j = j;
+        }
+        j += 1;
+        jf += 1.0;
+    }
+    if w_last > best {
+        best = w_last;
+        best_j = last;
+    }
+    (best_j, best)
+}
+
+/// The inner points and the merge of [`first_max`] given Ω at the first
+/// point (`w_first`) and at the last (`w_last`, `n ≥ 3`).
+#[inline(always)]
+fn first_max_from(
+    pv: &PowerVector,
+    n: usize,
+    inner: impl OmegaAt,
+    w_first: f32,
+    w_last: f32,
+) -> (usize, f32) {
+    let last = n - 1;
+    let lo = pv.mg_lo_w;
+    let step = pv.grid_step_w();
+    let mut best_j = 0;
+    let mut best = w_first;
+    let mut j = 1;
+    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
+    while j + 1 < last {
+        let w0 = inner.at(lo + step * jf);
+        let w1 = inner.at(lo + step * (jf + 1.0));
+        if w0 > best {
+            best = w0;
+            best_j = j;
+        }
+        if w1 > best {
+            best = w1;
+            best_j = j + 1;
+        }
+        j += 2;
+        jf += 2.0;
+    }
+    if j < last {
+        let w = inner.at(lo + step * jf);
+        if w > best {
+            best = w;
+            best_j = j;
+        }
+    }
+    if w_last > best {
+        best = w_last;
+        best_j = last;
+    }
+    (best_j, best)
 }
 
 /// Ω of a grid candidate by its MG power, W → -, for [`first_max`].
@@ -388,9 +611,18 @@ impl<F: Fn(f32) -> f32 + Copy> OmegaAt for Closure<F> {
 fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaAt) -> (usize, f32) {
     let last = n - 1;
     let lo = pv.mg_lo_w;
-    let step = pv.grid_step_w();
     let mut best_j = 0;
+    let step = pv.grid_step_w();
     let mut best = omega.at(pv.grid_mg_w(0));
+    if pv.mg_hi_w == lo {
+        // A grid of one point repeated (the range closed to a point, or
+        // ±0 W at both ends): every candidate is that point (the step is
+        // +0, `lo + 0·j = lo` up to the sign of a zero, which no term of
+        // Ω sees: the MGs' zero test and `P_D − P_MG` treat ±0 alike), so
+        // every Ω is the first one bit for bit (NaN included) and the
+        // first maximum is the first point.
+        return (0, best);
+    }
     // two points per pass (one loop counter for both), in order
     let mut j = 1;
     let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
@@ -774,6 +1006,8 @@ mod tests {
             }
         }
         assert!(guarded > 50, "the guarded loop is exercised ({guarded})");
+        let pruned = PRUNED_RUNS.load(core::sync::atomic::Ordering::Relaxed);
+        assert!(pruned > 100, "runs of the grid are skipped ({pruned})");
         // A grid with 0 W exactly at an inner point (the MGs' zero-torque
         // test kept there) and the same grid shifted off it: the loop
         // against the plain argmax, bit for bit.
@@ -794,6 +1028,13 @@ mod tests {
             (-1e5, 1e5, 65, true),
             (-1e5, 1e5, 64, false),
             (-99e3, 1e5, 5, false),
+            // one point repeated (the shortcut of `first_max`)
+            (5e4, 5e4, 64, false),
+            (-3e4, -3e4, 3, false),
+            (0.0, 0.0, 64, true),
+            (-0.0, 0.0, 64, true),
+            (0.0, -0.0, 2, false),
+            (1e5, 1e5, 2, false),
         ] {
             let pv = PowerVector {
                 p_d_w: 250e3,
