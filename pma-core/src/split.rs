@@ -384,15 +384,13 @@ fn scan_coupled<const GUARDED: bool>(
         // the pruned scan only in the common variant (the fuel power
         // provably above 1 mW, an MG taking part, no inner point at 0 W):
         // its code in the others costs more than they would save
-        if !GUARDED {
-            if let Some(e) = g
-                .model
-                .mg
-                .rising_offset_bound_w()
-                .and_then(|a| prune_slack(g, pv, n, a))
-            {
-                return first_max_pruned::<GUARDED, MG_ANY, MG_ACTIVE>(g, pv, n, e);
-            }
+        if !GUARDED && n >= 8 && pv.mg_hi_w > pv.mg_lo_w {
+            return first_max_pruned::<GUARDED, MG_ANY, MG_ACTIVE>(g, pv, n, || {
+                g.model
+                    .mg
+                    .rising_offset_bound_w()
+                    .and_then(|a| prune_slack(g, pv, n, a))
+            });
         }
         first_max(pv, n, At::<GUARDED, MG_ANY>(g), At::<GUARDED, MG_ACTIVE>(g))
     }
@@ -452,14 +450,14 @@ static PRUNED_RUNS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU3
 /// change over a run) seldom skips a run and costs more than it saves, so
 /// the plain two-points-per-pass scan runs there ([`first_max_from`]). `END` and `INNER`
 /// are the MG variants of the end points and of the inner ones
-/// ([`CoupledGrid::omega`]); `e_w` the bound's slack from
-/// [`prune_slack`].
+/// ([`CoupledGrid::omega`]); `slack` gives the bound's slack
+/// ([`prune_slack`], `None`: the plain scan).
 #[inline(always)]
 fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     g: &CoupledGrid,
     pv: &PowerVector,
     n: usize,
-    e_w: f32,
+    slack: impl FnOnce() -> Option<f32>,
 ) -> (usize, f32) {
     let last = n - 1;
     let lo = pv.mg_lo_w;
@@ -468,11 +466,12 @@ fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     let mut best = g.omega::<GUARDED, END>(pv.grid_mg_w(0));
     let w_last = g.omega::<GUARDED, END>(pv.mg_hi_w);
     let rising = w_last > best * 1.125;
-    if !rising {
+    // (the bound's conditions checked only on a rising grid)
+    let Some(e_w) = (if rising { slack() } else { None }) else {
         // a flat or falling grid: the bound seldom skips a run there, and
         // the plain scan is cheaper per point
         return first_max_from(pv, n, At::<GUARDED, INNER>(g), best, w_last);
-    }
+    };
     // what a run must reach to matter
     let mut bar = max(best, w_last);
     let two_e = e_w + e_w;
