@@ -278,6 +278,7 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
 
     let mut grade_cache = pma_plant::SegmentCache::default();
     let mut cmd = TrainCommand::default();
+    let mut request_hint = pma_plant::RequestHint::default();
     while !driver.finished() {
         plant_hook(&mut train);
         // the train's own measurements, read in place until it steps
@@ -298,7 +299,8 @@ pub fn run_with_plant_hook<S: Strategy + ?Sized, H: FnMut(&mut pma_plant::Train)
         }
         let dwelling = d.phase == DriverPhase::Dwell;
         let request = Request {
-            traction_power_w: train.gearbox_input_power_for_wheel_force(d.wheel_force_n),
+            traction_power_w: train
+                .gearbox_input_power_for_wheel_force_near(d.wheel_force_n, &mut request_hint),
             wheel_force_n: d.wheel_force_n,
             dwelling,
             grade_rad: grade,

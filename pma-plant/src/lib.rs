@@ -107,4 +107,4 @@ pub use energy::EnergyLedger;
 pub use power_unit::{UnitCommand, UnitMeasurements};
 pub use schedule::{BrakingStyle, Capability, DriveProfile, Timetable};
 pub use track::{AltitudePoint, SegmentCache, SpeedLimit, Stop, Track, TrackError};
-pub use train::{BatteryMeasurements, Train, TrainCommand, TrainMeasurements};
+pub use train::{BatteryMeasurements, RequestHint, Train, TrainCommand, TrainMeasurements};

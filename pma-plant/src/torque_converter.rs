@@ -181,6 +181,32 @@ impl TorqueConverterConfig {
         turbine_nm: f64,
         max_impeller_radps: f64,
     ) -> f64 {
+        let mut none = f64::NAN;
+        self.impeller_power_for_turbine_torque_near_w(
+            turbine_radps,
+            turbine_nm,
+            max_impeller_radps,
+            &mut none,
+        )
+    }
+
+    /// [`TorqueConverterConfig::impeller_power_for_turbine_torque_w`], the
+    /// same value bit for bit, with the speed ratio of the last solution in
+    /// `last_nu` (NaN: none; updated): near it a few secant steps locate the
+    /// root and a window of ±1e-8 around it, checked at both ends with a
+    /// margin of 1e-9 of the torque (the rounding of `M_Turb` is ~1e-15 and
+    /// it falls with ν, so every point outside the window answers as the
+    /// bisection's test would: [`crate::bisection::bisect_with_window`]);
+    /// the halvings evaluate `M_Turb` only inside the window. Without a
+    /// window (no last solution, the secant leaves the bracket, a check
+    /// fails) the plain bisection.
+    pub fn impeller_power_for_turbine_torque_near_w(
+        &self,
+        turbine_radps: f64,
+        turbine_nm: f64,
+        max_impeller_radps: f64,
+        last_nu: &mut f64,
+    ) -> f64 {
         let (wt, mt) = (turbine_radps, turbine_nm);
         if wt <= 0.0 {
             let wi = self.capacity_factor.eval(0.0) * (mt / self.torque_ratio.eval(0.0)).sqrt();
@@ -191,9 +217,23 @@ impl TorqueConverterConfig {
         let nu = if self.torques_near_nm(wt / lo, wt, &mut hints).1 <= mt {
             lo
         } else {
-            crate::bisection::bisect(lo, 1.0, 24, |nu| {
-                self.torques_near_nm(wt / nu, wt, &mut hints).1 > mt
-            })
+            let window = crate::bisection::falling_root_window(
+                lo,
+                1.0,
+                *last_nu,
+                mt,
+                1e-3,
+                1e-8,
+                1e-9,
+                |nu| self.torques_near_nm(wt / nu, wt, &mut hints).1,
+            );
+            let above = |nu: f64| self.torques_near_nm(wt / nu, wt, &mut hints).1 > mt;
+            let nu = match window {
+                Some(w) => crate::bisection::bisect_with_window(lo, 1.0, 24, w, above),
+                None => crate::bisection::bisect(lo, 1.0, 24, above),
+            };
+            *last_nu = nu;
+            nu
         };
         let wi = wt / nu;
         self.torques_near_nm(wi, wt, &mut hints).0 * wi
@@ -215,6 +255,36 @@ mod tests {
         assert!((mi - hand_imp).abs() < 1e-9);
         assert!((hand_imp - 743.69).abs() < 0.05);
         assert!((mt - 2.02 * hand_imp).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_inversion_from_the_last_ratio_gives_the_plain_bisections_bits() {
+        // a launch: the turbine speeds up and the torque falls, step by step
+        // as in the closed loop, the last speed ratio carried along
+        let tc = TorqueConverterConfig::tc419();
+        let w_max = 230.0;
+        let mut last = f64::NAN;
+        let mut windowed = 0;
+        for i in 0..4000 {
+            let wt = 0.05 * i as f64;
+            let mt = 2500.0 - 0.4 * i as f64 + 30.0 * (0.01 * i as f64).sin();
+            let plain = tc.impeller_power_for_turbine_torque_w(wt, mt, w_max);
+            let before = last;
+            let near = tc.impeller_power_for_turbine_torque_near_w(wt, mt, w_max, &mut last);
+            assert_eq!(plain.to_bits(), near.to_bits(), "wt {wt} mt {mt}");
+            if before.is_finite() && before != last {
+                windowed += 1;
+            }
+        }
+        // most steps had a last ratio to start from
+        assert!(windowed > 3000, "{windowed}");
+        // a hint from elsewhere (any value) changes nothing either
+        for &hint in &[0.0, 0.3, 0.999, 5.0, -1.0, f64::INFINITY] {
+            let mut h = hint;
+            let a = tc.impeller_power_for_turbine_torque_near_w(40.0, 900.0, w_max, &mut h);
+            let b = tc.impeller_power_for_turbine_torque_w(40.0, 900.0, w_max);
+            assert_eq!(a.to_bits(), b.to_bits(), "hint {hint}");
+        }
     }
 
     #[test]

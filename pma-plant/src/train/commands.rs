@@ -7,9 +7,6 @@ use crate::power_unit::UnitCommand;
 
 /// A step's command after replacing what the plant cannot take.
 pub(super) struct Sanitised {
-    /// Per-unit commands; a non-finite or negative engine power and a
-    /// non-finite MG power are replaced by 0.
-    pub units: [UnitCommand; MAX_UNITS],
     /// The grade, 0 when not finite, rad.
     pub grade_rad: f64,
     /// Friction-brake force of the force and power commands (a non-finite or
@@ -20,8 +17,16 @@ pub(super) struct Sanitised {
 }
 
 impl Train {
-    /// The command `cmd` and grade `grade_rad` as the plant can take them.
-    pub(super) fn sanitise(&self, cmd: &TrainCommand, grade_rad: f64) -> Sanitised {
+    /// The command `cmd` and grade `grade_rad` as the plant can take them;
+    /// the per-unit commands into `cmds` (a non-finite or negative engine
+    /// power and a non-finite MG power replaced by 0; the entries past the
+    /// units are not written).
+    pub(super) fn sanitise(
+        &self,
+        cmd: &TrainCommand,
+        grade_rad: f64,
+        cmds: &mut [UnitCommand; MAX_UNITS],
+    ) -> Sanitised {
         let mut sat = false;
         let grade = if grade_rad.is_finite() {
             grade_rad
@@ -30,7 +35,6 @@ impl Train {
             0.0
         };
         let n = self.units.len();
-        let mut cmds = [UnitCommand::default(); MAX_UNITS];
         for (k, c) in cmds.iter_mut().enumerate().take(n) {
             let mut u = cmd.units.get(k).copied().unwrap_or_default();
             if !u.engine_power_w.is_finite() || u.engine_power_w < 0.0 {
@@ -64,7 +68,6 @@ impl Train {
             }
         };
         Sanitised {
-            units: cmds,
             grade_rad: grade,
             friction_brake_n: fb_cmd,
             saturated: sat,

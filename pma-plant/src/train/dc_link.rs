@@ -7,7 +7,10 @@ use super::Train;
 use crate::battery::Battery;
 use crate::config::MAX_UNITS;
 
-/// What the limits stage leaves for the booking at the end of the sub-step.
+/// What the limits stage leaves for the booking at the end of the sub-step
+/// (the entries of the train's batteries; kept by the train between steps,
+/// every entry read is written first).
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct DcLink {
     /// Auxiliary power served per battery, W.
     aux_served_w: [f64; MAX_UNITS],
@@ -30,14 +33,9 @@ impl Train {
     /// Cuts the MG torques of the units on each battery until the battery's
     /// power limits hold with the auxiliaries served first (at most four
     /// passes, the MG losses depend on the torque); flags the cuts.
-    pub(super) fn dc_link_limits(&mut self, s: &mut [Scratch; MAX_UNITS]) -> DcLink {
+    pub(super) fn dc_link_limits(&mut self, s: &mut [Scratch; MAX_UNITS], dc: &mut DcLink) {
         let n = self.units.len();
         let nb = self.batteries.len();
-        let mut dc = DcLink {
-            aux_served_w: [0.0; MAX_UNITS],
-            circuit: [(0.0, 0.0, 0.0); MAX_UNITS],
-            mg_power_w: [0.0; MAX_UNITS],
-        };
         for b in 0..nb {
             dc.circuit[b] = self.batteries[b].circuit();
             let lim = self.batteries[b].limits();
@@ -80,7 +78,6 @@ impl Train {
                 self.meas.batteries[b].saturated = true;
             }
         }
-        dc
     }
 
     /// Battery currents, voltages and SOC over the sub-step `h` s and their

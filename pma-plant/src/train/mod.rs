@@ -63,6 +63,7 @@ use crate::vehicle::GRAVITY_MPS2;
 use crate::ConfigError;
 
 pub use crate::shaft::MIN_TORQUE_SPEED_RADPS;
+pub use wheel_force::RequestHint;
 
 /// Longest sub-step while a converter (or neutral) shaft is free, s.
 pub const CONVERTER_SUBSTEP_S: f64 = 0.01;
@@ -184,6 +185,21 @@ pub struct Train {
     /// Per battery: configured as battery 0.
     twin_battery_cfg: [bool; MAX_UNITS],
     grade_trig: (f64, f64, f64),
+    /// The step's working arrays, kept between steps (taken out of the
+    /// train while it steps; `None` before the first step): no per-step
+    /// zeroing of arrays whose entries are written before they are read.
+    scratch: Option<Box<StepScratch>>,
+}
+
+/// The working arrays of [`Train::step`].
+#[derive(Clone, Debug, Default)]
+struct StepScratch {
+    /// The sanitised unit commands (the entries past the units stay default).
+    cmds: [UnitCommand; MAX_UNITS],
+    /// Per-unit torques and powers of the sub-step (reset by each sub-step).
+    s: [substep::Scratch; MAX_UNITS],
+    /// The DC links of the sub-step.
+    dc: dc_link::DcLink,
 }
 
 impl Train {
@@ -236,6 +252,7 @@ impl Train {
             grade_trig: (0.0, 0.0, 1.0),
             twin_cfg: [false; MAX_UNITS],
             twin_battery_cfg: [false; MAX_UNITS],
+            scratch: None,
             identical_drivelines: cfg.units.iter().all(|u| {
                 u.gearbox == cfg.units[0].gearbox
                     && u.torque_converter == cfg.units[0].torque_converter
@@ -447,16 +464,17 @@ impl Train {
         if !(dt_s > 0.0 && dt_s.is_finite()) {
             return;
         }
+        let mut scratch = self.scratch.take().unwrap_or_default();
+        let StepScratch { cmds, s, dc } = &mut *scratch;
         let commands::Sanitised {
-            units: cmds,
             grade_rad: grade,
             friction_brake_n: fb_cmd,
             mut saturated,
-        } = self.sanitise(cmd, grade_rad);
+        } = self.sanitise(cmd, grade_rad, cmds);
         self.clear_saturation_flags();
 
         // 1. discrete commands
-        self.apply_discrete_commands(&cmds, dt_s);
+        self.apply_discrete_commands(cmds, dt_s);
 
         // 2. sub-steps
         let n = self.units.len();
@@ -469,11 +487,10 @@ impl Train {
         let h = dt_s / nsub as f64;
         let mut mg_loss = [0.0; MAX_UNITS];
         let v_start = self.speed;
-        let mut s = [substep::Scratch::default(); MAX_UNITS];
         // twins of unit 0 in every sub-step (so also in their MG losses)
         let mut twins = [true; MAX_UNITS];
         for _ in 0..nsub {
-            let t = self.substep(h, &cmds, grade, fb_cmd, &mut s);
+            let t = self.substep(h, cmds, grade, fb_cmd, s, dc);
             for k in 0..n {
                 twins[k] &= t[k];
             }
@@ -481,6 +498,7 @@ impl Train {
                 mg_loss[k] += s[k].mg_loss_j;
             }
         }
+        self.scratch = Some(scratch);
         self.time += dt_s;
         self.accel = (self.speed - v_start) / dt_s;
 

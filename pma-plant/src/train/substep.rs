@@ -10,7 +10,7 @@ use crate::power_unit::UnitCommand;
 use crate::shaft::torque_for_power_nm;
 
 /// Per-unit torques and powers of one sub-step.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Scratch {
     /// Engine brake torque, N·m.
     pub me: f64,
@@ -61,10 +61,11 @@ impl Train {
         grade: f64,
         fb_cmd: f64,
         s: &mut [Scratch; MAX_UNITS],
+        dc: &mut super::dc_link::DcLink,
     ) -> [bool; MAX_UNITS] {
         let twins = self.unit_twins(cmds);
         self.torques(cmds, s, &twins);
-        let dc = self.dc_link_limits(s);
+        self.dc_link_limits(s, dc);
         // the battery limits may have cut a twin's MG otherwise than unit 0's
         let mut twins = twins;
         for k in 1..self.units.len() {
@@ -109,7 +110,7 @@ impl Train {
 
         let recuperating = fb_cmd >= 0.0 && f_drive < 0.0;
         self.advance_shafts(s, cmds, h, mo.speed_mps, dist, recuperating, &twins);
-        self.book_batteries(&dc, h);
+        self.book_batteries(dc, h);
         twins
     }
 

@@ -3,9 +3,25 @@
 //! the side of the power flow) and, in first gear, the converter.
 
 use super::Train;
-use crate::config::TrainConfig;
+use crate::config::{TrainConfig, MAX_UNITS};
 use crate::gearbox::wheel_force_n;
 use crate::shaft::{torque_for_power_nm, torque_speed_radps};
+
+/// The last solutions of [`Train::gearbox_input_power_for_wheel_force_near`]:
+/// per unit the converter's speed ratio (NaN: none yet). Only speeds the
+/// inversion up; any hint gives the same values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RequestHint {
+    last_nu: [f64; MAX_UNITS],
+}
+
+impl Default for RequestHint {
+    fn default() -> Self {
+        Self {
+            last_nu: [f64::NAN; MAX_UNITS],
+        }
+    }
+}
 
 impl Train {
     /// Gearbox-input power summed over the units (W) that produces the wheel
@@ -15,6 +31,19 @@ impl Train {
     /// its equilibrium impeller speed for that turbine torque (eqs. 7, 8).
     /// The force is shared equally by the units.
     pub fn gearbox_input_power_for_wheel_force(&self, force_n: f64) -> f64 {
+        self.gearbox_input_power_for_wheel_force_near(force_n, &mut RequestHint::default())
+    }
+
+    /// [`Train::gearbox_input_power_for_wheel_force`], the same value bit for
+    /// bit, with the converters' last solutions in `hint` (updated): a loop
+    /// that asks once per step passes the same hint every step, and the
+    /// first-gear inversion starts from the last speed ratio
+    /// ([`crate::torque_converter::TorqueConverterConfig::impeller_power_for_turbine_torque_near_w`]).
+    pub fn gearbox_input_power_for_wheel_force_near(
+        &self,
+        force_n: f64,
+        hint: &mut RequestHint,
+    ) -> f64 {
         if !force_n.is_finite() {
             return 0.0;
         }
@@ -26,13 +55,15 @@ impl Train {
                 .iter()
                 .all(|u| u.gear.max(1) == self.units[0].gear.max(1))
         {
-            return n as f64 * self.unit_input_power_for_force(0, f);
+            return n as f64 * self.unit_input_power_for_force(0, f, &mut hint.last_nu[0]);
         }
-        (0..n).map(|k| self.unit_input_power_for_force(k, f)).sum()
+        (0..n)
+            .map(|k| self.unit_input_power_for_force(k, f, &mut hint.last_nu[k]))
+            .sum()
     }
 
     /// One unit's gearbox-input power for its share `f` of the wheel force.
-    fn unit_input_power_for_force(&self, k: usize, f: f64) -> f64 {
+    fn unit_input_power_for_force(&self, k: usize, f: f64, last_nu: &mut f64) -> f64 {
         let r = self.cfg.vehicle.wheel_radius_m;
         let v = self.speed;
         let u = &self.units[k];
@@ -60,7 +91,7 @@ impl Train {
             );
         u.cfg
             .torque_converter
-            .impeller_power_for_turbine_torque_w(wt, mt, w_max)
+            .impeller_power_for_turbine_torque_near_w(wt, mt, w_max, last_nu)
     }
 
     /// Wheel force (N) that a gearbox-input power `power_w` (W, summed over the
