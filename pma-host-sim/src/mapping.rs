@@ -49,14 +49,31 @@ pub fn inputs_into(
     grade_rad: f64,
     inputs: &mut Inputs,
 ) {
+    inputs_into_configured(m, traction_request_w, grade_rad, inputs);
+    for dst in inputs.units.iter_mut().skip(m.units.len()) {
+        *dst = UnitInputs::default();
+    }
+    for dst in inputs.batteries.iter_mut().skip(m.batteries.len()) {
+        *dst = BatteryInputs::default();
+    }
+}
+
+/// [`inputs_into`] without the entries beyond the train's units and
+/// batteries, which are left as they are: for a record whose entries there
+/// already are the defaults and stay so (the controller's stages touch only
+/// the configured units and batteries), so every field ends as
+/// [`inputs_into`] writes it.
+#[inline]
+pub fn inputs_into_configured(
+    m: &TrainMeasurements,
+    traction_request_w: f64,
+    grade_rad: f64,
+    inputs: &mut Inputs,
+) {
     inputs.traction_power_request_w = traction_request_w as f32;
     inputs.vehicle_speed_mps = m.speed_mps as f32;
     inputs.grade_rad = grade_rad as f32;
-    for (k, dst) in inputs.units.iter_mut().enumerate() {
-        let Some(u) = m.units.get(k) else {
-            *dst = UnitInputs::default();
-            continue;
-        };
+    for (dst, u) in inputs.units.iter_mut().zip(m.units.iter()) {
         *dst = UnitInputs {
             engine_speed_radps: u.engine_speed_radps as f32,
             mg_speed_radps: u.mg_speed_radps as f32,
@@ -75,11 +92,7 @@ pub fn inputs_into(
             clutch_closed: u.clutch_closed,
         };
     }
-    for (k, dst) in inputs.batteries.iter_mut().enumerate() {
-        let Some(b) = m.batteries.get(k) else {
-            *dst = BatteryInputs::default();
-            continue;
-        };
+    for (dst, b) in inputs.batteries.iter_mut().zip(m.batteries.iter()) {
         *dst = BatteryInputs {
             soc: b.soc as f32,
             voltage_v: b.voltage_v as f32,

@@ -174,8 +174,8 @@ pub fn check_command(
     for (u, c) in m.units.iter().zip(cmd.units.iter()) {
         let limit = crate::mapping::engine_limit_w(m, u);
         let engine_max = if c.engine_on { limit } else { 0.0 };
-        if !c.engine_power_w.is_finite()
-            || c.engine_power_w < -tol(0.0)
+        // `!(x >= −tol(0))` also catches NaN; `x <= MAX` catches +∞ (−∞ fails the first)
+        if !(c.engine_power_w >= -tol(0.0) && c.engine_power_w <= f64::MAX)
             || (c.clutch_closed && c.engine_power_w > engine_max + tol(engine_max))
         {
             bad = true;
@@ -200,7 +200,7 @@ pub fn check_command(
         }
         delivered += shaft;
     }
-    if !cmd.friction_brake_power_w.is_finite() || cmd.friction_brake_power_w < -tol(0.0) {
+    if !(cmd.friction_brake_power_w >= -tol(0.0) && cmd.friction_brake_power_w <= f64::MAX) {
         bad = true;
     }
     if request_w > 0.0 && !demand_infeasible && (delivered - request_w).abs() > tol(request_w) {
@@ -562,6 +562,29 @@ mod tests {
         c.friction_brake_power_w = -10.0;
         assert!(check_command(&m, &c, 500_000.0, false));
         assert!(check_command(&m, &cmd(f64::NAN, 0.0), 0.0, true));
+    }
+
+    #[test]
+    fn each_unit_is_checked_on_its_own() {
+        // twins pass together
+        assert!(!check_command(&meas(), &cmd(160_000.0, 100_000.0), 0.0, true));
+        // only the second unit's MG above its limit: its command differs
+        let mut c = cmd(160_000.0, 100_000.0);
+        c.units[1].mg_power_w = 201_000.0;
+        assert!(check_command(&meas(), &c, 0.0, true));
+        // the same command, only the second unit's limit lower
+        let mut m = meas();
+        m.units[1].mg_max_motor_power_w = 90_000.0;
+        assert!(check_command(&m, &cmd(160_000.0, 100_000.0), 0.0, true));
+        // a first unit that breaks a limit and a second that does not
+        let mut c = cmd(160_000.0, 100_000.0);
+        c.units[0].engine_power_w = f64::INFINITY;
+        assert!(check_command(&meas(), &c, 0.0, true));
+        // the delivered power sums both shafts: 2 × (150 kW + 100 kW) against 500 kW
+        let mut c = cmd(160_000.0, 100_000.0);
+        c.units[1].engine_power_w = 150_000.0; // 140 kW to the shaft: 490 kW in all
+        assert!(check_command(&meas(), &c, 500_000.0, false));
+        assert!(!check_command(&meas(), &c, 490_000.0, false));
     }
 
     #[test]

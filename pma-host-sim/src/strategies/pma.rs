@@ -6,7 +6,7 @@
 //! core ([`pma_core::Pma`]) or the firmware over a link (processor-in-the-loop).
 
 use crate::controller::CoreController;
-use crate::mapping::{command_into, inputs_into};
+use crate::mapping::{command_into, inputs_into, inputs_into_configured};
 use crate::strategy::{DriveStyle, Identity, Request, StartStop, StepInfo, Strategy};
 use pma_core::params::ValidParams;
 use pma_core::signals::{Inputs, Outputs};
@@ -91,10 +91,22 @@ impl<C: CoreController> Strategy for PmaStrategy<C> {
         cmd: &mut TrainCommand,
     ) -> StepInfo {
         // the inputs are built in, and the outputs written to, the record of
-        // the last step (no copies of either per step; `inputs_into` writes
-        // every field, so what the last step sanitised does not carry over)
-        let (inputs, out) = self.last.get_or_insert_with(Default::default);
-        inputs_into(m, request.traction_power_w, request.grade_rad, inputs);
+        // the last step (no copies of either per step; every field of the
+        // configured units and batteries is written, so what the last step
+        // sanitised does not carry over; the entries past them are the
+        // defaults of the first step's `inputs_into` and no stage of the
+        // controller writes them)
+        let (inputs, out) = match &mut self.last {
+            Some((inputs, out)) => {
+                inputs_into_configured(m, request.traction_power_w, request.grade_rad, inputs);
+                (inputs, out)
+            }
+            none => {
+                let (inputs, out) = none.insert(Default::default());
+                inputs_into(m, request.traction_power_w, request.grade_rad, inputs);
+                (inputs, out)
+            }
+        };
         *out = self.controller.step_in_place(inputs);
         command_into(out, self.units, cmd);
         StepInfo::from_outputs(out, Some(f64::from(out.diagnostics.charge_factor)))

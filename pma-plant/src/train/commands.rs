@@ -16,6 +16,14 @@ pub(super) struct Sanitised {
     pub saturated: bool,
 }
 
+/// `x` is finite and `>= 0` (−0 included): `x.is_finite() && x >= 0.0` as
+/// two float comparisons (NaN fails both; LLVM turns the `is_finite` form
+/// into a chain of integer tests on the bits).
+#[inline(always)]
+pub(crate) fn finite_non_negative(x: f64) -> bool {
+    x >= 0.0 && x <= f64::MAX
+}
+
 impl Train {
     /// The command `cmd` and grade `grade_rad` as the plant can take them;
     /// the per-unit commands into `cmds` (a non-finite or negative engine
@@ -37,7 +45,7 @@ impl Train {
         let n = self.units.len();
         for (k, c) in cmds.iter_mut().enumerate().take(n) {
             let mut u = cmd.units.get(k).copied().unwrap_or_default();
-            if !u.engine_power_w.is_finite() || u.engine_power_w < 0.0 {
+            if !finite_non_negative(u.engine_power_w) {
                 u.engine_power_w = 0.0;
                 sat = true;
             }
@@ -49,12 +57,12 @@ impl Train {
         }
         let fb_cmd = {
             let mut f = 0.0;
-            if cmd.friction_brake_force_n.is_finite() && cmd.friction_brake_force_n >= 0.0 {
+            if finite_non_negative(cmd.friction_brake_force_n) {
                 f += cmd.friction_brake_force_n;
             } else {
                 sat = true;
             }
-            if cmd.friction_brake_power_w.is_finite() && cmd.friction_brake_power_w >= 0.0 {
+            if finite_non_negative(cmd.friction_brake_power_w) {
                 f += cmd.friction_brake_power_w / self.speed.max(MIN_BRAKE_SPEED_MPS);
             } else {
                 sat = true;
@@ -146,5 +154,44 @@ impl Train {
         };
         self.ledger.shaft_events_j += ke_before - ke_after;
         self.f_share = self.force_share_n();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::finite_non_negative;
+
+    #[test]
+    fn finite_non_negative_is_the_is_finite_form() {
+        let xs = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+            f64::from_bits(0xfff8_0000_0000_0001),
+        ];
+        for x in xs {
+            assert_eq!(finite_non_negative(x), x.is_finite() && x >= 0.0, "{x:e}");
+        }
+        // random bit patterns
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = f64::from_bits(s);
+            assert_eq!(finite_non_negative(x), x.is_finite() && x >= 0.0, "{s:x}");
+        }
     }
 }
