@@ -331,16 +331,29 @@ impl ProfileBuf {
         self.start_m = start_m;
         self.res0.clear();
         self.limit.clear();
+        // the track's lookups through one cache per argument (the same
+        // values), the resistance computed again only when the grade changes
+        let mut grade_cache = crate::track::SegmentCache::default();
+        let mut limit_caches = [crate::track::SegmentCache::default(); 3];
+        let mut last_res0: Option<(u64, f64)> = None;
         for k in 0..=n {
             let x = start_m + k as f64 * self.dx;
             // speed-independent resistance (rolling + grade), N, once per point
-            let g = track.grade_rad(x);
-            self.res0
-                .push(cap.vehicle.rolling_resistance_n(g) + cap.vehicle.grade_force_n(g));
+            let g = track.grade_rad_cached(x, &mut grade_cache);
+            let res0 = match last_res0 {
+                Some((bits, r)) if bits == g.to_bits() => r,
+                _ => {
+                    let r = cap.vehicle.rolling_resistance_n(g) + cap.vehicle.grade_force_n(g);
+                    last_res0 = Some((g.to_bits(), r));
+                    r
+                }
+            };
+            self.res0.push(res0);
+            let [c0, c1, c2] = &mut limit_caches;
             let l = track
-                .speed_limit_mps(x - self.dx)
-                .min(track.speed_limit_mps(x))
-                .min(track.speed_limit_mps(x + self.dx));
+                .speed_limit_mps_cached(x - self.dx, c0)
+                .min(track.speed_limit_mps_cached(x, c1))
+                .min(track.speed_limit_mps_cached(x + self.dx, c2));
             self.limit.push((l - LIMIT_MARGIN_MPS).max(0.1));
         }
         self.vf.resize(n + 1, 0.0);
