@@ -101,7 +101,12 @@ impl Train {
     /// the vehicle at once) and clutch ([`crate::clutch::actuate`]); the shafts'
     /// kinetic-energy change is a shaft event of the ledger.
     pub(super) fn apply_discrete_commands(&mut self, cmds: &[UnitCommand; MAX_UNITS], dt_s: f64) {
-        let ke_before = self.shafts_kinetic_j();
+        // known from the end of the last step unless a speed changed since;
+        // the sub-steps change them, so it is cleared here
+        let ke_before = self
+            .shafts_ke_j
+            .take()
+            .unwrap_or_else(|| self.shafts_kinetic_j());
         let mut speeds_before = [(0u64, 0u64); MAX_UNITS];
         for (s, u) in speeds_before.iter_mut().zip(self.units.iter()) {
             *s = (

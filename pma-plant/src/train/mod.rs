@@ -176,6 +176,11 @@ pub struct Train {
     fb_force: f64,
     ledger: EnergyLedger,
     ke0: f64,
+    /// The shafts' kinetic energy in the present state, J, when known: set at
+    /// the end of a step (which computes it for the ledger), cleared by
+    /// whatever changes a shaft speed otherwise; the next step's discrete
+    /// commands start from it instead of computing it again.
+    shafts_ke_j: Option<f64>,
     saturated_steps: u64,
     saturated: bool,
     identical_drivelines: bool,
@@ -247,6 +252,7 @@ impl Train {
             fb_force: 0.0,
             ledger: EnergyLedger::default(),
             ke0: 0.0,
+            shafts_ke_j: None,
             saturated_steps: 0,
             saturated: false,
             grade_trig: (0.0, 0.0, 1.0),
@@ -406,6 +412,7 @@ impl Train {
             }
         }
         self.ke0 = self.kinetic_energy_j() - self.ledger.kinetic_j;
+        self.shafts_ke_j = None;
         self.update_measurements();
     }
 
@@ -421,6 +428,7 @@ impl Train {
             }
         }
         self.ke0 = self.kinetic_energy_j() - self.ledger.kinetic_j;
+        self.shafts_ke_j = None;
         self.update_measurements();
     }
 
@@ -519,7 +527,10 @@ impl Train {
                 th.step_decayed(mc, (mg_loss[k] / dt_s).max(0.0), decay);
             }
         }
-        self.ledger.kinetic_j = self.kinetic_energy_j() - self.ke0;
+        // `kinetic_energy_j` with the shafts' part kept for the next step
+        let shafts = self.shafts_kinetic_j();
+        self.ledger.kinetic_j = (0.5 * self.m_eq * self.speed * self.speed + shafts) - self.ke0;
+        self.shafts_ke_j = Some(shafts);
         for m in &self.meas.units {
             saturated |= m.engine_saturated
                 || m.mg_saturated
