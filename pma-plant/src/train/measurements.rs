@@ -61,8 +61,9 @@ impl Train {
         let twins = self.measurement_twins(stepped_twins);
         for k in 0..self.units.len() {
             if twins[k] {
-                let m0 = self.meas.units[0];
-                copy_unit_limits(&m0, &mut self.meas.units[k]);
+                // unit 0's measurements in place (a twin has k >= 1)
+                let (first, rest) = self.meas.units.split_at_mut(k);
+                copy_unit_limits(&first[0], &mut rest[0]);
                 continue;
             }
             let ratio = self.total_ratio(k, self.units[k].gear).unwrap_or(0.0);

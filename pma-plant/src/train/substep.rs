@@ -129,9 +129,6 @@ impl Train {
         let r = veh.wheel_radius_m;
         let v0 = self.speed;
         let f_share = self.f_share;
-        for sc in s[..n].iter_mut() {
-            *sc = Scratch::default();
-        }
         let gen_eff = self.cfg.auxiliaries.generator_efficiency;
         // unit 0's cuts of the MG, engine and gearbox torques (for its twins)
         let mut cuts0 = [false; 3];
@@ -144,6 +141,8 @@ impl Train {
                 um.gearbox_saturated |= cuts0[2];
                 continue;
             }
+            // every entry reset first (a twin's is overwritten with unit 0's)
+            s[k] = Scratch::default();
             let mut cuts = [false; 3];
             let c = cmds[k];
             let eta = self.driveline_efficiency(k);
@@ -240,11 +239,19 @@ impl Train {
         let mut m_add0 = None;
         for (k, u) in self.units.iter().enumerate() {
             if twins[k] {
-                s[k] = s[0];
+                // `s[k]` is `s[0]` up to what unit 0's pass below wrote (the
+                // twins are the same after the DC link's cuts)
+                let (first, rest) = s.split_at_mut(k);
+                let (s0, sk) = (&first[0], &mut rest[0]);
+                sk.min = s0.min;
+                sk.mimp = s0.mimp;
+                sk.mturb = s0.mturb;
+                sk.ws1 = s0.ws1;
+                sk.force = s0.force;
                 if let Some(a) = m_add0 {
                     m_eff += a;
                 }
-                f_drive += s[k].force;
+                f_drive += sk.force;
                 continue;
             }
             let sc = &mut s[k];

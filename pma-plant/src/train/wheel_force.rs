@@ -39,6 +39,7 @@ impl Train {
     /// that asks once per step passes the same hint every step, and the
     /// first-gear inversion starts from the last speed ratio
     /// ([`crate::torque_converter::TorqueConverterConfig::impeller_power_for_turbine_torque_near_w`]).
+    #[inline]
     pub fn gearbox_input_power_for_wheel_force_near(
         &self,
         force_n: f64,
