@@ -135,15 +135,25 @@ impl Train {
         twins: &[bool; MAX_UNITS],
     ) {
         let n = self.units.len();
-        let mut flows0 = None;
-        for k in 0..n {
-            let f = match (twins[k], flows0) {
-                (true, Some(f)) => f,
-                _ => self.unit_flows(k, &s[k], &cmds[k], h, v1, dist, recuperating),
+        if n == 0 {
+            return;
+        }
+        // unit 0's flows, booked for it and for its twins (unit 0 is no twin)
+        let f0 = self.unit_flows(0, &s[0], &cmds[0], h, v1, dist, recuperating);
+        f0.book(
+            &mut self.ledger,
+            &mut self.units[0],
+            &mut self.meas.units[0],
+            &mut s[0],
+        );
+        for k in 1..n {
+            let f;
+            let f = if twins[k] {
+                &f0
+            } else {
+                f = self.unit_flows(k, &s[k], &cmds[k], h, v1, dist, recuperating);
+                &f
             };
-            if k == 0 {
-                flows0 = Some(f);
-            }
             f.book(
                 &mut self.ledger,
                 &mut self.units[k],
