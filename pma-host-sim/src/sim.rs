@@ -174,8 +174,8 @@ pub fn check_command(
     for (u, c) in m.units.iter().zip(cmd.units.iter()) {
         let limit = crate::mapping::engine_limit_w(m, u);
         let engine_max = if c.engine_on { limit } else { 0.0 };
-        // `!(x >= −tol(0))` also catches NaN; `x <= MAX` catches +∞ (−∞ fails the first)
-        if !(c.engine_power_w >= -tol(0.0) && c.engine_power_w <= f64::MAX)
+        // `[−tol(0), MAX]` fails NaN and both infinities: `is_finite` without its integer tests
+        if !(-tol(0.0)..=f64::MAX).contains(&c.engine_power_w)
             || (c.clutch_closed && c.engine_power_w > engine_max + tol(engine_max))
         {
             bad = true;
@@ -200,7 +200,7 @@ pub fn check_command(
         }
         delivered += shaft;
     }
-    if !(cmd.friction_brake_power_w >= -tol(0.0) && cmd.friction_brake_power_w <= f64::MAX) {
+    if !(-tol(0.0)..=f64::MAX).contains(&cmd.friction_brake_power_w) {
         bad = true;
     }
     if request_w > 0.0 && !demand_infeasible && (delivered - request_w).abs() > tol(request_w) {
@@ -567,7 +567,12 @@ mod tests {
     #[test]
     fn each_unit_is_checked_on_its_own() {
         // twins pass together
-        assert!(!check_command(&meas(), &cmd(160_000.0, 100_000.0), 0.0, true));
+        assert!(!check_command(
+            &meas(),
+            &cmd(160_000.0, 100_000.0),
+            0.0,
+            true
+        ));
         // only the second unit's MG above its limit: its command differs
         let mut c = cmd(160_000.0, 100_000.0);
         c.units[1].mg_power_w = 201_000.0;

@@ -82,6 +82,7 @@ pub fn bisect_with_window(
 /// right side (so an `f` whose rounding stays below that margin answers every
 /// point outside the window as its predicate `f > target` would). `None` when
 /// the secant leaves `(lo, hi)`, stalls, or either end fails its check.
+#[allow(clippy::too_many_arguments)]
 pub fn falling_root_window(
     lo: f64,
     hi: f64,
@@ -97,7 +98,12 @@ pub fn falling_root_window(
     }
     let mut x0 = guess;
     let mut f0 = f(x0) - target;
-    let mut x1 = guess * if f0 > 0.0 { 1.0 + step_rel } else { 1.0 - step_rel };
+    let mut x1 = guess
+        * if f0 > 0.0 {
+            1.0 + step_rel
+        } else {
+            1.0 - step_rel
+        };
     if !(x1 > lo && x1 < hi) {
         return None;
     }
@@ -190,10 +196,19 @@ mod tests {
         // the search refuses a guess outside the interval and a target the
         // function never falls through (the check at the window's ends)
         let f = |x: f64| 1.0 / x;
-        assert_eq!(falling_root_window(0.1, 1.0, 1.5, 4.0, 1e-3, 1e-8, 1e-9, f), None);
-        assert_eq!(falling_root_window(0.1, 1.0, 0.5, 0.5, 1e-3, 1e-8, 1e-9, f), None);
+        assert_eq!(
+            falling_root_window(0.1, 1.0, 1.5, 4.0, 1e-3, 1e-8, 1e-9, f),
+            None
+        );
+        assert_eq!(
+            falling_root_window(0.1, 1.0, 0.5, 0.5, 1e-3, 1e-8, 1e-9, f),
+            None
+        );
         // a flat function: the secant stalls
-        assert_eq!(falling_root_window(0.1, 1.0, 0.5, 1.0, 1e-3, 1e-8, 1e-9, |_| 2.0), None);
+        assert_eq!(
+            falling_root_window(0.1, 1.0, 0.5, 1.0, 1e-3, 1e-8, 1e-9, |_| 2.0),
+            None
+        );
     }
 
     #[test]

@@ -17,11 +17,11 @@ pub(super) struct Sanitised {
 }
 
 /// `x` is finite and `>= 0` (−0 included): `x.is_finite() && x >= 0.0` as
-/// two float comparisons (NaN fails both; LLVM turns the `is_finite` form
-/// into a chain of integer tests on the bits).
+/// two float comparisons, `0 <= x <= MAX` (NaN fails both; LLVM turns the
+/// `is_finite` form into a chain of integer tests on the bits).
 #[inline(always)]
 pub(crate) fn finite_non_negative(x: f64) -> bool {
-    x >= 0.0 && x <= f64::MAX
+    (0.0..=f64::MAX).contains(&x)
 }
 
 impl Train {
