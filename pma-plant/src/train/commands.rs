@@ -7,9 +7,6 @@ use crate::power_unit::UnitCommand;
 
 /// A step's command after replacing what the plant cannot take.
 pub(super) struct Sanitised {
-    /// Per-unit commands; a non-finite or negative engine power and a
-    /// non-finite MG power are replaced by 0.
-    pub units: [UnitCommand; MAX_UNITS],
     /// The grade, 0 when not finite, rad.
     pub grade_rad: f64,
     /// Friction-brake force of the force and power commands (a non-finite or
@@ -19,9 +16,25 @@ pub(super) struct Sanitised {
     pub saturated: bool,
 }
 
+/// `x` is finite and `>= 0` (−0 included): `x.is_finite() && x >= 0.0` as
+/// two float comparisons, `0 <= x <= MAX` (NaN fails both; LLVM turns the
+/// `is_finite` form into a chain of integer tests on the bits).
+#[inline(always)]
+pub(crate) fn finite_non_negative(x: f64) -> bool {
+    (0.0..=f64::MAX).contains(&x)
+}
+
 impl Train {
-    /// The command `cmd` and grade `grade_rad` as the plant can take them.
-    pub(super) fn sanitise(&self, cmd: &TrainCommand, grade_rad: f64) -> Sanitised {
+    /// The command `cmd` and grade `grade_rad` as the plant can take them;
+    /// the per-unit commands into `cmds` (a non-finite or negative engine
+    /// power and a non-finite MG power replaced by 0; the entries past the
+    /// units are not written).
+    pub(super) fn sanitise(
+        &self,
+        cmd: &TrainCommand,
+        grade_rad: f64,
+        cmds: &mut [UnitCommand; MAX_UNITS],
+    ) -> Sanitised {
         let mut sat = false;
         let grade = if grade_rad.is_finite() {
             grade_rad
@@ -30,10 +43,9 @@ impl Train {
             0.0
         };
         let n = self.units.len();
-        let mut cmds = [UnitCommand::default(); MAX_UNITS];
         for (k, c) in cmds.iter_mut().enumerate().take(n) {
             let mut u = cmd.units.get(k).copied().unwrap_or_default();
-            if !u.engine_power_w.is_finite() || u.engine_power_w < 0.0 {
+            if !finite_non_negative(u.engine_power_w) {
                 u.engine_power_w = 0.0;
                 sat = true;
             }
@@ -45,12 +57,12 @@ impl Train {
         }
         let fb_cmd = {
             let mut f = 0.0;
-            if cmd.friction_brake_force_n.is_finite() && cmd.friction_brake_force_n >= 0.0 {
+            if finite_non_negative(cmd.friction_brake_force_n) {
                 f += cmd.friction_brake_force_n;
             } else {
                 sat = true;
             }
-            if cmd.friction_brake_power_w.is_finite() && cmd.friction_brake_power_w >= 0.0 {
+            if finite_non_negative(cmd.friction_brake_power_w) {
                 f += cmd.friction_brake_power_w / self.speed.max(MIN_BRAKE_SPEED_MPS);
             } else {
                 sat = true;
@@ -64,7 +76,6 @@ impl Train {
             }
         };
         Sanitised {
-            units: cmds,
             grade_rad: grade,
             friction_brake_n: fb_cmd,
             saturated: sat,
@@ -90,7 +101,12 @@ impl Train {
     /// the vehicle at once) and clutch ([`crate::clutch::actuate`]); the shafts'
     /// kinetic-energy change is a shaft event of the ledger.
     pub(super) fn apply_discrete_commands(&mut self, cmds: &[UnitCommand; MAX_UNITS], dt_s: f64) {
-        let ke_before = self.shafts_kinetic_j();
+        // known from the end of the last step unless a speed changed since;
+        // the sub-steps change them, so it is cleared here
+        let ke_before = self
+            .shafts_ke_j
+            .take()
+            .unwrap_or_else(|| self.shafts_kinetic_j());
         let mut speeds_before = [(0u64, 0u64); MAX_UNITS];
         for (s, u) in speeds_before.iter_mut().zip(self.units.iter()) {
             *s = (
@@ -143,5 +159,44 @@ impl Train {
         };
         self.ledger.shaft_events_j += ke_before - ke_after;
         self.f_share = self.force_share_n();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::finite_non_negative;
+
+    #[test]
+    fn finite_non_negative_is_the_is_finite_form() {
+        let xs = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+            f64::from_bits(0xfff8_0000_0000_0001),
+        ];
+        for x in xs {
+            assert_eq!(finite_non_negative(x), x.is_finite() && x >= 0.0, "{x:e}");
+        }
+        // random bit patterns
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = f64::from_bits(s);
+            assert_eq!(finite_non_negative(x), x.is_finite() && x >= 0.0, "{s:x}");
+        }
     }
 }
