@@ -85,6 +85,7 @@ pub mod individual;
 pub mod interp;
 pub mod learnt;
 pub mod maps;
+mod minmax;
 pub mod modes;
 pub mod params;
 mod pma;

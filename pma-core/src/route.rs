@@ -215,7 +215,7 @@
 //!   ([`RoutePlanner::leg_uses_surplus`]). On a short leg, or one that
 //!   descends, the surplus stays free for the boost. No value is tuned.
 
-use crate::pma::{fmax, fmin};
+use crate::minmax::{fmax, fmin};
 
 /// Profile points of a preview.
 pub const PREVIEW_POINTS: usize = 32;

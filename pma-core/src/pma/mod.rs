@@ -45,6 +45,7 @@ use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::faults::{Plausibility, Sanitizer};
 use crate::gear::GearSelector;
 use crate::individual;
+use crate::minmax::{fmax, fmin};
 use crate::modes::{feasible, ModeState, SocWindow};
 use crate::params::{Topology, ValidParams};
 use crate::power_vector::{self, Candidate};
@@ -122,25 +123,6 @@ impl State {
     }
 }
 
-/// The smaller of `a` and `b` by one comparison (`b` on a tie or a NaN):
-/// `f32::min` is a library call on the Cortex-M4F.
-#[inline]
-pub(crate) fn fmin(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-/// The larger of `a` and `b` by one comparison (`b` on a tie or a NaN).
-#[inline]
-pub(crate) fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
 #[inline]
 fn finite_or_zero(x: f32) -> f32 {
     if x.is_finite() {

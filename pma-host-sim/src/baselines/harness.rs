@@ -52,9 +52,9 @@
 use super::individual::{
     coupled_unit, individual_halt_limit_w, is_one_engine, one_engine, one_idling,
 };
-use super::shares::{evaluate_at_shares, mg_shares, shares_of, MgShares};
+use super::shares::{battery_at, evaluate_at_shares, mg_shares, shares_of, MgShares};
 use pma_core::distribution;
-use pma_core::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
+use pma_core::efficiency::{EngineAtSpeed, MgGroup};
 use pma_core::modes::{self, ModeState, SocWindow};
 use pma_core::params::{StartStop, Topology, ValidParams};
 use pma_core::power_vector::{self, Candidate, Limits, Permissions};
@@ -234,18 +234,6 @@ pub fn limits(p: &ValidParams, inputs: &Inputs) -> Limits {
         }
     }
     l
-}
-
-/// The equivalent circuit of one battery (`parallel = 1`) or of all of them
-/// as one pack, at `soc`.
-pub fn battery_at(p: &ValidParams, soc: f32, parallel: f32) -> BatteryAtSoc {
-    BatteryAtSoc::new(
-        &p.maps,
-        soc,
-        f32::from(p.battery_cells_series),
-        p.battery_resistance_scale,
-        parallel,
-    )
 }
 
 /// Mean SOC over the batteries, fraction.

@@ -10,16 +10,12 @@
 //!
 //! [`Topology::Individual`]: pma_core::params::Topology::Individual
 
-use super::shares::{evaluate_at_shares, shares_at, MgShares};
+use super::shares::{evaluate_at_shares, shares_at, MgShares, GEARBOX_SLACK_W};
 use pma_core::efficiency::MgGroup;
 use pma_core::params::ValidParams;
 use pma_core::power_vector::{self, Candidate};
 use pma_core::signals::{Inputs, MAX_UNITS};
 use pma_core::split::{Evaluation, SystemModel};
-
-/// Slack of the per-unit gearbox checks (here and in the harness's MG
-/// shares, `shares::mg_shares`), W.
-pub const GEARBOX_SLACK_W: f32 = 1.0;
 
 /// How far (SOC, fraction) the battery of the unit whose engine is coupled
 /// may rise above the lowest battery of another running engine's unit

@@ -249,7 +249,7 @@ fn delivered_w(inputs: &Inputs, outputs: &Outputs, driveline: Option<&Driveline>
             {
                 *x = per_unit(u);
             }
-            let slack = f64::from(super::individual::GEARBOX_SLACK_W);
+            let slack = f64::from(super::shares::GEARBOX_SLACK_W);
             let mixed = p[..n].iter().any(|&x| x > slack) && p[..n].iter().any(|&x| x < -slack);
             let locked = inputs.units[..n].iter().all(|u| u.gear >= 2);
             if mixed && locked {

@@ -7,14 +7,28 @@
 //! controller's evaluation ([`evaluate_at_shares`]) and the DP's plant
 //! model price the MGs at them.
 
-use super::harness::battery_at;
-use super::individual::GEARBOX_SLACK_W;
 use pma_core::distribution;
-use pma_core::efficiency::MgGroup;
+use pma_core::efficiency::{BatteryAtSoc, MgGroup};
 use pma_core::params::{Topology, ValidParams};
 use pma_core::power_vector::Candidate;
 use pma_core::signals::{Inputs, MAX_UNITS};
 use pma_core::split::{Evaluation, SystemModel};
+
+/// Slack of the per-unit gearbox checks (here, in the one-engine splits of
+/// [`super::individual`] and in the profile), W.
+pub const GEARBOX_SLACK_W: f32 = 1.0;
+
+/// The equivalent circuit of one battery (`parallel = 1`) or of all of them
+/// as one pack, at `soc`.
+pub fn battery_at(p: &ValidParams, soc: f32, parallel: f32) -> BatteryAtSoc {
+    BatteryAtSoc::new(
+        &p.maps,
+        soc,
+        f32::from(p.battery_cells_series),
+        p.battery_resistance_scale,
+        parallel,
+    )
+}
 
 /// How a split's MG power is shared over the units, as [`super::harness::apply`] commands
 /// it and as the MGs' electric power is evaluated ([`mg_shares`]).

@@ -2,7 +2,7 @@
 //! power (the auxiliaries are served first), then the battery currents, the
 //! SOC and the ledger.
 
-use super::substep::Scratch;
+use super::scratch::Scratch;
 use super::Train;
 use crate::battery::Battery;
 use crate::config::MAX_UNITS;

@@ -49,6 +49,7 @@
 mod commands;
 mod dc_link;
 mod measurements;
+mod scratch;
 mod shafts;
 mod substep;
 mod twins;
@@ -202,7 +203,7 @@ struct StepScratch {
     /// The sanitised unit commands (the entries past the units stay default).
     cmds: [UnitCommand; MAX_UNITS],
     /// Per-unit torques and powers of the sub-step (reset by each sub-step).
-    s: [substep::Scratch; MAX_UNITS],
+    s: [scratch::Scratch; MAX_UNITS],
     /// The DC links of the sub-step.
     dc: dc_link::DcLink,
 }

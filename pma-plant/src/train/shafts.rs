@@ -4,7 +4,7 @@
 //! the mid-step speeds: fuel (eq. 3), PTO and aux generator, MG, converter,
 //! gearbox and differential (η on the side of the power flow).
 
-use super::substep::Scratch;
+use super::scratch::Scratch;
 use super::Train;
 use crate::config::MAX_UNITS;
 use crate::energy::EnergyLedger;
