@@ -542,29 +542,7 @@ fn first_max_from(
     let step = pv.grid_step_w();
     let mut best_j = 0;
     let mut best = w_first;
-    let mut j = 1;
-    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
-    while j + 1 < last {
-        let w0 = inner.at(lo + step * jf);
-        let w1 = inner.at(lo + step * (jf + 1.0));
-        if w0 > best {
-            best = w0;
-            best_j = j;
-        }
-        if w1 > best {
-            best = w1;
-            best_j = j + 1;
-        }
-        j += 2;
-        jf += 2.0;
-    }
-    if j < last {
-        let w = inner.at(lo + step * jf);
-        if w > best {
-            best = w;
-            best_j = j;
-        }
-    }
+    (best_j, best) = scan_inner(&inner, lo, step, last, best_j, best);
     if w_last > best {
         best = w_last;
         best_j = last;
@@ -588,6 +566,44 @@ impl<const GUARDED: bool, const MG: u8> OmegaAt for At<'_, '_, GUARDED, MG> {
     fn at(&self, p_mg: f32) -> f32 {
         self.0.omega::<GUARDED, MG>(p_mg)
     }
+}
+
+/// The inner points `1..last` of the grid from `lo` by `step`, two per
+/// pass (one loop counter for both), in order: the first largest Ω of
+/// `inner` there against `best` at `best_j`, as `(index, Ω)`.
+#[inline(always)]
+fn scan_inner(
+    inner: &impl OmegaAt,
+    lo: f32,
+    step: f32,
+    last: usize,
+    mut best_j: usize,
+    mut best: f32,
+) -> (usize, f32) {
+    let mut j = 1;
+    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
+    while j + 1 < last {
+        let w0 = inner.at(lo + step * jf);
+        let w1 = inner.at(lo + step * (jf + 1.0));
+        if w0 > best {
+            best = w0;
+            best_j = j;
+        }
+        if w1 > best {
+            best = w1;
+            best_j = j + 1;
+        }
+        j += 2;
+        jf += 2.0;
+    }
+    if j < last {
+        let w = inner.at(lo + step * jf);
+        if w > best {
+            best = w;
+            best_j = j;
+        }
+    }
+    (best_j, best)
 }
 
 /// A closure as an [`OmegaAt`].
@@ -623,29 +639,7 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaA
         return (0, best);
     }
     // two points per pass (one loop counter for both), in order
-    let mut j = 1;
-    let mut jf = 1.0f32; // == j as f32 (exact below 2^24)
-    while j + 1 < last {
-        let w0 = inner.at(lo + step * jf);
-        let w1 = inner.at(lo + step * (jf + 1.0));
-        if w0 > best {
-            best = w0;
-            best_j = j;
-        }
-        if w1 > best {
-            best = w1;
-            best_j = j + 1;
-        }
-        j += 2;
-        jf += 2.0;
-    }
-    if j < last {
-        let w = inner.at(lo + step * jf);
-        if w > best {
-            best = w;
-            best_j = j;
-        }
-    }
+    (best_j, best) = scan_inner(&inner, lo, step, last, best_j, best);
     if last > 0 {
         let w = omega.at(pv.mg_hi_w);
         if w > best {
