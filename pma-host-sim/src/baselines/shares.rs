@@ -61,6 +61,13 @@ pub enum MgShares {
 /// evaluation and the DP's plant model price the MGs at them.
 pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
     let n = n.clamp(1, MAX_UNITS).min(inputs.units.len());
+    mg_shares_at(c.p_mg_w, &equal_engine_traction(c, inputs, n), inputs, n)
+}
+
+/// Each of the first `n` units' engine traction (its engine power less its
+/// PTO) when split `c` shares its engine power equally over the engines
+/// without a fault, W; 0 with the clutches open.
+fn equal_engine_traction(c: &Candidate, inputs: &Inputs, n: usize) -> [f32; MAX_UNITS] {
     let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
     let inv_engines = if engines > 0 {
         1.0 / engines as f32
@@ -75,7 +82,7 @@ pub fn mg_shares(c: &Candidate, inputs: &Inputs, n: usize) -> MgShares {
             0.0
         };
     }
-    mg_shares_at(c.p_mg_w, &engine_traction, inputs, n)
+    engine_traction
 }
 
 /// Whether the MG shares over the first `n` units are those of
@@ -101,20 +108,7 @@ pub fn shares_of(
     if !balances_batteries(p, inputs, n) {
         return mg_shares(c, inputs, n);
     }
-    let engines = inputs.units[..n].iter().filter(|u| !u.engine_fault).count();
-    let inv_engines = if engines > 0 {
-        1.0 / engines as f32
-    } else {
-        0.0
-    };
-    let mut et = [0.0f32; MAX_UNITS];
-    for (t, i) in et.iter_mut().zip(&inputs.units[..n]) {
-        *t = if c.clutch_closed && !i.engine_fault {
-            c.p_ice_w * inv_engines - i.pto_power_w
-        } else {
-            0.0
-        };
-    }
+    let et = equal_engine_traction(c, inputs, n);
     shares_at(p, c.p_mg_w, &et, inputs, n, mg_one)
 }
 
