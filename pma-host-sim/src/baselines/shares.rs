@@ -244,28 +244,14 @@ pub fn mg_shares_at(
             }
         }
         if let Some(x) = distribution::fill(total, &nom, &slo, &shi, &active) {
-            let mut shares = [None; MAX_UNITS];
-            for k in 0..n {
-                if active[k] {
-                    shares[k] = Some(x[k]);
-                }
-            }
-            return MgShares::Moved(shares);
+            return moved(&x, &active, n);
         }
     }
     if !outside {
         return MgShares::Equal;
     }
     match distribution::fill(total, &nom, &lo, &hi, &active) {
-        Some(x) => {
-            let mut shares = [None; MAX_UNITS];
-            for k in 0..n {
-                if active[k] {
-                    shares[k] = Some(x[k]);
-                }
-            }
-            MgShares::Moved(shares)
-        }
+        Some(x) => moved(&x, &active, n),
         None => MgShares::Infeasible,
     }
 }
@@ -381,15 +367,19 @@ pub fn individual_shares(
         hi[k] = h;
     }
     match distribution::fill(p_mg_w, &nom, &lo, &hi, &active) {
-        Some(x) => {
-            let mut shares = [None; MAX_UNITS];
-            for k in 0..n {
-                if active[k] {
-                    shares[k] = Some(x[k]);
-                }
-            }
-            MgShares::Moved(shares)
-        }
+        Some(x) => moved(&x, &active, n),
         None => mg_shares_at(p_mg_w, et, inputs, n),
     }
+}
+
+/// The shares `x` that [`distribution::fill`] found for the active units
+/// among the first `n` as [`MgShares::Moved`] (`None` for the others).
+fn moved(x: &[f32; MAX_UNITS], active: &[bool; MAX_UNITS], n: usize) -> MgShares {
+    let mut shares = [None; MAX_UNITS];
+    for k in 0..n.min(MAX_UNITS) {
+        if active[k] {
+            shares[k] = Some(x[k]);
+        }
+    }
+    MgShares::Moved(shares)
 }
