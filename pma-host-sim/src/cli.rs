@@ -212,6 +212,27 @@ pub struct CompareArgs {
     /// (default: the vehicle's); `individual` as for `run`.
     #[arg(long, value_enum)]
     pub topology: Option<TopologyArg>,
+    /// Half-width of the band around the start SOC in which the DP's end
+    /// SOC is free, as a fraction (0.008 = 0.8 SOC points; 0 to 0.01): inside
+    /// it the DP minimises FC_Cor itself (a surplus credited at λ), the
+    /// lower bound of FC_Cor over charge-sustaining runs; 0 (default) holds
+    /// the DP's end at the start SOC.
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.0, value_parser = parse_end_band)]
+    pub dp_end_band: f64,
+}
+
+/// Largest `--dp-end-band`: the charge-sustaining band (1 SOC point).
+pub const DP_END_BAND_MAX: f64 = 0.01;
+
+/// `--dp-end-band`: a number in `0..=DP_END_BAND_MAX`.
+fn parse_end_band(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(b) if (0.0..=DP_END_BAND_MAX).contains(&b) => Ok(b),
+        Ok(b) => Err(format!(
+            "{b} is outside 0..={DP_END_BAND_MAX} (a SOC fraction: 0.008 is 0.8 points; beyond 0.01 the DP could plan a run that is not charge-sustaining)"
+        )),
+        Err(e) => Err(format!("`{s}` is not a number: {e}")),
+    }
 }
 
 /// `pil` arguments.
@@ -344,6 +365,40 @@ mod tests {
         v.extend_from_slice(args);
         match Cli::try_parse_from(v)?.command {
             Command::Pil(a) => Ok(a),
+            other => panic!("parsed as {other:?}"),
+        }
+    }
+
+    #[test]
+    fn dp_end_band_is_a_fraction_within_the_charge_sustaining_band() {
+        let band = |v: &str| match Cli::try_parse_from([
+            "pma-host-sim".to_string(),
+            "compare".to_string(),
+            format!("--dp-end-band={v}"),
+        ]) {
+            Ok(Cli {
+                command: Command::Compare(a),
+                ..
+            }) => Ok(a.dp_end_band),
+            Ok(other) => panic!("parsed as {other:?}"),
+            Err(e) => Err(e.to_string()),
+        };
+        assert_eq!(band("0.008"), Ok(0.008));
+        assert_eq!(band("0"), Ok(0.0));
+        assert_eq!(band("0.01"), Ok(0.01));
+        for bad in ["-0.001", "0.02", "0.8", "NaN", "inf", "abc"] {
+            let e = band(bad).unwrap_err();
+            assert!(
+                e.contains("outside") || e.contains("not a number"),
+                "{bad}: {e}"
+            );
+        }
+        // without the flag the DP's end is held at the start SOC
+        match Cli::try_parse_from(["pma-host-sim", "compare"])
+            .unwrap()
+            .command
+        {
+            Command::Compare(a) => assert_eq!(a.dp_end_band, 0.0),
             other => panic!("parsed as {other:?}"),
         }
     }

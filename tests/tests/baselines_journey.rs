@@ -29,6 +29,7 @@ fn settings(points: usize) -> DpSettings {
             progress: false,
             infeasible_cost: Some(run::DP_INFEASIBLE_COST_KG),
         },
+        end_band_soc: 0.0,
     }
 }
 

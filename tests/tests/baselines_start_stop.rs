@@ -142,6 +142,7 @@ fn dp_is_below_every_causal_strategy_on_a_short_line() {
             progress: false,
             infeasible_cost: Some(run::DP_INFEASIBLE_COST_KG),
         },
+        end_band_soc: 0.0,
     };
     for ss in [StartStop::Halt, StartStop::Always] {
         let (c, _) = pma_host_sim::compare(&sc, &settings, ss, false).expect("compare");

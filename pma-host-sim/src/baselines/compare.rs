@@ -84,6 +84,10 @@ pub struct DpReport {
     pub marginal_kg_per_soc: f64,
     /// λ of eq. (19) over all batteries, kg per unit SOC.
     pub lambda_kg_per_soc: f64,
+    /// Half-width of the band around the start SOC in which the end SOC
+    /// was free (FC_Cor's correction as terminal cost), fraction; 0: the
+    /// end held at the start SOC (`compare --dp-end-band`).
+    pub end_band_soc: f64,
     /// Fuel of the profile run's own (pma) commands in the quasi-static
     /// model, kg: against the profile run's plant fuel it shows the model
     /// error of the quasi-static model (the plant's transients, PTO at the
@@ -230,6 +234,13 @@ impl Comparison {
                 d.predicted_fuel_kg,
                 d.predicted_soc_end
             );
+            if d.end_band_soc > 0.0 {
+                let _ = writeln!(
+                    s,
+                    "dp: end SOC free within ±{:.2} points of the start (FC_Cor's correction as terminal cost)",
+                    100.0 * d.end_band_soc
+                );
+            }
         }
         s
     }

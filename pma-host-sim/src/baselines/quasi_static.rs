@@ -179,10 +179,17 @@ pub struct QsProblem<'a, B: BatteryModel> {
     pub stages: &'a [Stage],
     /// The battery model (one battery).
     pub battery: &'a B,
-    /// Start SOC = required end SOC, fraction.
+    /// Start SOC, fraction: the end SOC is held to it, or to
+    /// `end_band_soc` around it.
     pub soc_start: f64,
     /// λ of eq. (19) over all batteries, kg of fuel per unit SOC.
     pub lambda_kg_per_soc: f64,
+    /// Half-width of the end-SOC band in which the end is free, fraction
+    /// (0: the end at the start SOC). Inside it the terminal cost is
+    /// FC_Cor's correction `−λ·ΔSOC` (the DP minimises FC_Cor itself);
+    /// beyond it a surplus earns nothing and a deficit costs 3λ
+    /// ([`QsProblem::terminal_cost`]).
+    pub end_band_soc: f64,
     /// The engine state of the search: `None` = no engine state (every
     /// candidate is taken as it is, as when the engines never stop);
     /// `Some(c)`: the engines are off, cranking or running (module docs,
@@ -436,9 +443,15 @@ impl<B: BatteryModel> DpProblem for QsProblem<'_, B> {
         let st = &self.stages[*k];
         self.step(st, &st.candidates[u % st.candidates.len()], soc)
     }
+    /// `−λ·d + 2λ·max(0, |d| − b)` with `d = SOC − SOC_start` and `b` =
+    /// `end_band_soc`: FC_Cor's correction inside the band; beyond it a
+    /// surplus costs `λ·(d − 2b)` (it earns nothing beyond the band) and a
+    /// deficit `3λ·|d| − 2λ·b`. With `b = 0`: 0 at the start SOC, λ per unit
+    /// above, 3λ per unit below.
     fn terminal_cost(&self, soc: f64) -> f64 {
         let d = soc - self.soc_start;
-        -self.lambda_kg_per_soc * d + 2.0 * self.lambda_kg_per_soc * d.abs()
+        let beyond = (d.abs() - self.end_band_soc).max(0.0);
+        -self.lambda_kg_per_soc * d + 2.0 * self.lambda_kg_per_soc * beyond
     }
     fn modes(&self) -> usize {
         match self.crank_stages {
@@ -548,6 +561,7 @@ mod tests {
                 battery: &Fixed,
                 soc_start: 0.5,
                 lambda_kg_per_soc: 30.0,
+                end_band_soc: 0.0,
                 crank_stages: Some(crank),
                 individual,
             }
@@ -714,6 +728,7 @@ mod tests {
             battery: &Fixed,
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
+            end_band_soc: 0.0,
             crank_stages: None,
             individual: false,
         };
@@ -763,6 +778,7 @@ mod tests {
             battery: &Fixed,
             soc_start: 0.5,
             lambda_kg_per_soc: 30.0,
+            end_band_soc: 0.0,
             crank_stages: None,
             individual: false,
         };
@@ -790,5 +806,86 @@ mod tests {
             expect
         );
         assert!(tr.total_cost < 0.4);
+    }
+
+    /// The end-SOC band: FC_Cor's credit inside it, by hand (λ = 30 kg per
+    /// unit SOC, start 0.5, band ±0.01).
+    #[test]
+    fn end_band_terminal_cost_by_hand() {
+        let p = QsProblem {
+            stages: &[],
+            battery: &Fixed,
+            soc_start: 0.5,
+            lambda_kg_per_soc: 30.0,
+            end_band_soc: 0.01,
+            crank_stages: None,
+            individual: false,
+        };
+        // inside: −λ·d (a surplus earns, a deficit costs λ)
+        assert!((p.terminal_cost(0.505) + 0.15).abs() < 1e-9);
+        assert!((p.terminal_cost(0.495) - 0.15).abs() < 1e-9);
+        // beyond: −30·0.02 + 60·0.01 = 0 and 30·0.02 + 60·0.01 = 1.2
+        assert!(p.terminal_cost(0.52).abs() < 1e-9);
+        assert!((p.terminal_cost(0.48) - 1.2).abs() < 1e-9);
+    }
+
+    /// A charge that costs less fuel than FC_Cor credits for it: with the
+    /// end held at the start SOC the DP holds; with a band it charges as
+    /// often as the band lets the credit count.
+    #[test]
+    fn end_band_lets_the_dp_charge_below_the_credit() {
+        let mk = || Stage {
+            dt_s: 10.0,
+            candidates: vec![
+                Candidate {
+                    fuel_kgps: 0.02,
+                    battery_power_w: 0.0,
+                    split: split(),
+                },
+                Candidate {
+                    fuel_kgps: 0.025,
+                    battery_power_w: -60e3,
+                    split: split(),
+                },
+            ],
+            max_discharge_a: 300.0,
+            max_charge_a: 300.0,
+        };
+        let stages = vec![mk(), mk()];
+        // one charge: 0.05 kg more fuel for ΔSOC = |i|·10 s / C ≈ 0.0031,
+        // which FC_Cor credits at 30 kg per unit: ≈ 0.092 kg
+        let i = battery_current_a(&Fixed, 0.5, -60e3).unwrap();
+        let d1 = -i * 10.0 / Fixed.capacity_as();
+        assert!(30.0 * d1 > 0.05 && d1 > 0.003 && d1 < 0.0035, "{d1}");
+        let solve_with = |band: f64| {
+            let p = QsProblem {
+                stages: &stages,
+                battery: &Fixed,
+                soc_start: 0.5,
+                lambda_kg_per_soc: 30.0,
+                end_band_soc: band,
+                crank_stages: None,
+                individual: false,
+            };
+            let grid = SocGrid::new(0.4, 0.6, 2001).unwrap();
+            let opts = DpOptions {
+                threads: 2,
+                progress: false,
+                infeasible_cost: None,
+            };
+            solve(&p, grid, opts).unwrap().forward(&p, 0.5).unwrap()
+        };
+        // end at the start SOC: a surplus costs λ, so hold twice (0.4 kg)
+        assert_eq!(solve_with(0.0).controls, vec![0, 0]);
+        // ±1 point: both charges inside the band, 0.5 − 30·2·d1 ≈ 0.315 kg
+        let both = solve_with(0.01);
+        assert_eq!(both.controls, vec![1, 1]);
+        assert!((both.total_cost - (0.5 - 30.0 * (both.soc[2] - 0.5))).abs() < 1e-9);
+        assert!(both.total_cost < 0.4);
+        // ±0.4 point: the second charge would end beyond the band, where a
+        // surplus earns nothing, so one charge (0.45 − 30·d1 ≈ 0.357 kg)
+        let one = solve_with(0.004);
+        assert_eq!(one.controls.iter().filter(|&&u| u == 1).count(), 1);
+        assert!(one.total_cost < 0.4 && one.total_cost > both.total_cost);
     }
 }

@@ -110,6 +110,10 @@ pub struct DpSettings {
     pub soc_points: usize,
     /// Worker threads and progress bar.
     pub options: DpOptions,
+    /// Half-width of the band around the start SOC in which the DP's end
+    /// SOC is free, fraction (0: the end at the start SOC; see
+    /// [`super::quasi_static::QsProblem::end_band_soc`]).
+    pub end_band_soc: f64,
 }
 
 /// Cost-to-go of a SOC grid point from which no control is feasible, kg
@@ -129,6 +133,7 @@ impl Default for DpSettings {
                 infeasible_cost: Some(DP_INFEASIBLE_COST_KG),
                 ..DpOptions::default()
             },
+            end_band_soc: 0.0,
         }
     }
 }
@@ -217,6 +222,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
         lambda_kg_per_soc: sc
             .calibration
             .lambda_kg_per_soc(params.start_stop, sc.train.batteries.len()),
+        end_band_soc: settings.end_band_soc,
         crank_stages: super::quasi_static::any_engine_off(&stages)
             .then(|| super::quasi_static::crank_stages(plant.start_time_s(), settings.stage_s)),
         individual: pma_core::individual::spare_engines_stopped(params.topology, params.start_stop),
@@ -304,6 +310,7 @@ pub fn plan_dp(sc: &Scenario, params: &ValidParams, settings: &DpSettings) -> Re
             - solution.cost_to_go(0, soc0 + 0.01))
             / 0.02,
         lambda_kg_per_soc: problem.lambda_kg_per_soc,
+        end_band_soc: problem.end_band_soc,
         profile_fuel_qs_kg: records
             .iter()
             .map(|r| {

@@ -22,13 +22,11 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         TopologyArg::Synchronous => Topology::Synchronous,
         TopologyArg::Individual => Topology::Individual,
     });
-    let (cmp, series) = compare_in(
-        &sc,
-        &DpSettings::default(),
-        a.start_stop.into(),
-        topology,
-        terminal,
-    )?;
+    let settings = DpSettings {
+        end_band_soc: a.dp_end_band,
+        ..DpSettings::default()
+    };
+    let (cmp, series) = compare_in(&sc, &settings, a.start_stop.into(), topology, terminal)?;
     if is_stdout(a.json.as_deref()) {
         eprint!("{}", cmp.table());
     } else {
