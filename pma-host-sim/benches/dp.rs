@@ -72,6 +72,7 @@ fn problem<'a, B: BatteryModel>(
         lambda_kg_per_soc: sc
             .calibration
             .lambda_kg_per_soc(pma_core::params::StartStop::Off, sc.train.batteries.len()),
+        end_band_soc: 0.0,
         crank_stages: None,
         individual: false,
     }
