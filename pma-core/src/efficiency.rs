@@ -119,6 +119,38 @@ struct LossPieces {
     inv_seg_w: f32,
 }
 
+/// The piece of scaled shaft power `t` (`|P|/seg_w`): `t` truncated and
+/// saturated into the table, `clamp(t as i32, 0, PIECE_SLOTS − 1)` (NaN →
+/// 0).
+#[inline(always)]
+fn piece_index(t: f32) -> usize {
+    const TOP: i32 = PIECE_SLOTS as i32 - 1;
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        // `as` saturates (NaN → 0, from 2^31 on i32::MAX), never panics;
+        // through `i32`: one `vcvt` on the ECU, and the clamp into the
+        // table one `usat` (every slot past the last torque point holds
+        // the last piece, so the piece is that of the map's clamp)
+        (t as i32).clamp(0, TOP) as usize
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // the same index by float operations, which a vector loop does
+        // four lanes at once (its float-to-integer conversion, saturating
+        // as `as` is, goes lane by lane): the clamp first (NaN → 0), then
+        // the floor of `c ∈ [0, TOP]` as the nearest integer `r = (c +
+        // 2^23) − 2^23` (exact: the sum's unit in the last place is 1),
+        // less 1 where that rounded up, and its bits as those of `r +
+        // 2^23` less those of `2^23`
+        const MAGIC: f32 = 8_388_608.0;
+        let c = if t >= TOP as f32 { TOP as f32 } else { t };
+        let c = if c >= 0.0 { c } else { 0.0 };
+        let r = (c + MAGIC) - MAGIC;
+        let f = if r > c { r - 1.0 } else { r };
+        ((f + MAGIC).to_bits().wrapping_sub(MAGIC.to_bits()) as usize) & (PIECE_SLOTS - 1)
+    }
+}
+
 impl LossPieces {
     /// The pieces of loss row `y` (W at torque `0, Δ, 2Δ, …`) at shaft
     /// speed `w` (rad/s, `> 0`) with torque step `dt` (N·m).
@@ -160,14 +192,7 @@ impl LossPieces {
     #[inline(always)]
     fn loss_w(&self, p_w: f32) -> f32 {
         let x = libm::fabsf(p_w);
-        // `as` saturates (NaN → 0, from 2^31 on i32::MAX), never panics;
-        // through `i32`: one `vcvt` on the ECU, and the clamp into the
-        // table one `usat` (every slot past the last torque point holds
-        // the last piece, so the piece is that of the map's clamp)
-        let k = (x * self.inv_seg_w) as i32;
-        const TOP: i32 = PIECE_SLOTS as i32 - 1;
-        let k = k.clamp(0, TOP);
-        let [a, b] = self.ab[k as usize];
+        let [a, b] = self.ab[piece_index(x * self.inv_seg_w)];
         a + b * x
     }
 
@@ -534,6 +559,55 @@ mod tests {
     use super::*;
     const VT: crate::maps::Maps = crate::maps::Maps::vt642();
     const RPM: f32 = core::f32::consts::PI / 30.0;
+
+    /// The piece index of the build is the ECU's `clamp(t as i32, 0, 15)`
+    /// for every input: special values, the integers and their float
+    /// neighbours up to past the table, and random bit patterns.
+    #[test]
+    fn piece_index_is_the_saturated_truncation() {
+        let check = |t: f32| {
+            let want = (t as i32).clamp(0, PIECE_SLOTS as i32 - 1) as usize;
+            assert_eq!(piece_index(t), want, "{t:e} ({:#x})", t.to_bits());
+        };
+        for t in [
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+            1e-45,
+            2147483648.0,
+            8388608.0,
+            16777216.0,
+        ] {
+            check(t);
+        }
+        for k in -3..40 {
+            let x = k as f32;
+            for t in [
+                x,
+                f32::from_bits(x.to_bits().wrapping_add(1)),
+                f32::from_bits(x.to_bits().wrapping_sub(1)),
+                x + 0.5,
+                x - 0.5,
+            ] {
+                check(t);
+            }
+        }
+        let mut r = 0x2545_F491_4F6C_DD1Du64;
+        for _ in 0..200_000 {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            check(f32::from_bits(r as u32));
+            // mostly within the table's range
+            check((r >> 40) as f32 / (1u64 << 24) as f32 * 20.0 - 2.0);
+        }
+    }
 
     #[test]
     fn engine_best_point_matches_fc_ci330() {
