@@ -138,16 +138,16 @@ fn piece_index(t: f32) -> usize {
         // the same index by float operations, which a vector loop does
         // four lanes at once (its float-to-integer conversion, saturating
         // as `as` is, goes lane by lane): the clamp first (NaN → 0), then
-        // the floor of `c ∈ [0, TOP]` as the nearest integer `r = (c +
-        // 2^23) − 2^23` (exact: the sum's unit in the last place is 1),
-        // less 1 where that rounded up, and its bits as those of `r +
-        // 2^23` less those of `2^23`
+        // the floor of `c ∈ [0, TOP]`: `s = c + 2^23` is `2^23` plus the
+        // nearest integer to `c` (the sum's unit in the last place is 1),
+        // whose bits are those of `2^23` plus that integer; less 1 where
+        // it rounded up (`s − 2^23 > c`, both exact)
         const MAGIC: f32 = 8_388_608.0;
         let c = if t >= TOP as f32 { TOP as f32 } else { t };
         let c = if c >= 0.0 { c } else { 0.0 };
-        let r = (c + MAGIC) - MAGIC;
-        let f = if r > c { r - 1.0 } else { r };
-        ((f + MAGIC).to_bits().wrapping_sub(MAGIC.to_bits()) as usize) & (PIECE_SLOTS - 1)
+        let s = c + MAGIC;
+        let up = (s - MAGIC > c) as u32;
+        (s.to_bits().wrapping_sub(MAGIC.to_bits()).wrapping_sub(up) as usize) & (PIECE_SLOTS - 1)
     }
 }
 
