@@ -653,33 +653,54 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaA
     (best_j, best)
 }
 
+// [`scan_grid_scalar`] on the ECU, the lanes on x86-64 (the same result)
+#[cfg(target_arch = "x86_64")]
+use lanes::scan_grid;
+#[cfg(not(target_arch = "x86_64"))]
+use scan_grid_scalar as scan_grid;
+
 /// The grid of the power vector (clutch closed): index and Ω of its first
 /// largest Ω, `None` when it is empty. Every candidate
 /// [`PowerVector::grid`]`(j)` is evaluated with the numbers of
 /// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
-/// are hoisted out of the loop (DESIGN §9 budget).
-///
-/// On x86-64 the grid is scanned in lanes ([`lanes`]: four candidates per
-/// vector operation, each lane the scalar operations of its candidate,
-/// the same first maximum); elsewhere (the ECU) by the scalar scan with
-/// its exact pruning ([`scan_grid_scalar`]).
-#[inline(always)]
-fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
-    #[cfg(target_arch = "x86_64")]
-    return lanes::scan_grid(pv, model, inv_rho);
-    #[cfg(not(target_arch = "x86_64"))]
-    scan_grid_scalar(pv, model, inv_rho)
-}
-
-/// [`scan_grid`] by the scalar scans: two points per pass, runs of four
-/// pruned on a rising grid ([`first_max_pruned`]).
+/// are hoisted out of the loop (DESIGN §9 budget). The ECU's scan (two
+/// points per pass, runs of four pruned on a rising grid); on x86-64 the
+/// grid goes through [`lanes::scan_grid`] (four candidates per vector
+/// operation, no pruning: the same index and Ω).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 fn scan_grid_scalar(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
     let n = pv.grid_points;
     if n == 0 {
         return None;
     }
-    if let Some((g, unguarded)) = coupled_grid(pv, model, inv_rho) {
+    if !model.individual && model.engines > 0 {
+        let g = CoupledGrid {
+            p_d_w: pv.p_d_w,
+            slope: model.engine.slope,
+            offset_all_w: model.engines as f32 * model.engine.offset_w,
+            aux_w: model.aux_w,
+            inv_rho,
+            model,
+        };
+        // The fuel power falls with P_MG (slope ≥ 0; every float operation
+        // on the way is monotone), so its value at the largest P_MG of the
+        // grid bounds every candidate's from below, and Ω's denominator is
+        // at least the fuel power. When that bound is above 1 mW the clamp
+        // and the guard are identities and are left out of the loop: the
+        // same numbers, fewer instructions. The largest P_MG is one of the
+        // first point, the first and last inner points and the last point
+        // (the inner points are monotone in j).
+        let step = pv.grid_step_w();
+        let inner_last = if n >= 3 { n - 2 } else { 0 };
+        let p_max = max(
+            max(pv.grid_mg_w(0), pv.mg_lo_w + step),
+            max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
+        );
+        // Likewise the MGs' presence (known per step) and their zero-torque
+        // test (electric power 0 at P_MG = 0) are left out of the inner
+        // points when none of them is 0 W (the usual case; an end point
+        // often is, and keeps the test).
+        let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
         let (any_mg, inner_zero) = (model.mg.any(), pv.inner_grid_has_zero());
         Some(if unguarded {
             scan_coupled::<false>(&g, pv, n, any_mg, inner_zero)
@@ -687,74 +708,17 @@ fn scan_grid_scalar(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Opti
             scan_coupled::<true>(&g, pv, n, any_mg, inner_zero)
         })
     } else {
-        let f = individual_omega(pv, model, inv_rho);
-        Some(first_max(pv, n, Closure(f), Closure(f)))
-    }
-}
-
-/// The invariants of the grid of `pv` (`grid_points ≥ 1`) when every
-/// engine is coupled (not individual operation, an engine taking part;
-/// `None` otherwise), and whether the
-/// fuel power of its every candidate is provably above 1 mW (the clamp and
-/// the guard left out: `CoupledGrid::omega::<false, _>`).
-#[inline(always)]
-fn coupled_grid<'a>(
-    pv: &PowerVector,
-    model: &'a SystemModel,
-    inv_rho: f32,
-) -> Option<(CoupledGrid<'a>, bool)> {
-    if model.individual || model.engines == 0 {
-        return None;
-    }
-    let n = pv.grid_points;
-    let g = CoupledGrid {
-        p_d_w: pv.p_d_w,
-        slope: model.engine.slope,
-        offset_all_w: model.engines as f32 * model.engine.offset_w,
-        aux_w: model.aux_w,
-        inv_rho,
-        model,
-    };
-    // The fuel power falls with P_MG (slope ≥ 0; every float operation
-    // on the way is monotone), so its value at the largest P_MG of the
-    // grid bounds every candidate's from below, and Ω's denominator is
-    // at least the fuel power. When that bound is above 1 mW the clamp
-    // and the guard are identities and are left out of the loop: the
-    // same numbers, fewer instructions. The largest P_MG is one of the
-    // first point, the first and last inner points and the last point
-    // (the inner points are monotone in j).
-    let step = pv.grid_step_w();
-    let inner_last = if n >= 3 { n - 2 } else { 0 };
-    let p_max = max(
-        max(pv.grid_mg_w(0), pv.mg_lo_w + step),
-        max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
-    );
-    // Likewise the MGs' presence (known per step) and their zero-torque
-    // test (electric power 0 at P_MG = 0) are left out of the inner
-    // points when none of them is 0 W (the usual case; an end point
-    // often is, and keeps the test).
-    let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
-    Some((g, unguarded))
-}
-
-/// Ω of the grid candidate with MG power `p_mg` (W) by
-/// [`SystemModel::evaluate`] and [`omega`] (individual operation).
-#[inline(always)]
-fn individual_omega<'a>(
-    pv: &PowerVector,
-    model: &'a SystemModel,
-    inv_rho: f32,
-) -> impl Fn(f32) -> f32 + Copy + 'a {
-    let (p_d_w, pto_w) = (pv.p_d_w, pv.pto_w);
-    move |p_mg| {
-        let c = Candidate {
-            p_ice_w: p_d_w - p_mg,
-            p_mg_w: p_mg,
-            pto_w,
-            clutch_closed: true,
-            engine_on: true,
+        let f = |p_mg| {
+            let c = Candidate {
+                p_ice_w: pv.p_d_w - p_mg,
+                p_mg_w: p_mg,
+                pto_w: pv.pto_w,
+                clutch_closed: true,
+                engine_on: true,
+            };
+            omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
         };
-        omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
+        Some(first_max(pv, n, Closure(f), Closure(f)))
     }
 }
 
