@@ -665,7 +665,7 @@ use scan_grid_scalar as scan_grid;
 /// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
 /// are hoisted out of the loop (DESIGN §9 budget). The ECU's scan (two
 /// points per pass, runs of four pruned on a rising grid); on x86-64 the
-/// grid goes through [`lanes::scan_grid`] (four candidates per vector
+/// grid goes through `lanes::scan_grid` (four candidates per vector
 /// operation, no pruning: the same index and Ω).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 fn scan_grid_scalar(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
