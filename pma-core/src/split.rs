@@ -36,6 +36,9 @@
 use crate::efficiency::{BatteryAtSoc, EngineAtSpeed, MgGroup};
 use crate::power_vector::{Candidate, PowerVector};
 
+#[cfg(target_arch = "x86_64")]
+mod lanes;
+
 /// The per-step model that evaluates candidates (built once per step).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SystemModel {
@@ -650,12 +653,22 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaA
     (best_j, best)
 }
 
+// [`scan_grid_scalar`] on the ECU, the lanes on x86-64 (the same result)
+#[cfg(target_arch = "x86_64")]
+use lanes::scan_grid;
+#[cfg(not(target_arch = "x86_64"))]
+use scan_grid_scalar as scan_grid;
+
 /// The grid of the power vector (clutch closed): index and Ω of its first
 /// largest Ω, `None` when it is empty. Every candidate
 /// [`PowerVector::grid`]`(j)` is evaluated with the numbers of
 /// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
-/// are hoisted out of the loop (DESIGN §9 budget).
-fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
+/// are hoisted out of the loop (DESIGN §9 budget). The ECU's scan (two
+/// points per pass, runs of four pruned on a rising grid); on x86-64 the
+/// grid goes through `lanes::scan_grid` (four candidates per vector
+/// operation, no pruning: the same index and Ω).
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn scan_grid_scalar(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
     let n = pv.grid_points;
     if n == 0 {
         return None;
@@ -986,6 +999,7 @@ mod tests {
                 }
             }
             let (closed, open) = argmax_by_clutch(&pv, &model, rho);
+            same_scans(&pv, &model, 1.0 / rho_used);
             for (got, want) in [(open, best[0]), (closed, best[1])] {
                 match (got, want) {
                     (None, None) => {}
@@ -1049,6 +1063,7 @@ mod tests {
                     }
                 }
                 let (closed, _) = argmax_by_clutch(&pv, &model, rho);
+                same_scans(&pv, &model, 1.0 / rho);
                 let (g, (c, w)) = (closed.unwrap(), best.unwrap());
                 assert_eq!(g.candidate, c, "{lo} {hi} {k} {rho}");
                 assert_eq!(g.omega_max.to_bits(), w.to_bits());
@@ -1078,6 +1093,55 @@ mod tests {
             assert!(open.is_none());
             let c = closed.unwrap();
             assert_eq!((c.omega_max.to_bits(), c.candidate), (0, pv.grid(0)));
+        }
+    }
+
+    /// The grid scan of the build ([`scan_grid`]: in lanes on x86-64) and
+    /// the ECU's scalar scan with its pruning give the same index and Ω,
+    /// bit for bit.
+    fn same_scans(pv: &PowerVector, model: &SystemModel, inv_rho: f32) {
+        let a = scan_grid(pv, model, inv_rho).map(|(j, w)| (j, w.to_bits()));
+        let b = scan_grid_scalar(pv, model, inv_rho).map(|(j, w)| (j, w.to_bits()));
+        assert_eq!(a, b, "{pv:?}");
+    }
+
+    /// The lanes' merge gives the scalar scan's first maximum for any
+    /// sequence of Ω: ties (±0 among them), NaN (first or inner),
+    /// infinities, every length and starting best.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn lanes_scan_is_the_scalar_first_max() {
+        const VALUES: [f32; 9] = [
+            0.5,
+            0.25,
+            0.75,
+            0.0,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -1.0,
+        ];
+        let mut r = Rng(0x9E37_79B9_7F4A_7C15);
+        for case in 0..20_000 {
+            let last = 1 + r.below(70);
+            // few distinct values, so that ties are common
+            let distinct = 1 + r.below(VALUES.len());
+            let mut w = [0.0f32; 72];
+            for x in w.iter_mut() {
+                *x = VALUES[r.below(distinct)];
+            }
+            // Ω by the point's index: the grid from 0 by 1 W
+            let f = Closure(|p: f32| w[(p as usize).min(71)]);
+            let best = VALUES[r.below(VALUES.len())];
+            let want = scan_inner(&f, 0.0, 1.0, last, 0, best);
+            let got = lanes::scan_inner(&f, 0.0, 1.0, last, 0, best);
+            assert_eq!(
+                (got.0, got.1.to_bits()),
+                (want.0, want.1.to_bits()),
+                "case {case}: {:?} from {best}",
+                &w[..last]
+            );
         }
     }
 
