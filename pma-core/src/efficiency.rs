@@ -355,20 +355,25 @@ impl MgGroup {
         p_w + self.pieces.loss_w(p_w)
     }
 
-    /// The largest `|a_k|` of the group's loss pieces, W, when every piece's
-    /// slope is within ±1/2 (then the electric power `P + a_k + b_k·|P|`
-    /// of a taking-part MG rises with `P` at between 1/2 and 3/2 W per W,
-    /// across the pieces, which meet at the map's torque points); `None`
-    /// otherwise (NaN slopes included).
+    /// The largest `|a_k|` (W) and the largest `|b_k|` (-) of the group's
+    /// loss pieces, when every piece's slope is within ±1 (then the
+    /// electric power `P + a_k + b_k·|P|` of a taking-part MG does not fall
+    /// as `P` rises, on either side of 0 and across the pieces, which meet
+    /// at the map's torque points); `None` otherwise (NaN slopes included).
     #[inline]
-    pub(crate) fn rising_offset_bound_w(&self) -> Option<f32> {
+    pub(crate) fn monotone_piece_bounds(&self) -> Option<(f32, f32)> {
         let mut amax = 0.0f32;
+        let mut bmax = 0.0f32;
         let mut k = 0;
         while k < MG_LOSS_POINTS {
             let [a, b] = self.pieces.ab[k];
-            let rising = libm::fabsf(b) <= 0.5; // false for NaN
+            let b = libm::fabsf(b);
+            let rising = b <= 1.0; // false for NaN
             if !rising {
                 return None;
+            }
+            if b > bmax {
+                bmax = b;
             }
             let a = libm::fabsf(a);
             if a > amax {
@@ -377,7 +382,7 @@ impl MgGroup {
             k += 1;
         }
         if amax.is_finite() {
-            Some(amax)
+            Some((amax, bmax))
         } else {
             None
         }

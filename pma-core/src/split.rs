@@ -212,7 +212,7 @@ pub fn optimise_with_hysteresis(
     present_clutch_closed: Option<bool>,
     margin: f32,
 ) -> Option<Choice> {
-    let (closed, open) = argmax_by_clutch(pv, model, rho);
+    let (closed, open) = argmax_by_clutch(pv, model, rho, Some((present_clutch_closed, margin)));
     let n = pv.len() as u16;
     let pick = |c: Option<Choice>| c.map(|b| Choice { evaluated: n, ..b });
     let best = match (closed, open) {
@@ -373,6 +373,7 @@ fn scan_coupled<const GUARDED: bool>(
     n: usize,
     any_mg: bool,
     inner_zero: bool,
+    floor: f32,
 ) -> (usize, f32) {
     if !any_mg {
         let f = At::<GUARDED, MG_NONE>(g);
@@ -385,11 +386,11 @@ fn scan_coupled<const GUARDED: bool>(
         // provably above 1 mW, an MG taking part, no inner point at 0 W):
         // its code in the others costs more than they would save
         if !GUARDED && n >= 8 && pv.mg_hi_w > pv.mg_lo_w {
-            return first_max_pruned::<GUARDED, MG_ANY, MG_ACTIVE>(g, pv, n, || {
+            return first_max_pruned::<GUARDED, MG_ANY, MG_ACTIVE>(g, pv, n, floor, || {
                 g.model
                     .mg
-                    .rising_offset_bound_w()
-                    .and_then(|a| prune_slack(g, pv, n, a))
+                    .monotone_piece_bounds()
+                    .and_then(|(a, b)| prune_slack(g, pv, n, a, b))
             });
         }
         first_max(pv, n, At::<GUARDED, MG_ANY>(g), At::<GUARDED, MG_ACTIVE>(g))
@@ -398,23 +399,25 @@ fn scan_coupled<const GUARDED: bool>(
 
 /// The slack `E` (W) of the pruning bound of [`first_max_pruned`] on the
 /// coupled grid `g` of `pv` whose MGs' loss pieces have offsets up to
-/// `amax_w` and slopes within ±1/2 (`any_mg`; without an MG the electric
-/// power is 0), `None` when the bound does not hold or pays nothing.
+/// `amax_w` and slopes within `±bmax ⊆ [−1, 1]` (`any_mg`; without an MG
+/// the electric power is 0), `None` when the bound does not hold or pays
+/// nothing.
 ///
 /// Along the grid (the step `> 0`) the fuel power does not rise (slope
 /// `≥ 0`; each float operation on the way is monotone, so the computed
-/// values too), the MGs' electric power rises (slopes `> −1` on the motor
-/// side and `< 1` on the generator side), and so does the battery's
-/// internal power where the expansion's `|q| ≤ 1/4` (its derivative `1 +
-/// 2q + 6q² + 20q³ ≥ 0.19`). So on a run of points from `p₀` to `p₃`
-/// Ω's numerator is at most its value at `p₀` (the stored power falls) and
-/// its denominator at least the fuel power at `p₃` plus the battery's term
-/// at `p₀`, up to the rounding of the computed values: each within
-/// `2^-16·M` (over 200 units in the last place of `M`, against a few
-/// dozen on the way), `M = |P_D| + 2·|P_MG|max + P_AUX + 2·|P_t|max`
-/// bounding every magnitude in the computation.
+/// values too), the MGs' electric power does not fall (slopes `≥ −1` on
+/// the motor side and `≤ 1` on the generator side), and so the battery's
+/// internal power does not fall where the expansion's `|q| ≤ 1/4` (its
+/// derivative `1 + 2q + 6q² + 20q³ ≥ 0.19`). So on a run of points from
+/// `p₀` to `p₃` Ω's numerator is at most its value at `p₀` (the stored
+/// power falls) and its denominator at least the fuel power at `p₃` plus
+/// the battery's term at `p₀`, up to the rounding of the computed values:
+/// each within `2^-16·M` (over 200 units in the last place of `M`, against
+/// a few dozen on the way), `M = |P_D| + 2·|P_MG|max + P_AUX + 2·|P_t|max`
+/// bounding every magnitude in the computation (`|P_t| ≤ (1 + bmax)·|P_MG|
+/// + amax + P_AUX`).
 #[inline(always)]
-fn prune_slack(g: &CoupledGrid, pv: &PowerVector, n: usize, amax_w: f32) -> Option<f32> {
+fn prune_slack(g: &CoupledGrid, pv: &PowerVector, n: usize, amax_w: f32, bmax: f32) -> Option<f32> {
     let step = pv.grid_step_w();
     let ordered = n >= 8 && step > 0.0 && g.slope >= 0.0; // false for NaN
     if !ordered {
@@ -422,7 +425,7 @@ fn prune_slack(g: &CoupledGrid, pv: &PowerVector, n: usize, amax_w: f32) -> Opti
     }
     let p_max = max(libm::fabsf(pv.mg_lo_w), libm::fabsf(pv.mg_hi_w));
     let aux = libm::fabsf(g.aux_w);
-    let pt_max = 1.5 * p_max + amax_w + aux;
+    let pt_max = (1.0 + bmax) * p_max + amax_w + aux;
     let q_small = g.model.battery.q_bound_per_w() * pt_max <= 0.25;
     if !q_small {
         return None;
@@ -457,6 +460,7 @@ fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     g: &CoupledGrid,
     pv: &PowerVector,
     n: usize,
+    floor: f32,
     slack: impl FnOnce() -> Option<f32>,
 ) -> (usize, f32) {
     let last = n - 1;
@@ -465,15 +469,16 @@ fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     let mut best_j = 0;
     let mut best = g.omega::<GUARDED, END>(pv.grid_mg_w(0));
     let w_last = g.omega::<GUARDED, END>(pv.mg_hi_w);
-    let rising = w_last > best * 1.125;
+    let ends = max(best, w_last);
+    let steep = w_last > best * 1.125 || floor > ends * 1.125;
     // (the bound's conditions checked only on a rising grid)
-    let Some(e_w) = (if rising { slack() } else { None }) else {
+    let Some(e_w) = (if steep { slack() } else { None }) else {
         // a flat or falling grid: the bound seldom skips a run there, and
         // the plain scan is cheaper per point
         return first_max_from(pv, n, At::<GUARDED, INNER>(g), best, w_last);
     };
     // what a run must reach to matter
-    let mut bar = max(best, w_last);
+    let mut bar = max(ends, floor);
     let two_e = e_w + e_w;
     let rho_e = g.inv_rho * e_w;
     let mut j = 1;
@@ -655,7 +660,12 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaA
 /// [`PowerVector::grid`]`(j)` is evaluated with the numbers of
 /// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
 /// are hoisted out of the loop (DESIGN §9 budget).
-fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usize, f32)> {
+fn scan_grid(
+    pv: &PowerVector,
+    model: &SystemModel,
+    inv_rho: f32,
+    floor: f32,
+) -> Option<(usize, f32)> {
     let n = pv.grid_points;
     if n == 0 {
         return None;
@@ -690,9 +700,9 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
         let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
         let (any_mg, inner_zero) = (model.mg.any(), pv.inner_grid_has_zero());
         Some(if unguarded {
-            scan_coupled::<false>(&g, pv, n, any_mg, inner_zero)
+            scan_coupled::<false>(&g, pv, n, any_mg, inner_zero, floor)
         } else {
-            scan_coupled::<true>(&g, pv, n, any_mg, inner_zero)
+            scan_coupled::<true>(&g, pv, n, any_mg, inner_zero, floor)
         })
     } else {
         let f = |p_mg| {
@@ -709,12 +719,59 @@ fn scan_grid(pv: &PowerVector, model: &SystemModel, inv_rho: f32) -> Option<(usi
     }
 }
 
+/// The Ω below which no grid candidate changes what
+/// [`optimise_with_hysteresis`] picks, given the special splits' best with
+/// the clutch closed and open (`f32::NEG_INFINITY`: none known).
+///
+/// A grid candidate replaces the closed best only with an Ω strictly above
+/// it, so none below the closed special split's Ω does. With the closed
+/// best `c` below the open one `o` (every grid Ω below `o`), the open best
+/// wins (`c > o` fails), and it is kept by the hysteresis too unless the
+/// clutch is closed now, `margin > 0` and `o ≤ c·(1 + margin)`: below
+/// `o/(1 + margin)·(1 − 2^-10)` that fails as well (the rounding of the
+/// division and the two products is a few units in the last place,
+/// against `2^-10`). So a grid Ω below the larger of the two bounds changes
+/// nothing: whether the grid's best is exact there, or which candidate
+/// below the bound it is, the same split is picked with the same Ω. Only
+/// an open best `o > 0` (finite) gives a bound.
+#[inline(always)]
+fn grid_floor(
+    closed: &Option<Choice>,
+    open: &Option<Choice>,
+    present_clutch_closed: Option<bool>,
+    margin: f32,
+) -> f32 {
+    let mut floor = f32::NEG_INFINITY;
+    if let Some(c) = closed {
+        floor = max(floor, c.omega_max); // (NaN: no bound)
+    }
+    if let Some(o) = open {
+        let o = o.omega_max;
+        if o > 0.0 && o <= f32::MAX {
+            let f = if present_clutch_closed == Some(true) && margin > 0.0 {
+                o / (1.0 + margin) * (1.0 - 1.0 / 1024.0)
+            } else {
+                o
+            };
+            floor = max(floor, f);
+        }
+    }
+    floor
+}
+
 /// Best candidate with the clutch closed and best with it open (one pass,
-/// in the order of [`PowerVector::candidate`]).
+/// in the order of [`PowerVector::candidate`]). With `decisive =
+/// Some((present, margin))` (the arguments of
+/// [`optimise_with_hysteresis`]) the grid's part of the closed best is
+/// exact only where it can change what `optimise_with_hysteresis` picks:
+/// grid candidates whose Ω is below [`grid_floor`] may be skipped (then the
+/// closed best is some candidate below the floor, or a special split);
+/// with `None` the closed best is exact.
 fn argmax_by_clutch(
     pv: &PowerVector,
     model: &SystemModel,
     rho: f32,
+    decisive: Option<(Option<bool>, f32)>,
 ) -> (Option<Choice>, Option<Choice>) {
     let rho = if rho > 1e-3 { rho } else { 1e-3 };
     let inv_rho = 1.0 / rho;
@@ -737,7 +794,11 @@ fn argmax_by_clutch(
         };
         consider(slot, model, c, inv_rho);
     }
-    if let Some((j, w)) = scan_grid(pv, model, inv_rho) {
+    let floor = match decisive {
+        Some((present, margin)) => grid_floor(&closed, &open, present, margin),
+        None => f32::NEG_INFINITY,
+    };
+    if let Some((j, w)) = scan_grid(pv, model, inv_rho, floor) {
         let better = match &closed {
             None => true,
             Some(b) => w > b.omega_max,
@@ -857,7 +918,7 @@ mod tests {
         let free = optimise(&pv, &model, 0.6).unwrap();
         let other = !free.candidate.clutch_closed;
         let held = optimise_with_hysteresis(&pv, &model, 0.6, Some(other), 0.02).unwrap();
-        let (c, o) = argmax_by_clutch(&pv, &model, 0.6);
+        let (c, o) = argmax_by_clutch(&pv, &model, 0.6, None);
         let same_best = if other { c } else { o }.unwrap();
         if free.omega_max <= same_best.omega_max * 1.02 {
             assert_eq!(held.candidate.clutch_closed, other);
@@ -891,6 +952,85 @@ mod tests {
         }
     }
 
+    /// `argmax_by_clutch` (exact) against the plain definition: every
+    /// candidate of `PowerVector::candidate` through
+    /// `SystemModel::evaluate` and `omega`, first strictly largest Ω per
+    /// clutch state; and `optimise_with_hysteresis` (the grid below the
+    /// special splits' floor not searched exactly) against the pick from
+    /// those bests. Returns how many of the five hysteresis settings left
+    /// the closed best inexact (the floor skipped grid points).
+    fn check_against_plain(pv: &PowerVector, model: &SystemModel, rho: f32, case: usize) -> usize {
+        let mut below_floor = 0;
+        let rho_used = if rho > 1e-3 { rho } else { 1e-3 };
+        let mut best: [Option<(Candidate, f32)>; 2] = [None, None];
+        for i in 0..pv.len() {
+            let c = pv.candidate(i).unwrap();
+            let w = omega(&c, &model.evaluate(&c), model.aux_w, rho_used);
+            let slot = &mut best[c.clutch_closed as usize];
+            if slot.is_none_or(|(_, b)| w > b) {
+                *slot = Some((c, w));
+            }
+        }
+        let (closed, open) = argmax_by_clutch(pv, model, rho, None);
+        for (got, want) in [(open, best[0]), (closed, best[1])] {
+            match (got, want) {
+                (None, None) => {}
+                (Some(g), Some((c, w))) => {
+                    assert_eq!(g.candidate, c, "case {case}");
+                    assert_eq!(g.omega_max.to_bits(), w.to_bits(), "case {case}");
+                    assert_eq!(g.evaluation, model.evaluate(&c));
+                }
+                _ => panic!("case {case}: {got:?} vs {want:?}"),
+            }
+        }
+        for (present, margin) in [
+            (None, 0.0f32),
+            (Some(true), 0.02),
+            (Some(false), 0.02),
+            (Some(true), 0.3),
+            (Some(true), 0.0),
+        ] {
+            let got = optimise_with_hysteresis(pv, model, rho, present, margin);
+            let want = pick_plain(best, present, margin);
+            match (got, want) {
+                (None, None) => {}
+                (Some(g), Some((c, w))) => {
+                    assert_eq!(g.candidate, c, "case {case} {present:?} {margin}");
+                    assert_eq!(g.omega_max.to_bits(), w.to_bits(), "case {case}");
+                    assert_eq!(g.evaluation, model.evaluate(&c));
+                    assert_eq!(g.evaluated as usize, pv.len());
+                }
+                _ => panic!("case {case}: {got:?} vs {want:?}"),
+            }
+            let (c, _) = argmax_by_clutch(pv, model, rho, Some((present, margin)));
+            if c != closed {
+                below_floor += 1;
+            }
+        }
+        below_floor
+    }
+
+    /// [`optimise_with_hysteresis`]'s pick by its definition from the
+    /// first strictly largest Ω of each clutch state (`best[0]` open,
+    /// `best[1]` closed).
+    fn pick_plain(
+        best: [Option<(Candidate, f32)>; 2],
+        present: Option<bool>,
+        margin: f32,
+    ) -> Option<(Candidate, f32)> {
+        let b = match best {
+            [Some(o), Some(c)] => Some(if c.1 > o.1 { c } else { o }),
+            [o, c] => c.or(o),
+        }?;
+        match present {
+            Some(p) if b.0.clutch_closed != p && margin > 0.0 => match best[p as usize] {
+                Some(s) if b.1 <= s.1 * (1.0 + margin) => Some(s),
+                _ => Some(b),
+            },
+            _ => Some(b),
+        }
+    }
+
     /// The optimiser's grid scan (hoisted invariants, guards left out when
     /// provably redundant) picks exactly what the plain definition picks:
     /// every candidate of `PowerVector::candidate` through
@@ -903,6 +1043,7 @@ mod tests {
         use crate::power_vector::{define, Limits, Permissions};
         let mut r = Rng(0x2545_F491_4F6C_DD1D);
         let mut guarded = 0;
+        let mut below_floor = 0;
         for case in 0..3000 {
             let w = r.next(1.0, 260.0);
             let engines = 1 + r.below(4);
@@ -974,31 +1115,59 @@ mod tests {
             };
             let pv = define(request, &lim, &perm, &mg, k);
             let rho = r.next(0.0, 1.0);
-            let rho_used = if rho > 1e-3 { rho } else { 1e-3 };
-            // the plain definition
-            let mut best: [Option<(Candidate, f32)>; 2] = [None, None];
-            for i in 0..pv.len() {
-                let c = pv.candidate(i).unwrap();
-                let w = omega(&c, &model.evaluate(&c), model.aux_w, rho_used);
-                let slot = &mut best[c.clutch_closed as usize];
-                if slot.is_none_or(|(_, b)| w > b) {
-                    *slot = Some((c, w));
-                }
-            }
-            let (closed, open) = argmax_by_clutch(&pv, &model, rho);
-            for (got, want) in [(open, best[0]), (closed, best[1])] {
-                match (got, want) {
-                    (None, None) => {}
-                    (Some(g), Some((c, w))) => {
-                        assert_eq!(g.candidate, c, "case {case}");
-                        assert_eq!(g.omega_max.to_bits(), w.to_bits(), "case {case}");
-                        assert_eq!(g.evaluation, model.evaluate(&c));
-                    }
-                    _ => panic!("case {case}: {got:?} vs {want:?}"),
-                }
-            }
+            below_floor += check_against_plain(&pv, &model, rho, case);
+        }
+        // Light traction with charging allowed: the pure electric split
+        // often beats the whole grid (the floor's case).
+        for case in 0..1000 {
+            let w = r.next(40.0, 260.0);
+            let (engines, mgs) = (1 + r.below(3), 1 + r.below(4));
+            let mg = MgGroup::new(&VT, w, mgs);
+            let model = SystemModel {
+                engine: EngineAtSpeed::new(&VT, w.max(62.8)),
+                engine_idle: EngineAtSpeed::new(&VT, 62.83),
+                engines,
+                mg,
+                battery: BatteryAtSoc::new(&VT, r.next(0.2, 0.9), 181.0, 12.07, 2.0),
+                aux_w: r.next(0.0, 40e3),
+                individual: false,
+                engine_single_max_w: 390e3,
+                spare_engines_stopped: false,
+            };
+            let m = mgs as f32;
+            let lim = Limits {
+                ice_max_w: engines as f32 * 390e3,
+                pto_w: r.next(0.0, 30e3),
+                aux_w: model.aux_w,
+                mg_motor_max_w: m * r.next(50e3, 300e3),
+                mg_generator_max_w: m * r.next(50e3, 300e3),
+                mg_electric_max_w: r.next(50e3, 400e3),
+                mg_electric_min_w: r.next(-450e3, -50e3),
+                gearbox_max_w: 1.5e6,
+                gearbox_min_w: -1.2e6,
+                ..Limits::default()
+            };
+            let perm = Permissions {
+                engine: true,
+                discharge: true,
+                charge: true,
+                pure_electric: true,
+                engine_off_in_pure_electric: case % 2 == 0,
+                forced_charge_w: 0.0,
+            };
+            let request = if case % 2 == 0 {
+                0.0
+            } else {
+                r.next(0.0, 60e3)
+            };
+            let pv = define(request, &lim, &perm, &mg, 64);
+            below_floor += check_against_plain(&pv, &model, r.next(0.7, 1.0), case);
         }
         assert!(guarded > 50, "the guarded loop is exercised ({guarded})");
+        assert!(
+            below_floor > 50,
+            "the grid below the floor is skipped ({below_floor})"
+        );
         let pruned = PRUNED_RUNS.load(core::sync::atomic::Ordering::Relaxed);
         assert!(pruned > 100, "runs of the grid are skipped ({pruned})");
         // A grid with 0 W exactly at an inner point (the MGs' zero-torque
@@ -1048,7 +1217,7 @@ mod tests {
                         best = Some((c, w));
                     }
                 }
-                let (closed, _) = argmax_by_clutch(&pv, &model, rho);
+                let (closed, _) = argmax_by_clutch(&pv, &model, rho, None);
                 let (g, (c, w)) = (closed.unwrap(), best.unwrap());
                 assert_eq!(g.candidate, c, "{lo} {hi} {k} {rho}");
                 assert_eq!(g.omega_max.to_bits(), w.to_bits());
@@ -1074,7 +1243,7 @@ mod tests {
                 grid_points: k,
                 ..PowerVector::default()
             };
-            let (closed, open) = argmax_by_clutch(&pv, &model, 0.5);
+            let (closed, open) = argmax_by_clutch(&pv, &model, 0.5, None);
             assert!(open.is_none());
             let c = closed.unwrap();
             assert_eq!((c.omega_max.to_bits(), c.candidate), (0, pv.grid(0)));
