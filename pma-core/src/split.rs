@@ -444,17 +444,20 @@ static PRUNED_RUNS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU3
 
 /// [`first_max`] over the coupled grid `g` (`n ≥ 8` points, step `> 0`)
 /// with runs of four inner points skipped when a bound proves that none of
-/// them reaches the largest Ω found so far or that of the last point
-/// (evaluated first): Ω there is below it, so no such point is the first
-/// maximum, and the result is `first_max`'s bit for bit. Only on a grid
-/// whose last point's Ω is above the first's by an eighth (a rising
-/// grid, such as the rebalancing steps' with the optimum at full
-/// discharge); on a flatter grid the bound (loose by the fuel power's
-/// change over a run) seldom skips a run and costs more than it saves, so
-/// the plain two-points-per-pass scan runs there ([`first_max_from`]). `END` and `INNER`
-/// are the MG variants of the end points and of the inner ones
-/// ([`CoupledGrid::omega`]); `slack` gives the bound's slack
-/// ([`prune_slack`], `None`: the plain scan).
+/// them reaches the largest Ω found so far, that of the last point
+/// (evaluated first) or `floor` ([`grid_floor`], `f32::NEG_INFINITY`:
+/// none): Ω there is below it, so no such point is the first maximum, and
+/// the result is `first_max`'s bit for bit when that maximum is at least
+/// `floor` (otherwise some point's below `floor`). Only on a grid whose
+/// last point's Ω is above the first's by an eighth (a rising grid, such
+/// as the rebalancing steps' with the optimum at full discharge) or whose
+/// floor is an eighth above both end points' Ω; on a flatter grid the
+/// bound (loose by the fuel power's change over a run) seldom skips a run
+/// and costs more than it saves, so the plain two-points-per-pass scan
+/// runs there ([`first_max_from`]). `END` and `INNER` are the MG variants
+/// of the end points and of the inner ones ([`CoupledGrid::omega`]);
+/// `slack` gives the bound's slack ([`prune_slack`], `None`: the plain
+/// scan).
 #[inline(always)]
 fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     g: &CoupledGrid,
@@ -471,7 +474,7 @@ fn first_max_pruned<const GUARDED: bool, const END: u8, const INNER: u8>(
     let w_last = g.omega::<GUARDED, END>(pv.mg_hi_w);
     let ends = max(best, w_last);
     let steep = w_last > best * 1.125 || floor > ends * 1.125;
-    // (the bound's conditions checked only on a rising grid)
+    // (the bound's conditions checked only there)
     let Some(e_w) = (if steep { slack() } else { None }) else {
         // a flat or falling grid: the bound seldom skips a run there, and
         // the plain scan is cheaper per point
@@ -659,7 +662,10 @@ fn first_max(pv: &PowerVector, n: usize, omega: impl OmegaAt, inner: impl OmegaA
 /// largest Ω, `None` when it is empty. Every candidate
 /// [`PowerVector::grid`]`(j)` is evaluated with the numbers of
 /// [`SystemModel::evaluate`] and [`omega`]; only the per-step invariants
-/// are hoisted out of the loop (DESIGN §9 budget).
+/// are hoisted out of the loop (DESIGN §9 budget). Candidates whose Ω is
+/// below `floor` may be skipped ([`first_max_pruned`]): the answer is
+/// exact when the grid's largest Ω is at least `floor`, otherwise some
+/// candidate below it.
 fn scan_grid(
     pv: &PowerVector,
     model: &SystemModel,
