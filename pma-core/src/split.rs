@@ -1063,7 +1063,7 @@ mod tests {
         }
         #[cfg(target_arch = "x86_64")]
         SCALAR_SCAN.store(false, core::sync::atomic::Ordering::Relaxed);
-        same_scans(pv, model, 1.0 / rho_used, f32::NEG_INFINITY);
+        same_scans(pv, model, 1.0 / rho_used);
         below_floor
     }
 
@@ -1275,7 +1275,7 @@ mod tests {
                     }
                 }
                 let (closed, _) = argmax_by_clutch(&pv, &model, rho, None);
-                same_scans(&pv, &model, 1.0 / rho, f32::NEG_INFINITY);
+                same_scans(&pv, &model, 1.0 / rho);
                 let (g, (c, w)) = (closed.unwrap(), best.unwrap());
                 assert_eq!(g.candidate, c, "{lo} {hi} {k} {rho}");
                 assert_eq!(g.omega_max.to_bits(), w.to_bits());
@@ -1311,27 +1311,18 @@ mod tests {
     /// The grid scan of the build ([`scan_grid`]: in lanes on x86-64) and
     /// the ECU's scalar scan with its pruning give the same index and Ω,
     /// bit for bit.
-    /// The lanes (x86-64) against the ECU's scan with `floor`: the same
-    /// index and Ω where the grid's best reaches the floor, else the ECU's
-    /// answer below it.
-    fn same_scans(pv: &PowerVector, model: &SystemModel, inv_rho: f32, floor: f32) {
+    /// The lanes (x86-64) against the ECU's scan without a floor: the
+    /// same index and Ω bit for bit.
+    fn same_scans(pv: &PowerVector, model: &SystemModel, inv_rho: f32) {
         #[cfg(target_arch = "x86_64")]
         {
-            let a = lanes::scan_grid(pv, model, inv_rho);
-            let b = scan_grid_scalar(pv, model, inv_rho, floor);
-            match a {
-                Some((_, w)) if !(w >= floor) => {
-                    assert!(b.is_some_and(|(_, v)| !(v >= floor)), "{pv:?}")
-                }
-                _ => assert_eq!(
-                    a.map(|(j, w)| (j, w.to_bits())),
-                    b.map(|(j, w)| (j, w.to_bits())),
-                    "{pv:?}"
-                ),
-            }
+            let a = lanes::scan_grid(pv, model, inv_rho).map(|(j, w)| (j, w.to_bits()));
+            let b = scan_grid_scalar(pv, model, inv_rho, f32::NEG_INFINITY)
+                .map(|(j, w)| (j, w.to_bits()));
+            assert_eq!(a, b, "{pv:?}");
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (pv, model, inv_rho, floor);
+        let _ = (pv, model, inv_rho);
     }
 
     /// The lanes' merge gives the scalar scan's first maximum for any
