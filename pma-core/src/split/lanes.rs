@@ -15,8 +15,11 @@
 //! the same index and Ω; here every point is evaluated, four per vector
 //! operation, which costs less than the bound.
 
-use super::{max, omega_inv, At, Closure, CoupledGrid, OmegaAt, MG_ACTIVE, MG_ANY, MG_NONE};
-use crate::power_vector::{Candidate, PowerVector};
+use super::{
+    coupled_setup, decoupled_omega, At, Closure, CoupledGrid, CoupledSetup, OmegaAt, MG_ACTIVE,
+    MG_ANY, MG_NONE,
+};
+use crate::power_vector::PowerVector;
 use crate::split::SystemModel;
 
 /// Candidates evaluated together.
@@ -35,40 +38,19 @@ pub(super) fn scan_grid(
         return None;
     }
     if !model.individual && model.engines > 0 {
-        let g = CoupledGrid {
-            p_d_w: pv.p_d_w,
-            slope: model.engine.slope,
-            offset_all_w: model.engines as f32 * model.engine.offset_w,
-            aux_w: model.aux_w,
-            inv_rho,
-            model,
-        };
-        // the fuel power of every candidate provably above 1 mW: the
-        // clamp and the guard left out (see `super::scan_grid_scalar`)
-        let step = pv.grid_step_w();
-        let inner_last = if n >= 3 { n - 2 } else { 0 };
-        let p_max = max(
-            max(pv.grid_mg_w(0), pv.mg_lo_w + step),
-            max(pv.mg_lo_w + step * inner_last as f32, pv.grid_mg_w(n - 1)),
-        );
-        let unguarded = g.slope >= 0.0 && g.fuel_w(g.p_d_w - p_max) > 1e-3;
-        let (any_mg, inner_zero) = (model.mg.any(), pv.inner_grid_has_zero());
+        let CoupledSetup {
+            g,
+            unguarded,
+            any_mg,
+            inner_zero,
+        } = coupled_setup(pv, model, inv_rho);
         Some(if unguarded {
             scan_coupled::<false>(&g, pv, n, any_mg, inner_zero)
         } else {
             scan_coupled::<true>(&g, pv, n, any_mg, inner_zero)
         })
     } else {
-        let f = |p_mg| {
-            let c = Candidate {
-                p_ice_w: pv.p_d_w - p_mg,
-                p_mg_w: p_mg,
-                pto_w: pv.pto_w,
-                clutch_closed: true,
-                engine_on: true,
-            };
-            omega_inv(&c, &model.evaluate(&c), model.aux_w, inv_rho)
-        };
+        let f = decoupled_omega(pv, model, inv_rho);
         Some(first_max(pv, n, Closure(f), Closure(f)))
     }
 }
